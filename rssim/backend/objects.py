@@ -1,0 +1,107 @@
+"""Object motion for released Mitsuba (which ignores ``ray.time`` for geometry).
+
+`ObjectMotion` is the one interface the renderer uses: ``moving``, ``pose_at(t)`` and
+``image_speed_bound(t0, t1)``.  `ParameterObjectMotion` implements it by updating
+``mi.traverse`` parameters between render passes: ``<id>.to_world`` for shapes and
+instances that expose it, ``<id>.vertex_positions`` (and normals) for meshes.  When a
+Mitsuba release carries native animated transforms, a class whose ``moving`` is False
+(so the renderer needs a single pass) can replace it without touching the renderer.
+"""
+from __future__ import annotations
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from ..camera import project
+from ..errors import RssimError
+from ..scene import SceneDesc
+
+
+class ObjectMotion:
+    """Interface: how rigid object motion reaches the backend."""
+
+    moving: bool = False
+
+    def pose_at(self, t: float) -> None:
+        """Place every animated object at its pose at time ``t`` (seconds)."""
+
+    def image_speed_bound(self, t0: float, t1: float) -> float:
+        """Upper bound on any animated object point's image speed (px/s) in [t0, t1]."""
+        return 0.0
+
+
+class ParameterObjectMotion(ObjectMotion):
+    """Moves objects by rewriting scene parameters (BVH rebuilt by ``params.update()``)."""
+
+    def __init__(self, scene: mi.Scene, desc: SceneDesc):
+        self.desc = desc
+        self.params = mi.traverse(scene)
+        self.tracks = desc.objects
+        self.moving = bool(self.tracks)
+        shapes = {s.id(): s for s in scene.shapes()}
+        self.kind: dict[str, str] = {}
+        self.rest: dict[str, tuple] = {}
+        self.corners: dict[str, np.ndarray] = {}
+        for oid, track in self.tracks.items():
+            a0_inv = np.linalg.inv(track.matrices[0])
+            if f"{oid}.to_world" in self.params:
+                self.kind[oid] = "to_world"
+            elif f"{oid}.vertex_positions" in self.params:
+                self.kind[oid] = "vertices"
+                pos = np.array(self.params[f"{oid}.vertex_positions"], dtype=np.float64).reshape(-1, 3)
+                pos = pos @ a0_inv[:3, :3].T + a0_inv[:3, 3]
+                nkey = f"{oid}.vertex_normals"
+                nrm = None
+                if nkey in self.params and dr.width(self.params[nkey]):
+                    nrm = np.array(self.params[nkey], dtype=np.float64).reshape(-1, 3)
+                    nrm = nrm @ track.matrices[0][:3, :3]  # world -> object: A0^T n
+                self.rest[oid] = (pos, nrm)
+            else:
+                raise RssimError(f"{desc.path}: shape id={oid!r} cannot be animated "
+                                 f"(it exposes neither to_world nor vertex_positions)")
+            if oid not in shapes:
+                raise RssimError(f"{desc.path}: animated shape id={oid!r} was not found after loading")
+            bb = shapes[oid].bbox()
+            lo, hi = np.array(bb.min, dtype=np.float64), np.array(bb.max, dtype=np.float64)
+            c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            self.corners[oid] = c @ a0_inv[:3, :3].T + a0_inv[:3, 3]
+
+    def pose_at(self, t: float) -> None:
+        for oid, track in self.tracks.items():
+            m = track.matrix_at(t)
+            if self.kind[oid] == "to_world":
+                self.params[f"{oid}.to_world"] = mi.Transform4f(m.tolist())
+            else:
+                pos, nrm = self.rest[oid]
+                self.params[f"{oid}.vertex_positions"] = mi.Float(
+                    (pos @ m[:3, :3].T + m[:3, 3]).astype(np.float32).ravel())
+                if nrm is not None:
+                    n = nrm @ np.linalg.inv(m[:3, :3])  # (M^-T n) as row vectors
+                    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+                    self.params[f"{oid}.vertex_normals"] = mi.Float(n.astype(np.float32).ravel())
+        self.params.update()
+
+    def image_speed_bound(self, t0: float, t1: float, steps: int = 64) -> float:
+        """max f * |corner displacement| / (dt * depth) over sampled times in [t0, t1].
+
+        Uses the 8 corners of each object's rest bounding box (rotation included) and
+        the camera at the same times; depth is clamped to the near clip.
+        """
+        sensor = self.desc.sensor
+        f = sensor.K[0, 0]
+        times = np.linspace(t0, t1, steps + 1)
+        bound = 0.0
+        for oid, track in self.tracks.items():
+            mats = [track.matrix_at(t) for t in times]
+            pts = [self.corners[oid] @ m[:3, :3].T + m[:3, 3] for m in mats]
+            depth = [project(sensor.K, sensor.camera.matrix_at(t), p)[1] for t, p in zip(times, pts)]
+            for a in range(steps):
+                dt = times[a + 1] - times[a]
+                if dt <= 0:
+                    continue
+                move = np.linalg.norm(pts[a + 1] - pts[a], axis=1).max()
+                z = max(min(depth[a].min(), depth[a + 1].min()), sensor.near_clip)
+                bound = max(bound, f * move / (dt * z))
+        return bound
+

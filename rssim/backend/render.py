@@ -1,0 +1,165 @@
+"""The rolling-shutter estimator on Mitsuba's integrators.
+
+For a pixel on line i the target is the time average of radiance over the line window
+``W_i = [s_i, s_i + T]``.  Every pixel draws S time samples stratified over its own
+window, ``t = s_i + (s + xi) / S * T`` (xi uniform, independent per pixel and sample), so
+there is no line-to-line structure in the noise.  The camera ray is generated at ``t``
+by the sensor plugin (exact camera motion).  Moving objects are posed by *time slices*:
+the frame's time span is cut into P equal slices, every sample is binned into the slice
+holding its t, and each slice is one wavefront pass with the objects at the slice centre.
+An object point is thus seen at most ``dt/2`` away from the ray's time, and P is chosen
+so that this error is at most ``object_tolerance_px`` in the image (`ObjectMotion`
+bounds the image speed).  With no moving object P = 1.  Cost grows with samples and
+passes, not with the number of lines; each pass traces only the samples in its slice.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from ..errors import RssimError, warn
+from ..scene import SceneDesc
+from ..timing import STREAMS
+from .objects import ObjectMotion, ParameterObjectMotion
+from .sensor import RollingShutterSensor
+
+#: Most rays traced in one wavefront (bounds memory: a few hundred bytes per lane).
+CHUNK = 1 << 20
+#: Most samples binned at once (Npix x samples-per-block); float64 times, 8 B each.
+BLOCK = 1 << 23
+
+
+@dataclass
+class StreamResult:
+    """One rendered stream of one frame.
+
+    image: (H_crop, W_crop, 3) float32, linear RGB radiance (time average over each
+    line's window).  passes: number of time slices.  object_error_px: bound on the image
+    distance between an object point's rendered and exact position (0 without objects).
+    """
+
+    image: np.ndarray
+    passes: int
+    object_error_px: float
+    warnings: list[str] = field(default_factory=list)
+
+
+def _seed32(*parts: int) -> int:
+    return int(np.random.SeedSequence([int(p) & 0xFFFFFFFF for p in parts]).generate_state(1)[0])
+
+
+class Renderer:
+    """Loads a SceneDesc into Mitsuba (variant already set) and renders streams."""
+
+    def __init__(self, desc: SceneDesc, object_tolerance_px: float = 0.25, max_passes: int = 512):
+        if not mi.variant().endswith("_rgb"):
+            raise RssimError(f"variant {mi.variant()} is not an RGB variant")
+        if mi.variant().startswith("scalar"):
+            raise RssimError("rssim's wavefront renderer needs a vectorised variant "
+                             "(llvm_ad_rgb or cuda_ad_rgb); install libllvm19 (make install does)")
+        if object_tolerance_px <= 0:
+            raise RssimError(f"--object-tolerance-px must be positive, got {object_tolerance_px}")
+        self.desc = desc
+        self.tolerance = object_tolerance_px
+        self.max_passes = max_passes
+        self.scene = load_mitsuba_scene(desc)
+        sensor = self.scene.sensors()[0]
+        if not isinstance(sensor, RollingShutterSensor):
+            raise RssimError(f"{desc.path}: the first sensor did not load as rolling_shutter")
+        sensor.set_motion(desc.sensor.camera)
+        self.sensor = sensor
+        self.integrator = self.scene.integrator()
+        self.motion: ObjectMotion = ParameterObjectMotion(self.scene, desc)
+        self.sampler = mi.load_dict({"type": "independent"})
+        film = desc.sensor.film
+        (ox, oy), (cw, ch) = film.crop_offset, film.crop_size
+        ys, xs = np.mgrid[oy:oy + ch, ox:ox + cw]
+        self.px = xs.ravel().astype(np.float32)
+        self.py = ys.ravel().astype(np.float32)
+        self.pixel_line = desc.sensor.timing.line_of_pixel(xs.ravel(), ys.ravel())
+        self.shape = (ch, cw)
+
+    def slices(self, t0: float, t1: float) -> tuple[int, float]:
+        """Number of time slices over [t0, t1] and the resulting object error bound (px)."""
+        if not self.motion.moving or t1 <= t0:
+            return 1, 0.0
+        speed = self.motion.image_speed_bound(t0, t1)
+        if speed <= 0:
+            return 1, 0.0
+        passes = max(1, math.ceil(speed * (t1 - t0) / (2 * self.tolerance)))
+        if passes > self.max_passes:
+            warn(f"objects move up to {speed:.0f} px/s: {passes} time slices needed for "
+                 f"{self.tolerance} px, capped at {self.max_passes}")
+            passes = self.max_passes
+        return passes, speed * (t1 - t0) / passes / 2
+
+    def render(self, stream_name: str, frame: int, spp: int, seed: int) -> StreamResult:
+        """Render one stream of frame ``frame`` with ``spp`` samples per pixel."""
+        stream = STREAMS[stream_name]
+        timing = self.desc.sensor.timing
+        start, _ = timing.windows(stream, frame)
+        exposure = timing.exposure_of(stream)
+        pix_start = start[self.pixel_line]
+        t0, t1 = float(pix_start.min()), float(pix_start.max() + exposure)
+        for oid, track in [("camera", self.desc.sensor.camera), *self.desc.objects.items()]:
+            if not track.covers(t0, t1):
+                warn(f"{self.desc.path}: exposure windows (e.g. frame {frame}, {stream_name}, "
+                     f"{t0:.4f} to {t1:.4f} s) leave the keyframe span of {oid}; its pose is held")
+        passes, err = self.slices(t0, t1)
+        width = (t1 - t0) / passes if t1 > t0 else 1.0
+        sidx = list(STREAMS).index(stream_name)
+        rng = np.random.default_rng(np.random.SeedSequence([seed, frame, sidx]))
+        npix = len(pix_start)
+        acc = np.zeros((3, npix), dtype=np.float64)
+        per_block = max(1, min(spp, BLOCK // npix))
+        for b, s0 in enumerate(range(0, spp, per_block)):
+            ns = min(per_block, spp - s0)
+            strata = (np.arange(s0, s0 + ns) + rng.random((npix, ns))) / spp
+            times = pix_start[:, None] + strata * exposure  # (npix, ns), seconds
+            slot = np.clip(((times - t0) / width).astype(np.int64), 0, passes - 1).ravel()
+            order = np.argsort(slot, kind="stable")
+            bounds = np.concatenate([[0], np.cumsum(np.bincount(slot, minlength=passes))])
+            for j in range(passes):
+                sel = order[bounds[j]:bounds[j + 1]]
+                if len(sel) == 0:
+                    continue
+                if self.motion.moving:
+                    self.motion.pose_at(t0 + (j + 0.5) * width)
+                for c, c0 in enumerate(range(0, len(sel), CHUNK)):
+                    part = sel[c0:c0 + CHUNK]
+                    pix = part // ns
+                    jitter = rng.random((2, len(part)), dtype=np.float32)
+                    rgb = self._trace(self.px[pix] + jitter[0], self.py[pix] + jitter[1],
+                                      times.ravel()[part], _seed32(seed, frame, sidx, b, j, c))
+                    for ch in range(3):
+                        acc[ch] += np.bincount(pix, weights=rgb[ch], minlength=npix)
+        image = (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
+        return StreamResult(image, passes, err)
+
+    def _trace(self, x: np.ndarray, y: np.ndarray, t: np.ndarray, seed: int) -> np.ndarray:
+        """Radiance of rays through pixels (x, y) at times t: (3, n) float64."""
+        n = len(x)
+        self.sampler.seed(seed, n)
+        ray = self.sensor.ray_at(mi.Point2f(mi.Float(x), mi.Float(y)),
+                                 mi.Float(t.astype(np.float32)))
+        spec, valid, _ = self.integrator.sample(self.scene, self.sampler,
+                                                mi.RayDifferential3f(ray), None, True)
+        spec = dr.select(valid, spec, 0.0)
+        return np.array(spec, dtype=np.float64)  # Color3f -> (3, n)
+
+
+def load_mitsuba_scene(desc: SceneDesc) -> mi.Scene:
+    """mi.load_string on the description's XML, with Mitsuba's errors as one line."""
+    try:
+        return mi.load_string(desc.xml)
+    except Exception as e:  # Mitsuba raises RuntimeError with multi-line text
+        lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+        msg = "; ".join(lines)
+        # Mitsuba's own locations refer to the in-memory string; drop them.
+        msg = msg.replace("While loading string", "while loading").replace(
+            "Error while loading string", "error while loading")
+        raise RssimError(f"{desc.path}: Mitsuba rejected the scene: {msg}")

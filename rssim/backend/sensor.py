@@ -1,0 +1,217 @@
+"""The ``rolling_shutter`` Mitsuba sensor plugin.
+
+Import this module only after a variant is set (`rssim.variant.select_variant`): the
+class derives from the variant's ``mi.Sensor``.  `register()` registers it explicitly.
+"""
+from __future__ import annotations
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from ..camera import intrinsics
+from ..motion import Track
+from ..timing import STREAMS, SensorTiming, StreamSpec
+
+
+class RollingShutterSensor(mi.Sensor):
+    r"""Rolling-shutter pinhole camera with per-ray time and per-ray camera motion.
+
+    Line i (0-based, in output-image coordinates along the scan) of frame k is exposed
+    over ``[c_i - T/2, c_i + T/2]`` with ``c_i = k/frame_rate + (i - (M-1)/2) * line_time``.
+    Each ray gets a continuous time inside its own line's window, and the camera pose is
+    evaluated at that time (keyframes set by rssim from ``<animation name="to_world">``).
+
+    .. list-table::
+       :header-rows: 1
+
+       * - Parameter
+         - Type
+         - Unit
+         - Default
+         - Description
+       * - fov
+         - float
+         - degrees
+         - 39.3077
+         - Field of view along ``fov_axis`` (pinhole, square pixels).
+       * - fov_axis
+         - string
+         - --
+         - ``x``
+         - ``x``, ``y``, ``diagonal``, ``smaller`` or ``larger`` (as ``perspective``).
+       * - near_clip, far_clip
+         - float
+         - scene units
+         - 0.01, 10000
+         - Clip distances along the optical axis.
+       * - frame_rate
+         - float
+         - 1/s
+         - 15
+         - Frame k is centred at ``k / frame_rate``.
+       * - exposure_time
+         - float
+         - s
+         - 0.016
+         - RS exposure t_e (``rs_blur``, ``gs_blur``); at most the frame period.
+       * - gs_exposure_time
+         - float
+         - s
+         - 0.002
+         - Short exposure t_gs (``gs_sharp``, ``rs_sharp``, ``gs_sharp_first/last``).
+       * - line_time
+         - float
+         - s per line
+         - readout_time / M
+         - Offset between consecutive lines, t_r.  Give this or ``readout_time``.
+       * - readout_time
+         - float
+         - s
+         - 0.016
+         - Time to read all M lines (= M * line_time); ``M * t_r <= 1/frame_rate``.
+       * - readout_direction
+         - string
+         - --
+         - ``top_to_bottom``
+         - ``top_to_bottom``, ``bottom_to_top``, ``left_to_right`` (columns, M = width)
+           or ``right_to_left``.
+       * - to_world
+         - transform
+         - --
+         - identity
+         - Camera-to-world (Mitsuba axes: +z forward, +y up, +x left); may be an
+           ``<animation name="to_world">`` in rssim scenes.
+       * - film, sampler
+         - object
+         - --
+         - hdrfilm, independent
+         - Film size/crop.  The pixel filter is always a box (a wider filter would mix
+           line times).
+
+    Used from plain ``mi.render`` the time sample ``u`` in [0, 1) is mapped into the
+    ray's line window, so camera motion and RS timing are exact; object motion needs
+    rssim's renderer (released Mitsuba ignores ``ray.time`` for geometry).
+    """
+
+    def __init__(self, props: mi.Properties):
+        # The render loop passes time = shutter_open + u * (shutter_close - shutter_open):
+        # with [0, 1] the sensor receives the uniform sample u and maps it itself.
+        props["shutter_open"] = 0.0
+        props["shutter_close"] = 1.0
+        super().__init__(props)
+        size = self.film().size()
+        self.width, self.height = int(size[0]), int(size[1])
+        offset, crop = self.film().crop_offset(), self.film().crop_size()
+        self.crop_offset = (int(offset[0]), int(offset[1]))
+        self.crop_size = (int(crop[0]), int(crop[1]))
+        get = props.get
+        self.timing = SensorTiming.from_params(
+            self.width, self.height,
+            frame_rate=float(get("frame_rate", 15.0)),
+            exposure_time=float(get("exposure_time", 0.016)),
+            gs_exposure_time=float(get("gs_exposure_time", 0.002)),
+            line_time=get("line_time", None),
+            readout_time=get("readout_time", None),
+            readout_direction=str(get("readout_direction", "top_to_bottom")),
+            where="rolling_shutter sensor",
+        )
+        self.K = intrinsics(float(get("fov", 39.3077)), str(get("fov_axis", "x")),
+                            self.width, self.height, where="rolling_shutter sensor")
+        self.near_clip = float(get("near_clip", 1e-2))
+        self.far_clip = float(get("far_clip", 1e4))
+        m = np.array(self.world_transform().matrix, dtype=np.float64).reshape(4, 4)
+        self.set_motion(Track.static(m))
+        self.set_stream(STREAMS["rs_blur"], 0)
+
+    # ---- configuration set by rssim ---------------------------------------------
+    def set_motion(self, track: Track) -> None:
+        """Camera keyframes: evaluated per ray (lerp translation, slerp rotation)."""
+        times, trans, quats = track.keyframe_parts()
+        if len(times) == 1:  # a static camera: two equal keyframes keep one code path
+            times, trans, quats = np.array([0.0, 1.0]), np.repeat(trans, 2, 0), np.repeat(quats, 2, 0)
+        self.num_keys = len(times)
+        self.key_times = mi.Float(times.astype(np.float32))
+        self.key_trans = [mi.Float(trans[:, a].astype(np.float32)) for a in range(3)]
+        self.key_quats = [mi.Float(quats[:, a].astype(np.float32)) for a in range(4)]  # w, x, y, z
+
+    def set_stream(self, stream: StreamSpec, frame: int) -> None:
+        """Which stream and frame `sample_ray` maps its time sample into."""
+        t = self.timing
+        self.stream_rolling = stream.rolling
+        centres = t.window_centres(stream, frame)
+        # Opaque scalars: changing frame or stream must not recompile the kernel.
+        self.t_line0 = dr.opaque(mi.Float, float(centres[0]))
+        self.t_step = dr.opaque(mi.Float, t.line_time if stream.rolling else 0.0)
+        self.t_exposure = dr.opaque(mi.Float, t.exposure_of(stream))
+
+    # ---- per-ray maths -------------------------------------------------------------
+    def camera_at(self, time: mi.Float):
+        """Camera rotation (Matrix3f, Mitsuba axes) and position (Point3f) at ``time``."""
+        n = self.num_keys
+        seg = dr.binary_search(0, n - 2, lambda i: dr.gather(mi.Float, self.key_times, i + 1) < time)
+        seg = dr.minimum(seg, n - 2)
+        t0 = dr.gather(mi.Float, self.key_times, seg)
+        t1 = dr.gather(mi.Float, self.key_times, seg + 1)
+        a = dr.clip((time - t0) / (t1 - t0), 0.0, 1.0)
+        pos = [dr.lerp(dr.gather(mi.Float, c, seg), dr.gather(mi.Float, c, seg + 1), a)
+               for c in self.key_trans]
+        q0 = [dr.gather(mi.Float, c, seg) for c in self.key_quats]
+        q1 = [dr.gather(mi.Float, c, seg + 1) for c in self.key_quats]
+        # Slerp with the angle from atan2 (accurate for the small steps of real motion).
+        diff = dr.sqrt(sum(dr.square(b - c) for b, c in zip(q1, q0)))
+        summ = dr.sqrt(sum(dr.square(b + c) for b, c in zip(q1, q0)))
+        theta = 2.0 * dr.atan2(diff, summ)
+        s = dr.sin(theta)
+        small = s < 1e-6
+        w0 = dr.select(small, 1.0 - a, dr.sin((1.0 - a) * theta) / s)
+        w1 = dr.select(small, a, dr.sin(a * theta) / s)
+        w, x, y, z = [w0 * b + w1 * c for b, c in zip(q0, q1)]
+        inv = dr.rsqrt(w * w + x * x + y * y + z * z)
+        w, x, y, z = w * inv, x * inv, y * inv, z * inv
+        rot = mi.Matrix3f(
+            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
+        return rot, mi.Point3f(*pos)
+
+    def ray_at(self, pixel: mi.Point2f, time: mi.Float) -> mi.Ray3f:
+        """Primary ray through full-film pixel coordinates ``pixel`` at absolute ``time``."""
+        fx, cx, cy = float(self.K[0, 0]), float(self.K[0, 2]), float(self.K[1, 2])
+        local = dr.normalize(mi.Vector3f(-(pixel.x - cx) / fx, -(pixel.y - cy) / fx, 1.0))
+        rot, origin = self.camera_at(time)
+        d = rot @ local
+        inv_z = dr.rcp(local.z)
+        near_t, far_t = self.near_clip * inv_z, self.far_clip * inv_z
+        return mi.Ray3f(origin + d * near_t, d, far_t - near_t, time, mi.Color0f())
+
+    def line_index(self, pixel: mi.Point2f) -> mi.Float:
+        d = self.timing.readout_direction
+        if d == "top_to_bottom":
+            return dr.floor(pixel.y)
+        if d == "bottom_to_top":
+            return self.height - 1 - dr.floor(pixel.y)
+        if d == "left_to_right":
+            return dr.floor(pixel.x)
+        return self.width - 1 - dr.floor(pixel.x)
+
+    # ---- mi.Sensor interface -------------------------------------------------------
+    def sample_ray(self, time, sample1, sample2, sample3, active=True):
+        pixel = mi.Point2f(self.crop_offset[0] + sample2.x * self.crop_size[0],
+                           self.crop_offset[1] + sample2.y * self.crop_size[1])
+        t = self.t_line0 + self.line_index(pixel) * self.t_step + (time - 0.5) * self.t_exposure
+        return self.ray_at(pixel, t), mi.Spectrum(1.0)
+
+    def sample_ray_differential(self, time, sample1, sample2, sample3, active=True):
+        ray, weight = self.sample_ray(time, sample1, sample2, sample3, active)
+        return mi.RayDifferential3f(ray), weight
+
+    def to_string(self):
+        t = self.timing
+        return (f"RollingShutterSensor[{self.width}x{self.height}, {t.readout_direction}, "
+                f"line_time={t.line_time:g}, exposure={t.exposure_time:g}]")
+
+
+def register() -> None:
+    """Register ``rolling_shutter`` with Mitsuba (call after the variant is set)."""
+    mi.register_sensor("rolling_shutter", lambda props: RollingShutterSensor(props))

@@ -1,0 +1,81 @@
+"""`rssim check`: validate a scene without rendering; report and draw the timing."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .io import atomic_path
+from .scene import SceneDesc, load_scene_description
+from .timing import STREAMS
+
+
+def timing_report(desc: SceneDesc) -> str:
+    t = desc.sensor.timing
+    s = t.summary()
+    film = desc.sensor.film
+    ms = 1e3
+    lines = [
+        f"scene            {desc.path}",
+        f"film             {film.width}x{film.height} (crop {film.crop_size[0]}x{film.crop_size[1]} "
+        f"at {film.crop_offset[0]},{film.crop_offset[1]}), focal length {desc.sensor.K[0, 0]:.2f} px",
+        f"readout          {t.readout_direction}, M = {t.num_lines} lines, "
+        f"line time {t.line_time * 1e6:.3f} us",
+        f"frame period     {s['frame_period'] * ms:.3f} ms ({t.frame_rate:g} fps)",
+        f"readout span     {s['readout_time'] * ms:.3f} ms",
+        f"RS exposure      {t.exposure_time * ms:.3f} ms; GS exposure {t.gs_exposure_time * ms:.3f} ms",
+        f"RS frame span    {s['rs_frame_span'] * ms:.3f} ms (first line start to last line end)",
+        f"overlap w/ next  {s['overlap_with_next_frame'] * ms:.3f} ms",
+        f"camera keyframes {len(desc.sensor.camera.times)}; moving objects {len(desc.objects)}"
+        + (f" ({', '.join(sorted(desc.objects))})" if desc.objects else ""),
+    ]
+    return "\n".join(lines)
+
+
+def timing_diagram(desc: SceneDesc, path: Path, frames: int = 2) -> None:
+    """PNG: each line's exposure window (time on x, line on y) for RS and GS cameras."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = desc.sensor.timing
+    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
+    lines = np.arange(t.num_lines)
+    colours = {"rs_blur": "tab:blue", "gs_sharp": "tab:orange"}
+    for k in range(frames):
+        for name, colour in colours.items():
+            start, end = t.windows(STREAMS[name], k)
+            ax.fill_betweenx(lines, start * 1e3, end * 1e3, color=colour,
+                             alpha=0.35 if name == "rs_blur" else 0.8,
+                             label=f"{name} ({'RS' if name == 'rs_blur' else 'GS'} camera)" if k == 0 else None,
+                             linewidth=0)
+        ax.axvline(t.frame_time(k) * 1e3, color="k", lw=0.8, ls="--")
+    ax.set_ylim(t.num_lines - 1, 0)
+    ax.set_xlabel("time (ms); dashed: frame centres t_k = k / frame_rate")
+    ax.set_ylabel(f"line ({t.readout_direction})")
+    ax.set_title(f"{Path(desc.path).name}: {t.num_lines} lines x {t.line_time * 1e6:.2f} us, "
+                 f"t_e {t.exposure_time * 1e3:g} ms, t_gs {t.gs_exposure_time * 1e3:g} ms")
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    with atomic_path(Path(path)) as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
+
+
+def check_scene(scene: str | Path, diagram: str | Path | None, load_backend: bool = True,
+                variant: str | None = None, defines: dict | None = None) -> str:
+    """Validate (description and, by default, Mitsuba loading); return the report."""
+    desc = load_scene_description(scene, defines)
+    if load_backend:
+        from .variant import select_variant
+
+        select_variant(variant)
+        from .backend.render import load_mitsuba_scene
+        from .backend.sensor import register
+
+        register()
+        load_mitsuba_scene(desc)
+    if diagram is not None:
+        timing_diagram(desc, Path(diagram))
+    return timing_report(desc)

@@ -1,0 +1,101 @@
+"""Writers: one per layer kind, every file written to a temp name and renamed.
+
+* `write_exr`: linear float32 RGB (H, W, 3) -> OpenEXR, ZIP compression.
+* `write_png`: linear float32 RGB (H, W, 3) -> 8-bit sRGB preview.
+* `write_json`: sorted keys, 2-space indent, trailing newline (byte-stable).
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from .errors import RssimError
+
+
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
+@contextmanager
+def atomic_path(path: Path):
+    """Yield a temp path beside ``path``; rename onto it only if the block succeeds."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual file mode
+        os.replace(tmp, path)
+    except OSError as e:
+        _remove(tmp)
+        raise RssimError(f"{path}: cannot write: {e.strerror or e}")
+    except BaseException:
+        _remove(tmp)
+        raise
+
+
+def _remove(p) -> None:
+    try:
+        os.unlink(p)
+    except FileNotFoundError:
+        pass
+
+
+def write_exr(path: Path, image: np.ndarray) -> None:
+    """image: (H, W, 3) float32 linear RGB."""
+    import OpenEXR
+
+    img = np.ascontiguousarray(image, dtype=np.float32)
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise ValueError(f"write_exr wants (H, W, 3), got {img.shape}")
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with atomic_path(path) as tmp:
+        with OpenEXR.File(header, {"RGB": img}) as f:
+            f.write(str(tmp))
+
+
+def read_exr(path: Path) -> np.ndarray:
+    """(H, W, 3) float32 from an RGB EXR written by `write_exr`."""
+    import OpenEXR
+
+    with OpenEXR.File(str(path)) as f:
+        return np.array(f.channels()["RGB"].pixels, dtype=np.float32)
+
+
+def srgb_encode(linear: np.ndarray) -> np.ndarray:
+    """Linear [0, 1] -> sRGB-encoded [0, 1] (IEC 61966-2-1), clipped."""
+    x = np.clip(np.nan_to_num(linear, nan=0.0), 0.0, 1.0)
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+
+
+def to_uint8(encoded: np.ndarray) -> np.ndarray:
+    return np.round(np.clip(encoded, 0, 1) * 255.0).astype(np.uint8)
+
+
+def write_png(path: Path, image: np.ndarray) -> None:
+    """image: (H, W, 3) float32 linear RGB -> 8-bit sRGB PNG."""
+    from PIL import Image
+
+    with atomic_path(path) as tmp:
+        Image.fromarray(to_uint8(srgb_encode(image))).save(tmp, format="PNG")
+
+
+def write_json(path: Path, data: dict) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=_jsonable) + "\n")
+
+
+def _jsonable(x):
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, Path):
+        return str(x)
+    raise TypeError(f"not JSON serialisable: {type(x)}")

@@ -1,0 +1,73 @@
+"""Choosing the Mitsuba variant, once, at the entry point (never at import time).
+
+Order: ``cuda_ad_rgb`` when a CUDA device is usable, else ``llvm_ad_rgb`` when a usable
+LLVM is found, else ``scalar_rgb`` with a warning.  drjit's LLVM backend loads
+``libLLVM.so`` at run time; Debian 12's LLVM 14/15 abort inside drjit ("Cannot select
+... fminimum"), so when ``DRJIT_LIBLLVM_PATH`` is unset we point it at LLVM >= 16 if one
+is installed (``libllvm19`` from apt) and skip the LLVM variant when only 14/15 exist.
+"""
+from __future__ import annotations
+
+import glob
+import os
+import re
+
+from .errors import RssimError, warn
+
+AUTO_ORDER = ("cuda_ad_rgb", "llvm_ad_rgb")
+SUPPORTED = ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
+_LLVM_GLOBS = ("/usr/lib/*-linux-gnu/libLLVM-*.so", "/usr/lib/*-linux-gnu/libLLVM.so.*",
+               "/usr/lib/llvm-*/lib/libLLVM*.so*", "/usr/lib64/libLLVM*.so*")
+
+
+def find_libllvm(min_major: int = 16) -> tuple[str | None, list[int]]:
+    """(path of the newest libLLVM with major >= min_major or None, all majors seen)."""
+    found: dict[int, str] = {}
+    for pattern in _LLVM_GLOBS:
+        for path in glob.glob(pattern):
+            m = re.search(r"libLLVM[-.](?:so\.)?(\d+)", os.path.basename(path)) or \
+                re.search(r"llvm-(\d+)", path)
+            if m:
+                found.setdefault(int(m.group(1)), path)
+    good = [v for v in found if v >= min_major]
+    return (found[max(good)] if good else None), sorted(found)
+
+
+def _llvm_usable() -> bool:
+    if os.environ.get("DRJIT_LIBLLVM_PATH"):
+        return True
+    path, majors = find_libllvm()
+    if path:
+        os.environ["DRJIT_LIBLLVM_PATH"] = path
+        return True
+    if majors:
+        warn(f"only LLVM {', '.join(map(str, majors))} found; drjit needs LLVM >= 16 "
+             f"(apt-get install libllvm19)")
+    return False
+
+
+def select_variant(requested: str | None = None) -> str:
+    """Set and return the Mitsuba variant.  Call once, from the entry point."""
+    llvm_ok = _llvm_usable()  # sets DRJIT_LIBLLVM_PATH before drjit is imported
+    import drjit as dr
+    import mitsuba as mi
+
+    available = mi.variants()
+    if requested is not None:
+        if requested not in SUPPORTED or requested not in available:
+            raise RssimError(f"--variant {requested!r} is not available here "
+                             f"(choose from {', '.join(v for v in SUPPORTED if v in available)})")
+        mi.set_variant(requested)
+        return requested
+    for variant in AUTO_ORDER:
+        if variant not in available:
+            continue
+        if variant.startswith("cuda") and not dr.has_backend(dr.JitBackend.CUDA):
+            continue
+        if variant.startswith("llvm") and not (llvm_ok and dr.has_backend(dr.JitBackend.LLVM)):
+            continue
+        mi.set_variant(variant)
+        return variant
+    warn("no CUDA or LLVM backend: using scalar_rgb, about 200x slower (install libllvm19)")
+    mi.set_variant("scalar_rgb")
+    return "scalar_rgb"

@@ -71,7 +71,10 @@ class ParameterObjectMotion(ObjectMotion):
         for oid, track in self.tracks.items():
             m = track.matrix_at(t)
             if self.kind[oid] == "to_world":
-                self.params[f"{oid}.to_world"] = mi.Transform4f(m.tolist())
+                # Opaque: a literal matrix would be baked into (and recompile) every kernel.
+                mat = mi.Matrix4f(m.tolist())
+                dr.make_opaque(mat)
+                self.params[f"{oid}.to_world"] = mi.Transform4f(mat)
             else:
                 pos, nrm = self.rest[oid]
                 self.params[f"{oid}.vertex_positions"] = mi.Float(

@@ -48,6 +48,47 @@ class StreamResult:
     warnings: list[str] = field(default_factory=list)
 
 
+def wavefronts(n: int) -> list[tuple[int, int, int]]:
+    """Split n samples into (start, stop, padded size) launches of power-of-two sizes.
+
+    Mitsuba's sampler writes the wavefront size into the kernel as a literal, so every
+    distinct size compiles a new kernel.  Sizes are therefore powers of two (at most
+    CHUNK): n is padded up to a multiple of 2^(bits-3), which wastes under a quarter of
+    a launch at worst, and decomposed into at most 3 launches; kernels are reused across
+    passes, streams and frames.
+    """
+    out, start = [], 0
+    while n - start >= CHUNK:
+        out.append((start, start + CHUNK, CHUNK))
+        start += CHUNK
+    rest = n - start
+    if rest:
+        quantum = 1 << max(0, rest.bit_length() - 3)
+        padded = -(-rest // quantum) * quantum
+        bit = 1 << padded.bit_length()
+        while padded:
+            bit >>= 1
+            if padded & bit:
+                stop = min(start + bit, n)
+                out.append((start, stop, bit))
+                start, padded = stop, padded - bit
+    return out
+
+
+def _jit_float(a: np.ndarray) -> mi.Float:
+    """mi.Float over a 64-byte-aligned float32 copy of ``a``.
+
+    drjit maps numpy memory without copying and writes the buffer's alignment into
+    the kernel, so unaligned inputs would recompile the kernel on every pass.
+    """
+    a = np.asarray(a, dtype=np.float32).ravel()
+    buf = np.empty(a.size + 16, dtype=np.float32)
+    off = (-buf.ctypes.data % 64) // 4
+    out = buf[off:off + a.size]
+    out[...] = a
+    return mi.Float(out)
+
+
 def _seed32(*parts: int) -> int:
     return int(np.random.SeedSequence([int(p) & 0xFFFFFFFF for p in parts]).generate_state(1)[0])
 
@@ -129,23 +170,24 @@ class Renderer:
                     continue
                 if self.motion.moving:
                     self.motion.pose_at(t0 + (j + 0.5) * width)
-                for c, c0 in enumerate(range(0, len(sel), CHUNK)):
-                    part = sel[c0:c0 + CHUNK]
+                jitter = rng.random((2, len(sel)), dtype=np.float32)
+                for c, (c0, c1, size) in enumerate(wavefronts(len(sel))):
+                    part = np.resize(sel[c0:c1], size)  # pad by repeating; extras dropped
                     pix = part // ns
-                    jitter = rng.random((2, len(part)), dtype=np.float32)
-                    rgb = self._trace(self.px[pix] + jitter[0], self.py[pix] + jitter[1],
+                    rgb = self._trace(self.px[pix] + np.resize(jitter[0, c0:c1], size),
+                                      self.py[pix] + np.resize(jitter[1, c0:c1], size),
                                       times.ravel()[part], _seed32(seed, frame, sidx, b, j, c))
+                    n = c1 - c0
                     for ch in range(3):
-                        acc[ch] += np.bincount(pix, weights=rgb[ch], minlength=npix)
+                        acc[ch] += np.bincount(pix[:n], weights=rgb[ch, :n], minlength=npix)
         image = (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
         return StreamResult(image, passes, err)
 
     def _trace(self, x: np.ndarray, y: np.ndarray, t: np.ndarray, seed: int) -> np.ndarray:
         """Radiance of rays through pixels (x, y) at times t: (3, n) float64."""
         n = len(x)
-        self.sampler.seed(seed, n)
-        ray = self.sensor.ray_at(mi.Point2f(mi.Float(x), mi.Float(y)),
-                                 mi.Float(t.astype(np.float32)))
+        self.sampler.seed(dr.opaque(mi.UInt32, seed), n)  # opaque: no recompile per seed
+        ray = self.sensor.ray_at(mi.Point2f(_jit_float(x), _jit_float(y)), _jit_float(t))
         spec, valid, _ = self.integrator.sample(self.scene, self.sampler,
                                                 mi.RayDifferential3f(ray), None, True)
         spec = dr.select(valid, spec, 0.0)

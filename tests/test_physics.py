@@ -1,0 +1,102 @@
+"""Closed-form checks of the renderer on the analytic edge scene (scenes/analytic/edge.xml).
+
+A fronto-parallel emissive edge at depth Z seen directly; camera or plane moving at v:
+image speed u = f v / Z, RS skew u * t_r px per line, blur ramp u * t_e px.
+"""
+import numpy as np
+import pytest
+
+from conftest import EDGE, edge_profile_stats, ramp_length, render
+
+V, Z, T_R, T_E = 10.0, 2.0, 4e-4, 0.016  # edge.xml defaults: +-1 m over 0.2 s
+
+
+def focal(width=128, fov=65.2):
+    from rssim.camera import intrinsics
+    return intrinsics(fov, "x", width, 96)[0, 0]
+
+
+def fit_slope(pos):
+    i = np.arange(len(pos))
+    return np.polyfit(i, pos, 1)
+
+
+@pytest.fixture(scope="module")
+def camera_pan(variant, tmp_path_factory):
+    out = tmp_path_factory.mktemp("pan")
+    return render(out, EDGE, ["rs_blur", "gs_sharp", "gs_blur"], frame=1)
+
+
+def test_camera_pan_skew_per_line(camera_pan):
+    u = focal() * V / Z
+    pos, _ = edge_profile_stats(camera_pan["rs_blur"])
+    slope, _ = fit_slope(pos)
+    assert slope == pytest.approx(u * T_R, rel=0.01)  # camera +x: scene moves right
+
+
+def test_camera_pan_blur_ramp(camera_pan):
+    u = focal() * V / Z
+    for stream in ("rs_blur", "gs_blur"):
+        _, var = edge_profile_stats(camera_pan[stream])
+        assert abs(ramp_length(var) - u * T_E) < 0.3, stream
+
+
+def test_gs_sharp_has_no_skew_and_short_blur(camera_pan):
+    u = focal() * V / Z
+    pos, var = edge_profile_stats(camera_pan["gs_sharp"])
+    assert abs(fit_slope(pos)[0]) < 0.002
+    assert abs(ramp_length(var) - u * 0.002) < 0.3
+
+
+def test_rs_middle_line_lines_up_with_gs(camera_pan):
+    rs, _ = edge_profile_stats(camera_pan["rs_blur"])
+    gs, _ = edge_profile_stats(camera_pan["gs_sharp"])
+    slope, icpt = fit_slope(rs)
+    middle = slope * (len(rs) - 1) / 2 + icpt  # line (M-1)/2 is centred at t_k
+    assert middle == pytest.approx(gs.mean(), abs=0.1)
+
+
+def test_moving_object_static_camera(variant, tmp_path):
+    u = focal() * V / Z
+    img = render(tmp_path, EDGE, ["rs_blur", "gs_blur"], frame=1, cam_x0=0, cam_x1=0,
+                 plane_x0=-1, plane_x1=1)
+    pos, var = edge_profile_stats(img["rs_blur"])
+    assert fit_slope(pos)[0] == pytest.approx(-u * T_R, rel=0.01)  # object +x: moves left
+    assert abs(ramp_length(var) - u * T_E) < 0.3
+    _, var = edge_profile_stats(img["gs_blur"])
+    assert abs(ramp_length(var) - u * T_E) < 0.3
+    import json
+    meta = json.loads((tmp_path / "meta.json").read_text())
+    passes = meta["pose_sampling"]["passes"]["rs_blur"][0]
+    assert passes > 1 and meta["pose_sampling"]["object_error_px"]["rs_blur"][0] <= 0.25
+
+
+def test_bottom_to_top_flips_skew(variant, tmp_path):
+    u = focal() * V / Z
+    img = render(tmp_path, EDGE, ["rs_blur"], frame=1, direction="bottom_to_top")
+    pos, _ = edge_profile_stats(img["rs_blur"])
+    assert fit_slope(pos)[0] == pytest.approx(-u * T_R, rel=0.01)
+
+
+def test_left_to_right_skews_columns(variant, tmp_path):
+    # camera moves up (+y) past a horizontal edge; lines are columns
+    u = focal() * V / Z
+    t_r = 3e-4  # 128 columns * 3e-4 s fits in the frame period
+    img = render(tmp_path, EDGE, ["rs_blur", "gs_sharp"], frame=1, direction="left_to_right",
+                 line_time=t_r, edge_angle=90, cam_x0=0, cam_x1=0, cam_y0=-1, cam_y1=1)
+    pos, var = edge_profile_stats(img["rs_blur"], axis=0)
+    assert fit_slope(pos)[0] == pytest.approx(u * t_r, rel=0.01)  # scene moves down
+    assert abs(ramp_length(var) - u * T_E) < 0.3
+    gs, _ = edge_profile_stats(img["gs_sharp"], axis=0)
+    assert abs(fit_slope(gs)[0]) < 0.002
+
+
+def test_moving_mesh_object(variant, tmp_path):
+    """The same closed forms when the object moves through vertex updates (an OBJ)."""
+    from conftest import ROOT
+    u = focal() * V / Z
+    img = render(tmp_path, ROOT / "scenes/analytic/edge_obj.xml", ["rs_blur"], frame=1,
+                 cam_x0=0, cam_x1=0, plane_x0=-1, plane_x1=1)
+    pos, var = edge_profile_stats(img["rs_blur"])
+    assert fit_slope(pos)[0] == pytest.approx(-u * T_R, rel=0.01)
+    assert abs(ramp_length(var) - u * T_E) < 0.3

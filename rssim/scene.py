@@ -104,6 +104,17 @@ def _num(el: ET.Element, key: str, path: Path, default: float | None = None) -> 
         raise RssimError(f"{describe(path, el)}: {key}={el.attrib[key]!r} is not a number")
 
 
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rodrigues' formula on the axis as given, as Mitsuba/drjit compute it (Mitsuba does
+    not normalise a ``<rotate>`` axis, so neither do we: same XML, same matrix)."""
+    x, y, z = axis
+    s, c = np.sin(angle), np.cos(angle)
+    k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
+    m = np.eye(4)
+    m[:3, :3] = c * np.eye(3) + s * k + (1 - c) * np.outer(axis, axis)
+    return m
+
+
 def parse_transform(el: ET.Element, path: Path) -> np.ndarray:
     """A Mitsuba ``<transform>`` element -> 4x4 matrix (later operations apply last)."""
     m = np.eye(4)
@@ -116,7 +127,7 @@ def parse_transform(el: ET.Element, path: Path) -> np.ndarray:
             axis = _vec3(op, path, 0.0)
             if np.linalg.norm(axis) == 0:
                 raise RssimError(f"{describe(path, op)}: rotation axis is zero")
-            step = tf.rotation_matrix(np.radians(_num(op, "angle", path)), axis)
+            step = _rotation(axis, np.radians(_num(op, "angle", path)))
         elif op.tag == "matrix":
             v = _floats(op.attrib.get("value", ""), None, path, op, "value")
             if len(v) == 16:

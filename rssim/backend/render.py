@@ -113,7 +113,8 @@ class Renderer:
             raise RssimError(f"{desc.path}: the first sensor did not load as rolling_shutter")
         sensor.set_motion(desc.sensor.camera)
         self.sensor = sensor
-        self.integrator = self.scene.integrator()
+        # Mitsuba's default when the scene names none: a path tracer.
+        self.integrator = self.scene.integrator() or mi.load_dict({"type": "path"})
         self.motion: ObjectMotion = ParameterObjectMotion(self.scene, desc)
         self.sampler = mi.load_dict({"type": "independent"})
         film = desc.sensor.film

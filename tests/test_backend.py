@@ -1,0 +1,64 @@
+"""The Mitsuba side: the sensor plugin's per-ray camera, the XML transform parser against
+Mitsuba's own, and the plugin inside plain ``mi.render``."""
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh.transformations as tf
+
+from conftest import EDGE, edge_profile_stats
+
+
+def test_transform_parser_matches_mitsuba(variant):
+    import mitsuba as mi
+    from rssim.scene import parse_transform
+
+    body = ('<translate x="1" y="-2" z="0.5"/><rotate x="0.3" y="1" z="0.2" angle="37"/>'
+            '<scale x="2" y="1" z="0.5"/><lookat origin="1, 2, 3" target="0, 1, -1" up="0, 0, 1"/>'
+            '<matrix value="1 0 0 0.5  0 1 0 0  0 0 1 -1  0 0 0 1"/>')
+    scene = mi.load_string(f'<scene version="3.0.0"><shape type="sphere" id="s">'
+                           f'<transform name="to_world">{body}</transform></shape></scene>')
+    theirs = np.array(mi.traverse(scene)["s.to_world"].matrix, dtype=np.float64).reshape(4, 4)
+    ours = parse_transform(ET.fromstring(f"<transform>{body}</transform>"), Path("x.xml"))
+    np.testing.assert_allclose(ours, theirs, atol=1e-5)
+
+
+def test_sensor_camera_matches_track(variant):
+    import mitsuba as mi
+    from rssim.motion import Track
+    from rssim.scene import load_scene_description
+    from rssim.backend.render import Renderer
+
+    r = Renderer(load_scene_description(EDGE))
+    keys = [tf.rotation_matrix(np.radians(a), [0.2, 1, 0.1]) @ tf.translation_matrix(t)
+            for a, t in ((0, [0, 0, 0]), (50, [1, 2, 3]), (65, [1, 0, 3]))]
+    track = Track([0.0, 0.1, 0.5], keys)
+    r.sensor.set_motion(track)
+    times = np.array([-0.1, 0.0, 0.03, 0.1, 0.2, 0.45, 0.7])
+    rot, pos = r.sensor.camera_at(mi.Float(times.astype(np.float32)))
+    rot = np.array(rot)  # (3, 3, n)
+    pos = np.array(pos)  # (3, n)
+    for i, t in enumerate(times):
+        m = track.matrix_at(t)
+        np.testing.assert_allclose(rot[:, :, i], m[:3, :3], atol=2e-5)
+        np.testing.assert_allclose(pos[:, i], m[:3, 3], atol=2e-5)
+
+
+def test_plugin_in_plain_mi_render_has_rs_skew(variant):
+    """Used by plain mi.render, the plugin maps each ray's time sample into its line window."""
+    import mitsuba as mi
+    from rssim.scene import load_scene_description
+    from rssim.timing import STREAMS
+    from rssim.backend.render import load_mitsuba_scene
+
+    desc = load_scene_description(EDGE)
+    scene = load_mitsuba_scene(desc)
+    sensor = scene.sensors()[0]
+    sensor.set_motion(desc.sensor.camera)
+    sensor.set_stream(STREAMS["rs_blur"], 1)
+    img = np.array(mi.render(scene, spp=64))
+    pos, _ = edge_profile_stats(img)
+    slope = np.polyfit(np.arange(len(pos)), pos, 1)[0]
+    u = desc.sensor.K[0, 0] * 10 / 2
+    assert slope == pytest.approx(u * 4e-4, rel=0.02)

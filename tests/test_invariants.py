@@ -1,0 +1,69 @@
+"""Invariants: a static scene looks the same through every shutter, and a rolling
+shutter with no line time and a tiny exposure is Mitsuba's own perspective camera."""
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, render
+
+STATIC = ROOT / "scenes" / "analytic" / "static_textured.xml"
+
+
+def mad(a, b):
+    """Mean absolute difference of display-range images: robust to fireflies, which
+    make RMS estimates of path-traced noise swing by tens of percent."""
+    return float(np.mean(np.abs(np.minimum(a, 1.0).astype(np.float64) - np.minimum(b, 1.0))))
+
+
+def mean_diff(a, b):
+    return abs(float(np.mean(np.minimum(a, 1.0).astype(np.float64) - np.minimum(b, 1.0))))
+
+
+def test_static_scene_all_streams_agree(variant, tmp_path):
+    streams = ["rs_blur", "gs_sharp", "rs_sharp", "gs_blur", "gs_sharp_first", "gs_sharp_last"]
+    a = render(tmp_path / "a", STATIC, streams, frame=2, seed=0)
+    b = render(tmp_path / "b", STATIC, ["rs_blur"], frame=2, seed=1)
+    noise = mad(a["rs_blur"], b["rs_blur"])  # two independent estimates of one image
+    assert noise > 0
+    for s in streams[1:]:
+        assert mad(a["rs_blur"], a[s]) < 1.1 * noise, s
+        assert mean_diff(a["rs_blur"], a[s]) < 0.05 * noise, s
+
+
+def perspective_reference(desc, frame, spp, seed):
+    """mi.render of the same scene with a plain perspective sensor at the pose of t_k."""
+    import mitsuba as mi
+
+    root = ET.fromstring(desc.xml)
+    old = root.find("sensor")
+    m = desc.sensor.camera.matrix_at(desc.sensor.timing.frame_time(frame))
+    film = desc.sensor.film
+    sensor = ET.fromstring(f"""
+      <sensor type="perspective">
+        <float name="fov" value="{desc.sensor.fov}"/>
+        <transform name="to_world"><matrix value="{' '.join(repr(float(v)) for v in m.ravel())}"/></transform>
+        <sampler type="independent"/>
+        <film type="hdrfilm"><integer name="width" value="{film.width}"/>
+          <integer name="height" value="{film.height}"/><rfilter type="box"/></film>
+      </sensor>""")
+    root.insert(list(root).index(old), sensor)
+    root.remove(old)
+    scene = mi.load_string(ET.tostring(root, encoding="unicode"))
+    return np.array(mi.render(scene, spp=spp, seed=seed), dtype=np.float32)[..., :3]
+
+
+def test_zero_line_time_tiny_exposure_is_perspective(variant, tmp_path):
+    from rssim.scene import load_scene_description
+
+    defines = dict(line_time=0, exposure=1e-7, gs_exposure=1e-7, cam_x0=-1, cam_x1=1)
+    ours = render(tmp_path / "a", STATIC, ["rs_blur"], frame=3, spp=64, **defines)["rs_blur"]
+    ours2 = render(tmp_path / "b", STATIC, ["rs_blur"], frame=3, spp=64, seed=7, **defines)["rs_blur"]
+    desc = load_scene_description(STATIC, {k: str(v) for k, v in defines.items()})
+    ref = perspective_reference(desc, 3, 64, seed=3)
+    noise = mad(ours, ours2)
+    assert mad(ours, ref) < 1.1 * noise
+    assert mean_diff(ours, ref) < 0.05 * noise
+    # the test can fail: the same scene from the pose of another frame differs clearly
+    other = perspective_reference(desc, 2, 64, seed=3)
+    assert mad(ours, other) > 1.5 * noise

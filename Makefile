@@ -5,10 +5,10 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 DEMO_SCENE  := scenes/demo_street/demo_street.xml
-DEMO_FRAMES := 6
+DEMO_FRAMES := 4
 DEMO_SPP    := 16
 
-.PHONY: install test demo bench bench-quick clean
+.PHONY: install test demo propeller bench bench-quick clean
 
 install: $(STAMP)
 
@@ -26,6 +26,10 @@ demo: install
 	$(BIN)/rssim check $(DEMO_SCENE) --diagram out/demo_timing.png
 	$(BIN)/rssim render $(DEMO_SCENE) --out out/demo --frames $(DEMO_FRAMES) --spp $(DEMO_SPP) \
 	  --streams rs_blur,gs_sharp
+
+propeller: install
+	$(BIN)/rssim render scenes/propeller/propeller.xml --out out/propeller --start-frame 1 --frames 4 \
+	  --spp 16 --streams rs_sharp,rs_blur,gs_sharp
 
 bench-quick: install
 	$(BIN)/python benchmarks/render_overhead.py --quick

@@ -198,7 +198,9 @@ class Renderer:
 def load_mitsuba_scene(desc: SceneDesc) -> mi.Scene:
     """mi.load_string on the description's XML, with Mitsuba's errors as one line."""
     try:
-        return mi.load_string(desc.xml)
+        # Mitsuba's load-time optimisation merges meshes whose BSDFs are identical into
+        # one mesh, which would weld a moving object to static (or other moving) ones.
+        return mi.load_string(desc.xml, optimize=not desc.objects)
     except Exception as e:  # Mitsuba raises RuntimeError with multi-line text
         lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
         msg = "; ".join(lines)

@@ -1,7 +1,5 @@
 """Invariants: a static scene looks the same through every shutter, and a rolling
 shutter with no line time and a tiny exposure is Mitsuba's own perspective camera."""
-import xml.etree.ElementTree as ET
-
 import numpy as np
 import pytest
 
@@ -33,24 +31,10 @@ def test_static_scene_all_streams_agree(variant, tmp_path):
 
 def perspective_reference(desc, frame, spp, seed):
     """mi.render of the same scene with a plain perspective sensor at the pose of t_k."""
-    import mitsuba as mi
+    from rssim.backend.reference import perspective_scene, render_perspective
 
-    root = ET.fromstring(desc.xml)
-    old = root.find("sensor")
-    m = desc.sensor.camera.matrix_at(desc.sensor.timing.frame_time(frame))
-    film = desc.sensor.film
-    sensor = ET.fromstring(f"""
-      <sensor type="perspective">
-        <float name="fov" value="{desc.sensor.fov}"/>
-        <transform name="to_world"><matrix value="{' '.join(repr(float(v)) for v in m.ravel())}"/></transform>
-        <sampler type="independent"/>
-        <film type="hdrfilm"><integer name="width" value="{film.width}"/>
-          <integer name="height" value="{film.height}"/><rfilter type="box"/></film>
-      </sensor>""")
-    root.insert(list(root).index(old), sensor)
-    root.remove(old)
-    scene = mi.load_string(ET.tostring(root, encoding="unicode"))
-    return np.array(mi.render(scene, spp=spp, seed=seed), dtype=np.float32)[..., :3]
+    scene = perspective_scene(desc, desc.sensor.timing.frame_time(frame))
+    return render_perspective(scene, spp, seed)
 
 
 def test_zero_line_time_tiny_exposure_is_perspective(variant, tmp_path):

@@ -29,6 +29,9 @@ from .sensor import RollingShutterSensor
 
 #: Most rays traced in one wavefront (bounds memory: a few hundred bytes per lane).
 CHUNK = 1 << 20
+#: A launch's fixed cost (tracing the sensor and integrator) in traced samples:
+#: about 30 ms on two cores, the time of ~2^15 path samples.
+LAUNCH_COST = 1 << 15
 #: Most samples binned at once (Npix x samples-per-block); float64 times, 8 B each.
 BLOCK = 1 << 23
 
@@ -52,26 +55,32 @@ def wavefronts(n: int) -> list[tuple[int, int, int]]:
     """Split n samples into (start, stop, padded size) launches of power-of-two sizes.
 
     Mitsuba's sampler writes the wavefront size into the kernel as a literal, so every
-    distinct size compiles a new kernel.  Sizes are therefore powers of two (at most
-    CHUNK): n is padded up to a multiple of 2^(bits-3), which wastes under a quarter of
-    a launch at worst, and decomposed into at most 3 launches; kernels are reused across
-    passes, streams and frames.
+    distinct size compiles a new kernel; sizes are therefore powers of two (at most
+    CHUNK), reused across passes, streams and frames.  The remainder below CHUNK is
+    padded to its top 1, 2 or 3 binary digits (1 to 3 launches), whichever is cheapest
+    when a launch costs as much as tracing LAUNCH_COST samples.
     """
     out, start = [], 0
     while n - start >= CHUNK:
         out.append((start, start + CHUNK, CHUNK))
         start += CHUNK
     rest = n - start
-    if rest:
-        quantum = 1 << max(0, rest.bit_length() - 3)
-        padded = -(-rest // quantum) * quantum
-        bit = 1 << padded.bit_length()
-        while padded:
-            bit >>= 1
-            if padded & bit:
-                stop = min(start + bit, n)
-                out.append((start, stop, bit))
-                start, padded = stop, padded - bit
+    if not rest:
+        return out
+
+    def padded(bits: int) -> int:
+        quantum = 1 << max(0, rest.bit_length() - bits)
+        return -(-rest // quantum) * quantum
+
+    total = min((padded(b) for b in (1, 2, 3)),
+                key=lambda p: p + LAUNCH_COST * bin(p).count("1"))
+    bit = 1 << total.bit_length()
+    while total:
+        bit >>= 1
+        if total & bit:
+            stop = min(start + bit, n)
+            out.append((start, stop, bit))
+            start, total = stop, total - bit
     return out
 
 
@@ -171,18 +180,40 @@ class Renderer:
                     continue
                 if self.motion.moving:
                     self.motion.pose_at(t0 + (j + 0.5) * width)
-                jitter = rng.random((2, len(sel)), dtype=np.float32)
-                for c, (c0, c1, size) in enumerate(wavefronts(len(sel))):
-                    part = np.resize(sel[c0:c1], size)  # pad by repeating; extras dropped
-                    pix = part // ns
-                    rgb = self._trace(self.px[pix] + np.resize(jitter[0, c0:c1], size),
-                                      self.py[pix] + np.resize(jitter[1, c0:c1], size),
-                                      times.ravel()[part], _seed32(seed, frame, sidx, b, j, c))
-                    n = c1 - c0
-                    for ch in range(3):
-                        acc[ch] += np.bincount(pix[:n], weights=rgb[ch, :n], minlength=npix)
+                self._splat(acc, sel // ns, times.ravel()[sel], rng, (seed, frame, sidx, b, j))
         image = (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
         return StreamResult(image, passes, err)
+
+    def render_instant(self, time: float, spp: int, seed: int) -> np.ndarray:
+        """A global-shutter image of one instant: camera and objects at ``time``.
+
+        The building block of frame-averaging and row-copy baselines (sub-frames of a
+        high-speed GS video).  Returns (H_crop, W_crop, 3) float32 linear RGB.
+        """
+        if self.motion.moving:
+            self.motion.pose_at(time)
+        npix = len(self.px)
+        rng = np.random.default_rng(np.random.SeedSequence([seed, int(time * 1e9) & 0xFFFFFFFF]))
+        acc = np.zeros((3, npix), dtype=np.float64)
+        for s0 in range(0, spp, max(1, BLOCK // npix)):
+            pix = np.repeat(np.arange(npix), min(max(1, BLOCK // npix), spp - s0))
+            self._splat(acc, pix, np.full(len(pix), time), rng, (seed, s0, 0x5EED))
+        return (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
+
+    def _splat(self, acc: np.ndarray, pix: np.ndarray, times: np.ndarray,
+               rng: np.random.Generator, seed_parts: tuple) -> None:
+        """Trace one sample in each listed pixel (uniform within it) at ``times`` and add
+        the radiance into ``acc`` (3, npix).  pix, times: (n,)."""
+        npix = acc.shape[1]
+        jitter = rng.random((2, len(pix)), dtype=np.float32)
+        for c, (c0, c1, size) in enumerate(wavefronts(len(pix))):
+            part = np.resize(np.arange(c0, c1), size)  # pad by repeating; extras dropped
+            p = pix[part]
+            rgb = self._trace(self.px[p] + jitter[0, part], self.py[p] + jitter[1, part],
+                              times[part], _seed32(*seed_parts, c))
+            n = c1 - c0
+            for ch in range(3):
+                acc[ch] += np.bincount(p[:n], weights=rgb[ch, :n], minlength=npix)
 
     def _trace(self, x: np.ndarray, y: np.ndarray, t: np.ndarray, seed: int) -> np.ndarray:
         """Radiance of rays through pixels (x, y) at times t: (3, n) float64."""

@@ -4,6 +4,8 @@
      `make demo` renders frames 0-3 at 16 spp (rs_blur, gs_sharp).
      Assets: scenes/demo_street/make_assets.py (procedural textures, trimesh meshes). -->
 <scene version="3.0.0">
+  <default name="width" value="640"/>
+  <default name="height" value="480"/>
   <integrator type="path"><integer name="max_depth" value="4"/></integrator>
 
   <sensor type="rolling_shutter">
@@ -62,8 +64,8 @@
     </animation>
     <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
     <film type="hdrfilm">
-      <integer name="width" value="640"/>
-      <integer name="height" value="480"/>
+      <integer name="width" value="$width"/>
+      <integer name="height" value="$height"/>
       <rfilter type="box"/>
     </film>
   </sensor>

@@ -1,0 +1,155 @@
+"""What rolling shutter costs on top of plain Mitsuba, and what it saves over frame averaging.
+
+    python benchmarks/render_overhead.py [--quick]
+
+Figures (all ratios measured in one run, JIT warm-up excluded):
+
+* ``rs_vs_plain_time_ratio``: rssim ``rs_blur`` of the demo street with ego-motion only
+  (cars held still) against ``mi.render`` through a built-in ``perspective`` sensor, same
+  resolution and samples per pixel.
+* ``rs_objects_vs_plain_time_ratio``: the same with the two cars moving (time slices).
+* ``equal_error_speedup_vs_frame_averaging``: at equal RMSE against a converged rssim
+  reference, the time of the best frame-averaging baseline (N global-shutter sub-frames
+  over the frame's span at s spp each, every line averaging the sub-frames inside its
+  window) over rssim's time.  A lower bound ("reached": false) when no tried
+  baseline reaches rssim's error.
+
+The last line printed is one JSON object.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+SCENE = ROOT / "scenes" / "demo_street" / "demo_street.xml"
+FRAME = 2
+
+
+def best_time(fn, repeats: int) -> tuple[float, object]:
+    out, best = None, float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def rmse(a, b) -> float:
+    return float(np.sqrt(np.mean((np.asarray(a, np.float64) - b) ** 2)))
+
+
+def frame_averaging(renderer, stream, frame, n_sub, spp_sub, seed=11):
+    """Baseline: n_sub GS sub-frames evenly over the span, averaged per line window."""
+    from rssim.timing import STREAMS
+
+    timing = renderer.desc.sensor.timing
+    start, end = timing.windows(STREAMS[stream], frame)
+    line = renderer.pixel_line
+    t0, t1 = float(start[line].min()), float(end[line].max())
+    taus = t0 + (np.arange(n_sub) + 0.5) / n_sub * (t1 - t0)
+    acc = np.zeros((len(line), 3))
+    count = np.zeros(len(line))
+    nearest = np.full(len(line), np.inf)
+    fallback = np.zeros((len(line), 3))
+    for j, tau in enumerate(taus):
+        img = renderer.render_instant(float(tau), spp_sub, seed + j).reshape(-1, 3)
+        inside = (start[line] <= tau) & (tau <= end[line])
+        acc[inside] += img[inside]
+        count[inside] += 1
+        dist = np.abs(tau - (start[line] + end[line]) / 2)
+        closer = dist < nearest
+        fallback[closer], nearest[closer] = img[closer], dist[closer]
+    out = np.where(count[:, None] > 0, acc / np.maximum(count, 1)[:, None], fallback)
+    return out.reshape(*renderer.shape, 3)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="reduced sizes, under a minute")
+    args = ap.parse_args()
+
+    from rssim.variant import select_variant
+
+    variant = select_variant()
+    from rssim.backend.reference import perspective_scene, render_perspective
+    from rssim.backend.render import Renderer
+    from rssim.backend.sensor import register
+    from rssim.scene import load_scene_description
+
+    register()
+    q = args.quick
+    w, h = (160, 120) if q else (640, 480)
+    spp = 4 if q else 16
+    repeats = 2 if q else 3
+    size = {"width": str(w), "height": str(h)}
+
+    # 1. ego-motion only vs plain Mitsuba
+    desc = load_scene_description(SCENE, size)
+    ego = load_scene_description(SCENE, size)
+    ego.objects = {}
+    rs_ego = Renderer(ego)
+    rs_ego.render("rs_blur", FRAME, spp, 0)  # JIT warm-up
+    t_ego, _ = best_time(lambda: rs_ego.render("rs_blur", FRAME, spp, 0), repeats)
+    plain = perspective_scene(desc, desc.sensor.timing.frame_time(FRAME))
+    render_perspective(plain, spp)
+    t_plain, _ = best_time(lambda: render_perspective(plain, spp), repeats)
+
+    # 2. with moving objects
+    rs_obj = Renderer(desc)
+    rs_obj.render("rs_blur", FRAME, spp, 0)
+    t_obj, res = best_time(lambda: rs_obj.render("rs_blur", FRAME, spp, 0), repeats)
+    passes = res.passes
+
+    # 3. equal-error speedup vs frame averaging (moving objects, smaller image)
+    ew, eh = (64, 48) if q else (320, 240)
+    spp_ref, spp_rs = (256, 4) if q else (1024, 8)
+    small = Renderer(load_scene_description(SCENE, {"width": str(ew), "height": str(eh)}))
+    small.render("rs_blur", FRAME, spp_rs, 1)
+    reference = small.render("rs_blur", FRAME, spp_ref, 12345).image
+    t_rs, est = best_time(lambda: small.render("rs_blur", FRAME, spp_rs, 1), repeats)
+    err_rs = rmse(est.image, reference)
+    grid = [(n, s) for n in ((4, 8, 16) if q else (8, 16, 32, 64, 128))
+            for s in ((1, 4) if q else (1, 4, 16))]
+    tried = []
+    small.render_instant(0.1, 1, 0)
+    for n_sub, spp_sub in grid:
+        t_b, img = best_time(lambda: frame_averaging(small, "rs_blur", FRAME, n_sub, spp_sub), 1)
+        tried.append({"sub_frames": n_sub, "spp_per_sub_frame": spp_sub, "seconds": t_b,
+                      "rmse": rmse(img, reference)})
+    ok = [t for t in tried if t["rmse"] <= err_rs]
+    if ok:
+        best = min(ok, key=lambda t: t["seconds"])
+        speedup, reached = best["seconds"] / t_rs, True
+    else:
+        best = min(tried, key=lambda t: t["rmse"])
+        speedup, reached = max(t["seconds"] for t in tried) / t_rs, False
+
+    result = {
+        "benchmark": "render_overhead",
+        "quick": q,
+        "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
+                    "variant": variant},
+        "size": f"{w}x{h}", "spp": spp,
+        "plain_seconds": t_plain, "rs_seconds": t_ego, "rs_objects_seconds": t_obj,
+        "rs_objects_passes": passes,
+        "rs_vs_plain_time_ratio": t_ego / t_plain,
+        "rs_objects_vs_plain_time_ratio": t_obj / t_plain,
+        "equal_error": {"size": f"{ew}x{eh}", "reference_spp": spp_ref, "rssim_spp": spp_rs,
+                        "rssim_seconds": t_rs, "rssim_rmse": err_rs, "baselines": tried,
+                        "matched_baseline": best, "reached": reached},
+        "equal_error_speedup_vs_frame_averaging": speedup,
+    }
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

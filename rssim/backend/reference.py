@@ -1,0 +1,47 @@
+"""Plain-Mitsuba references: the same scene through a built-in ``perspective`` sensor.
+
+Used by tests (a rolling shutter with no line time and a tiny exposure must equal it)
+and by benchmarks (rssim's cost against ``mi.render`` of the same samples).
+"""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import mitsuba as mi
+import numpy as np
+
+from ..scene import SceneDesc
+
+
+def perspective_xml(desc: SceneDesc, time: float) -> str:
+    """The scene's XML with its sensor replaced by ``perspective`` at the pose of ``time``.
+
+    Moving objects stay at their first keyframe (released Mitsuba cannot move them).
+    """
+    root = ET.fromstring(desc.xml)
+    old = root.find("sensor")
+    m = desc.sensor.camera.matrix_at(time)
+    film = desc.sensor.film
+    sensor = ET.fromstring(f"""
+      <sensor type="perspective">
+        <float name="fov" value="{desc.sensor.fov!r}"/>
+        <string name="fov_axis" value="{desc.sensor.fov_axis}"/>
+        <float name="near_clip" value="{desc.sensor.near_clip!r}"/>
+        <float name="far_clip" value="{desc.sensor.far_clip!r}"/>
+        <transform name="to_world"><matrix value="{' '.join(repr(float(v)) for v in m.ravel())}"/></transform>
+        <sampler type="independent"/>
+        <film type="hdrfilm"><integer name="width" value="{film.width}"/>
+          <integer name="height" value="{film.height}"/><rfilter type="box"/></film>
+      </sensor>""")
+    root.insert(list(root).index(old), sensor)
+    root.remove(old)
+    return ET.tostring(root, encoding="unicode")
+
+
+def perspective_scene(desc: SceneDesc, time: float) -> mi.Scene:
+    return mi.load_string(perspective_xml(desc, time), optimize=not desc.objects)
+
+
+def render_perspective(scene: mi.Scene, spp: int, seed: int = 0) -> np.ndarray:
+    """(H, W, 3) float32 linear RGB from ``mi.render``."""
+    return np.array(mi.render(scene, spp=spp, seed=seed), dtype=np.float32)[..., :3]

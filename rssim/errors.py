@@ -2,7 +2,8 @@
 
 `RssimError` carries a one-line, user-facing message (it names the file, element or
 value at fault); the CLI prints it and exits with status 2.  `warn` prints a one-line
-warning to stderr and keeps a record so tests and meta.json can see what was said.
+warning to stderr, once per distinct message within the innermost `WarningLog` (a
+render job opens one, so its meta.json lists exactly the warnings of that job).
 """
 from __future__ import annotations
 
@@ -16,18 +17,34 @@ class RssimError(Exception):
         super().__init__(" ".join(str(message).split()))
 
 
-_seen: list[str] = []
+class WarningLog:
+    """Collects the warnings said while it is open (``with WarningLog() as log``)."""
+
+    def __init__(self):
+        self.lines: list[str] = []
+
+    def __enter__(self) -> "WarningLog":
+        _open_logs.append(self)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        _open_logs.remove(self)
+
+
+_open_logs: list[WarningLog] = []
+_process_log = WarningLog()
+
+
+def _key(line: str) -> str:
+    # "... (e.g. frame 3 ...)" details do not make a warning new
+    return line.split(" (e.g.")[0]
 
 
 def warn(message: str) -> None:
-    """Print a one-line warning once per distinct message (text up to " (e.g." counts)."""
+    """Print a one-line warning unless the current log already holds the same one."""
     line = " ".join(str(message).split())
-    key = line.split(" (e.g.")[0]
-    if any(s.split(" (e.g.")[0] == key for s in _seen):
+    log = _open_logs[-1] if _open_logs else _process_log
+    if any(_key(seen) == _key(line) for seen in log.lines):
         return
-    _seen.append(line)
+    log.lines.append(line)
     print(f"rssim: warning: {line}", file=sys.stderr)
-
-
-def warnings_so_far() -> list[str]:
-    return list(_seen)

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import __version__
 from .camera import to_opencv_pose
-from .errors import RssimError, warnings_so_far
+from .errors import RssimError, WarningLog
 from .io import write_exr, write_json, write_png
 from .scene import SceneDesc, load_scene_description
 from .timing import DEFAULT_STREAMS, STREAMS
@@ -91,6 +91,11 @@ def _job_key(desc: SceneDesc, settings: RenderSettings, spp: int, variant: str) 
 def render_scene(scene: str | Path, out: str | Path, settings: RenderSettings,
                  argv: list[str] | None = None, progress: bool = True) -> Path:
     """Render ``scene`` into ``out``; returns the meta.json path.  Python API of `rssim render`."""
+    with WarningLog() as log:
+        return _render(scene, Path(out), settings, argv, progress, log)
+
+
+def _render(scene, out: Path, settings: RenderSettings, argv, progress: bool, log: WarningLog) -> Path:
     from tqdm import tqdm
 
     settings.validate()
@@ -104,7 +109,6 @@ def render_scene(scene: str | Path, out: str | Path, settings: RenderSettings,
 
     renderer = Renderer(desc, object_tolerance_px=settings.object_tolerance_px)
     spp = settings.spp or desc.sensor.spp or 16
-    out = Path(out)
     key = _job_key(desc, settings, spp, variant)
     job = out / JOB_FILE
     resuming = job.is_file() and _read_json(job) == key
@@ -130,7 +134,7 @@ def render_scene(scene: str | Path, out: str | Path, settings: RenderSettings,
             passes.setdefault(s, []).append(stats["passes"])
             errors.setdefault(s, []).append(stats["object_error_px"])
         per_frame.append(frame_meta(desc, k, settings.streams))
-    meta = build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors)
+    meta = build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, log.lines)
     write_json(out / "meta.json", meta)
     return out / "meta.json"
 
@@ -142,7 +146,7 @@ def _read_json(path: Path):
         return None
 
 
-def build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors) -> dict:
+def build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, warnings) -> dict:
     import drjit
     import mitsuba
 
@@ -179,5 +183,5 @@ def build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors) ->
             "object_error_px": errors,
         },
         "per_frame": per_frame,
-        "warnings": warnings_so_far(),
+        "warnings": list(warnings),
     }

@@ -81,8 +81,6 @@ def test_missing_scene_file(variant, tmp_path, capsys):
 
 
 def test_warnings_for_filter_and_keyframe_span(variant, tmp_path, capsys):
-    from rssim import errors
-    errors._seen.clear()
     scene = scene_with(tmp_path, '<rfilter type="box"/>', '<rfilter type="gaussian"/>')
     rc = main(["render", str(scene), "--out", str(tmp_path / "o"), "--spp", "1", "--no-progress",
                "--start-frame", "0", "-D", "width=16", "-D", "height=12"])

@@ -122,3 +122,17 @@ def test_plain_perspective_scene_renders_static(variant, tmp_path):
     assert rc == 0
     meta = json.loads((out / "meta.json").read_text())
     assert meta["timing"]["readout_time"] == pytest.approx(0.016)
+
+
+def test_annotated_example_renders_every_stream(variant, tmp_path):
+    """The documented example (sensor, sphere, mesh and instance motion) stays valid."""
+    from rssim.timing import STREAMS
+    out = tmp_path / "ex"
+    rc = main(["render", str(ROOT / "scenes" / "example_annotated.xml"), "--out", str(out),
+               "--spp", "2", "--frames", "2", "--no-progress", "--streams", ",".join(STREAMS),
+               "-D", "width=40", "-D", "height=30"])
+    assert rc == 0
+    meta = json.loads((out / "meta.json").read_text())
+    assert set(meta["per_frame"][0]["objects_to_world"]) == {"ball", "crate", "walker"}
+    assert not meta["warnings"]
+    assert all(p > 1 for p in meta["pose_sampling"]["passes"]["rs_blur"])

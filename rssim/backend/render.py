@@ -158,8 +158,9 @@ class Renderer:
         t0, t1 = float(pix_start.min()), float(pix_start.max() + exposure)
         for oid, track in [("camera", self.desc.sensor.camera), *self.desc.objects.items()]:
             if not track.covers(t0, t1):
-                warn(f"{self.desc.path}: exposure windows (e.g. frame {frame}, {stream_name}, "
-                     f"{t0:.4f} to {t1:.4f} s) leave the keyframe span of {oid}; its pose is held")
+                warn(f"{self.desc.path}: exposure windows leave the keyframe span of {oid}, "
+                     f"whose pose is held there (e.g. frame {frame}, {stream_name}, "
+                     f"{t0:.4f} to {t1:.4f} s)")
         passes, err = self.slices(t0, t1)
         width = (t1 - t0) / passes if t1 > t0 else 1.0
         sidx = list(STREAMS).index(stream_name)

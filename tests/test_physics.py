@@ -100,3 +100,38 @@ def test_moving_mesh_object(variant, tmp_path):
     pos, var = edge_profile_stats(img["rs_blur"])
     assert fit_slope(pos)[0] == pytest.approx(-u * T_R, rel=0.01)
     assert abs(ramp_length(var) - u * T_E) < 0.3
+
+
+def blade_angles(img, cx, cy, min_radius=8):
+    """Per row crossing the blade: (row, image angle atan2(dy, dx) of the row's centroid)."""
+    a = img[..., 0].astype(np.float64)
+    x = np.arange(a.shape[1]) + 0.5
+    rows, phis = [], []
+    for y in range(a.shape[0]):
+        mass = a[y].sum()
+        if mass < 0.5:
+            continue
+        xc = (a[y] * x).sum() / mass
+        dy, dx = y + 0.5 - cy, xc - cx
+        if np.hypot(dx, dy) < min_radius:
+            continue
+        rows.append(y)
+        phis.append(np.arctan2(dy, dx))
+    return np.array(rows), np.unwrap(np.array(phis))
+
+
+def test_spinning_blade_follows_the_propeller_closed_form(variant, tmp_path):
+    """Rotation about the optical axis: the blade angle advances w * t_r per line."""
+    from conftest import ROOT
+    w = np.radians(72 / 0.2)  # rad/s
+    img = render(tmp_path, ROOT / "scenes/analytic/blade.xml", ["rs_sharp", "gs_sharp"], frame=1)
+    rows, phi = blade_angles(img["rs_sharp"], 64, 48)
+    assert len(rows) > 25
+    slope, icpt = np.polyfit(rows, phi, 1)
+    assert slope == pytest.approx(w * T_R, rel=0.02)
+    grows, gphi = blade_angles(img["gs_sharp"], 64, 48)
+    # no time along the lines: only the centroid estimator's small geometric bias remains
+    assert abs(np.polyfit(grows, gphi, 1)[0]) < 0.05 * w * T_R
+    alpha_k = np.radians(60) + w / 15  # angle at t_k of frame 1
+    middle = slope * 47.5 + icpt  # line (M-1)/2 is centred at t_k
+    assert np.degrees(abs(np.angle(np.exp(1j * (middle - (alpha_k - np.pi)))))) < 0.5

@@ -25,8 +25,11 @@ os.umask(_UMASK)
 def atomic_path(path: Path):
     """Yield a temp path beside ``path``; rename onto it only if the block succeeds."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    except OSError as e:
+        raise RssimError(f"{path}: cannot write: {e.strerror or e}")
     os.close(fd)
     try:
         yield Path(tmp)

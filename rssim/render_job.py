@@ -113,7 +113,10 @@ def _render(scene, out: Path, settings: RenderSettings, argv, progress: bool, lo
     job = out / JOB_FILE
     resuming = job.is_file() and _read_json(job) == key
     if not resuming:
-        (out / "meta.json").unlink(missing_ok=True)
+        try:  # an earlier job's meta.json must not mark this folder complete
+            (out / "meta.json").unlink(missing_ok=True)
+        except OSError as e:
+            raise RssimError(f"{out}: cannot write: {e.strerror or e}")
         write_json(job, key)
 
     frames = range(settings.start_frame, settings.start_frame + settings.frames)

@@ -160,13 +160,16 @@ def parse_transform(el: ET.Element, path: Path) -> np.ndarray:
 # --------------------------------------------------------------------------- descriptions
 @dataclass(frozen=True)
 class FilmDesc:
-    """Full film size and crop window (pixels), and the reconstruction filter's type."""
+    """Full film size and crop window (pixels).
+
+    rfilter: the filter type the XML asked for, None if none; rssim always uses a box.
+    """
 
     width: int
     height: int
     crop_offset: tuple[int, int]
     crop_size: tuple[int, int]
-    rfilter: str
+    rfilter: str | None
 
 
 @dataclass
@@ -244,9 +247,12 @@ def _resolve_files(root: ET.Element, path: Path) -> None:
 
 
 def _parse_film(sensor: ET.Element, path: Path) -> FilmDesc:
+    """Read the film and give it a box pixel filter (a wider one would mix line times)."""
     films = [c for c in sensor if c.tag == "film"]
     if not films:
-        return FilmDesc(768, 576, (0, 0), (768, 576), "box")
+        film = ET.SubElement(sensor, "film", {"type": "hdrfilm"})
+        ET.SubElement(film, "rfilter", {"type": "box"})
+        return FilmDesc(768, 576, (0, 0), (768, 576), None)
     film = films[0]
     p = _param_children(film)
     w = _get(p, "width", int, 768, path)
@@ -260,7 +266,10 @@ def _parse_film(sensor: ET.Element, path: Path) -> FilmDesc:
     if ox < 0 or oy < 0 or cw <= 0 or ch <= 0 or ox + cw > w or oy + ch > h:
         raise RssimError(f"{describe(path, film)}: crop window {ox},{oy} {cw}x{ch} is outside the {w}x{h} film")
     filters = [c for c in film if c.tag == "rfilter"]
-    rfilter = filters[0].attrib.get("type", "box") if filters else "box"
+    rfilter = filters[0].attrib.get("type") if filters else None
+    for f in filters:
+        film.remove(f)
+    ET.SubElement(film, "rfilter", {"type": "box"})
     return FilmDesc(w, h, (ox, oy), (cw, ch), rfilter)
 
 
@@ -374,7 +383,7 @@ def load_scene_description(path: str | Path, defines: dict[str, str] | None = No
     far = _get(params, "far_clip", float, 1e4, path)
     if not (0 < near < far):
         raise RssimError(f"{where}: need 0 < near_clip < far_clip, got {near}, {far}")
-    if film.rfilter != "box":
+    if film.rfilter not in (None, "box"):
         warn(f"{where}: the rolling_shutter sensor uses a box pixel filter; "
              f"rfilter {film.rfilter!r} is ignored (a wider filter would mix line times)")
 

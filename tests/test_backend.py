@@ -62,3 +62,28 @@ def test_plugin_in_plain_mi_render_has_rs_skew(variant):
     slope = np.polyfit(np.arange(len(pos)), pos, 1)[0]
     u = desc.sensor.K[0, 0] * 10 / 2
     assert slope == pytest.approx(u * 4e-4, rel=0.02)
+
+
+def test_scalar_variant_renders_the_same_skew(variant, tmp_path):
+    """The scalar_rgb fallback (mi.render per time slice) agrees with the wavefront path."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT, render
+    from rssim.io import read_exr
+
+    # the plane (10 m/s) is centred in view at t_1 = 1/15 s
+    defines = dict(width=16, height=48, fov=20, plane_x0=-2 / 3, plane_x1=4 / 3, cam_x0=0, cam_x1=0)
+    args = [f"-D{k}={v}" for k, v in defines.items()]
+    out = tmp_path / "scalar"
+    subprocess.run([sys.executable, "-m", "rssim", "render", str(EDGE), "--out", str(out),
+                    "--variant", "scalar_rgb", "--start-frame", "1", "--spp", "4",
+                    "--streams", "rs_blur", "--no-progress", *args],
+                   check=True, cwd=ROOT, capture_output=True)
+    scalar = read_exr(out / "rs_blur" / "00001.exr")
+    llvm = render(tmp_path / "llvm", EDGE, ["rs_blur"], frame=1, spp=4, **defines)["rs_blur"]
+    ps, _ = edge_profile_stats(scalar)
+    pl, _ = edge_profile_stats(llvm)
+    rows = np.arange(len(ps))
+    assert np.polyfit(rows, ps, 1)[0] == pytest.approx(np.polyfit(rows, pl, 1)[0], rel=0.03)
+    assert abs(np.mean(ps - pl)) < 0.1

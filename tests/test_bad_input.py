@@ -89,3 +89,11 @@ def test_warnings_for_filter_and_keyframe_span(variant, tmp_path, capsys):
     lines = [ln for ln in err.splitlines() if "warning" in ln]
     assert any("box pixel filter" in ln and "'gaussian'" in ln for ln in lines)
     assert any("leave the keyframe span of" in ln for ln in lines)
+
+
+def test_unwritable_output_folder(variant, tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    rc = main(["render", str(EDGE), "--out", str(blocker / "out"), "--spp", "1", "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "cannot write" in err[0]

@@ -77,12 +77,14 @@ class ParameterObjectMotion(ObjectMotion):
                 self.params[f"{oid}.to_world"] = mi.Transform4f(mat)
             else:
                 pos, nrm = self.rest[oid]
-                self.params[f"{oid}.vertex_positions"] = mi.Float(
+                key = f"{oid}.vertex_positions"
+                self.params[key] = type(self.params[key])(
                     (pos @ m[:3, :3].T + m[:3, 3]).astype(np.float32).ravel())
                 if nrm is not None:
                     n = nrm @ np.linalg.inv(m[:3, :3])  # (M^-T n) as row vectors
                     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-                    self.params[f"{oid}.vertex_normals"] = mi.Float(n.astype(np.float32).ravel())
+                    key = f"{oid}.vertex_normals"
+                    self.params[key] = type(self.params[key])(n.astype(np.float32).ravel())
         self.params.update()
 
     def image_speed_bound(self, t0: float, t1: float, steps: int = 64) -> float:

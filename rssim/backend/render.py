@@ -108,9 +108,6 @@ class Renderer:
     def __init__(self, desc: SceneDesc, object_tolerance_px: float = 0.25, max_passes: int = 512):
         if not mi.variant().endswith("_rgb"):
             raise RssimError(f"variant {mi.variant()} is not an RGB variant")
-        if mi.variant().startswith("scalar"):
-            raise RssimError("rssim's wavefront renderer needs a vectorised variant "
-                             "(llvm_ad_rgb or cuda_ad_rgb); install libllvm19 (make install does)")
         if object_tolerance_px <= 0:
             raise RssimError(f"--object-tolerance-px must be positive, got {object_tolerance_px}")
         self.desc = desc
@@ -164,6 +161,9 @@ class Renderer:
         passes, err = self.slices(t0, t1)
         width = (t1 - t0) / passes if t1 > t0 else 1.0
         sidx = list(STREAMS).index(stream_name)
+        if not dr.is_jit_v(mi.Float):
+            image = self._render_scalar(stream_name, frame, spp, seed, t0, width, passes)
+            return StreamResult(image, passes, err)
         rng = np.random.default_rng(np.random.SeedSequence([seed, frame, sidx]))
         npix = len(pix_start)
         acc = np.zeros((3, npix), dtype=np.float64)
@@ -184,6 +184,26 @@ class Renderer:
                 self._splat(acc, sel // ns, times.ravel()[sel], rng, (seed, frame, sidx, b, j))
         image = (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
         return StreamResult(image, passes, err)
+
+    def _render_scalar(self, stream_name, frame, spp, seed, t0, width, passes) -> np.ndarray:
+        """scalar_rgb: one plain ``mi.render`` per time slice, every pixel at ``spp``,
+        the sensor weighting each ray by its window's overlap with the slice.
+
+        Costs passes x spp samples per pixel (the wavefront path traces only the samples
+        inside each slice); it exists so that machines without LLVM still render.
+        """
+        sidx = list(STREAMS).index(stream_name)
+        self.sensor.set_stream(STREAMS[stream_name], frame)
+        total = 0.0
+        for j in range(passes):
+            if self.motion.moving:
+                self.motion.pose_at(t0 + (j + 0.5) * width)
+            if passes > 1:
+                self.sensor.set_slice(t0 + j * width, t0 + (j + 1) * width)
+            img = mi.render(self.scene, sensor=self.sensor, spp=spp, seed=_seed32(seed, frame, sidx, j))
+            total = total + np.array(img, dtype=np.float64)[..., :3]
+        self.sensor.set_slice()
+        return np.asarray(total, dtype=np.float32)
 
     def render_instant(self, time: float, spp: int, seed: int) -> np.ndarray:
         """A global-shutter image of one instant: camera and objects at ``time``.

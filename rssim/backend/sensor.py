@@ -90,8 +90,9 @@ class RollingShutterSensor(mi.Sensor):
            line times).
 
     Used from plain ``mi.render`` the time sample ``u`` in [0, 1) is mapped into the
-    ray's line window, so camera motion and RS timing are exact; object motion needs
-    rssim's renderer (released Mitsuba ignores ``ray.time`` for geometry).
+    ray's line window (optionally cut to a time slice, `set_slice`), so camera motion and
+    RS timing are exact; object motion needs rssim's renderer (released Mitsuba ignores
+    ``ray.time`` for geometry).
     """
 
     def __init__(self, props: mi.Properties):
@@ -127,10 +128,13 @@ class RollingShutterSensor(mi.Sensor):
     # ---- configuration set by rssim ---------------------------------------------
     def set_motion(self, track: Track) -> None:
         """Camera keyframes: evaluated per ray (lerp translation, slerp rotation)."""
+        self.track = track
         times, trans, quats = track.keyframe_parts()
         if len(times) == 1:  # a static camera: two equal keyframes keep one code path
             times, trans, quats = np.array([0.0, 1.0]), np.repeat(trans, 2, 0), np.repeat(quats, 2, 0)
         self.num_keys = len(times)
+        if not dr.is_jit_v(mi.Float):  # scalar variants evaluate the Track in Python
+            return
         self.key_times = mi.Float(times.astype(np.float32))
         self.key_trans = [mi.Float(trans[:, a].astype(np.float32)) for a in range(3)]
         self.key_quats = [mi.Float(quats[:, a].astype(np.float32)) for a in range(4)]  # w, x, y, z
@@ -138,16 +142,27 @@ class RollingShutterSensor(mi.Sensor):
     def set_stream(self, stream: StreamSpec, frame: int) -> None:
         """Which stream and frame `sample_ray` maps its time sample into."""
         t = self.timing
-        self.stream_rolling = stream.rolling
         centres = t.window_centres(stream, frame)
-        # Opaque scalars: changing frame or stream must not recompile the kernel.
-        self.t_line0 = dr.opaque(mi.Float, float(centres[0]))
-        self.t_step = dr.opaque(mi.Float, t.line_time if stream.rolling else 0.0)
-        self.t_exposure = dr.opaque(mi.Float, t.exposure_of(stream))
+        self.t_line0 = _param(float(centres[0]))
+        self.t_step = _param(t.line_time if stream.rolling else 0.0)
+        self.t_exposure = _param(t.exposure_of(stream))
+        self.set_slice()
+
+    def set_slice(self, lo: float = -1e30, hi: float = 1e30) -> None:
+        """Restrict `sample_ray`'s times to [lo, hi] (a time slice of a multi-pass render).
+
+        A ray's time is then uniform over its line window intersected with the slice and
+        its weight is that intersection's share of the exposure (0 outside), so the sum of
+        the passes over a partition of time is the full-window estimate.
+        """
+        self.slice_lo, self.slice_hi = _param(lo), _param(hi)
 
     # ---- per-ray maths -------------------------------------------------------------
     def camera_at(self, time: mi.Float):
         """Camera rotation (Matrix3f, Mitsuba axes) and position (Point3f) at ``time``."""
+        if not dr.is_jit_v(mi.Float):
+            m = self.track.matrix_at(float(time))
+            return mi.Matrix3f(m[:3, :3].tolist()), mi.Point3f(*m[:3, 3].tolist())
         n = self.num_keys
         seg = dr.binary_search(0, n - 2, lambda i: dr.gather(mi.Float, self.key_times, i + 1) < time)
         seg = dr.minimum(seg, n - 2)
@@ -199,8 +214,11 @@ class RollingShutterSensor(mi.Sensor):
     def sample_ray(self, time, sample1, sample2, sample3, active=True):
         pixel = mi.Point2f(self.crop_offset[0] + sample2.x * self.crop_size[0],
                            self.crop_offset[1] + sample2.y * self.crop_size[1])
-        t = self.t_line0 + self.line_index(pixel) * self.t_step + (time - 0.5) * self.t_exposure
-        return self.ray_at(pixel, t), mi.Spectrum(1.0)
+        centre = self.t_line0 + self.line_index(pixel) * self.t_step
+        lo = dr.maximum(centre - 0.5 * self.t_exposure, self.slice_lo)
+        hi = dr.minimum(centre + 0.5 * self.t_exposure, self.slice_hi)
+        width = dr.maximum(hi - lo, 0.0)
+        return self.ray_at(pixel, lo + time * width), mi.Spectrum(width / self.t_exposure)
 
     def sample_ray_differential(self, time, sample1, sample2, sample3, active=True):
         ray, weight = self.sample_ray(time, sample1, sample2, sample3, active)
@@ -210,6 +228,11 @@ class RollingShutterSensor(mi.Sensor):
         t = self.timing
         return (f"RollingShutterSensor[{self.width}x{self.height}, {t.readout_direction}, "
                 f"line_time={t.line_time:g}, exposure={t.exposure_time:g}]")
+
+
+def _param(value: float):
+    """An opaque JIT scalar (changing it must not recompile kernels), or a float."""
+    return dr.opaque(mi.Float, value) if dr.is_jit_v(mi.Float) else float(value)
 
 
 def register() -> None:

@@ -15,7 +15,7 @@ install: $(STAMP)
 $(STAMP): pyproject.toml constraints.txt tools/ensure_llvm.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test]'
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test,jcd]'
 	$(BIN)/python tools/ensure_llvm.py
 	touch $(STAMP)
 
@@ -33,9 +33,11 @@ propeller: install
 
 bench-quick: install
 	$(BIN)/python benchmarks/render_overhead.py --quick
+	$(BIN)/python benchmarks/jcd_speed.py --quick
 
 bench: install
 	$(BIN)/python benchmarks/render_overhead.py
+	$(BIN)/python benchmarks/jcd_speed.py
 
 clean:
 	rm -rf out .pytest_cache

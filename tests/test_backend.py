@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import trimesh.transformations as tf
 
-from conftest import EDGE, edge_profile_stats
+from rssim_testing import EDGE, edge_profile_stats
 
 
 def test_transform_parser_matches_mitsuba(variant):
@@ -69,7 +69,7 @@ def test_scalar_variant_renders_the_same_skew(variant, tmp_path):
     import subprocess
     import sys
 
-    from conftest import ROOT, render
+    from rssim_testing import ROOT, render
     from rssim.io import read_exr
 
     # the plane (10 m/s) is centred in view at t_1 = 1/15 s

@@ -1,7 +1,7 @@
 """Bad input: one line naming the file/element/value, exit code 2, nothing written."""
 import pytest
 
-from conftest import EDGE
+from rssim_testing import EDGE
 
 from rssim.cli import main
 

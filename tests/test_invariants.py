@@ -3,7 +3,7 @@ shutter with no line time and a tiny exposure is Mitsuba's own perspective camer
 import numpy as np
 import pytest
 
-from conftest import ROOT, render
+from rssim_testing import ROOT, render
 
 STATIC = ROOT / "scenes" / "analytic" / "static_textured.xml"
 

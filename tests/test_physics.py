@@ -6,7 +6,7 @@ image speed u = f v / Z, RS skew u * t_r px per line, blur ramp u * t_e px.
 import numpy as np
 import pytest
 
-from conftest import EDGE, edge_profile_stats, ramp_length, render
+from rssim_testing import EDGE, edge_profile_stats, ramp_length, render
 
 V, Z, T_R, T_E = 10.0, 2.0, 4e-4, 0.016  # edge.xml defaults: +-1 m over 0.2 s
 
@@ -93,7 +93,7 @@ def test_left_to_right_skews_columns(variant, tmp_path):
 
 def test_moving_mesh_object(variant, tmp_path):
     """The same closed forms when the object moves through vertex updates (an OBJ)."""
-    from conftest import ROOT
+    from rssim_testing import ROOT
     u = focal() * V / Z
     img = render(tmp_path, ROOT / "scenes/analytic/edge_obj.xml", ["rs_blur"], frame=1,
                  cam_x0=0, cam_x1=0, plane_x0=-1, plane_x1=1)
@@ -122,7 +122,7 @@ def blade_angles(img, cx, cy, min_radius=8):
 
 def test_spinning_blade_follows_the_propeller_closed_form(variant, tmp_path):
     """Rotation about the optical axis: the blade angle advances w * t_r per line."""
-    from conftest import ROOT
+    from rssim_testing import ROOT
     w = np.radians(72 / 0.2)  # rad/s
     img = render(tmp_path, ROOT / "scenes/analytic/blade.xml", ["rs_sharp", "gs_sharp"], frame=1)
     rows, phi = blade_angles(img["rs_sharp"], 64, 48)

@@ -5,7 +5,7 @@ import shutil
 import numpy as np
 import pytest
 
-from conftest import EDGE, ROOT
+from rssim_testing import EDGE, ROOT
 
 from rssim.cli import main
 

@@ -1,0 +1,73 @@
+"""`jcd train | test | infer`: bad input gives one line ``jcd: error: ...`` and exit 2."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="jcd", description="JCD rolling-shutter correction and deblurring (PyTorch).")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    t = sub.add_parser("train", help="train from a TOML/YAML config")
+    t.add_argument("--config", type=Path, required=True)
+    t.add_argument("--out", type=Path, required=True, help="run folder")
+    t.add_argument("--resume", action="store_true", help="continue from RUN/checkpoint.pt")
+    t.add_argument("--max-steps", type=int, default=None, help="stop after this many steps")
+    t.add_argument("--no-progress", action="store_true")
+    e = sub.add_parser("test", help="the published evaluation protocol")
+    e.add_argument("--checkpoint", type=Path, required=True)
+    e.add_argument("--data", type=Path, required=True)
+    e.add_argument("--split", default="test")
+    e.add_argument("--layout", default="auto", choices=("bsrscd", "fastec", "auto"))
+    e.add_argument("--out", type=Path, default=Path("eval"))
+    e.add_argument("--device", default="cpu")
+    e.add_argument("--save-frames", action="store_true")
+    i = sub.add_parser("infer", help="restore a folder of frames or a video")
+    i.add_argument("--checkpoint", type=Path, required=True)
+    i.add_argument("--input", type=Path, required=True)
+    i.add_argument("--out", type=Path, required=True)
+    i.add_argument("--device", default="cpu")
+    i.add_argument("--readout-direction", default="top_to_bottom",
+                   choices=("top_to_bottom", "bottom_to_top", "left_to_right", "right_to_left"))
+    i.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from .checkpoint import CheckpointError
+    from .config import ConfigError
+    from .data import DataError
+    from .train import TrainError
+
+    try:
+        if args.command == "train":
+            from .train import train
+
+            print(f"wrote {train(args.config, args.out, args.resume, args.max_steps, not args.no_progress)}")
+        elif args.command == "test":
+            from .evaluate import evaluate
+
+            evaluate(args.checkpoint, args.data, args.split, args.layout, args.out, args.device, args.save_frames)
+            print((args.out / "results.md").read_text(), end="")
+        else:
+            from .infer import infer
+
+            files = infer(args.checkpoint, args.input, args.out, args.device, args.readout_direction,
+                          not args.no_progress)
+            print(f"wrote {len(files)} files to {args.out}")
+    except (ConfigError, DataError, CheckpointError, TrainError) as e:
+        print(f"jcd: error: {' '.join(str(e).split())}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

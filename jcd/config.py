@@ -1,0 +1,124 @@
+"""Typed training configuration, read from TOML or YAML; unknown keys are rejected.
+
+    [model]  width, no_middle_stream, no_dcn, single_warp
+    [loss]   charbonnier_weight, perceptual_weight, tv_weight
+    [data]   root, layout, split, crop, batch_size, workers
+    [train]  epochs, lr, lr_min, grad_clip, seed, checkpoint_every, log_every, device
+
+Defaults are the published profile (Adam 3e-4, cosine to 1e-8 over 400 epochs, batch 8,
+256x256 crops, gradient-norm clip 20, seed 39).
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .data import LAYOUTS
+from .losses import LossConfig
+from .model import JCDConfig
+
+
+class ConfigError(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    root: str = ""
+    layout: str = "auto"
+    split: str = "train"
+    crop: tuple[int, int] = (256, 256)
+    batch_size: int = 8
+    workers: int = 0
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    epochs: int = 400
+    lr: float = 3e-4
+    lr_min: float = 1e-8
+    grad_clip: float = 20.0
+    seed: int = 39
+    checkpoint_every: int = 1000
+    log_every: int = 50
+    device: str = "auto"
+
+
+@dataclass(frozen=True)
+class Config:
+    model: JCDConfig = field(default_factory=JCDConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+
+    def validate(self, where: str) -> None:
+        checks = [
+            (self.model.width > 0, "model.width must be positive"),
+            (self.data.layout in LAYOUTS, f"data.layout must be one of {', '.join(LAYOUTS)}"),
+            (self.data.batch_size >= 1, "data.batch_size must be >= 1"),
+            (self.data.workers >= 0, "data.workers must be >= 0"),
+            (len(self.data.crop) == 2 and all(c > 0 and c % 4 == 0 for c in self.data.crop),
+             "data.crop must be two positive multiples of 4"),
+            (bool(self.data.root), "data.root is required"),
+            (self.train.epochs >= 1, "train.epochs must be >= 1"),
+            (self.train.lr > 0 and 0 <= self.train.lr_min <= self.train.lr, "need 0 <= train.lr_min <= train.lr, lr > 0"),
+            (self.train.grad_clip > 0, "train.grad_clip must be positive"),
+            (self.train.checkpoint_every >= 1 and self.train.log_every >= 1, "train.*_every must be >= 1"),
+            (self.train.device in ("auto", "cpu", "cuda"), "train.device must be auto, cpu or cuda"),
+            (all(w >= 0 for w in dataclasses.astuple(self.loss)), "loss weights must be >= 0"),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise ConfigError(f"{where}: {message}")
+
+
+def _build(cls, data: dict, where: str):
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: expected a table")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {', '.join(unknown)} (known: {', '.join(fields)})")
+    kwargs = {}
+    for name, value in data.items():
+        default = getattr(cls(), name) if name in fields else None
+        if dataclasses.is_dataclass(default):
+            kwargs[name] = _build(type(default), value, f"{where}.{name}")
+        elif isinstance(default, tuple):
+            kwargs[name] = tuple(value)
+        elif isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ConfigError(f"{where}.{name}: expected true/false, got {value!r}")
+            kwargs[name] = value
+        elif isinstance(default, (int, float)) and not isinstance(value, (int, float)):
+            raise ConfigError(f"{where}.{name}: expected a number, got {value!r}")
+        else:
+            kwargs[name] = type(default)(value) if default is not None else value
+    return cls(**kwargs)
+
+
+def load_config(path: str | Path) -> Config:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read ({e.strerror})")
+    try:
+        if path.suffix == ".toml":
+            import tomllib
+
+            data = tomllib.loads(text)
+        elif path.suffix in (".yaml", ".yml"):
+            import yaml
+
+            data = yaml.safe_load(text) or {}
+        else:
+            raise ConfigError(f"{path}: use a .toml or .yaml config")
+    except ConfigError:
+        raise
+    except Exception as e:
+        raise ConfigError(f"{path}: cannot parse: {' '.join(str(e).split())}")
+    cfg = _build(Config, data, str(path))
+    cfg.validate(str(path))
+    return cfg

@@ -1,0 +1,174 @@
+"""Datasets: BS-RSCD layout (which rssim writes), Fastec-RS layout, weighted mixtures.
+
+* BS-RSCD / rssim: ``ROOT/<split>/rolling/<seq>/<int>.png`` (RS blurry input) and
+  ``ROOT/<split>/global/<seq>/<int>.png`` (GS sharp target).  For rssim data the scan
+  direction comes from ``ROOT/<split>/rssim/<seq>/meta.json`` when present.
+* Fastec-RS: ``ROOT/<split>/<seq>/NNN_rolling.png`` and ``NNN_global_middle.png``.
+
+Each item is a 3-frame window (previous, current, next) around a current frame that has
+both neighbours, with the row-time map of the reference, built on the full frame before
+cropping (so a crop keeps each row's place in the readout).
+"""
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from PIL import Image
+from torch.utils.data import Dataset
+
+LAYOUTS = ("bsrscd", "fastec", "auto")
+
+
+class DataError(ValueError):
+    """A missing or malformed data folder or file; the message names it."""
+
+
+@dataclass
+class Sequence:
+    name: str
+    inputs: list[Path]
+    targets: list[Path]
+    readout_direction: str = "top_to_bottom"
+
+
+def _frames(folder: Path, pattern: str) -> dict[int, Path]:
+    rx = re.compile(pattern)
+    out = {}
+    for p in folder.iterdir():
+        m = rx.fullmatch(p.name)
+        if m:
+            out[int(m.group(1))] = p
+    return out
+
+
+def scan_bsrscd(root: Path, split: str) -> list[Sequence]:
+    rolling, glob_ = root / split / "rolling", root / split / "global"
+    for d in (rolling, glob_):
+        if not d.is_dir():
+            raise DataError(f"{d}: missing folder (BS-RSCD layout: <split>/rolling|global/<seq>/)")
+    seqs = []
+    for seq in sorted(p.name for p in rolling.iterdir() if p.is_dir()):
+        ins = _frames(rolling / seq, r"(\d+)\.png")
+        if not (glob_ / seq).is_dir():
+            raise DataError(f"{glob_ / seq}: missing folder for sequence {seq}")
+        outs = _frames(glob_ / seq, r"(\d+)\.png")
+        if sorted(ins) != sorted(outs):
+            raise DataError(f"{rolling / seq}: frames differ from {glob_ / seq}")
+        direction = "top_to_bottom"
+        meta = root / split / "rssim" / seq / "meta.json"
+        if meta.is_file():
+            direction = json.loads(meta.read_text())["timing"]["readout_direction"]
+        keys = sorted(ins)
+        seqs.append(Sequence(seq, [ins[k] for k in keys], [outs[k] for k in keys], direction))
+    if not seqs:
+        raise DataError(f"{rolling}: no sequences")
+    return seqs
+
+
+def scan_fastec(root: Path, split: str) -> list[Sequence]:
+    base = root / split
+    if not base.is_dir():
+        raise DataError(f"{base}: missing folder (Fastec-RS layout: <split>/<seq>/NNN_rolling.png)")
+    seqs = []
+    for seq in sorted(p.name for p in base.iterdir() if p.is_dir()):
+        ins = _frames(base / seq, r"(\d+)_rolling\.png")
+        outs = _frames(base / seq, r"(\d+)_global_middle\.png")
+        if sorted(ins) != sorted(outs):
+            raise DataError(f"{base / seq}: NNN_rolling.png and NNN_global_middle.png do not pair up")
+        keys = sorted(ins)
+        seqs.append(Sequence(seq, [ins[k] for k in keys], [outs[k] for k in keys]))
+    if not seqs:
+        raise DataError(f"{base}: no sequences")
+    return seqs
+
+
+def detect_layout(root: Path, split: str) -> str:
+    if (root / split / "rolling").is_dir():
+        return "bsrscd"
+    if (root / split).is_dir() and any((root / split).glob("*/*_rolling.png")):
+        return "fastec"
+    raise DataError(f"{root / split}: neither the BS-RSCD nor the Fastec-RS layout")
+
+
+def scan(root: str | Path, split: str, layout: str = "auto") -> list[Sequence]:
+    root = Path(root)
+    if layout not in LAYOUTS:
+        raise DataError(f"--layout {layout!r}: choose one of {', '.join(LAYOUTS)}")
+    if layout == "auto":
+        layout = detect_layout(root, split)
+    return scan_bsrscd(root, split) if layout == "bsrscd" else scan_fastec(root, split)
+
+
+def time_map(h: int, w: int, direction: str = "top_to_bottom") -> torch.Tensor:
+    """(1, H, W): each line's readout time, ``line / (M - 1) - 0.5`` in scan order."""
+    if direction in ("top_to_bottom", "bottom_to_top"):
+        t = torch.arange(h, dtype=torch.float32) / max(h - 1, 1) - 0.5
+        t = t if direction == "top_to_bottom" else -t
+        return t.view(1, h, 1).expand(1, h, w).clone()
+    if direction not in ("left_to_right", "right_to_left"):
+        raise DataError(f"unknown readout_direction {direction!r}")
+    t = torch.arange(w, dtype=torch.float32) / max(w - 1, 1) - 0.5
+    t = t if direction == "left_to_right" else -t
+    return t.view(1, 1, w).expand(1, h, w).clone()
+
+
+def load_png(path: Path) -> torch.Tensor:
+    """(3, H, W) float32 in [0, 1]."""
+    try:
+        with Image.open(path) as im:
+            arr = np.asarray(im.convert("RGB"), dtype=np.float32) / 255.0
+    except OSError as e:
+        raise DataError(f"{path}: cannot read image ({e})")
+    return torch.from_numpy(arr).permute(2, 0, 1).contiguous()
+
+
+class RSCDWindows(Dataset):
+    """3-frame windows over sequences.
+
+    Item: {"frames": (3, 3, h, w), "time_map": (1, h, w), "target": (3, h, w),
+    "sequence": str, "index": int (the current frame's position)}.  With ``crop`` = (h, w)
+    a random crop is taken; its position depends only on (seed, epoch, item), so every
+    worker and every resumed run sees the same crops.
+    """
+
+    def __init__(self, sequences: list[Sequence], crop: tuple[int, int] | None = None, seed: int = 0):
+        self.sequences, self.crop, self.seed, self.epoch = sequences, crop, seed, 0
+        self.items = []
+        for s_idx, seq in enumerate(sequences):
+            if len(seq.inputs) < 3:
+                raise DataError(f"{seq.inputs[0].parent if seq.inputs else seq.name}: sequence "
+                                f"{seq.name} has {len(seq.inputs)} frames, needs at least 3")
+            self.items += [(s_idx, i) for i in range(1, len(seq.inputs) - 1)]
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def __getitem__(self, n: int) -> dict:
+        s_idx, i = self.items[n]
+        seq = self.sequences[s_idx]
+        frames = [load_png(p) for p in seq.inputs[i - 1:i + 2]]
+        target = load_png(seq.targets[i])
+        for p, f in zip([*seq.inputs[i - 1:i + 2], seq.targets[i]], [*frames, target]):
+            if f.shape != frames[1].shape:
+                raise DataError(f"{p}: size {tuple(f.shape[1:])} differs from {seq.inputs[i]} "
+                                f"{tuple(frames[1].shape[1:])}")
+        x = torch.stack(frames)
+        _, _, h, w = x.shape
+        tm = time_map(h, w, seq.readout_direction)
+        if self.crop is not None:
+            ch, cw = self.crop
+            if ch > h or cw > w:
+                raise DataError(f"{seq.inputs[i]}: crop {ch}x{cw} is larger than the frame {h}x{w}")
+            g = torch.Generator().manual_seed(hash((self.seed, self.epoch, n)) & 0x7FFFFFFF)
+            y0 = int(torch.randint(0, h - ch + 1, (1,), generator=g))
+            x0 = int(torch.randint(0, w - cw + 1, (1,), generator=g))
+            x, tm, target = (t[..., y0:y0 + ch, x0:x0 + cw] for t in (x, tm, target))
+        return {"frames": x, "time_map": tm, "target": target, "sequence": seq.name, "index": i}

@@ -1,0 +1,92 @@
+"""`jcd test`: the published evaluation protocol.
+
+Full frames, a sliding 3-frame window, the first and last frame of every sequence not
+scored; output clamped to [0, 1], x 255, rounded to uint8; PSNR over RGB with no crop,
+scikit-image SSIM (Gaussian, sigma 1.5, no sample covariance, range 255), LPIPS-Alex when
+its weights are local.  The identity baseline (input vs ground truth) is always reported.
+Writes ``results.md`` (a table like the paper's) and ``results.csv`` (one row per frame).
+"""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from . import checkpoint
+from .data import RSCDWindows, scan
+from .metrics import LPIPS, psnr, ssim, to_uint8
+
+
+def pad_to_multiple(x: torch.Tensor, m: int = 4) -> tuple[torch.Tensor, tuple[int, int]]:
+    """Replicate-pad the last two dims of x up to multiples of m; returns (padded, (h, w))."""
+    h, w = x.shape[-2:]
+    ph, pw = (-h) % m, (-w) % m
+    if ph or pw:
+        lead = x.shape[:-3]
+        x = F.pad(x.reshape(-1, *x.shape[-3:]), (0, pw, 0, ph), mode="replicate").reshape(*lead, x.shape[-3], h + ph, w + pw)
+    return x, (h, w)
+
+
+def restore(model, frames: torch.Tensor, time_map: torch.Tensor) -> torch.Tensor:
+    """(3, 3, H, W) frames, (1, H, W) time map -> (3, H, W) restored current frame, any H, W."""
+    (fr, size), (tm, _) = pad_to_multiple(frames), pad_to_multiple(time_map)
+    with torch.no_grad():
+        out = model(fr[None], tm[None])["images"][0][0]
+    return out[:, :size[0], :size[1]]
+
+
+def evaluate(ckpt: str | Path, data: str | Path, split: str = "test", layout: str = "auto",
+             out: str | Path = "eval", device: str = "cpu", save_frames: bool = False) -> dict:
+    model = checkpoint.model_from(checkpoint.load(ckpt), ckpt).to(device).eval()
+    dataset = RSCDWindows(scan(data, split, layout))
+    lp = LPIPS(device)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for n in range(len(dataset)):
+        item = dataset[n]
+        pred = restore(model, item["frames"].to(device), item["time_map"].to(device)).cpu()
+        gt, pr, inp = to_uint8(item["target"]), to_uint8(pred), to_uint8(item["frames"][1])
+        rows.append({"sequence": item["sequence"], "frame": item["index"],
+                     "psnr": psnr(pr, gt), "ssim": ssim(pr, gt), "lpips": lp(pr, gt),
+                     "input_psnr": psnr(inp, gt), "input_ssim": ssim(inp, gt), "input_lpips": lp(inp, gt)})
+        if save_frames:
+            from PIL import Image
+
+            folder = out / "frames" / item["sequence"]
+            folder.mkdir(parents=True, exist_ok=True)
+            Image.fromarray(pr).save(folder / f"{item['index']:05d}.png")
+    with open(out / "results.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    summary = {k: _mean([r[k] for r in rows]) for k in rows[0] if k not in ("sequence", "frame")}
+    summary["frames"] = len(rows)
+    summary["lpips_note"] = "" if lp.available else lp.reason
+    (out / "results.md").write_text(markdown_table(summary, Path(ckpt).name))
+    return summary
+
+
+def _mean(values):
+    vals = [v for v in values if v is not None]
+    if not vals:
+        return None
+    finite = [v for v in vals if math.isfinite(v)]
+    return float(np.mean(finite)) if len(finite) == len(vals) else math.inf
+
+
+def markdown_table(s: dict, name: str) -> str:
+    def fmt(v, digits):
+        return "n/a" if v is None else ("inf" if math.isinf(v) else f"{v:.{digits}f}")
+
+    lines = ["| method | PSNR (dB) | SSIM | LPIPS |", "|---|---|---|---|",
+             f"| input (identity) | {fmt(s['input_psnr'], 2)} | {fmt(s['input_ssim'], 3)} | {fmt(s['input_lpips'], 3)} |",
+             f"| {name} | {fmt(s['psnr'], 2)} | {fmt(s['ssim'], 3)} | {fmt(s['lpips'], 3)} |",
+             "", f"{s['frames']} frames scored (first and last frame of each sequence skipped)."]
+    if s["lpips_note"]:
+        lines.append(s["lpips_note"] + ".")
+    return "\n".join(lines) + "\n"

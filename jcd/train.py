@@ -1,0 +1,176 @@
+"""`jcd train`: the published optimisation, resumable and multi-process.
+
+Determinism: the data order comes from a DistributedSampler seeded with train.seed (one
+replica when not distributed) and crops depend only on (seed, epoch, item), the model
+has no stochastic layers, and a checkpoint stores model, optimiser, scheduler and the
+position inside the epoch, so a killed and resumed run reaches the same weights as an
+uninterrupted one (bitwise on CPU).  Under torchrun (WORLD_SIZE > 1) it runs DDP, gloo on
+CPU and nccl on CUDA; only rank 0 logs and writes checkpoints.
+
+Run folder: config copy, ``checkpoint.pt`` (latest), ``scalars.csv``, ``curves.png``.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+import shutil
+import sys
+from pathlib import Path
+
+import torch
+import torch.distributed as dist
+from torch.nn.parallel import DistributedDataParallel
+from torch.utils.data import DataLoader, DistributedSampler
+
+from . import checkpoint
+from .config import Config, load_config
+from .data import RSCDWindows, scan
+from .losses import JCDLoss, WeightsUnavailable
+from .model import JCD
+
+
+class TrainError(ValueError):
+    pass
+
+
+def select_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise TrainError("train.device = cuda, but no CUDA device is usable")
+    return torch.device(name)
+
+
+def _dist_setup(device: torch.device) -> tuple[int, int]:
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world == 1:
+        return 0, 1
+    dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
+    return dist.get_rank(), world
+
+
+def batch_psnr(pred: torch.Tensor, target: torch.Tensor) -> float:
+    mse = torch.mean((pred.detach().clamp(0, 1) - target) ** 2).item()
+    return float("inf") if mse == 0 else 10 * math.log10(1 / mse)
+
+
+def train(config_path: str | Path, out: str | Path, resume: bool = False,
+          max_steps: int | None = None, progress: bool = True) -> Path:
+    """Train; returns the latest checkpoint path.  ``max_steps`` stops early (tests)."""
+    cfg: Config = load_config(config_path)
+    out = Path(out)
+    device = select_device(cfg.train.device)
+    rank, world = _dist_setup(device)
+    if device.type == "cuda":
+        device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
+    torch.manual_seed(cfg.train.seed)
+
+    dataset = RSCDWindows(scan(cfg.data.root, cfg.data.split, cfg.data.layout),
+                          crop=tuple(cfg.data.crop), seed=cfg.train.seed)
+    sampler = DistributedSampler(dataset, num_replicas=world, rank=rank, shuffle=True,
+                                 seed=cfg.train.seed, drop_last=True)
+    loader = DataLoader(dataset, batch_size=cfg.data.batch_size, sampler=sampler,
+                        num_workers=cfg.data.workers, drop_last=True)
+    steps_per_epoch = len(loader)
+    if steps_per_epoch == 0:
+        raise TrainError(f"{cfg.data.root}: {len(dataset)} windows give no full batch of "
+                         f"{cfg.data.batch_size} per process")
+
+    model = JCD(cfg.model).to(device)
+    try:
+        criterion = JCDLoss(cfg.loss).to(device)
+    except WeightsUnavailable as e:
+        raise TrainError(str(e))
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.train.lr)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(
+        opt, T_max=cfg.train.epochs * steps_per_epoch, eta_min=cfg.train.lr_min)
+    step, epoch, skip = 0, 0, 0
+    ckpt_path = out / "checkpoint.pt"
+    if resume:
+        state = checkpoint.load(ckpt_path)
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+        step, epoch, skip = state["step"], state["epoch"], state["batch_in_epoch"]
+    elif rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+        shutil.copy(config_path, out / f"config{Path(config_path).suffix}")
+        with open(out / "scalars.csv", "w", newline="") as f:
+            csv.writer(f).writerow(["step", "epoch", "lr", "loss", "psnr"])
+    net = DistributedDataParallel(model) if world > 1 else model
+
+    def save():
+        if rank == 0:
+            checkpoint.save(ckpt_path, {
+                "model_config": checkpoint.model_config_dict(model), "model": model.state_dict(),
+                "optimizer": opt.state_dict(), "scheduler": sched.state_dict(), "step": step,
+                "epoch": epoch, "batch_in_epoch": batch_in_epoch, "config": Path(config_path).read_text()})
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=cfg.train.epochs * steps_per_epoch, initial=step, desc="jcd train",
+               disable=not progress or rank != 0, file=sys.stderr)
+    batch_in_epoch = skip
+    log = open(out / "scalars.csv", "a", newline="") if rank == 0 else None
+    try:
+        while epoch < cfg.train.epochs:
+            sampler.set_epoch(epoch)
+            dataset.set_epoch(epoch)
+            for b, batch in enumerate(loader):
+                if b < skip:
+                    continue
+                frames, tm = batch["frames"].to(device), batch["time_map"].to(device)
+                target = batch["target"].to(device)
+                outputs = net(frames, tm)
+                loss, _ = criterion(outputs, target)
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.train.grad_clip)
+                opt.step()
+                sched.step()
+                step, batch_in_epoch = step + 1, b + 1
+                bar.update(1)
+                if log is not None and (step % cfg.train.log_every == 0 or step == 1):
+                    csv.writer(log).writerow([step, epoch, sched.get_last_lr()[0], float(loss),
+                                              batch_psnr(outputs["images"][0], target)])
+                    log.flush()
+                if step % cfg.train.checkpoint_every == 0:
+                    save()
+                if max_steps is not None and step >= max_steps:
+                    return ckpt_path
+            epoch, skip, batch_in_epoch = epoch + 1, 0, 0
+        save()
+        if rank == 0:
+            plot_curves(out / "scalars.csv", out / "curves.png")
+        return ckpt_path
+    finally:
+        bar.close()
+        if log is not None:
+            log.close()
+        if world > 1:
+            dist.destroy_process_group()
+
+
+def plot_curves(csv_path: Path, png_path: Path) -> None:
+    """Loss and PSNR against step."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(open(csv_path)))
+    if not rows:
+        return
+    steps = [int(r["step"]) for r in rows]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.2), dpi=100)
+    a.plot(steps, [float(r["loss"]) for r in rows])
+    a.set_yscale("log")
+    a.set_xlabel("step")
+    a.set_title("training loss")
+    b.plot(steps, [float(r["psnr"]) for r in rows])
+    b.set_xlabel("step")
+    b.set_title("batch PSNR (dB)")
+    fig.tight_layout()
+    fig.savefig(png_path)
+    plt.close(fig)

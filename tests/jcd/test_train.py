@@ -1,0 +1,127 @@
+"""Trainer: config typing, kill/resume equality, DDP, evaluation protocol, inference, errors."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from jcd.cli import main  # noqa: E402
+from jcd.config import ConfigError, load_config  # noqa: E402
+from jcd.train import TrainError, train  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_config_types_and_unknown_keys(tmp_path, tiny_config):
+    cfg = load_config(tiny_config)
+    assert cfg.model.width == 0.25 and cfg.data.crop == (16, 16) and cfg.train.lr_min == 1e-8
+    yaml_cfg = tmp_path / "c.yaml"
+    yaml_cfg.write_text(f"model: {{width: 0.5}}\nloss: {{perceptual_weight: 0}}\ndata: {{root: {tmp_path}}}\n")
+    assert load_config(yaml_cfg).model.width == 0.5
+    bad = tmp_path / "bad.toml"
+    bad.write_text(tiny_config.read_text().replace("[train]", "[train]\nlearning_rate = 1"))
+    with pytest.raises(ConfigError, match=r"train: unknown key\(s\) learning_rate"):
+        load_config(bad)
+    bad.write_text(tiny_config.read_text().replace("batch_size = 2", "batch_size = 0"))
+    with pytest.raises(ConfigError, match="batch_size must be >= 1"):
+        load_config(bad)
+    bad.write_text(tiny_config.read_text().replace("crop = [16, 16]", "crop = [15, 16]"))
+    with pytest.raises(ConfigError, match="multiples of 4"):
+        load_config(bad)
+
+
+def test_perceptual_term_needs_weights_or_explicit_zero(tmp_path, tiny_config):
+    cfg = tmp_path / "vgg.toml"
+    cfg.write_text(tiny_config.read_text().replace("perceptual_weight = 0.0", "perceptual_weight = 1.0"))
+    try:
+        import torchvision  # noqa: F401
+        from jcd.losses import VGGPerceptual
+        VGGPerceptual()
+        pytest.skip("VGG19 weights are cached on this machine")
+    except Exception:
+        pass
+    with pytest.raises(TrainError, match="perceptual_weight = 0"):
+        train(cfg, tmp_path / "run", progress=False)
+
+
+def weights(ckpt):
+    return torch.load(ckpt, weights_only=False)["model"]
+
+
+def test_killed_and_resumed_run_matches_uninterrupted(tmp_path, tiny_config):
+    full = train(tiny_config, tmp_path / "full", progress=False)
+    part = tmp_path / "part"
+    train(tiny_config, part, max_steps=5, progress=False)  # "killed" after step 5; last save at 4
+    assert torch.load(part / "checkpoint.pt", weights_only=False)["step"] == 4
+    resumed = train(tiny_config, part, resume=True, progress=False)
+    a, b = weights(full), weights(resumed)
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert (part / "curves.png").is_file() and (part / "config.toml").is_file()
+    lines = (part / "scalars.csv").read_text().splitlines()
+    assert lines[0] == "step,epoch,lr,loss,psnr" and len(lines) > 5
+
+
+def test_two_process_gloo_ddp(tmp_path, tiny_config):
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=str(ROOT))
+    r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2",
+                        "--master_port", "29533", "-m", "jcd", "train", "--config", str(tiny_config),
+                        "--out", str(tmp_path / "ddp"), "--no-progress"],
+                       env=env, capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-2000:]
+    state = torch.load(tmp_path / "ddp" / "checkpoint.pt", weights_only=False)
+    # 6 windows, batch 2 per process, 2 processes: 1 step per epoch, 2 epochs
+    assert state["step"] == 2 and state["epoch"] == 2
+
+
+def test_evaluate_and_infer(tmp_path, tiny_config, bsrscd, capsys):
+    ckpt = train(tiny_config, tmp_path / "run", progress=False)
+    rc = main(["test", "--checkpoint", str(ckpt), "--data", str(bsrscd), "--out", str(tmp_path / "ev"),
+               "--save-frames"])
+    assert rc == 0
+    table = capsys.readouterr().out
+    assert "| input (identity) |" in table and "6 frames scored" in table
+    rows = (tmp_path / "ev" / "results.csv").read_text().splitlines()
+    assert len(rows) == 1 + 6 and rows[0].startswith("sequence,frame,psnr,ssim,lpips")
+    assert len(list((tmp_path / "ev" / "frames").rglob("*.png"))) == 6
+    # inference on an odd size (padded to multiples of 4 and cropped back)
+    from PIL import Image
+    src = tmp_path / "clip"
+    src.mkdir()
+    for k in range(3):
+        Image.new("RGB", (30, 26), (40 * k, 90, 160)).save(src / f"f{k}.png")
+    rc = main(["infer", "--checkpoint", str(ckpt), "--input", str(src), "--out", str(tmp_path / "inf"),
+               "--no-progress"])
+    assert rc == 0
+    outs = sorted((tmp_path / "inf").glob("*.png"))
+    assert len(outs) == 3 and Image.open(outs[0]).size == (30, 26)
+
+
+def expect_exit2(capsys, argv, *words):
+    rc = main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1, err
+    for w in words:
+        assert w in err[0], err[0]
+
+
+def test_bad_input(tmp_path, tiny_config, bsrscd, capsys):
+    expect_exit2(capsys, ["test", "--checkpoint", str(tmp_path / "none.pt"), "--data", str(bsrscd)],
+                 "none.pt", "no such checkpoint")
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a checkpoint")
+    expect_exit2(capsys, ["test", "--checkpoint", str(junk), "--data", str(bsrscd)], "junk.pt", "not a readable")
+    ckpt = train(tiny_config, tmp_path / "run", max_steps=2, progress=False)
+    state = torch.load(ckpt, weights_only=False)
+    state["model_config"]["width"] = 0.5  # weights of another architecture
+    other = tmp_path / "other.pt"
+    torch.save(state, other)
+    expect_exit2(capsys, ["test", "--checkpoint", str(other), "--data", str(bsrscd)],
+                 "other.pt", "do not fit the JCD architecture")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(tiny_config.read_text() + "\n[extra]\nx = 1\n")
+    expect_exit2(capsys, ["train", "--config", str(bad), "--out", str(tmp_path / "r2")], "unknown key(s) extra")
+    expect_exit2(capsys, ["test", "--checkpoint", str(ckpt), "--data", str(tmp_path / "nodata")],
+                 "neither the BS-RSCD nor the Fastec-RS layout")

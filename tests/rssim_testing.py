@@ -1,0 +1,47 @@
+"""Helpers for the rssim tests: analytic scene paths, rendering, edge estimators."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+EDGE = ROOT / "scenes" / "analytic" / "edge.xml"
+
+
+def render(out: Path, scene: Path, streams, frame: int = 1, spp: int | None = None,
+           seed: int = 0, frames: int = 1, **defines) -> dict:
+    """Render via the Python API; return {stream: (H, W, 3) float32} of the first frame."""
+    from rssim.io import read_exr
+    from rssim.render_job import RenderSettings, render_scene
+
+    settings = RenderSettings(frames=frames, start_frame=frame, spp=spp, seed=seed,
+                              streams=tuple(streams), variant="llvm_ad_rgb",
+                              defines=tuple((k, str(v)) for k, v in defines.items()))
+    render_scene(scene, out, settings, progress=False)
+    return {s: read_exr(out / s / f"{frame:05d}.exr") for s in streams}
+
+
+def edge_profile_stats(img: np.ndarray, axis: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Per line (row for axis=1, column for axis=0) of a 0<->1 step image: the edge's
+    centre and the variance of its derivative, both linear-ish in pixel values.
+
+    Differences between pixel centres j and j+1 sit at coordinate j+1 (pixel-corner
+    origin).  For a ramp of length L, box pixels and one more box from differencing,
+    var = (L^2 + 2) / 12.
+    """
+    a = img[..., 0] if img.ndim == 3 else img
+    if axis == 0:
+        a = a.T
+    d = np.diff(a.astype(np.float64), axis=1)
+    x = np.arange(1, a.shape[1], dtype=np.float64)
+    mass = d.sum(1)
+    mean = (d * x).sum(1) / mass
+    var = (d * (x - mean[:, None]) ** 2).sum(1) / mass
+    return mean, var
+
+
+def ramp_length(var: np.ndarray) -> float:
+    return float(np.sqrt(12 * np.mean(var) - 2))

@@ -89,25 +89,28 @@ def main() -> None:
     q = args.quick
     w, h = (160, 120) if q else (640, 480)
     spp = 4 if q else 16
-    repeats = 2 if q else 3
+    repeats = 2 if q else 5
     size = {"width": str(w), "height": str(h)}
 
-    # 1. ego-motion only vs plain Mitsuba
+    # 1-2. ego-motion only / with moving objects vs plain Mitsuba, interleaved so that
+    # drift in the machine's speed hits all three alike (this VM's speed varies).
     desc = load_scene_description(SCENE, size)
     ego = load_scene_description(SCENE, size)
     ego.objects = {}
-    rs_ego = Renderer(ego)
-    rs_ego.render("rs_blur", FRAME, spp, 0)  # JIT warm-up
-    t_ego, _ = best_time(lambda: rs_ego.render("rs_blur", FRAME, spp, 0), repeats)
+    rs_ego, rs_obj = Renderer(ego), Renderer(desc)
     plain = perspective_scene(desc, desc.sensor.timing.frame_time(FRAME))
-    render_perspective(plain, spp)
-    t_plain, _ = best_time(lambda: render_perspective(plain, spp), repeats)
-
-    # 2. with moving objects
-    rs_obj = Renderer(desc)
-    rs_obj.render("rs_blur", FRAME, spp, 0)
-    t_obj, res = best_time(lambda: rs_obj.render("rs_blur", FRAME, spp, 0), repeats)
-    passes = res.passes
+    jobs = {"rs": lambda: rs_ego.render("rs_blur", FRAME, spp, 0),
+            "plain": lambda: render_perspective(plain, spp),
+            "objects": lambda: rs_obj.render("rs_blur", FRAME, spp, 0)}
+    for job in jobs.values():  # JIT warm-up
+        job()
+    times = {k: float("inf") for k in jobs}
+    for _ in range(repeats):
+        for k, job in jobs.items():
+            t, out = best_time(job, 1)
+            times[k] = min(times[k], t)
+    t_ego, t_plain, t_obj = times["rs"], times["plain"], times["objects"]
+    passes = rs_obj.render("rs_blur", FRAME, 1, 0).passes
 
     # 3. equal-error speedup vs frame averaging (moving objects, smaller image)
     ew, eh = (64, 48) if q else (320, 240)
@@ -118,7 +121,7 @@ def main() -> None:
     t_rs, est = best_time(lambda: small.render("rs_blur", FRAME, spp_rs, 1), repeats)
     err_rs = rmse(est.image, reference)
     grid = [(n, s) for n in ((4, 8, 16) if q else (8, 16, 32, 64, 128))
-            for s in ((1, 4) if q else (1, 4, 16))]
+            for s in ((1, 4) if q else (1, 4, 16)) if n * s <= 1024]
     tried = []
     small.render_instant(0.1, 1, 0)
     for n_sub, spp_sub in grid:

@@ -24,13 +24,29 @@ class ConfigError(ValueError):
 
 
 @dataclass(frozen=True)
-class DataConfig:
+class SourceConfig:
+    """One dataset of a weighted mixture (``[[data.sources]]``)."""
+
     root: str = ""
     layout: str = "auto"
+    weight: float = 1.0
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    """``root``/``layout``, or a mixture: ``sources`` drawn with probability ~ weight
+    (e.g. rssim pretraining data mixed with real BS-RSCD)."""
+
+    root: str = ""
+    layout: str = "auto"
+    sources: tuple[SourceConfig, ...] = ()
     split: str = "train"
     crop: tuple[int, int] = (256, 256)
     batch_size: int = 8
     workers: int = 0
+
+    def source_list(self) -> tuple[SourceConfig, ...]:
+        return self.sources or (SourceConfig(self.root, self.layout, 1.0),)
 
 
 @dataclass(frozen=True)
@@ -55,12 +71,14 @@ class Config:
     def validate(self, where: str) -> None:
         checks = [
             (self.model.width > 0, "model.width must be positive"),
-            (self.data.layout in LAYOUTS, f"data.layout must be one of {', '.join(LAYOUTS)}"),
+            (all(src.layout in LAYOUTS for src in self.data.source_list()),
+             f"data layouts must be one of {', '.join(LAYOUTS)}"),
+            (all(src.weight > 0 for src in self.data.source_list()), "data.sources weights must be positive"),
+            (all(src.root for src in self.data.source_list()), "data.root (or every data.sources root) is required"),
             (self.data.batch_size >= 1, "data.batch_size must be >= 1"),
             (self.data.workers >= 0, "data.workers must be >= 0"),
             (len(self.data.crop) == 2 and all(c > 0 and c % 4 == 0 for c in self.data.crop),
              "data.crop must be two positive multiples of 4"),
-            (bool(self.data.root), "data.root is required"),
             (self.train.epochs >= 1, "train.epochs must be >= 1"),
             (self.train.lr > 0 and 0 <= self.train.lr_min <= self.train.lr, "need 0 <= train.lr_min <= train.lr, lr > 0"),
             (self.train.grad_clip > 0, "train.grad_clip must be positive"),
@@ -85,6 +103,10 @@ def _build(cls, data: dict, where: str):
         default = getattr(cls(), name) if name in fields else None
         if dataclasses.is_dataclass(default):
             kwargs[name] = _build(type(default), value, f"{where}.{name}")
+        elif name == "sources":
+            if not isinstance(value, list):
+                raise ConfigError(f"{where}.sources: expected a list of tables")
+            kwargs[name] = tuple(_build(SourceConfig, v, f"{where}.sources[{i}]") for i, v in enumerate(value))
         elif isinstance(default, tuple):
             kwargs[name] = tuple(value)
         elif isinstance(default, bool):

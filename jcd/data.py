@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from PIL import Image
-from torch.utils.data import Dataset
+from torch.utils.data import ConcatDataset, Dataset, Sampler
 
 LAYOUTS = ("bsrscd", "fastec", "auto")
 
@@ -172,3 +172,41 @@ class RSCDWindows(Dataset):
             x0 = int(torch.randint(0, w - cw + 1, (1,), generator=g))
             x, tm, target = (t[..., y0:y0 + ch, x0:x0 + cw] for t in (x, tm, target))
         return {"frames": x, "time_map": tm, "target": target, "sequence": seq.name, "index": i}
+
+
+class Mixture(ConcatDataset):
+    """Several `RSCDWindows` with sampling weights (probability of a source ~ weight)."""
+
+    def __init__(self, parts: list[RSCDWindows], weights: list[float]):
+        super().__init__(parts)
+        self.parts, self.weights = parts, [float(w) for w in weights]
+
+    def set_epoch(self, epoch: int) -> None:
+        for p in self.parts:
+            p.set_epoch(epoch)
+
+    def item_weights(self) -> torch.Tensor:
+        """(N,) sampling weight of every item: its source's weight / the source's size."""
+        return torch.cat([torch.full((len(p),), w / len(p), dtype=torch.float64)
+                          for p, w in zip(self.parts, self.weights)])
+
+
+class WeightedDistributedSampler(Sampler):
+    """Draws len(dataset) items with replacement, probability ~ item weight, from a
+    generator seeded with (seed, epoch); each of ``num_replicas`` ranks takes every
+    num_replicas-th draw.  Deterministic for a given seed and epoch."""
+
+    def __init__(self, weights: torch.Tensor, num_replicas: int = 1, rank: int = 0, seed: int = 0):
+        self.weights, self.num_replicas, self.rank, self.seed, self.epoch = weights, num_replicas, rank, seed, 0
+        self.per_rank = len(weights) // num_replicas
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __iter__(self):
+        g = torch.Generator().manual_seed(self.seed * 1000003 + self.epoch)
+        draws = torch.multinomial(self.weights, self.per_rank * self.num_replicas, replacement=True, generator=g)
+        return iter(draws[self.rank::self.num_replicas].tolist())
+
+    def __len__(self) -> int:
+        return self.per_rank

@@ -54,7 +54,10 @@ def write_video(path: Path, frames: list[np.ndarray], rate: float) -> None:
     import av
 
     with av.open(str(path), "w") as container:
-        stream = container.add_stream("libx264" if path.suffix == ".mp4" else "mpeg4", rate=round(rate))
+        try:
+            stream = container.add_stream("libx264", rate=round(rate))
+        except (av.error.FFmpegError, ValueError):  # a build without x264
+            stream = container.add_stream("mpeg4", rate=round(rate))
         stream.height, stream.width = frames[0].shape[:2]
         stream.pix_fmt = "yuv420p"
         for f in frames:

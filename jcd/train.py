@@ -25,7 +25,7 @@ from torch.utils.data import DataLoader, DistributedSampler
 
 from . import checkpoint
 from .config import Config, load_config
-from .data import RSCDWindows, scan
+from .data import Mixture, RSCDWindows, WeightedDistributedSampler, scan
 from .losses import JCDLoss, WeightsUnavailable
 from .model import JCD
 
@@ -66,15 +66,20 @@ def train(config_path: str | Path, out: str | Path, resume: bool = False,
         device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
     torch.manual_seed(cfg.train.seed)
 
-    dataset = RSCDWindows(scan(cfg.data.root, cfg.data.split, cfg.data.layout),
-                          crop=tuple(cfg.data.crop), seed=cfg.train.seed)
-    sampler = DistributedSampler(dataset, num_replicas=world, rank=rank, shuffle=True,
-                                 seed=cfg.train.seed, drop_last=True)
+    parts = [RSCDWindows(scan(src.root, cfg.data.split, src.layout), crop=tuple(cfg.data.crop),
+                         seed=cfg.train.seed) for src in cfg.data.source_list()]
+    if len(parts) == 1:
+        dataset = parts[0]
+        sampler = DistributedSampler(dataset, num_replicas=world, rank=rank, shuffle=True,
+                                     seed=cfg.train.seed, drop_last=True)
+    else:
+        dataset = Mixture(parts, [src.weight for src in cfg.data.source_list()])
+        sampler = WeightedDistributedSampler(dataset.item_weights(), world, rank, cfg.train.seed)
     loader = DataLoader(dataset, batch_size=cfg.data.batch_size, sampler=sampler,
                         num_workers=cfg.data.workers, drop_last=True)
     steps_per_epoch = len(loader)
     if steps_per_epoch == 0:
-        raise TrainError(f"{cfg.data.root}: {len(dataset)} windows give no full batch of "
+        raise TrainError(f"{cfg.data.source_list()[0].root}: {len(dataset)} windows give no full batch of "
                          f"{cfg.data.batch_size} per process")
 
     model = JCD(cfg.model).to(device)

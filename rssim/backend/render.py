@@ -15,7 +15,7 @@ passes, not with the number of lines; each pass traces only the samples in its s
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import drjit as dr
 import mitsuba as mi
@@ -48,10 +48,9 @@ class StreamResult:
     image: np.ndarray
     passes: int
     object_error_px: float
-    warnings: list[str] = field(default_factory=list)
 
 
-def wavefronts(n: int) -> list[tuple[int, int, int]]:
+def wavefronts(n: int, chunk: int = CHUNK) -> list[tuple[int, int, int]]:
     """Split n samples into (start, stop, padded size) launches of power-of-two sizes.
 
     Mitsuba's sampler writes the wavefront size into the kernel as a literal, so every
@@ -61,9 +60,9 @@ def wavefronts(n: int) -> list[tuple[int, int, int]]:
     when a launch costs as much as tracing LAUNCH_COST samples.
     """
     out, start = [], 0
-    while n - start >= CHUNK:
-        out.append((start, start + CHUNK, CHUNK))
-        start += CHUNK
+    while n - start >= chunk:
+        out.append((start, start + chunk, chunk))
+        start += chunk
     rest = n - start
     if not rest:
         return out
@@ -73,7 +72,7 @@ def wavefronts(n: int) -> list[tuple[int, int, int]]:
         return -(-rest // quantum) * quantum
 
     total = min((padded(b) for b in (1, 2, 3)),
-                key=lambda p: p + LAUNCH_COST * bin(p).count("1"))
+                key=lambda p: p * CHUNK // chunk + LAUNCH_COST * bin(p).count("1"))
     bit = 1 << total.bit_length()
     while total:
         bit >>= 1
@@ -128,6 +127,8 @@ class Renderer:
         ys, xs = np.mgrid[oy:oy + ch, ox:ox + cw]
         self.px = xs.ravel().astype(np.float32)
         self.py = ys.ravel().astype(np.float32)
+        if dr.is_jit_v(mi.Float):
+            self.px_jit, self.py_jit = _jit_float(self.px), _jit_float(self.py)
         self.pixel_line = desc.sensor.timing.line_of_pixel(xs.ravel(), ys.ravel())
         self.shape = (ch, cw)
 
@@ -164,6 +165,11 @@ class Renderer:
         if not dr.is_jit_v(mi.Float):
             image = self._render_scalar(stream_name, frame, spp, seed, t0, width, passes)
             return StreamResult(image, passes, err)
+        if passes == 1:
+            if self.motion.moving:
+                self.motion.pose_at((t0 + t1) / 2)
+            return StreamResult(self._render_one_pass(pix_start, exposure, spp, (seed, frame, sidx)),
+                                passes, err)
         rng = np.random.default_rng(np.random.SeedSequence([seed, frame, sidx]))
         npix = len(pix_start)
         acc = np.zeros((3, npix), dtype=np.float64)
@@ -184,6 +190,36 @@ class Renderer:
                 self._splat(acc, sel // ns, times.ravel()[sel], rng, (seed, frame, sidx, b, j))
         image = (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
         return StreamResult(image, passes, err)
+
+    def _render_one_pass(self, pix_start: np.ndarray, exposure: float, spp: int, seed_parts) -> np.ndarray:
+        """Single time slice: everything per sample happens inside the kernel.
+
+        Samples of a pixel are contiguous, ``t = start + (s + xi) / spp * exposure``, and
+        ``dr.block_sum`` adds them per pixel (deterministic, no atomics).  Pixels go in
+        power-of-two groups so kernels are reused.  Returns (H_crop, W_crop, 3) float32.
+        """
+        npix = len(self.px)
+        acc = np.zeros((3, npix), dtype=np.float64)
+        start = _jit_float(pix_start)
+        chunk = max(1, 1 << ((CHUNK // spp).bit_length() - 1))  # pixels per launch
+        for c, (p0, p1, size) in enumerate(wavefronts(npix, chunk)):
+            n = size * spp
+            self.sampler.seed(dr.opaque(mi.UInt32, _seed32(*seed_parts, c)), n)
+            idx = dr.arange(mi.UInt32, n)
+            local = idx // spp
+            pixel = dr.minimum(local, dr.opaque(mi.UInt32, p1 - p0 - 1)) + dr.opaque(mi.UInt32, p0)
+            jitter = self.sampler.next_2d()
+            u = (mi.Float(idx - local * spp) + self.sampler.next_1d()) / spp
+            t = dr.gather(mi.Float, start, pixel) + u * dr.opaque(mi.Float, exposure)
+            pos = mi.Point2f(dr.gather(mi.Float, self.px_jit, pixel) + jitter.x,
+                             dr.gather(mi.Float, self.py_jit, pixel) + jitter.y)
+            spec, valid, _ = self.integrator.sample(self.scene, self.sampler,
+                                                    mi.RayDifferential3f(self.sensor.ray_at(pos, t)), None, True)
+            spec = dr.select(valid, spec, 0.0)
+            dr.eval(spec)  # one kernel for all three channels, then the per-pixel sums
+            sums = dr.block_sum(spec, spp)
+            acc[:, p0:p1] += np.array(sums, dtype=np.float64)[:, :p1 - p0]
+        return (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
 
     def _render_scalar(self, stream_name, frame, spp, seed, t0, width, passes) -> np.ndarray:
         """scalar_rgb: one plain ``mi.render`` per time slice, every pixel at ``spp``,

@@ -4,6 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch")
@@ -125,3 +126,63 @@ def test_bad_input(tmp_path, tiny_config, bsrscd, capsys):
     expect_exit2(capsys, ["train", "--config", str(bad), "--out", str(tmp_path / "r2")], "unknown key(s) extra")
     expect_exit2(capsys, ["test", "--checkpoint", str(ckpt), "--data", str(tmp_path / "nodata")],
                  "neither the BS-RSCD nor the Fastec-RS layout")
+
+
+def test_weighted_mixture_of_layouts(tmp_path, bsrscd):
+    from jcd.data import WeightedDistributedSampler
+    from jcd_fixtures import make_fastec
+
+    fastec = make_fastec(tmp_path / "fastec")
+    cfg = tmp_path / "mix.toml"
+    cfg.write_text(f"""
+[model]
+width = 0.25
+[loss]
+perceptual_weight = 0.0
+[data]
+crop = [16, 16]
+batch_size = 2
+[[data.sources]]
+root = "{bsrscd}"
+weight = 3.0
+[[data.sources]]
+root = "{fastec}"
+layout = "fastec"
+weight = 1.0
+[train]
+epochs = 1
+device = "cpu"
+""")
+    assert load_config(cfg).data.source_list()[1].layout == "fastec"
+    ckpt = train(cfg, tmp_path / "run", progress=False)
+    assert torch.load(ckpt, weights_only=False)["step"] == 5  # (6 + 4 windows) / batch 2
+    # 6 BS-RSCD windows at weight 3, 4 Fastec windows at weight 1
+    w = torch.cat([torch.full((6,), 3 / 6, dtype=torch.float64), torch.full((4,), 1 / 4, dtype=torch.float64)])
+    s = WeightedDistributedSampler(w, seed=1)
+    draws = [i for e in range(400) for i in (s.set_epoch(e) or list(s))]
+    assert np.mean(np.array(draws) < 6) == pytest.approx(0.75, abs=0.02)
+    a = WeightedDistributedSampler(w, 2, 0, seed=1)
+    b = WeightedDistributedSampler(w, 2, 1, seed=1)
+    assert len(list(a)) == len(list(b)) == 5
+
+
+def test_example_configs_parse():
+    for name in ("published.toml", "cpu_mixture.toml"):
+        cfg = load_config(ROOT / "jcd" / "configs" / name)
+        assert cfg.train.seed == 39
+    assert load_config(ROOT / "jcd" / "configs" / "published.toml").data.batch_size == 8
+
+
+def test_infer_on_a_video(tmp_path, tiny_config):
+    from jcd.infer import read_frames, write_video
+
+    ckpt = train(tiny_config, tmp_path / "run", max_steps=2, progress=False)
+    frames = [np.full((24, 32, 3), 30 * k, dtype=np.uint8) for k in range(4)]
+    video = tmp_path / "clip.mp4"
+    write_video(video, frames, 15)
+    decoded, rate = read_frames(video)
+    assert len(decoded) == 4 and rate == pytest.approx(15) and decoded[0].shape == (3, 24, 32)
+    rc = main(["infer", "--checkpoint", str(ckpt), "--input", str(video), "--out", str(tmp_path / "o"),
+               "--no-progress"])
+    assert rc == 0
+    assert len(list((tmp_path / "o").glob("*.png"))) == 4 and (tmp_path / "o" / "clip_restored.mp4").is_file()

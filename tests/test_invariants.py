@@ -1,7 +1,6 @@
 """Invariants: a static scene looks the same through every shutter, and a rolling
 shutter with no line time and a tiny exposure is Mitsuba's own perspective camera."""
 import numpy as np
-import pytest
 
 from rssim_testing import ROOT, render
 

@@ -1,5 +1,4 @@
 """Keyframe interpolation and the transform parser (pure description layer)."""
-import io
 import xml.etree.ElementTree as ET
 from pathlib import Path
 

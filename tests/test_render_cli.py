@@ -1,6 +1,5 @@
 """`rssim render` / `rssim check` end to end: layout, meta.json, determinism, resume."""
 import json
-import shutil
 
 import numpy as np
 import pytest

@@ -135,3 +135,29 @@ def test_spinning_blade_follows_the_propeller_closed_form(variant, tmp_path):
     alpha_k = np.radians(60) + w / 15  # angle at t_k of frame 1
     middle = slope * 47.5 + icpt  # line (M-1)/2 is centred at t_k
     assert np.degrees(abs(np.angle(np.exp(1j * (middle - (alpha_k - np.pi)))))) < 0.5
+
+
+def test_film_crop_counts_lines_on_the_full_film(variant, tmp_path):
+    """A crop renders the same rows as the full film: line times follow full-film rows."""
+    text = EDGE.read_text().replace('<rfilter type="box"/>', '<rfilter type="box"/>\n'
+                                    '      <integer name="crop_offset_y" value="40"/>\n'
+                                    '      <integer name="crop_height" value="32"/>')
+    scene = tmp_path / "edge_crop.xml"
+    scene.write_text(text)
+    (tmp_path / "edge.png").write_bytes((EDGE.parent / "edge.png").read_bytes())
+    full = render(tmp_path / "full", EDGE, ["rs_blur"], frame=1)["rs_blur"]
+    crop = render(tmp_path / "crop", scene, ["rs_blur"], frame=1)["rs_blur"]
+    assert crop.shape == (32, 128, 3)
+    pf, _ = edge_profile_stats(full[40:72])
+    pc, _ = edge_profile_stats(crop)
+    assert np.abs(pf - pc).mean() < 0.1  # a crop-relative line count would shift by 40*0.2 px
+
+
+def test_every_shipped_scene_checks(variant, tmp_path):
+    from rssim.check import check_scene
+    from rssim_testing import ROOT
+    scenes = sorted((ROOT / "scenes").rglob("*.xml"))
+    assert len(scenes) >= 7
+    for s in scenes:
+        report = check_scene(s, tmp_path / f"{s.stem}.png")
+        assert "frame period" in report

@@ -201,7 +201,7 @@ class Renderer:
         npix = len(self.px)
         acc = np.zeros((3, npix), dtype=np.float64)
         start = _jit_float(pix_start)
-        chunk = max(1, 1 << ((CHUNK // spp).bit_length() - 1))  # pixels per launch
+        chunk = 1 << (max(1, CHUNK // spp).bit_length() - 1)  # pixels per launch, a power of 2
         for c, (p0, p1, size) in enumerate(wavefronts(npix, chunk)):
             n = size * spp
             self.sampler.seed(dr.opaque(mi.UInt32, _seed32(*seed_parts, c)), n)

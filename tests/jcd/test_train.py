@@ -65,10 +65,18 @@ def test_killed_and_resumed_run_matches_uninterrupted(tmp_path, tiny_config):
     assert lines[0] == "step,epoch,lr,loss,psnr" and len(lines) > 5
 
 
+def free_port() -> int:
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 def test_two_process_gloo_ddp(tmp_path, tiny_config):
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=str(ROOT))
     r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2",
-                        "--master_port", "29533", "-m", "jcd", "train", "--config", str(tiny_config),
+                        "--master_addr", "127.0.0.1", "--master_port", str(free_port()),
+                        "-m", "jcd", "train", "--config", str(tiny_config),
                         "--out", str(tmp_path / "ddp"), "--no-progress"],
                        env=env, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]

@@ -53,8 +53,6 @@ class RenderSettings:
         for s in self.streams:
             if s not in STREAMS:
                 raise RssimError(f"unknown stream {s!r}")
-        if not self.object_tolerance_px > 0:
-            raise RssimError(f"--object-tolerance-px must be positive, got {self.object_tolerance_px}")
 
 
 def frame_meta(desc: SceneDesc, k: int, streams) -> dict:

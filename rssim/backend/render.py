@@ -107,7 +107,7 @@ class Renderer:
     def __init__(self, desc: SceneDesc, object_tolerance_px: float = 0.25, max_passes: int = 512):
         if not mi.variant().endswith("_rgb"):
             raise RssimError(f"variant {mi.variant()} is not an RGB variant")
-        if object_tolerance_px <= 0:
+        if not object_tolerance_px > 0:  # NaN too
             raise RssimError(f"--object-tolerance-px must be positive, got {object_tolerance_px}")
         self.desc = desc
         self.tolerance = object_tolerance_px

@@ -17,6 +17,11 @@ import numpy as np
 from .errors import RssimError
 
 
+def cannot_write(path, error: OSError) -> RssimError:
+    """The one-line error for a file or folder that cannot be written."""
+    return RssimError(f"{path}: cannot write: {error.strerror or error}")
+
+
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
@@ -29,7 +34,7 @@ def atomic_path(path: Path):
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
     except OSError as e:
-        raise RssimError(f"{path}: cannot write: {e.strerror or e}")
+        raise cannot_write(path, e)
     os.close(fd)
     try:
         yield Path(tmp)
@@ -37,7 +42,7 @@ def atomic_path(path: Path):
         os.replace(tmp, path)
     except OSError as e:
         _remove(tmp)
-        raise RssimError(f"{path}: cannot write: {e.strerror or e}")
+        raise cannot_write(path, e)
     except BaseException:
         _remove(tmp)
         raise

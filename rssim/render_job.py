@@ -19,7 +19,7 @@ import numpy as np
 from . import __version__
 from .camera import to_opencv_pose
 from .errors import RssimError, WarningLog
-from .io import write_exr, write_json, write_png
+from .io import cannot_write, write_exr, write_json, write_png
 from .scene import SceneDesc, load_scene_description
 from .timing import DEFAULT_STREAMS, STREAMS
 
@@ -114,7 +114,7 @@ def _render(scene, out: Path, settings: RenderSettings, argv, progress: bool, lo
         try:  # an earlier job's meta.json must not mark this folder complete
             (out / "meta.json").unlink(missing_ok=True)
         except OSError as e:
-            raise RssimError(f"{out}: cannot write: {e.strerror or e}")
+            raise cannot_write(out, e)
         write_json(job, key)
 
     frames = range(settings.start_frame, settings.start_frame + settings.frames)

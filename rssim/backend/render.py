@@ -163,7 +163,7 @@ class Renderer:
         width = (t1 - t0) / passes if t1 > t0 else 1.0
         sidx = list(STREAMS).index(stream_name)
         if not dr.is_jit_v(mi.Float):
-            image = self._render_scalar(stream_name, frame, spp, seed, t0, width, passes)
+            image = self._render_scalar(stream_name, sidx, frame, spp, seed, t0, width, passes)
             return StreamResult(image, passes, err)
         if passes == 1:
             if self.motion.moving:
@@ -221,14 +221,13 @@ class Renderer:
             acc[:, p0:p1] += np.array(sums, dtype=np.float64)[:, :p1 - p0]
         return (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
 
-    def _render_scalar(self, stream_name, frame, spp, seed, t0, width, passes) -> np.ndarray:
+    def _render_scalar(self, stream_name, sidx, frame, spp, seed, t0, width, passes) -> np.ndarray:
         """scalar_rgb: one plain ``mi.render`` per time slice, every pixel at ``spp``,
         the sensor weighting each ray by its window's overlap with the slice.
 
         Costs passes x spp samples per pixel (the wavefront path traces only the samples
         inside each slice); it exists so that machines without LLVM still render.
         """
-        sidx = list(STREAMS).index(stream_name)
         self.sensor.set_stream(STREAMS[stream_name], frame)
         total = 0.0
         for j in range(passes):
@@ -252,8 +251,9 @@ class Renderer:
         npix = len(self.px)
         rng = np.random.default_rng(np.random.SeedSequence([seed, int(time * 1e9) & 0xFFFFFFFF]))
         acc = np.zeros((3, npix), dtype=np.float64)
-        for s0 in range(0, spp, max(1, BLOCK // npix)):
-            pix = np.repeat(np.arange(npix), min(max(1, BLOCK // npix), spp - s0))
+        per_block = max(1, BLOCK // npix)
+        for s0 in range(0, spp, per_block):
+            pix = np.repeat(np.arange(npix), min(per_block, spp - s0))
             self._splat(acc, pix, np.full(len(pix), time), rng, (seed, s0, 0x5EED))
         return (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
 

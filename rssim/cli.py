@@ -41,6 +41,46 @@ def _streams(text: str) -> tuple[str, ...]:
         raise argparse.ArgumentTypeError(str(e))
 
 
+def _gt_kinds(text: str) -> tuple[str, ...]:
+    from .gt import parse_gt_kinds
+    try:
+        return parse_gt_kinds(text)
+    except RssimError as e:
+        raise argparse.ArgumentTypeError(str(e))
+
+
+def _size(text: str) -> tuple[int, int]:
+    w, sep, h = text.lower().partition("x")
+    if not sep or not w.isdigit() or not h.isdigit() or int(w) < 1 or int(h) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not WxH (e.g. 640x480)")
+    return int(w), int(h)
+
+
+def _splits(text: str) -> tuple[tuple[str, float], ...]:
+    out = []
+    for part in text.split(","):
+        name, sep, weight = part.partition(":")
+        try:
+            w = float(weight)
+        except ValueError:
+            w = float("nan")
+        if not sep or not name or not w > 0 or w == float("inf"):
+            raise argparse.ArgumentTypeError(f"{part!r} is not name:positive-weight")
+        out.append((name.strip(), w))
+    return tuple(out)
+
+
+def _shard(text: str) -> tuple[int, int]:
+    k, sep, n = text.partition("/")
+    if not sep or not k.isdigit() or not n.isdigit() or not 0 <= int(k) < int(n):
+        raise argparse.ArgumentTypeError(f"{text!r} is not k/n with 0 <= k < n")
+    return int(k), int(n)
+
+
+def _gt_or_none(text: str) -> tuple[str, ...]:
+    return () if text.strip() == "none" else _gt_kinds(text)
+
+
 def _define(text: str) -> tuple[str, str]:
     name, sep, value = text.partition("=")
     if not sep or not name:
@@ -67,7 +107,31 @@ def build_parser() -> argparse.ArgumentParser:
                    help="bound on moving objects' image error from time slicing (px, default 0.25)")
     r.add_argument("-D", dest="defines", type=_define, action="append", default=[],
                    metavar="NAME=VALUE", help="override a <default> parameter of the scene")
+    r.add_argument("--gt", type=_gt_kinds, default=(),
+                   help="ground truth to write under gt/: all or depth,rs_to_gs,flow_fwd,flow_bwd,line_time,object_id")
     r.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+    g = sub.add_parser("generate", help="generate a paired RS/GS dataset (BS-RSCD layout) into OUT")
+    g.add_argument("out", type=Path)
+    g.add_argument("--sequences", type=_positive_int, default=None, help="number of sequences N")
+    g.add_argument("--frames", type=_positive_int, default=None, help="frames per sequence (default 50)")
+    g.add_argument("--size", type=_size, default=None, help="WxH (default 640x480)")
+    g.add_argument("--spp", type=_positive_int, default=None, help="samples per pixel (default 32)")
+    g.add_argument("--seed", type=_non_negative_int, default=0, help="dataset seed")
+    g.add_argument("--splits", type=_splits, default=(("train", 50.0), ("valid", 15.0), ("test", 15.0)),
+                   help="split weights, e.g. train:50,valid:15,test:15")
+    g.add_argument("--workers", type=_positive_int, default=1, help="local worker processes (or Ray CPUs)")
+    g.add_argument("--threads", type=_positive_int, default=None,
+                   help="render threads per worker (default: cores / workers)")
+    g.add_argument("--ray", default=None, metavar="ADDRESS", help="Ray cluster: host:port, auto or local")
+    g.add_argument("--shard", type=_shard, default=(0, 1), help="k/n: only sequences j with j %% n == k")
+    g.add_argument("--config", type=Path, default=None, help="TOML/YAML/JSON generator config")
+    g.add_argument("--gt", type=_gt_or_none, default=None, help="ground truth kinds (default all; none for none)")
+    g.add_argument("--overwrite", action="store_true", help="replace a different dataset in OUT")
+    g.add_argument("--finalize", action="store_true", help="only write the manifest (all shards done)")
+    g.add_argument("--preview", action="store_true", help="write a contact sheet and GIF per sequence")
+    g.add_argument("--variant", default=None)
+    g.add_argument("--no-progress", action="store_true")
 
     c = sub.add_parser("check", help="validate a scene and report/draw its timing")
     c.add_argument("scene", type=Path)
@@ -77,6 +141,27 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("-D", dest="defines", type=_define, action="append", default=[],
                    metavar="NAME=VALUE", help="override a <default> parameter of the scene")
     return p
+
+
+def _generate_settings(args):
+    import dataclasses
+
+    from .generate import GenerateSettings
+    from .gt import GT_KINDS
+    from .procedural.config import load_config
+
+    if args.sequences is None:
+        raise RssimError("--sequences N is required")
+    cfg = load_config(args.config)
+    r = cfg.render
+    changes = {k: v for k, v in (("frames", args.frames), ("spp", args.spp)) if v is not None}
+    if args.size:
+        changes.update(width=args.size[0], height=args.size[1])
+    cfg = dataclasses.replace(cfg, render=dataclasses.replace(r, **changes))
+    return GenerateSettings(sequences=args.sequences, config=cfg, seed=args.seed, splits=args.splits,
+                            gt=GT_KINDS if args.gt is None else args.gt, workers=args.workers,
+                            threads=args.threads, ray=args.ray, shard=args.shard, overwrite=args.overwrite,
+                            preview=args.preview, variant=args.variant).validate()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -89,10 +174,21 @@ def main(argv: list[str] | None = None) -> int:
             settings = RenderSettings(frames=args.frames, start_frame=args.start_frame, spp=args.spp,
                                       seed=args.seed, streams=args.streams, variant=args.variant,
                                       object_tolerance_px=args.object_tolerance_px,
-                                      defines=tuple(args.defines))
+                                      defines=tuple(args.defines), gt=args.gt)
             meta = render_scene(args.scene, args.out, settings, argv=["rssim", *argv],
                                 progress=not args.no_progress)
             print(f"wrote {meta.parent}")
+        elif args.command == "generate":
+            from .generate import finalize, generate
+
+            settings = _generate_settings(args)
+            if args.finalize:
+                print(f"wrote {finalize(args.out, settings)}")
+            else:
+                manifest = generate(args.out, settings, progress=not args.no_progress)
+                print(f"wrote {manifest}" if manifest else
+                      f"shard {args.shard[0]}/{args.shard[1]} done; other sequences are incomplete: "
+                      f"run the remaining shards, then rssim generate {args.out} --finalize")
         elif args.command == "check":
             from .check import check_scene
 

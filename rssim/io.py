@@ -2,6 +2,7 @@
 
 * `write_exr`: linear float32 RGB (H, W, 3) -> OpenEXR, ZIP compression.
 * `write_png`: linear float32 RGB (H, W, 3) -> 8-bit sRGB preview.
+* `write_gt`: a ground-truth field -> EXR with the named channels of rssim.gt.
 * `write_json`: sorted keys, 2-space indent, trailing newline (byte-stable).
 """
 from __future__ import annotations
@@ -66,6 +67,49 @@ def write_exr(path: Path, image: np.ndarray) -> None:
     with atomic_path(path) as tmp:
         with OpenEXR.File(header, {"RGB": img}) as f:
             f.write(str(tmp))
+
+
+def write_exr_channels(path: Path, channels: dict[str, np.ndarray]) -> None:
+    """Named single-channel layers, each (H, W): float32 -> FLOAT, uint -> UINT (32 bit)."""
+    import OpenEXR
+
+    data = {}
+    for name, a in channels.items():
+        a = np.asarray(a)
+        data[name] = np.ascontiguousarray(a, dtype=np.uint32 if a.dtype.kind == "u" else np.float32)
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with atomic_path(path) as tmp:
+        with OpenEXR.File(header, data) as f:
+            f.write(str(tmp))
+
+
+def read_exr_channels(path: Path) -> dict[str, np.ndarray]:
+    """Every channel of an EXR as (H, W) arrays (RGB layers come back as (H, W, 3))."""
+    import OpenEXR
+
+    with OpenEXR.File(str(path), separate_channels=True) as f:
+        return {name: np.array(ch.pixels) for name, ch in f.channels().items()}
+
+
+def write_gt(path: Path, kind: str, field: np.ndarray) -> None:
+    """One ground-truth field (see rssim.gt for shapes) -> EXR with its named channels."""
+    from .gt import GT_CHANNELS
+
+    names = GT_CHANNELS[kind]
+    field = field[..., None] if field.ndim == 2 else field
+    write_exr_channels(path, {n: field[..., c] for c, n in enumerate(names)})
+
+
+def read_gt(path: Path, kind: str) -> np.ndarray:
+    """Inverse of `write_gt`: (H, W) or (H, W, C) array."""
+    from .gt import GT_CHANNELS
+
+    ch = read_exr_channels(path)
+    names = GT_CHANNELS[kind]
+    if kind == "object_id":
+        return ch["id"].astype(np.uint16)
+    a = np.stack([ch[n] for n in names], -1).astype(np.float32)
+    return a[..., 0] if len(names) == 1 else a
 
 
 def read_exr(path: Path) -> np.ndarray:

@@ -19,7 +19,8 @@ import numpy as np
 from . import __version__
 from .camera import to_opencv_pose
 from .errors import RssimError, WarningLog
-from .io import cannot_write, write_exr, write_json, write_png
+from .gt import GT_CHANNELS, GT_KINDS
+from .io import cannot_write, write_exr, write_gt, write_json, write_png
 from .scene import SceneDesc, load_scene_description
 from .timing import DEFAULT_STREAMS, STREAMS
 
@@ -40,6 +41,8 @@ class RenderSettings:
     object_tolerance_px: float = 0.25
     #: ``-D name=value`` overrides of the scene's ``<default>`` parameters.
     defines: tuple[tuple[str, str], ...] = ()
+    #: ground-truth kinds (rssim.gt.GT_KINDS) written to ``gt/<kind>/``.
+    gt: tuple[str, ...] = ()
 
     def validate(self) -> None:
         if self.frames < 1:
@@ -53,6 +56,9 @@ class RenderSettings:
         for s in self.streams:
             if s not in STREAMS:
                 raise RssimError(f"unknown stream {s!r}")
+        for g in self.gt:
+            if g not in GT_KINDS:
+                raise RssimError(f"unknown ground-truth kind {g!r}")
 
 
 def frame_meta(desc: SceneDesc, k: int, streams) -> dict:
@@ -82,18 +88,26 @@ def _job_key(desc: SceneDesc, settings: RenderSettings, spp: int, variant: str) 
         "variant": variant,
         "object_tolerance_px": settings.object_tolerance_px,
         "defines": [list(d) for d in settings.defines],
+        "gt": list(settings.gt),
         "rssim": __version__,
     }
 
 
 def render_scene(scene: str | Path, out: str | Path, settings: RenderSettings,
-                 argv: list[str] | None = None, progress: bool = True) -> Path:
-    """Render ``scene`` into ``out``; returns the meta.json path.  Python API of `rssim render`."""
+                 argv: list[str] | None = None, progress: bool = True,
+                 on_frame=None, finish=None) -> Path:
+    """Render ``scene`` into ``out``; returns the meta.json path.  Python API of `rssim render`.
+
+    ``on_frame(k)`` is called after frame k's files exist (progress reporting);
+    ``finish(out, meta, renderer)`` may add files and meta.json entries just before meta.json,
+    which is always written last, is written.
+    """
     with WarningLog() as log:
-        return _render(scene, Path(out), settings, argv, progress, log)
+        return _render(scene, Path(out), settings, argv, progress, log, on_frame, finish)
 
 
-def _render(scene, out: Path, settings: RenderSettings, argv, progress: bool, log: WarningLog) -> Path:
+def _render(scene, out: Path, settings: RenderSettings, argv, progress: bool, log: WarningLog,
+            on_frame=None, finish=None) -> Path:
     from tqdm import tqdm
 
     settings.validate()
@@ -106,6 +120,10 @@ def _render(scene, out: Path, settings: RenderSettings, argv, progress: bool, lo
     from .backend.render import Renderer
 
     renderer = Renderer(desc, object_tolerance_px=settings.object_tolerance_px)
+    truth = None
+    if settings.gt:
+        from .backend.groundtruth import GroundTruth
+        truth = GroundTruth(renderer)
     spp = settings.spp or desc.sensor.spp or 16
     key = _job_key(desc, settings, spp, variant)
     job = out / JOB_FILE
@@ -134,8 +152,24 @@ def _render(scene, out: Path, settings: RenderSettings, argv, progress: bool, lo
                 write_json(info, stats)
             passes.setdefault(s, []).append(stats["passes"])
             errors.setdefault(s, []).append(stats["object_error_px"])
+        if truth is not None:
+            done = out / PROGRESS_DIR / f"gt_{k:05d}.json"
+            if not (resuming and done.is_file()):
+                for kind, field in truth.frame(k, settings.gt).items():
+                    write_gt(out / "gt" / kind / f"{k:05d}.exr", kind, field)
+                write_json(done, {"gt": list(settings.gt)})
         per_frame.append(frame_meta(desc, k, settings.streams))
+        if on_frame is not None:
+            on_frame(k)
     meta = build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, log.lines)
+    if truth is not None:
+        meta["gt"] = {"kinds": list(settings.gt),
+                      "object_ids": {name: i + 1 for i, name in enumerate(truth.object_names)},
+                      "channels": {k: list(GT_CHANNELS[k]) for k in settings.gt},
+                      "conventions": "conventions.md ground-truth kinds; pixel centres at +0.5; "
+                                     "object points within object_tolerance_px"}
+    if finish is not None:
+        finish(out, meta, renderer)
     write_json(out / "meta.json", meta)
     return out / "meta.json"
 

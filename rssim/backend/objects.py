@@ -91,22 +91,35 @@ class ParameterObjectMotion(ObjectMotion):
         """max f * |corner displacement| / (dt * depth) over sampled times in [t0, t1].
 
         Uses the 8 corners of each object's rest bounding box (rotation included) and
-        the camera at the same times; depth is clamped to the near clip.
+        the camera at the same times; depth is clamped to the near clip.  A step where
+        the box lies wholly outside the view frustum (behind the camera, or beyond one
+        image border, at both ends of the step) cannot move anything in the image and
+        is skipped.
         """
         sensor = self.desc.sensor
-        f = sensor.K[0, 0]
+        K, f = sensor.K, sensor.K[0, 0]
+        w, h = sensor.film.width, sensor.film.height
         times = np.linspace(t0, t1, steps + 1)
         bound = 0.0
         for oid, track in self.tracks.items():
             mats = [track.matrix_at(t) for t in times]
             pts = [self.corners[oid] @ m[:3, :3].T + m[:3, 3] for m in mats]
-            depth = [project(sensor.K, sensor.camera.matrix_at(t), p)[1] for t, p in zip(times, pts)]
+            proj = [project(K, sensor.camera.matrix_at(t), p) for t, p in zip(times, pts)]
+            outside = [_outside(uv, z, w, h, sensor.near_clip) for uv, z in proj]
             for a in range(steps):
                 dt = times[a + 1] - times[a]
-                if dt <= 0:
+                if dt <= 0 or (outside[a] and outside[a + 1]):
                     continue
                 move = np.linalg.norm(pts[a + 1] - pts[a], axis=1).max()
-                z = max(min(depth[a].min(), depth[a + 1].min()), sensor.near_clip)
+                z = max(min(proj[a][1].min(), proj[a + 1][1].min()), sensor.near_clip)
                 bound = max(bound, f * move / (dt * z))
         return bound
 
+
+def _outside(uv: np.ndarray, z: np.ndarray, w: int, h: int, near: float) -> bool:
+    """True when a convex point set (a box's corners) cannot touch the image."""
+    if np.all(z < near):
+        return True
+    if np.any(z < near):
+        return False  # straddles the camera plane: may cover any part of the image
+    return bool(np.all(uv[:, 0] < 0) or np.all(uv[:, 0] > w) or np.all(uv[:, 1] < 0) or np.all(uv[:, 1] > h))

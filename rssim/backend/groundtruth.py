@@ -1,0 +1,187 @@
+"""Ground-truth fields from the renderer's own geometry and poses (conventions.md kinds).
+
+One primary ray per pixel centre finds the visible surface point X at the pixel's time
+(camera exact per ray; moving objects posed by time slices, as in the renderer, so an
+object point is off by at most ``object_tolerance_px``).  The point is then carried to
+any other time: static points stay, object points follow their object's track,
+``X(t) = M(t) M(t_hit)^-1 X``, and it is projected with the camera at that time.  Sky
+pixels (no hit) are points at infinity along the ray: they move with camera rotation
+only.  Everything here is geometry, not radiance: fields are exact up to the keyframe
+interpolation and the slice bound, and noise-free.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from ..camera import to_opencv_pose
+from ..errors import RssimError
+from ..timing import STREAMS
+from .render import Renderer, _jit_float, wavefronts
+
+#: Sky points sit this far along their ray (metres): translation is then negligible.
+SKY_DISTANCE = 1e7
+
+
+@dataclass
+class Hits:
+    """Visible surface points of n pixels.
+
+    point: (n, 3) float64 world position when hit; obj: (n,) int, 0 for static scenery
+    and sky, else 1 + index into ``GroundTruth.object_names``; sky: (n,) bool;
+    time: (n,) float64, the time the object was posed at when hit (slice centre).
+    """
+
+    point: np.ndarray
+    obj: np.ndarray
+    sky: np.ndarray
+    time: np.ndarray
+
+
+class GroundTruth:
+    """Ground-truth fields of one loaded scene (uses the Renderer's scene and sensor)."""
+
+    def __init__(self, renderer: Renderer):
+        if not dr.is_jit_v(mi.Float):
+            raise RssimError("ground truth needs a JIT variant (llvm_ad_rgb or cuda_ad_rgb)")
+        self.r = renderer
+        self.desc = renderer.desc
+        self.object_names = sorted(self.desc.objects)
+        registry = {}
+        for shape in renderer.scene.shapes():
+            if shape.id() in self.desc.objects:
+                ptr = int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])
+                registry[ptr] = 1 + self.object_names.index(shape.id())
+        self._registry = registry
+        self.K = self.desc.sensor.K
+        self.cx = renderer.px + 0.5  # pixel centres, full-film coordinates
+        self.cy = renderer.py + 0.5
+
+    # ---- geometry ---------------------------------------------------------------------
+    def hits(self, times: np.ndarray) -> Hits:
+        """Surface points seen through every pixel centre at ``times`` (npix,) seconds."""
+        times = np.asarray(times, dtype=np.float64)
+        n = len(times)
+        t0, t1 = float(times.min()), float(times.max())
+        passes, _ = self.r.slices(t0, t1)
+        width = (t1 - t0) / passes if t1 > t0 else 1.0
+        slot = np.clip(((times - t0) / width).astype(np.int64), 0, passes - 1)
+        point = np.zeros((n, 3))
+        obj = np.zeros(n, dtype=np.int64)
+        sky = np.zeros(n, dtype=bool)
+        when = times.copy()
+        for j in range(passes):
+            sel = np.flatnonzero(slot == j)
+            if not len(sel):
+                continue
+            if self.r.motion.moving:
+                centre = t0 + (j + 0.5) * width if passes > 1 else (t0 + t1) / 2
+                self.r.motion.pose_at(centre)
+                when[sel] = centre
+            for c0, c1, size in wavefronts(len(sel)):
+                part = sel[np.resize(np.arange(c0, c1), size)]
+                p, o, s = self._cast(self.cx[part], self.cy[part], times[part])
+                m = c1 - c0
+                point[part[:m]], obj[part[:m]], sky[part[:m]] = p[:m], o[:m], s[:m]
+        return Hits(point, obj, sky, when)
+
+    def _cast(self, x, y, t):
+        ray = self.r.sensor.ray_at(mi.Point2f(_jit_float(x), _jit_float(y)), _jit_float(t))
+        si = self.r.scene.ray_intersect(ray)
+        valid = np.array(si.is_valid(), dtype=bool)
+        far = ray.o + ray.d * SKY_DISTANCE
+        pos = dr.select(si.is_valid(), si.p, far)
+        ptr = np.array(dr.reinterpret_array(mi.UInt32, si.shape), dtype=np.int64)
+        obj = np.array([self._registry.get(int(v), 0) for v in ptr]) if self._registry else np.zeros(len(ptr), int)
+        obj[~valid] = 0
+        return np.array(pos, dtype=np.float64).T, obj, ~valid
+
+    def points_at(self, hits: Hits, t: np.ndarray | float) -> np.ndarray:
+        """World positions (n, 3) of the hit points at time(s) ``t``."""
+        t = np.broadcast_to(np.asarray(t, dtype=np.float64), hits.time.shape)
+        out = hits.point.copy()
+        for o in np.unique(hits.obj[hits.obj > 0]):
+            track = self.desc.objects[self.object_names[o - 1]]
+            sel = np.flatnonzero(hits.obj == o)
+            pairs, inv = np.unique(np.stack([t[sel], hits.time[sel]], 1), axis=0, return_inverse=True)
+            mats = np.stack([track.matrix_at(a) @ np.linalg.inv(track.matrix_at(b)) for a, b in pairs])
+            m = mats[inv.ravel()]
+            out[sel] = np.einsum("nij,nj->ni", m[:, :3, :3], hits.point[sel]) + m[:, :3, 3]
+        return out
+
+    def project(self, points: np.ndarray, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """Pixel coordinates (n, 2) (OpenCV, pixel centres at +0.5) and z-depth (n,)."""
+        t = np.broadcast_to(np.asarray(t, dtype=np.float64), points.shape[:1])
+        uniq, inv = np.unique(t, return_inverse=True)
+        w2c = np.stack([np.linalg.inv(to_opencv_pose(self.desc.sensor.camera.matrix_at(a))) for a in uniq])
+        m = w2c[inv.ravel()]
+        p = np.einsum("nij,nj->ni", m[:, :3, :3], points) + m[:, :3, 3]
+        z = p[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = p[:, :2] / z[:, None] * self.K[0, 0] + self.K[:2, 2]
+        return uv, z
+
+    # ---- fields (each (H_crop, W_crop[, C]) ) --------------------------------------------
+    def line_centres(self, frame: int) -> np.ndarray:
+        """(npix,) RS line-centre time c_i of every pixel, seconds."""
+        timing = self.desc.sensor.timing
+        return timing.window_centres(STREAMS["rs_blur"], frame)[self.r.pixel_line]
+
+    def frame(self, frame: int, kinds) -> dict[str, np.ndarray]:
+        """The requested kinds for frame ``frame``.
+
+        depth (H, W) float32 metres (inf for sky); rs_to_gs, flow_fwd, flow_bwd
+        (H, W, 2) float32 pixels (dx, dy); line_time (H, W) float32 seconds;
+        object_id (H, W) uint16.
+        """
+        timing = self.desc.sensor.timing
+        tk = timing.frame_time(frame)
+        shape = self.r.shape
+        out: dict[str, np.ndarray] = {}
+        here = np.stack([self.cx, self.cy], 1)
+        if any(k in kinds for k in ("depth", "flow_fwd", "flow_bwd", "object_id")):
+            gs = self.hits(np.full(len(self.cx), tk))
+            if "depth" in kinds:
+                _, z = self.project(gs.point, tk)
+                out["depth"] = np.where(gs.sky, np.inf, z).reshape(shape).astype(np.float32)
+            for kind, other in (("flow_fwd", frame + 1), ("flow_bwd", frame - 1)):
+                if kind in kinds:
+                    t = timing.frame_time(other)
+                    uv, _ = self.project(self.points_at(gs, t), t)
+                    out[kind] = (uv - here).reshape(*shape, 2).astype(np.float32)
+            if "object_id" in kinds:
+                if len(self.object_names) > 65535:
+                    raise RssimError("more than 65535 moving objects do not fit object_id's uint16")
+                out["object_id"] = gs.obj.reshape(shape).astype(np.uint16)
+        centres = self.line_centres(frame)
+        if "rs_to_gs" in kinds:
+            rs = self.hits(centres)
+            uv, _ = self.project(self.points_at(rs, tk), tk)
+            out["rs_to_gs"] = (uv - here).reshape(*shape, 2).astype(np.float32)
+        if "line_time" in kinds:
+            out["line_time"] = (centres - tk).reshape(shape).astype(np.float32)
+        return {k: out[k] for k in kinds}
+
+    def motion_lengths(self, frame: int, step: int = 8, substeps: int = 4) -> tuple[np.ndarray, np.ndarray]:
+        """Blur length and RS skew (px) of every ``step``-th pixel of frame ``frame``.
+
+        blur: length of the image path of the point seen at the line centre over the RS
+        exposure (``substeps`` segments); skew: |rs_to_gs|.  Both (n,) float64.
+        """
+        timing = self.desc.sensor.timing
+        h, w = self.r.shape
+        keep = ((np.arange(h)[:, None] % step == step // 2) & (np.arange(w)[None] % step == step // 2)).ravel()
+        centres = self.line_centres(frame)[keep]
+        full = self.hits(self.line_centres(frame))  # full grid keeps wavefront sizes shared
+        hits = Hits(full.point[keep], full.obj[keep], full.sky[keep], full.time[keep])
+        te = timing.exposure_time
+        tracks = [self.project(self.points_at(hits, centres + (a / substeps - 0.5) * te),
+                               centres + (a / substeps - 0.5) * te)[0] for a in range(substeps + 1)]
+        blur = sum(np.linalg.norm(b - a, axis=1) for a, b in zip(tracks, tracks[1:]))
+        tk = timing.frame_time(frame)
+        uv, _ = self.project(self.points_at(hits, tk), tk)
+        skew = np.linalg.norm(uv - np.stack([self.cx[keep], self.cy[keep]], 1), axis=1)
+        return blur, skew

@@ -1,0 +1,1 @@
+"""Procedural dynamic scenes for `rssim generate` (descriptions only: no drjit)."""

@@ -1,0 +1,205 @@
+"""Typed configuration of `rssim generate` (TOML, YAML or JSON; unknown keys rejected).
+
+Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per sequence):
+
+    [render]   frames 50, width 640, height 480, frame_rate 15 (fps), exposure_time 0.016,
+               gs_exposure_time 0.002, readout_time 0.016 (s), spp 32, max_depth 4,
+               fov [60, 80] (degrees, horizontal)
+    [ego]      modes {handheld 1, walking 1, panning 1, driving 1} (weights),
+               height [1.2, 1.7] m, driving_speed [4, 12] m/s, walking_speed [0.8, 1.8] m/s,
+               pan_rate [10, 45] deg/s, shake [0.1, 0.6] deg, shake_frequency [1, 8] Hz
+    [objects]  vehicles [1, 4], pedestrians [1, 5], spinners [0, 2] (counts),
+               vehicle_speed [3, 14] m/s, pedestrian_speed [0.6, 1.8] m/s,
+               turn_rate [0, 20] deg/s, spin_rate [30, 240] deg/s
+    [scenery]  lanes [1, 2] per direction, building_width [6, 16] m,
+               building_height [6, 30] m, trees [2, 10], poles [2, 8], signs [1, 4],
+               clutter [2, 10]
+    [lighting] sun_elevation [8, 70] deg, turbidity [2, 6], overcast_probability 0.2
+    [camera]   the camera pipeline (rssim.sensor_model): ``rs`` and ``gs`` profiles
+
+The defaults give BS-RSCD-like motion: blur and RS skew of a few to a few tens of
+pixels at 640x480 (measured distribution: ``OUT/motion_histogram.png``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import RssimError
+
+Range = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class RenderConfig:
+    frames: int = 50
+    width: int = 640
+    height: int = 480
+    frame_rate: float = 15.0
+    exposure_time: float = 0.016
+    gs_exposure_time: float = 0.002
+    readout_time: float = 0.016
+    spp: int = 32
+    max_depth: int = 4
+    fov: Range = (60.0, 80.0)
+
+
+@dataclass(frozen=True)
+class EgoConfig:
+    modes: dict = field(default_factory=lambda: {"handheld": 1.0, "walking": 1.0, "panning": 1.0,
+                                                 "driving": 1.0})
+    height: Range = (1.2, 1.7)
+    driving_speed: Range = (4.0, 12.0)
+    walking_speed: Range = (0.8, 1.8)
+    pan_rate: Range = (10.0, 45.0)
+    shake: Range = (0.1, 0.6)
+    shake_frequency: Range = (1.0, 8.0)
+
+
+@dataclass(frozen=True)
+class ObjectsConfig:
+    vehicles: Range = (1, 4)
+    pedestrians: Range = (1, 5)
+    spinners: Range = (0, 2)
+    vehicle_speed: Range = (3.0, 14.0)
+    pedestrian_speed: Range = (0.6, 1.8)
+    turn_rate: Range = (0.0, 20.0)
+    spin_rate: Range = (30.0, 240.0)
+
+
+@dataclass(frozen=True)
+class SceneryConfig:
+    lanes: Range = (1, 2)
+    building_width: Range = (6.0, 16.0)
+    building_height: Range = (6.0, 30.0)
+    trees: Range = (2, 10)
+    poles: Range = (2, 8)
+    signs: Range = (1, 4)
+    clutter: Range = (2, 10)
+
+
+@dataclass(frozen=True)
+class LightingConfig:
+    sun_elevation: Range = (8.0, 70.0)
+    turbidity: Range = (2.0, 6.0)
+    overcast_probability: float = 0.2
+
+
+@dataclass(frozen=True)
+class GenerateConfig:
+    render: RenderConfig = field(default_factory=RenderConfig)
+    ego: EgoConfig = field(default_factory=EgoConfig)
+    objects: ObjectsConfig = field(default_factory=ObjectsConfig)
+    scenery: SceneryConfig = field(default_factory=SceneryConfig)
+    lighting: LightingConfig = field(default_factory=LightingConfig)
+    camera: dict = field(default_factory=dict)
+
+    def validate(self) -> "GenerateConfig":
+        r = self.render
+        for name in ("frames", "width", "height", "spp", "max_depth"):
+            if int(getattr(r, name)) < 1:
+                raise RssimError(f"config [render] {name} must be >= 1, got {getattr(r, name)}")
+        for name in ("frame_rate", "exposure_time", "gs_exposure_time"):
+            if not getattr(r, name) > 0:
+                raise RssimError(f"config [render] {name} must be positive, got {getattr(r, name)}")
+        if r.readout_time < 0:
+            raise RssimError(f"config [render] readout_time must be >= 0, got {r.readout_time}")
+        for section in ("render", "ego", "objects", "scenery", "lighting"):
+            for f in dataclasses.fields(getattr(self, section)):
+                v = getattr(getattr(self, section), f.name)
+                if f.type == "Range" or f.type is Range:
+                    _check_range(section, f.name, v)
+        if not 0 < self.render.fov[0] <= self.render.fov[1] < 180:
+            raise RssimError(f"config [render] fov must be within (0, 180) degrees, got {list(self.render.fov)}")
+        modes = self.ego.modes
+        unknown = set(modes) - set(EGO_MODES)
+        if unknown:
+            raise RssimError(f"config [ego] modes: unknown mode {sorted(unknown)[0]!r} "
+                             f"(expected {', '.join(EGO_MODES)})")
+        if any(not (isinstance(w, (int, float)) and w >= 0) for w in modes.values()) or not sum(modes.values()) > 0:
+            raise RssimError(f"config [ego] modes: weights must be >= 0 with a positive sum, got {modes}")
+        p = self.lighting.overcast_probability
+        if not 0 <= p <= 1:
+            raise RssimError(f"config [lighting] overcast_probability must be in [0, 1], got {p}")
+        from ..sensor_model import camera_profiles
+        camera_profiles(self.camera)  # validates the [camera] section
+        return self
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+EGO_MODES = ("handheld", "walking", "panning", "driving")
+
+
+def _check_range(section: str, name: str, v) -> None:
+    ok = (isinstance(v, (tuple, list)) and len(v) == 2
+          and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v))
+    if not ok:
+        raise RssimError(f"config [{section}] {name} must be [low, high], got {v!r}")
+    lo, hi = v
+    if lo < 0:
+        raise RssimError(f"config [{section}] {name}: negative values are impossible, got {list(v)}")
+    if lo > hi:
+        raise RssimError(f"config [{section}] {name}: low {lo} > high {hi}")
+
+
+def _build(cls, data: dict, where: str):
+    if not isinstance(data, dict):
+        raise RssimError(f"{where} must be a table, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise RssimError(f"{where}: unknown key {unknown[0]!r} (expected one of {', '.join(fields)})")
+    kwargs = {}
+    for name, value in data.items():
+        f = fields[name]
+        sub = f.default_factory if f.default_factory is not dataclasses.MISSING else None
+        if dataclasses.is_dataclass(sub):
+            kwargs[name] = _build(sub, value, f"{where} [{name}]")
+        elif f.type in ("Range", Range):
+            kwargs[name] = tuple(value) if isinstance(value, (list, tuple)) else value
+        elif f.type in ("int", int):
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise RssimError(f"{where} {name} must be an integer, got {value!r}")
+            kwargs[name] = value
+        elif f.type in ("float", float):
+            if not isinstance(value, (int, float)) or isinstance(value, bool):
+                raise RssimError(f"{where} {name} must be a number, got {value!r}")
+            kwargs[name] = float(value)
+        else:
+            kwargs[name] = value
+    return cls(**kwargs)
+
+
+def config_from_dict(data: dict, where: str = "config") -> GenerateConfig:
+    return _build(GenerateConfig, data, where).validate()
+
+
+def load_config(path: str | Path | None) -> GenerateConfig:
+    """Read a TOML/YAML/JSON file (None: defaults) into a validated GenerateConfig."""
+    if path is None:
+        return GenerateConfig().validate()
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise RssimError(f"{path}: cannot read config: {e.strerror}")
+    try:
+        if path.suffix == ".toml":
+            import tomllib
+            data = tomllib.loads(text)
+        elif path.suffix in (".yaml", ".yml"):
+            import yaml
+            data = yaml.safe_load(text) or {}
+        elif path.suffix == ".json":
+            data = json.loads(text)
+        else:
+            raise RssimError(f"{path}: config must be .toml, .yaml/.yml or .json")
+    except RssimError:
+        raise
+    except Exception as e:  # parser errors: one line
+        raise RssimError(f"{path}: cannot parse config: {str(e).splitlines()[0]}")
+    return config_from_dict(data, str(path))

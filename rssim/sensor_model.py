@@ -1,0 +1,247 @@
+"""Camera pipeline: linear render -> 8-bit PNG through a physically based sensor model.
+
+For a pixel of linear radiance L (the EXR value) and a camera of exposure t (s):
+
+    mean electrons    e  = L * exposure_gain / gain * t * transmission * quantum_scale
+    shot noise        e' ~ Poisson(e)                      (per photosite)
+    read noise        e'' = e' + N(0, read_noise^2)         (electrons)
+    full well         v  = clip(e'' * gain / full_well, 0, 1)
+    CFA (optional)    keep one colour per photosite (``cfa``), demosaic (colour-demosaicing)
+    response          y  = CRF(v)  (``response``: srgb, gamma, filmic)
+    quantisation      round(255 y)
+
+``gain`` is the analog gain (ISO): auto-exposure (``exposure_gain``) lowers the light by
+the same factor, so a higher gain means fewer electrons and more relative noise.
+Defaults mimic the BS-RSCD rig: a 50/50 beam splitter (transmission 0.5 for both
+cameras) and an ND filter of 1/8 on the RS camera, so its 16 ms and the GS camera's 2 ms
+record equal intensities; radiance 1 fills the full well.  The GS camera may be
+misaligned by a sub-pixel homography residual (``misalign_px`` shift, ``misalign_deg``
+rotation about the image centre), applied to its linear image before noise.
+
+Parameters of `CameraProfile` (one per camera):
+
+| name | type | unit | default |
+|---|---|---|---|
+| full_well | float | electrons | 4000 |
+| quantum_scale | float | e- per (radiance * s) | 4e6 |
+| transmission | float | - | 0.5 (GS), 0.0625 (RS) |
+| read_noise | float | electrons (std) | 3 |
+| shot_noise | bool | - | true |
+| gain | float | - | 1 |
+| cfa | str | none, RGGB, BGGR, GRBG, GBRG | RGGB |
+| demosaic | str | malvar2004, menon2007, bilinear | malvar2004 |
+| response | str | srgb, gamma, filmic | filmic |
+| gamma | float | - | 2.2 |
+| misalign_px | (float, float) | px (dx, dy) | (0, 0) |
+| misalign_deg | float | degrees | 0 |
+
+`[camera]` in the generate config: ``rs = {...}`` and ``gs = {...}`` override fields;
+``random = {gain = [1, 4], read_noise = [2, 6], gamma = [2.0, 2.4], misalign_px = [0, 0.6],
+misalign_deg = [0, 0.05]}`` are ranges drawn per sequence (misalign_px is the shift's
+length, in a random direction).  ``noiseless()`` of a default profile (no noise, no CFA,
+sRGB) reproduces plain sRGB encoding.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import RssimError
+from .io import srgb_encode, to_uint8
+
+CFA_PATTERNS = ("none", "RGGB", "BGGR", "GRBG", "GBRG")
+DEMOSAIC = ("malvar2004", "menon2007", "bilinear")
+RESPONSES = ("srgb", "gamma", "filmic")
+RANDOM_KEYS = ("gain", "read_noise", "gamma", "misalign_px", "misalign_deg")
+
+
+@dataclass(frozen=True)
+class CameraProfile:
+    full_well: float = 4000.0
+    quantum_scale: float = 4e6
+    transmission: float = 0.5
+    read_noise: float = 3.0
+    shot_noise: bool = True
+    gain: float = 1.0
+    cfa: str = "RGGB"
+    demosaic: str = "malvar2004"
+    response: str = "filmic"
+    gamma: float = 2.2
+    misalign_px: tuple[float, float] = (0.0, 0.0)
+    misalign_deg: float = 0.0
+
+    def noiseless(self) -> "CameraProfile":
+        """The same camera without noise, CFA or misalignment and with the sRGB curve: for
+        the default profiles (radiance 1 fills the full well) this is plain sRGB encoding."""
+        return dataclasses.replace(self, read_noise=0.0, shot_noise=False, cfa="none", response="srgb",
+                                   misalign_px=(0.0, 0.0), misalign_deg=0.0)
+
+    def validate(self, where: str = "camera") -> "CameraProfile":
+        for name in ("full_well", "quantum_scale", "transmission", "gain", "gamma"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and v > 0 and math.isfinite(v)):
+                raise RssimError(f"{where}: {name} must be positive, got {v!r}")
+        if not (isinstance(self.read_noise, (int, float)) and self.read_noise >= 0):
+            raise RssimError(f"{where}: read_noise must be >= 0, got {self.read_noise!r}")
+        if self.cfa not in CFA_PATTERNS:
+            raise RssimError(f"{where}: unknown cfa {self.cfa!r} (expected {', '.join(CFA_PATTERNS)})")
+        if self.demosaic not in DEMOSAIC:
+            raise RssimError(f"{where}: unknown demosaic {self.demosaic!r} (expected {', '.join(DEMOSAIC)})")
+        if self.response not in RESPONSES:
+            raise RssimError(f"{where}: unknown response {self.response!r} (expected {', '.join(RESPONSES)})")
+        if len(self.misalign_px) != 2 or math.hypot(*self.misalign_px) >= 1 or abs(self.misalign_deg) > 1:
+            raise RssimError(f"{where}: misalignment must stay under 1 px (misalign_px {list(self.misalign_px)}, "
+                             f"misalign_deg {self.misalign_deg})")
+        return self
+
+    def electrons_per_unit(self, exposure: float, exposure_gain: float = 1.0) -> float:
+        """Mean electrons for radiance 1 over ``exposure`` seconds."""
+        return exposure_gain / self.gain * exposure * self.transmission * self.quantum_scale
+
+
+def default_profiles() -> dict[str, CameraProfile]:
+    """BS-RSCD-like pair: equal intensities at 16 ms (ND 1/8) and 2 ms."""
+    return {"rs": CameraProfile(transmission=0.5 / 8), "gs": CameraProfile(transmission=0.5)}
+
+
+def _profile(base: CameraProfile, overrides: dict, where: str) -> CameraProfile:
+    if not isinstance(overrides, dict):
+        raise RssimError(f"{where} must be a table, got {overrides!r}")
+    names = {f.name for f in dataclasses.fields(CameraProfile)}
+    for k in overrides:
+        if k not in names:
+            raise RssimError(f"{where}: unknown key {k!r} (expected one of {', '.join(sorted(names))})")
+    values = dict(overrides)
+    if "misalign_px" in values:
+        values["misalign_px"] = tuple(values["misalign_px"])
+    return dataclasses.replace(base, **values).validate(where)
+
+
+def camera_profiles(section: dict) -> tuple[dict[str, CameraProfile], dict[str, tuple[float, float]]]:
+    """The ``[camera]`` config section -> ({"rs", "gs"} profiles, random ranges), validated."""
+    section = dict(section or {})
+    unknown = set(section) - {"rs", "gs", "random"}
+    if unknown:
+        raise RssimError(f"config [camera]: unknown key {sorted(unknown)[0]!r} (expected rs, gs, random)")
+    base = default_profiles()
+    profiles = {c: _profile(base[c], section.get(c, {}), f"config [camera.{c}]") for c in ("rs", "gs")}
+    ranges = {"gain": (1.0, 4.0), "read_noise": (2.0, 6.0), "gamma": (2.0, 2.4),
+              "misalign_px": (0.0, 0.6), "misalign_deg": (0.0, 0.05)}
+    for k, v in dict(section.get("random", {})).items():
+        if k not in RANDOM_KEYS:
+            raise RssimError(f"config [camera.random]: unknown key {k!r} (expected {', '.join(RANDOM_KEYS)})")
+        if not (isinstance(v, (list, tuple)) and len(v) == 2 and 0 <= v[0] <= v[1]):
+            raise RssimError(f"config [camera.random] {k} must be [low, high] with 0 <= low <= high, got {v!r}")
+        ranges[k] = (float(v[0]), float(v[1]))
+    if ranges["misalign_px"][1] >= 1:
+        raise RssimError("config [camera.random] misalign_px must stay under 1 px")
+    return profiles, ranges
+
+
+def draw_profiles(section: dict, rng: np.random.Generator) -> dict[str, CameraProfile]:
+    """Per-sequence profiles: the configured ones with the random ranges drawn.
+
+    Gain and read noise are drawn per camera; gamma is shared (one response family per
+    rig); the misalignment applies to the GS camera only.
+    """
+    profiles, ranges = camera_profiles(section)
+    u = lambda k: float(rng.uniform(*ranges[k]))  # noqa: E731
+    gamma = u("gamma")
+    out = {}
+    for cam in ("rs", "gs"):
+        out[cam] = dataclasses.replace(profiles[cam], gain=u("gain"), read_noise=u("read_noise"), gamma=gamma)
+    angle = rng.uniform(0, 2 * np.pi)
+    shift = u("misalign_px")
+    out["gs"] = dataclasses.replace(out["gs"], misalign_px=(shift * math.cos(angle), shift * math.sin(angle)),
+                                    misalign_deg=u("misalign_deg") * float(rng.choice([-1, 1])))
+    return {c: p.validate(f"camera {c}") for c, p in out.items()}
+
+
+# --------------------------------------------------------------------------- stages
+def response_curve(v: np.ndarray, profile: CameraProfile) -> np.ndarray:
+    """Camera response: normalised exposure v in [0, 1] -> encoded value in [0, 1]."""
+    v = np.clip(v, 0.0, 1.0)
+    if profile.response == "srgb":
+        return srgb_encode(v)
+    if profile.response == "gamma":
+        return v ** (1.0 / profile.gamma)
+    # filmic: Hable's curve (toe and shoulder), white point at v = 1, then display gamma
+    a, b, c, d, e, f = 0.22, 0.30, 0.10, 0.20, 0.01, 0.30
+
+    def hable(x):
+        return (x * (a * x + c * b) + d * e) / (x * (a * x + b) + d * f) - e / f
+
+    scale = 4.0  # v = 1 maps to the curve's linear input 4 (its shoulder)
+    return np.clip(hable(v * scale) / hable(scale), 0, 1) ** (1.0 / profile.gamma)
+
+
+def misalign(image: np.ndarray, profile: CameraProfile) -> np.ndarray:
+    """Warp (H, W, C) by the sub-pixel rigid residual of ``profile`` (bilinear, edge-clamped)."""
+    dx, dy = profile.misalign_px
+    if dx == 0 and dy == 0 and profile.misalign_deg == 0:
+        return image
+    from scipy.ndimage import affine_transform
+
+    h, w = image.shape[:2]
+    a = math.radians(profile.misalign_deg)
+    rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])  # in (row, col)
+    centre = np.array([(h - 1) / 2, (w - 1) / 2])
+    # output(p) = input(R^-1 (p - c - s) + c): content moves by +s and rotates by a
+    inv = rot.T
+    offset = centre - inv @ (centre + np.array([dy, dx]))
+    return np.stack([affine_transform(image[..., ch], inv, offset=offset, order=1, mode="nearest")
+                     for ch in range(image.shape[2])], -1)
+
+
+def _demosaic(raw: np.ndarray, profile: CameraProfile) -> np.ndarray:
+    import colour_demosaicing as cd
+
+    fn = {"malvar2004": cd.demosaicing_CFA_Bayer_Malvar2004,
+          "menon2007": cd.demosaicing_CFA_Bayer_Menon2007,
+          "bilinear": cd.demosaicing_CFA_Bayer_bilinear}[profile.demosaic]
+    return np.asarray(fn(raw, profile.cfa), dtype=np.float64)
+
+
+def cfa_mask(h: int, w: int, pattern: str) -> np.ndarray:
+    """(H, W, 3) bool: which colour each photosite records."""
+    m = np.zeros((h, w, 3), dtype=bool)
+    idx = {"R": 0, "G": 1, "B": 2}
+    for k, (dy, dx) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+        m[dy::2, dx::2, idx[pattern[k]]] = True
+    return m
+
+
+def expose(linear: np.ndarray, profile: CameraProfile, exposure: float, rng: np.random.Generator,
+           exposure_gain: float = 1.0) -> np.ndarray:
+    """Linear (H, W, 3) radiance -> normalised sensor values v (H, W, 3) float64 in [0, 1]
+    (before the response curve): misalignment, electrons, noise, full well, CFA + demosaic."""
+    img = misalign(np.asarray(linear, dtype=np.float64), profile)
+    e = np.clip(img, 0, None) * profile.electrons_per_unit(exposure, exposure_gain)
+    if profile.cfa != "none":
+        mask = cfa_mask(*e.shape[:2], profile.cfa)
+        e = np.where(mask, e, 0.0).sum(-1)  # one value per photosite
+    if profile.shot_noise:
+        e = rng.poisson(e).astype(np.float64)
+    if profile.read_noise > 0:
+        e = e + rng.normal(0.0, profile.read_noise, e.shape)
+    v = np.clip(e * profile.gain / profile.full_well, 0.0, 1.0)
+    if profile.cfa != "none":
+        v = np.clip(_demosaic(v, profile), 0.0, 1.0)
+    return v
+
+
+def develop(linear: np.ndarray, profile: CameraProfile, exposure: float, rng: np.random.Generator,
+            exposure_gain: float = 1.0) -> np.ndarray:
+    """The full pipeline: linear (H, W, 3) -> uint8 (H, W, 3)."""
+    return to_uint8(response_curve(expose(linear, profile, exposure, rng, exposure_gain), profile))
+
+
+def auto_exposure(linear: np.ndarray, target: float = 0.8, percentile: float = 99.0) -> float:
+    """Scene-level exposure factor mapping the ``percentile`` luminance to ``target`` of full
+    well (an iris/ND common to both cameras of the rig, as a rig operator would set)."""
+    lum = np.asarray(linear, dtype=np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+    level = float(np.percentile(lum, percentile))
+    return target / level if level > 1e-8 else 1.0

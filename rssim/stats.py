@@ -1,0 +1,43 @@
+"""Dataset statistics: motion distributions (and, in `rssim stats`, the striping index).
+
+Blur length and RS skew come from each sequence's meta.json (``generator.motion_stats``,
+computed from the renderer's own poses and geometry: see rssim.backend.groundtruth).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def motion_values(metas: list[dict], key: str, stat: str = "p95") -> np.ndarray:
+    """Per-frame ``stat`` of ``key`` ("blur_px" or "skew_px") over the given sequences."""
+    return np.array([f[key][stat] for m in metas for f in m["generator"]["motion_stats"]], dtype=float)
+
+
+def motion_histogram(metas: list[dict], splits: list[str], path: Path) -> None:
+    """Histogram PNG of per-frame p95 blur length and RS skew, one colour per split."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .io import atomic_path
+
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
+    for ax, key, title in ((axes[0], "blur_px", "blur length (p95 per frame)"),
+                           (axes[1], "skew_px", "RS skew |rs_to_gs| (p95 per frame)")):
+        every = motion_values(metas, key)
+        hi = max(float(every.max()) if len(every) else 1.0, 1.0)
+        bins = np.linspace(0, hi * 1.05, 30)
+        for split in sorted(set(splits)):
+            vals = motion_values([m for m, s in zip(metas, splits) if s == split], key)
+            ax.hist(vals, bins=bins, alpha=0.6, label=f"{split} ({len(vals)} frames)")
+        ax.set_xlabel("pixels")
+        ax.set_ylabel("frames")
+        ax.set_title(title, fontsize=10)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"rssim motion distribution: {len(metas)} sequences", fontsize=10)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=100, metadata={"Software": None})
+    plt.close(fig)

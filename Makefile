@@ -15,7 +15,7 @@ install: $(STAMP)
 $(STAMP): pyproject.toml constraints.txt tools/ensure_llvm.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test,jcd]'
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test,jcd,ray]'
 	$(BIN)/python tools/ensure_llvm.py
 	touch $(STAMP)
 

@@ -78,9 +78,15 @@ def frame_meta(desc: SceneDesc, k: int, streams) -> dict:
     }
 
 
+def _scene_sha(desc: SceneDesc) -> str:
+    """sha256 of the scene file as written (not of the resolved XML, which holds absolute
+    paths: a moved or copied folder stays the same job)."""
+    return hashlib.sha256(Path(desc.path).read_bytes()).hexdigest()
+
+
 def _job_key(desc: SceneDesc, settings: RenderSettings, spp: int, variant: str) -> dict:
     return {
-        "scene_sha256": hashlib.sha256(desc.xml.encode()).hexdigest(),
+        "scene_sha256": _scene_sha(desc),
         "frames": [settings.start_frame, settings.frames],
         "spp": spp,
         "seed": settings.seed,
@@ -162,6 +168,9 @@ def _render(scene, out: Path, settings: RenderSettings, argv, progress: bool, lo
         if on_frame is not None:
             on_frame(k)
     meta = build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, log.lines)
+    scene_path = Path(desc.path).resolve()
+    if scene_path.is_relative_to(out.resolve()):  # a self-contained folder stays relocatable
+        meta["scene"] = str(scene_path.relative_to(out.resolve()))
     if truth is not None:
         meta["gt"] = {"kinds": list(settings.gt),
                       "object_ids": {name: i + 1 for i, name in enumerate(truth.object_names)},
@@ -192,7 +201,7 @@ def build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, wa
                      "numpy": np.__version__},
         "command": list(argv) if argv is not None else None,
         "scene": str(Path(desc.path).resolve()),
-        "scene_sha256": hashlib.sha256(desc.xml.encode()).hexdigest(),
+        "scene_sha256": _scene_sha(desc),
         "variant": variant,
         "seed": settings.seed,
         "defines": dict(settings.defines),

@@ -175,7 +175,11 @@ def _build(cls, data: dict, where: str):
 
 
 def config_from_dict(data: dict, where: str = "config") -> GenerateConfig:
-    return _build(GenerateConfig, data, where).validate()
+    cfg = _build(GenerateConfig, data, where)
+    try:
+        return cfg.validate()
+    except RssimError as e:
+        raise RssimError(f"{where}: {e}") if where != "config" else e
 
 
 def load_config(path: str | Path | None) -> GenerateConfig:

@@ -1,0 +1,221 @@
+"""`rssim generate`: layout, determinism over workers/shards/N/Ray, resume, bad input."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rssim_testing import ROOT
+
+TINY = ROOT / "tests" / "data" / "tiny_generate.toml"
+RSSIM = [sys.executable, "-m", "rssim"]
+
+
+def gen(out: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+    p = subprocess.run([*RSSIM, "generate", str(out), "--config", str(TINY), "--no-progress", *args],
+                       capture_output=True, text=True, cwd=ROOT)
+    if check:
+        assert p.returncode == 0, p.stderr
+    return p
+
+
+def tree(out: Path) -> dict[str, str]:
+    """sha256 of every file, by path relative to OUT."""
+    return {str(p.relative_to(out)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory, variant):
+    out = tmp_path_factory.mktemp("ref") / "data"
+    gen(out, "--sequences", "3", "--gt", "depth,rs_to_gs")
+    return out, tree(out)
+
+
+def test_layout_manifest_and_reproducible_scene(reference, tmp_path):
+    out, files = reference
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert [s["name"] for s in manifest["sequences"]] == ["0000", "0001", "0002"]
+    for s in manifest["sequences"]:
+        seq = out / s["split"]
+        names = sorted(p.name for p in (seq / "rolling" / s["name"]).iterdir())
+        assert names == ["00000.png", "00001.png", "00002.png"]
+        assert [int(n[:-4]) for n in names] == [0, 1, 2]
+        assert sorted(p.name for p in (seq / "global" / s["name"]).iterdir()) == names
+        r = seq / "rssim" / s["name"]
+        for sub in ("scene.xml", "meta.json", "rs_blur/00002.exr", "gs_sharp/00000.exr",
+                    "gt/depth/00001.exr", "gt/rs_to_gs/00001.exr"):
+            assert (r / sub).is_file(), sub
+    assert (out / "motion_histogram.png").is_file()
+    assert all(a["licence"] for a in manifest["assets"])
+    assert {"CC0", "public domain"} <= {a["licence"] for a in manifest["assets"]}
+    # The sequence's own scene.xml reproduces it through `rssim render` with its command.
+    s = manifest["sequences"][0]
+    r = out / s["split"] / "rssim" / s["name"]
+    meta = json.loads((r / "meta.json").read_text())
+    cmd = meta["command"]
+    cmd[cmd.index("--out") + 1] = str(tmp_path / "again")
+    cmd[2] = str(r / "scene.xml")
+    subprocess.run([*RSSIM, *cmd[1:], "--no-progress"], check=True, capture_output=True, cwd=ROOT)
+    for stream in ("rs_blur", "gs_sharp"):
+        for k in range(3):
+            a = (r / stream / f"{k:05d}.exr").read_bytes()
+            assert (tmp_path / "again" / stream / f"{k:05d}.exr").read_bytes() == a
+
+
+def test_two_workers_match_serial(reference, tmp_path):
+    out, files = reference
+    gen(tmp_path / "d", "--sequences", "3", "--gt", "depth,rs_to_gs", "--workers", "2")
+    assert tree(tmp_path / "d") == files
+
+
+def test_shards_union_equals_full_run(reference, tmp_path):
+    out, files = reference
+    d = tmp_path / "d"
+    p = gen(d, "--sequences", "3", "--gt", "depth,rs_to_gs", "--shard", "1/2")
+    assert "incomplete" in p.stdout and not (d / "manifest.json").exists()
+    gen(d, "--sequences", "3", "--gt", "depth,rs_to_gs", "--shard", "0/2")
+    assert tree(d) == files
+
+
+def test_growing_n_keeps_first_sequences(reference, tmp_path):
+    out, files = reference
+    d = tmp_path / "d"
+    gen(d, "--sequences", "2", "--gt", "depth,rs_to_gs")
+    first = {k: v for k, v in tree(d).items() if "/0002" not in k and "manifest" not in k and "histogram" not in k}
+    gen(d, "--sequences", "3", "--gt", "depth,rs_to_gs")
+    now = tree(d)
+    assert now == files
+    assert all(now[k] == v for k, v in first.items())
+
+
+def test_killed_run_resumes_identical(reference, tmp_path):
+    out, files = reference
+    d = tmp_path / "data"
+    cmd = [*RSSIM, "generate", str(d), "--config", str(TINY), "--no-progress", "--sequences", "3",
+           "--gt", "depth,rs_to_gs", "--workers", "2"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(d.glob("*/rssim/*/.rssim-progress/rs_blur_*.json")):
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)  # the workers too, mid-sequence
+    proc.wait()
+    assert not (d / "manifest.json").exists()
+    assert len(list(d.glob("*/rssim/*/meta.json"))) < 3
+    gen(d, "--sequences", "3", "--gt", "depth,rs_to_gs")
+    assert tree(d) == files
+
+
+def test_ray_local_two_workers_match_serial(reference, tmp_path):
+    pytest.importorskip("ray")
+    out, files = reference
+    gen(tmp_path / "d", "--sequences", "3", "--gt", "depth,rs_to_gs", "--ray", "local", "--workers", "2")
+    assert tree(tmp_path / "d") == files
+
+
+def test_python_api(tmp_path, variant):
+    from rssim.generate import GenerateSettings, generate
+    from rssim.procedural.config import load_config
+
+    manifest = generate(tmp_path / "api", GenerateSettings(sequences=1, config=load_config(TINY), gt=()),
+                        progress=False)
+    assert json.loads(manifest.read_text())["sequences"][0]["name"] == "0000"
+
+
+def test_split_rule_is_stable_and_proportional():
+    from rssim.generate import split_of
+
+    splits = (("train", 50.0), ("valid", 15.0), ("test", 15.0))
+    names = [split_of(j, splits) for j in range(800)]
+    counts = {s: names.count(s) for s, _ in splits}
+    assert abs(counts["train"] - 500) <= 3 and abs(counts["valid"] - 150) <= 3
+    for n in (10, 37, 80):  # every prefix stays close to the weights
+        assert abs(names[:n].count("train") - n * 50 / 80) <= 2
+
+
+BAD = [
+    (["--sequences", "2", "--size", "64"], "WxH"),
+    (["--sequences", "2", "--splits", "train:0,test:1"], "positive"),
+    (["--sequences", "2", "--shard", "2/2"], "k/n"),
+    (["--sequences", "2", "--shard", "a/b"], "k/n"),
+    (["--sequences", "2", "--frames", "0"], ">= 1"),
+    (["--sequences", "2", "--ray", "127.0.0.1:1"], "cannot reach"),
+    (["--sequences", "0"], ">= 1"),
+]
+
+
+@pytest.mark.parametrize("args,needle", BAD)
+def test_bad_cli_input(tmp_path, args, needle):
+    out = tmp_path / "d"
+    p = subprocess.run([*RSSIM, "generate", str(out), "--no-progress", *args], capture_output=True, text=True,
+                       cwd=ROOT)
+    assert p.returncode == 2
+    assert len(p.stderr.strip().splitlines()) == 1 and needle in p.stderr, p.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("text,needle", [
+    ("[render]\nframez = 3\n", "unknown key 'framez'"),
+    ("[objects]\nvehicle_speed = [-1, 3]\n", "negative"),
+    ("[objects]\nvehicle_speed = [5, 3]\n", "low 5"),
+    ("[render]\nframes = 0\n", "frames must be >= 1"),
+    ("[camera.rs]\nread_noise = -1\n", "read_noise"),
+    ("[camera.rs]\nfull_well = 0\n", "full_well"),
+    ("[camera.gs]\ncfa = 'XYZW'\n", "unknown cfa"),
+    ("[ego]\nmodes = {flying = 1}\n", "unknown mode"),
+])
+def test_bad_config(tmp_path, text, needle):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(text)
+    out = tmp_path / "d"
+    p = subprocess.run([*RSSIM, "generate", str(out), "--sequences", "1", "--config", str(cfg), "--no-progress"],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 2 and needle in p.stderr and str(cfg) in p.stderr, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_other_dataset_refused_unless_overwrite(reference, tmp_path):
+    d = tmp_path / "d"
+    gen(d, "--sequences", "1", "--gt", "none")
+    p = gen(d, "--sequences", "1", "--gt", "none", "--seed", "5", check=False)
+    assert p.returncode == 2 and "--overwrite" in p.stderr
+    gen(d, "--sequences", "1", "--gt", "none", "--seed", "5", "--overwrite")
+    assert json.loads((d / "manifest.json").read_text())["seed"] == 5
+
+
+def test_unwritable_out_and_full_disk(tmp_path, variant, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    p = gen(blocker / "d", "--sequences", "1", check=False)
+    assert p.returncode == 2 and "cannot write" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+    # A full disk while developing the PNGs: a clear error, and the sequence is not complete.
+    import errno
+
+    import rssim.io
+    from rssim.errors import RssimError
+    from rssim.generate import GenerateSettings, generate
+    from rssim.procedural.config import load_config
+
+    real = rssim.io.os.replace
+
+    def full(src, dst):
+        if str(dst).endswith(".png") and "/rolling/" in str(dst):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(src, dst)
+
+    monkeypatch.setattr(rssim.io.os, "replace", full)
+    with pytest.raises(RssimError, match="No space left"):
+        generate(tmp_path / "full", GenerateSettings(sequences=1, config=load_config(TINY), gt=()), progress=False)
+    assert not list((tmp_path / "full").glob("*/rssim/*/meta.json"))
+    assert not (tmp_path / "full" / "manifest.json").exists()

@@ -1,0 +1,83 @@
+"""Camera pipeline: noise statistics follow the model; a noiseless profile is plain sRGB."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from rssim.errors import RssimError
+from rssim.io import srgb_encode, to_uint8
+from rssim.sensor_model import (CameraProfile, camera_profiles, default_profiles, develop, draw_profiles, expose,
+                                misalign)
+
+
+@pytest.mark.parametrize("level,gain,read", [(0.05, 1.0, 3.0), (0.3, 1.0, 0.0), (0.2, 4.0, 6.0)])
+def test_mean_and_variance_follow_poisson_plus_read_noise(level, gain, read):
+    gs = dataclasses.replace(default_profiles()["gs"], cfa="none", gain=gain, read_noise=read)
+    flat = np.full((300, 300, 3), level)
+    v = expose(flat, gs, 0.002, np.random.default_rng(0))
+    e = level * gs.electrons_per_unit(0.002)           # mean electrons
+    scale = gain / gs.full_well                        # electrons -> normalised value
+    assert v.mean() == pytest.approx(e * scale, rel=0.01)
+    assert v.var() == pytest.approx((e + read ** 2) * scale ** 2, rel=0.05)
+
+
+def test_rs_and_gs_defaults_record_equal_intensities():
+    p = default_profiles()
+    assert p["rs"].electrons_per_unit(0.016) == pytest.approx(p["gs"].electrons_per_unit(0.002))
+    assert p["gs"].electrons_per_unit(0.002) == pytest.approx(p["gs"].full_well)  # radiance 1 = full well
+
+
+def test_noiseless_profile_is_plain_srgb():
+    rng = np.random.default_rng(1)
+    img = rng.random((24, 32, 3)) * 1.2
+    for cam, t in (("rs", 0.016), ("gs", 0.002)):
+        got = develop(img, default_profiles()[cam].noiseless(), t, np.random.default_rng(2))
+        np.testing.assert_array_equal(got, to_uint8(srgb_encode(img)))
+
+
+def test_cfa_and_demosaic_keep_a_flat_colour():
+    p = dataclasses.replace(default_profiles()["gs"], shot_noise=False, read_noise=0, response="gamma")
+    colour = np.array([0.6, 0.3, 0.1])
+    out = expose(np.broadcast_to(colour, (32, 32, 3)), p, 0.002, np.random.default_rng(0))
+    np.testing.assert_allclose(out[4:-4, 4:-4], np.broadcast_to(colour, (24, 24, 3)), atol=1e-6)
+
+
+def test_response_curves_are_monotone_and_span_range():
+    from rssim.sensor_model import response_curve
+    v = np.linspace(0, 1, 101)
+    for r in ("srgb", "gamma", "filmic"):
+        y = response_curve(v, dataclasses.replace(CameraProfile(), response=r))
+        assert y[0] == pytest.approx(0, abs=1e-6) and y[-1] == pytest.approx(1, abs=1e-6)
+        assert np.all(np.diff(y) >= 0)
+
+
+def test_misalignment_shifts_content_by_subpixel_amount():
+    x = np.arange(64, dtype=float)
+    img = np.broadcast_to(np.clip((x - 30) / 4, 0, 1)[None, :, None], (16, 64, 3)).copy()
+    moved = misalign(img, dataclasses.replace(CameraProfile(), misalign_px=(0.5, 0.0)))
+    # a linear ramp moved right by 0.5 px reads 0.5/4 lower
+    np.testing.assert_allclose(moved[8, 31:33, 0], img[8, 31:33, 0] - 0.125, atol=1e-9)
+
+
+def test_draw_profiles_deterministic_and_in_range():
+    a = draw_profiles({}, np.random.default_rng(5))
+    b = draw_profiles({}, np.random.default_rng(5))
+    assert a == b
+    assert 1 <= a["rs"].gain <= 4 and np.hypot(*a["gs"].misalign_px) < 0.6
+    assert a["rs"].misalign_px == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("section,needle", [
+    ({"rs": {"read_noise": -1}}, "read_noise"),
+    ({"gs": {"full_well": 0}}, "full_well"),
+    ({"gs": {"cfa": "RGBW"}}, "unknown cfa"),
+    ({"gs": {"misalign_px": [1.5, 0]}}, "under 1 px"),
+    ({"rs": {"colour": 1}}, "unknown key"),
+    ({"random": {"gain": [3, 1]}}, "low <= high"),
+    ({"lens": {}}, "unknown key"),
+])
+def test_bad_parameters(section, needle):
+    with pytest.raises(RssimError, match=needle):
+        camera_profiles(section)

@@ -88,6 +88,32 @@ def _define(text: str) -> tuple[str, str]:
     return name, value
 
 
+def _add_generate_flags(g, rowcopy: bool) -> None:
+    g.add_argument("out", type=Path)
+    g.add_argument("--sequences", type=_positive_int, default=None, help="number of sequences N")
+    g.add_argument("--frames", type=_positive_int, default=None, help="frames per sequence (default 50)")
+    g.add_argument("--size", type=_size, default=None, help="WxH (default 640x480)")
+    g.add_argument("--spp", type=_positive_int, default=None, help="samples per pixel (default 32)")
+    g.add_argument("--seed", type=_non_negative_int, default=0, help="dataset seed")
+    g.add_argument("--splits", type=_splits, default=(("train", 50.0), ("valid", 15.0), ("test", 15.0)),
+                   help="split weights, e.g. train:50,valid:15,test:15")
+    g.add_argument("--workers", type=_positive_int, default=1, help="local worker processes (or Ray CPUs)")
+    g.add_argument("--threads", type=_positive_int, default=None,
+                   help="render threads per worker (default: cores / workers)")
+    g.add_argument("--ray", default=None, metavar="ADDRESS", help="Ray cluster: host:port, auto or local")
+    g.add_argument("--shard", type=_shard, default=(0, 1), help="k/n: only sequences j with j %% n == k")
+    g.add_argument("--config", type=Path, default=None, help="TOML/YAML/JSON generator config")
+    g.add_argument("--gt", type=_gt_or_none, default=None, help="ground truth kinds (default all; none for none)")
+    g.add_argument("--overwrite", action="store_true", help="replace a different dataset in OUT")
+    g.add_argument("--finalize", action="store_true", help="only write the manifest (all shards done)")
+    g.add_argument("--preview", action="store_true", help="write a contact sheet and GIF per sequence")
+    g.add_argument("--variant", default=None)
+    g.add_argument("--no-progress", action="store_true")
+    if rowcopy:
+        g.add_argument("--rowcopy-fps", type=float, default=960.0,
+                       help="frame rate of the high-speed GS video rows are copied from (default 960)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="rssim", description="Physically based rolling-shutter rendering (Mitsuba 3).")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -111,27 +137,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ground truth to write under gt/: all or depth,rs_to_gs,flow_fwd,flow_bwd,line_time,object_id")
     r.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
-    g = sub.add_parser("generate", help="generate a paired RS/GS dataset (BS-RSCD layout) into OUT")
-    g.add_argument("out", type=Path)
-    g.add_argument("--sequences", type=_positive_int, default=None, help="number of sequences N")
-    g.add_argument("--frames", type=_positive_int, default=None, help="frames per sequence (default 50)")
-    g.add_argument("--size", type=_size, default=None, help="WxH (default 640x480)")
-    g.add_argument("--spp", type=_positive_int, default=None, help="samples per pixel (default 32)")
-    g.add_argument("--seed", type=_non_negative_int, default=0, help="dataset seed")
-    g.add_argument("--splits", type=_splits, default=(("train", 50.0), ("valid", 15.0), ("test", 15.0)),
-                   help="split weights, e.g. train:50,valid:15,test:15")
-    g.add_argument("--workers", type=_positive_int, default=1, help="local worker processes (or Ray CPUs)")
-    g.add_argument("--threads", type=_positive_int, default=None,
-                   help="render threads per worker (default: cores / workers)")
-    g.add_argument("--ray", default=None, metavar="ADDRESS", help="Ray cluster: host:port, auto or local")
-    g.add_argument("--shard", type=_shard, default=(0, 1), help="k/n: only sequences j with j %% n == k")
-    g.add_argument("--config", type=Path, default=None, help="TOML/YAML/JSON generator config")
-    g.add_argument("--gt", type=_gt_or_none, default=None, help="ground truth kinds (default all; none for none)")
-    g.add_argument("--overwrite", action="store_true", help="replace a different dataset in OUT")
-    g.add_argument("--finalize", action="store_true", help="only write the manifest (all shards done)")
-    g.add_argument("--preview", action="store_true", help="write a contact sheet and GIF per sequence")
-    g.add_argument("--variant", default=None)
-    g.add_argument("--no-progress", action="store_true")
+    for name, text in (("generate", "generate a paired RS/GS dataset (BS-RSCD layout) into OUT"),
+                       ("synth-rowcopy", "the same dataset with the row-copy (Fastec/GOPRO) RS recipe")):
+        _add_generate_flags(sub.add_parser(name, help=text), rowcopy=name == "synth-rowcopy")
+
+    v = sub.add_parser("preview", help="contact sheet PNG + GIF of a render folder or dataset sequence")
+    v.add_argument("path", type=Path)
+    v.add_argument("--out", type=Path, default=None, help="folder for preview.png/.gif (default: PATH)")
+
+    t = sub.add_parser("stats", help="striping index and blur/skew distributions of a dataset, per split")
+    t.add_argument("out", type=Path)
 
     c = sub.add_parser("check", help="validate a scene and report/draw its timing")
     c.add_argument("scene", type=Path)
@@ -161,7 +176,9 @@ def _generate_settings(args):
     return GenerateSettings(sequences=args.sequences, config=cfg, seed=args.seed, splits=args.splits,
                             gt=GT_KINDS if args.gt is None else args.gt, workers=args.workers,
                             threads=args.threads, ray=args.ray, shard=args.shard, overwrite=args.overwrite,
-                            preview=args.preview, variant=args.variant).validate()
+                            preview=args.preview, variant=args.variant,
+                            recipe="rowcopy" if args.command == "synth-rowcopy" else "rssim",
+                            rowcopy_fps=getattr(args, "rowcopy_fps", 960.0)).validate()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -178,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
             meta = render_scene(args.scene, args.out, settings, argv=["rssim", *argv],
                                 progress=not args.no_progress)
             print(f"wrote {meta.parent}")
-        elif args.command == "generate":
+        elif args.command in ("generate", "synth-rowcopy"):
             from .generate import finalize, generate
 
             settings = _generate_settings(args)
@@ -189,6 +206,17 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"wrote {manifest}" if manifest else
                       f"shard {args.shard[0]}/{args.shard[1]} done; other sequences are incomplete: "
                       f"run the remaining shards, then rssim generate {args.out} --finalize")
+        elif args.command == "preview":
+            from .preview import preview_folder
+
+            dest = args.out or args.path
+            sheet, gif = preview_folder(args.path, dest / "preview.png", dest / "preview.gif")
+            print(f"wrote {sheet}\nwrote {gif}")
+        elif args.command == "stats":
+            import json
+
+            from .stats import dataset_stats
+            print(json.dumps(dataset_stats(args.out), indent=2))
         elif args.command == "check":
             from .check import check_scene
 

@@ -59,6 +59,9 @@ class GenerateSettings:
     overwrite: bool = False
     preview: bool = False
     variant: str | None = None
+    #: "rssim" (the physical estimator) or "rowcopy" (the Fastec/GOPRO baseline, rssim.rowcopy)
+    recipe: str = "rssim"
+    rowcopy_fps: float = 960.0
 
     def validate(self) -> "GenerateSettings":
         if self.sequences < 1:
@@ -78,13 +81,20 @@ class GenerateSettings:
         for g in self.gt:
             if g not in GT_KINDS:
                 raise RssimError(f"unknown ground-truth kind {g!r}")
+        if self.recipe not in ("rssim", "rowcopy"):
+            raise RssimError(f"unknown recipe {self.recipe!r}")
+        if not self.rowcopy_fps >= self.config.render.frame_rate:
+            raise RssimError(f"--rowcopy-fps must be >= the frame rate, got {self.rowcopy_fps}")
         self.config.validate()
         return self
 
     def identity(self) -> dict:
         """What makes two runs the same dataset (N, workers, shard and Ray do not)."""
-        return {"format": "rssim-dataset/1", "config": self.config.to_dict(), "seed": self.seed,
-                "splits": [list(s) for s in self.splits], "gt": list(self.gt)}
+        ident = {"format": "rssim-dataset/1", "config": self.config.to_dict(), "seed": self.seed,
+                 "splits": [list(s) for s in self.splits], "gt": list(self.gt), "recipe": self.recipe}
+        if self.recipe == "rowcopy":
+            ident["rowcopy_fps"] = self.rowcopy_fps
+        return ident
 
 
 # --------------------------------------------------------------------------- planning
@@ -155,10 +165,11 @@ def run_sequence(task: SequenceTask, settings: GenerateSettings, on_frame=None) 
     scene = build_street(cfg, task.seed)
     xml = write_street(scene, folder)
     r = cfg.render
-    render = RenderSettings(frames=r.frames, spp=r.spp, seed=task.seed, streams=STREAMS, gt=settings.gt,
+    streams = STREAMS if settings.recipe == "rssim" else ("gs_sharp",)  # rowcopy makes its own RS
+    render = RenderSettings(frames=r.frames, spp=r.spp, seed=task.seed, streams=streams, gt=settings.gt,
                             variant=settings.variant)
     command = ["rssim", "render", "scene.xml", "--out", ".", "--frames", str(r.frames), "--spp", str(r.spp),
-               "--seed", str(task.seed), "--streams", ",".join(STREAMS)]
+               "--seed", str(task.seed), "--streams", ",".join(streams)]
     if settings.gt:
         command += ["--gt", ",".join(settings.gt)]
 
@@ -188,17 +199,28 @@ def _develop(task: SequenceTask, settings: GenerateSettings, scene, renderer, me
     truth = GroundTruth(renderer)
     stats = []
     from PIL import Image
+    rowcopy = {}
     for k in range(cfg.render.frames):
         for cam, stream, kind in (("rs", "rs_blur", "rolling"), ("gs", "gs_sharp", "global")):
             noise = np.random.default_rng(np.random.SeedSequence([task.seed, k, 1 if cam == "rs" else 2]))
-            png = develop(read_exr(folder / stream / f"{k:05d}.exr"), profiles[cam], exposure[cam], noise, gain)
+            if cam == "rs" and settings.recipe == "rowcopy":
+                from .rowcopy import rowcopy_frame
+                from .sensor_model import response_curve
+                from .io import to_uint8, write_exr
+                v, rowcopy = rowcopy_frame(renderer, k, cfg.render.spp, task.seed, profiles["rs"], noise,
+                                           fps=settings.rowcopy_fps, exposure_gain=gain)
+                write_exr(folder / "rs_rowcopy" / f"{k:05d}.exr", v)
+                png = to_uint8(response_curve(v, profiles["rs"]))
+            else:
+                png = develop(read_exr(folder / stream / f"{k:05d}.exr"), profiles[cam], exposure[cam], noise, gain)
             with atomic_path(task.folder(kind) / f"{k:05d}.png") as tmp:
                 Image.fromarray(png).save(tmp, format="PNG")
         blur, skew = truth.motion_lengths(k)
         stats.append({"frame": k, "blur_px": _percentiles(blur), "skew_px": _percentiles(skew)})
     return {
         "dataset_seed": settings.seed, "index": task.index, "split": task.split, "sequence_seed": task.seed,
-        "scene": scene.summary, "exposure_gain": gain,
+        "scene": scene.summary, "exposure_gain": gain, "recipe": settings.recipe,
+        "rowcopy": rowcopy or None,
         "camera_pipeline": {c: dataclasses.asdict(p) for c, p in profiles.items()},
         "motion_stats": stats,
         "motion_stats_note": "per frame, over every 8th pixel: blur = image path length over the RS "

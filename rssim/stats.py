@@ -41,3 +41,46 @@ def motion_histogram(metas: list[dict], splits: list[str], path: Path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=100, metadata={"Software": None})
     plt.close(fig)
+
+
+def dataset_stats(out: Path) -> dict:
+    """Per split: striping index of rolling vs global (and, as the no-striping baseline,
+    of global frame k vs k+1), and blur/skew distributions from the sequences' meta.json."""
+    import json
+
+    from PIL import Image
+
+    from .errors import RssimError
+    from .metrics import striping_index
+
+    metas = sorted(Path(out).glob("*/rssim/*/meta.json"))
+    if not metas:
+        raise RssimError(f"{out}: no complete rssim sequences (no <split>/rssim/<seq>/meta.json)")
+    per_split: dict[str, dict] = {}
+    for meta_path in metas:
+        meta = json.loads(meta_path.read_text())
+        if "generator" not in meta:
+            raise RssimError(f"{meta_path}: not written by rssim generate")
+        seq, split = meta_path.parent.name, meta_path.parent.parent.parent.name
+        root = meta_path.parent.parent.parent
+        s = per_split.setdefault(split, {"sequences": 0, "rolling": [], "global": [], "metas": []})
+        s["sequences"] += 1
+        s["metas"].append(meta)
+        frames = meta["frames"]
+        load = lambda kind, k: np.asarray(Image.open(root / kind / seq / f"{k:05d}.png"), dtype=np.float64)  # noqa
+        for k in frames:
+            s["rolling"].append(striping_index(load("rolling", k), load("global", k)))
+            if k + 1 in frames:
+                s["global"].append(striping_index(load("global", k), load("global", k + 1)))
+    report = {}
+    for split, s in sorted(per_split.items()):
+        blur, skew = motion_values(s["metas"], "blur_px"), motion_values(s["metas"], "skew_px")
+        report[split] = {
+            "sequences": s["sequences"], "frames": len(s["rolling"]),
+            "striping_index_rolling": float(np.median(s["rolling"])),
+            "striping_index_global": float(np.median(s["global"])) if s["global"] else None,
+            "blur_px_p95": {"median": float(np.median(blur)), "max": float(blur.max())},
+            "skew_px_p95": {"median": float(np.median(skew)), "max": float(skew.max())},
+            "recipe": s["metas"][0]["generator"].get("recipe", "rssim"),
+        }
+    return report

@@ -1,0 +1,68 @@
+"""Dataset throughput of `rssim generate`, and how it scales over local workers.
+
+    python benchmarks/generate_throughput.py [--quick]
+
+* ``pairs_per_min_per_core``: RS/GS frame pairs (rolling + global PNGs, EXRs, all ground
+  truth) per minute per core, with one single-threaded worker, JIT compilation and scene
+  building included (they are part of every sequence's cost).
+* ``scaling_2_workers``: throughput of 2 single-threaded workers over 1 single-threaded
+  worker, same sequences (goal >= 1.8).
+
+Full run: the default config (640x480, 32 spp, 50 frames), 2 sequences per measurement.
+``--quick`` (under 60 s): 96x64, 4 spp, 3 frames, 4 sequences.  Each measurement is a
+fresh `rssim generate` process into an empty folder, after one warm-up sequence (drjit's
+on-disk kernel cache).  The last line is one JSON object.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(out: Path, workers: int, args: list[str]) -> float:
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "rssim", "generate", str(out), "--workers", str(workers),
+                    "--threads", "1", "--no-progress", *args], check=True, cwd=ROOT, capture_output=True)
+    return time.perf_counter() - t
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args()
+    if a.quick:
+        n, frames, args = 4, 3, ["--sequences", "4", "--size", "96x64", "--spp", "4", "--frames", "3"]
+    else:
+        n, frames, args = 2, 50, ["--sequences", "2"]
+    tmp = Path(tempfile.mkdtemp(prefix="rssim-bench-"))
+    try:
+        # drjit caches compiled kernels on disk (~/.drjit): warm it so that neither
+        # measurement pays first-time LLVM compilation the other does not.
+        run(tmp / "warm", 1, [*args[:1], "1", *args[2:]])
+        t1 = run(tmp / "w1", 1, args)
+        t2 = run(tmp / "w2", 2, args)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    pairs = n * frames
+    result = {
+        "benchmark": "generate_throughput", "quick": a.quick, "sequences": n, "frames": frames,
+        "seconds_1_worker": round(t1, 2), "seconds_2_workers": round(t2, 2),
+        "pairs_per_min_per_core": round(pairs / (t1 / 60), 3),
+        "scaling_2_workers": round(t1 / t2, 3),
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+    }
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

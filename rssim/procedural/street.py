@@ -321,7 +321,10 @@ class _Builder:
                spin_axis=None, spin_rate: float = 0.0, scale=(1.0, 1.0, 1.0),
                clearance: float = 3.0) -> bool:
         """Keyframes: heading(t) = heading0 + turn (t - t_mid); position integrates the
-        velocity from ``start`` at t_mid; optional gait bob and a spin about spin_axis."""
+        velocity from ``start`` at t_mid; optional gait bob and a spin about spin_axis.
+
+        parts: (bsdf, file name, trimesh) per mesh shape, or (bsdf, None, None) for a
+        Mitsuba cube; meshes become assets only when the object is placed."""
         times = self.times(OBJECT_KEY_DT)
         headings = heading0 + turn * (times - self.t_mid)
         vel = speed * np.stack([np.sin(headings), np.zeros_like(headings), np.cos(headings)], 1)
@@ -341,8 +344,9 @@ class _Builder:
             q = p + [0, bob * abs(math.sin(np.pi * speed / 0.75 * t)), 0]
             mats.append(pose(rot, q, scale))
         anim = _animated(times, mats)
-        for k, (kind, body, bsdf, extra) in enumerate(parts):
-            self.shapes.append(shape(kind, anim, bsdf, sid=f"{oid}_{k}", extra=extra(body) if extra else ""))
+        for k, (bsdf, name, mesh) in enumerate(parts):
+            kind, extra = ("obj", self.mesh(name, mesh)) if mesh is not None else ("cube", "")
+            self.shapes.append(shape(kind, anim, bsdf, sid=f"{oid}_{k}", extra=extra))
         return True
 
     def vehicles(self):
@@ -372,10 +376,9 @@ class _Builder:
                 placed.setdefault(li, []).append(z)
                 start, speed, turn = [x, 0, z], lane_speed[li] * rng.uniform(0.97, 1.03), turn * 0.1
             oid = f"vehicle{v}"
-            placed_ok = self._mover(oid, [("obj", None, glossy(paint, None if rng.random() < 0.6 else 0.15),
-                               lambda _, b=body, o=oid: self.mesh(f"{o}_body.obj", b)),
-                              ("obj", None, glossy([0.02, 0.02, 0.025], 0.1),
-                               lambda _, d=dark, o=oid: self.mesh(f"{o}_dark.obj", d))],
+            paint_bsdf = glossy(paint, None if rng.random() < 0.6 else 0.15)
+            placed_ok = self._mover(oid, [(paint_bsdf, f"{oid}_body.obj", body),
+                                          (glossy([0.02, 0.02, 0.025], 0.1), f"{oid}_dark.obj", dark)],
                         heading, speed, turn, start, clearance=4.0)
             if placed_ok:
                 out.append({"id": oid, "speed_mps": round(speed, 3), "turn_deg_s": round(math.degrees(turn), 3)})
@@ -397,10 +400,9 @@ class _Builder:
                          self.cam_z(self.t_mid) + rng.uniform(3, 35)]
             oid = f"pedestrian{k}"
             turn = math.radians(rng.uniform(-10, 10))
-            placed_ok = self._mover(oid, [("obj", None, diffuse(rng.uniform(0.05, 0.7, 3)),
-                               lambda _, m=clothes, o=oid: self.mesh(f"{o}_clothes.obj", m)),
-                              ("obj", None, diffuse(np.array([0.8, 0.6, 0.5]) * rng.uniform(0.3, 1.0)),
-                               lambda _, m=skin, o=oid: self.mesh(f"{o}_skin.obj", m))],
+            placed_ok = self._mover(oid, [(diffuse(rng.uniform(0.05, 0.7, 3)), f"{oid}_clothes.obj", clothes),
+                                          (diffuse(np.array([0.8, 0.6, 0.5]) * rng.uniform(0.3, 1.0)),
+                                           f"{oid}_skin.obj", skin)],
                         heading, speed, turn, start, bob=0.03, clearance=2.0)
             if placed_ok:
                 out.append({"id": oid, "speed_mps": round(speed, 3)})
@@ -419,7 +421,7 @@ class _Builder:
             size = [0.6, 0.6, 0.08] if axis == "z" else [0.5, 0.35, 0.5]
             colour = rng.uniform(0.1, 0.9, 3)
             oid = f"spinner{k}"
-            if not self._mover(oid, [("cube", None, glossy(colour, 0.2), None)], 0.0, 0.0, 0.0, [x, h + 0.6, z],
+            if not self._mover(oid, [(glossy(colour, 0.2), None, None)], 0.0, 0.0, 0.0, [x, h + 0.6, z],
                                spin_axis=axis, spin_rate=rate, scale=size, clearance=2.0):
                 continue
             out.append({"id": oid, "spin_deg_s": round(math.degrees(rate), 3), "axis": axis})

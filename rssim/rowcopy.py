@@ -6,8 +6,9 @@ each exposed by its own camera with a per-sub-frame exposure/gain jitter (factor
 ``1 + N(0, gain_jitter)``) and independent shot and read noise (`sensor_model.expose`
 with exposure 1/fps).  RS line i is then copied from the ``n = max(1, round(t_e * fps))``
 sub-frames nearest its centre c_i and averaged (GOPRO-style blur synthesis), in linear
-values; ``average=1`` is Fastec-RS's recipe (one sub-frame per line, no blur).  Line times are thus quantised to 1/fps, and lines taken from different
-sub-frames carry different gains and noise: the striping the physical estimator avoids.
+values; ``average=1`` is Fastec-RS's recipe (one sub-frame per line, no blur).  Line
+times are thus quantised to 1/fps, and lines taken from different sub-frames carry
+different gains and noise: the striping the physical estimator avoids.
 """
 from __future__ import annotations
 
@@ -27,8 +28,11 @@ def rowcopy_frame(renderer, frame: int, spp: int, seed: int, camera: CameraProfi
                   fps: float = DEFAULT_FPS, gain_jitter: float = DEFAULT_GAIN_JITTER,
                   exposure_gain: float = 1.0, average: int | None = None) -> tuple[np.ndarray, dict]:
     """Normalised RS sensor values v (H, W, 3) float32 in [0, 1] (radiance x exposure_gain,
-    noisy; `sensor_model.response_curve` encodes them) and a record of the sub-frames.  ``camera`` is the high-speed camera (CFA ignored: its frames are
-    taken as already demosaiced RGB video)."""
+    noisy; `sensor_model.response_curve` encodes them) and a record of the sub-frames.
+
+    ``camera`` is the high-speed camera (CFA ignored: its frames are taken as already
+    demosaiced RGB video); ``average`` overrides n.
+    """
     timing = renderer.desc.sensor.timing
     centres = timing.window_centres(STREAMS["rs_blur"], frame)           # (M,) per line
     n = average or max(1, int(round(timing.exposure_time * fps)))  # 1: Fastec-RS (no blur)
@@ -38,17 +42,16 @@ def rowcopy_frame(renderer, frame: int, spp: int, seed: int, camera: CameraProfi
     video = dataclasses.replace(camera, cfa="none", misalign_px=(0.0, 0.0), misalign_deg=0.0)
     # The high-speed camera is auto-exposed to the same brightness: radiance 1 -> full well.
     scale = video.full_well / video.electrons_per_unit(1.0 / fps)
-    sub = {}
+    video_frames = []  # (J, H, W, 3), in the order of ``needed``
     for j in needed:
         clean = renderer.render_instant(j / fps, spp, seed) * exposure_gain
         jitter = 1.0 + gain_jitter * rng.standard_normal()
-        v = expose(clean * jitter, video, 1.0 / fps, rng, exposure_gain=scale)
-        sub[int(j)] = v
+        video_frames.append(expose(clean * jitter, video, 1.0 / fps, rng, exposure_gain=scale))
+    video_frames = np.stack(video_frames)
     h, w = renderer.shape
     line = renderer.pixel_line.reshape(h, w)
-    out = np.zeros((h, w, 3))
-    for i, j0 in enumerate(first):
-        mask = line == i
-        out[mask] = np.mean([sub[int(j)][mask] for j in range(j0, j0 + n)], axis=0)
+    ys, xs = np.mgrid[:h, :w]
+    # pixel (y, x) of line i takes its a-th sub-frame from video frame first[i] + a
+    out = np.mean([video_frames[np.searchsorted(needed, first + a)[line], ys, xs] for a in range(n)], axis=0)
     return out.astype(np.float32), {"fps": fps, "subframes_per_line": n, "subframes": len(needed),
                                     "gain_jitter": gain_jitter}

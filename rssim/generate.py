@@ -186,8 +186,9 @@ def run_sequence(task: SequenceTask, settings: GenerateSettings, on_frame=None) 
 def _develop(task: SequenceTask, settings: GenerateSettings, scene, renderer, meta: dict) -> dict:
     """Camera pipeline -> rolling/global PNGs; motion statistics; the generator record."""
     from .backend.groundtruth import GroundTruth
-    from .sensor_model import auto_exposure, develop, draw_profiles
-    from .io import atomic_path
+    from .io import to_uint8, write_exr, write_png8
+    from .rowcopy import rowcopy_frame
+    from .sensor_model import auto_exposure, develop, draw_profiles, response_curve
 
     cfg = settings.config
     folder = task.folder("rssim")
@@ -197,24 +198,18 @@ def _develop(task: SequenceTask, settings: GenerateSettings, scene, renderer, me
     timing = renderer.desc.sensor.timing
     exposure = {"rs": timing.exposure_time, "gs": timing.gs_exposure_time}
     truth = GroundTruth(renderer)
-    stats = []
-    from PIL import Image
-    rowcopy = {}
+    stats, rowcopy = [], {}
     for k in range(cfg.render.frames):
         for cam, stream, kind in (("rs", "rs_blur", "rolling"), ("gs", "gs_sharp", "global")):
             noise = np.random.default_rng(np.random.SeedSequence([task.seed, k, 1 if cam == "rs" else 2]))
             if cam == "rs" and settings.recipe == "rowcopy":
-                from .rowcopy import rowcopy_frame
-                from .sensor_model import response_curve
-                from .io import to_uint8, write_exr
                 v, rowcopy = rowcopy_frame(renderer, k, cfg.render.spp, task.seed, profiles["rs"], noise,
                                            fps=settings.rowcopy_fps, exposure_gain=gain)
                 write_exr(folder / "rs_rowcopy" / f"{k:05d}.exr", v)
                 png = to_uint8(response_curve(v, profiles["rs"]))
             else:
                 png = develop(read_exr(folder / stream / f"{k:05d}.exr"), profiles[cam], exposure[cam], noise, gain)
-            with atomic_path(task.folder(kind) / f"{k:05d}.png") as tmp:
-                Image.fromarray(png).save(tmp, format="PNG")
+            write_png8(task.folder(kind) / f"{k:05d}.png", png)
         blur, skew = truth.motion_lengths(k)
         stats.append({"frame": k, "blur_px": _percentiles(blur), "skew_px": _percentiles(skew)})
     return {
@@ -359,7 +354,7 @@ def _serial(tasks, settings, progress):
     bar.close()
 
 
-def _pool_init(threads, variant, queue):
+def _pool_init(threads, queue):
     global _QUEUE
     _QUEUE = queue
     _limit_threads(threads)
@@ -386,7 +381,7 @@ def _pool(tasks, settings, progress):
     bar = _bar(tasks, settings, progress)
     done = 0
     with ProcessPoolExecutor(settings.workers, mp_context=ctx, initializer=_pool_init,
-                             initargs=(threads, settings.variant, q)) as pool:
+                             initargs=(threads, q)) as pool:
         pending = {pool.submit(_pool_task, t, settings) for t in tasks}
         while pending:
             finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)

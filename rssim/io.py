@@ -1,7 +1,7 @@
 """Writers: one per layer kind, every file written to a temp name and renamed.
 
 * `write_exr`: linear float32 RGB (H, W, 3) -> OpenEXR, ZIP compression.
-* `write_png`: linear float32 RGB (H, W, 3) -> 8-bit sRGB preview.
+* `write_png`: linear float32 RGB (H, W, 3) -> 8-bit sRGB preview; `write_png8`: uint8 as is.
 * `write_gt`: a ground-truth field -> EXR with the named channels of rssim.gt.
 * `write_json`: sorted keys, 2-space indent, trailing newline (byte-stable).
 """
@@ -132,10 +132,15 @@ def to_uint8(encoded: np.ndarray) -> np.ndarray:
 
 def write_png(path: Path, image: np.ndarray) -> None:
     """image: (H, W, 3) float32 linear RGB -> 8-bit sRGB PNG."""
+    write_png8(path, to_uint8(srgb_encode(image)))
+
+
+def write_png8(path: Path, pixels: np.ndarray) -> None:
+    """pixels: (H, W, 3) uint8, already encoded (camera pipeline, textures) -> PNG."""
     from PIL import Image
 
     with atomic_path(path) as tmp:
-        Image.fromarray(to_uint8(srgb_encode(image))).save(tmp, format="PNG")
+        Image.fromarray(pixels).save(tmp, format="PNG")
 
 
 def write_json(path: Path, data: dict) -> None:

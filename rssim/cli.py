@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from .errors import RssimError
+from .gt import parse_gt_kinds
 from .timing import DEFAULT_STREAMS, parse_streams
 
 
@@ -34,19 +35,17 @@ def _int_at_least(low: int):
 _positive_int, _non_negative_int = _int_at_least(1), _int_at_least(0)
 
 
-def _streams(text: str) -> tuple[str, ...]:
-    try:
-        return parse_streams(text)
-    except RssimError as e:
-        raise argparse.ArgumentTypeError(str(e))
+def _argtype(parse):
+    """argparse type from a parser that raises RssimError (its message becomes argparse's)."""
+    def wrapped(text: str):
+        try:
+            return parse(text)
+        except RssimError as e:
+            raise argparse.ArgumentTypeError(str(e))
+    return wrapped
 
 
-def _gt_kinds(text: str) -> tuple[str, ...]:
-    from .gt import parse_gt_kinds
-    try:
-        return parse_gt_kinds(text)
-    except RssimError as e:
-        raise argparse.ArgumentTypeError(str(e))
+_streams, _gt_kinds = _argtype(parse_streams), _argtype(parse_gt_kinds)
 
 
 def _size(text: str) -> tuple[int, int]:

@@ -30,12 +30,11 @@ def _sources(folder: Path, meta: dict) -> tuple:
     if folder.parent.name == "rssim" and (split_dir / "rolling" / name).is_dir():
         return split_dir / "rolling" / name, split_dir / "global" / name
     streams = meta.get("streams", [])
-    rs = next((s for s in ("rs_blur", "rs_sharp") if s in streams), None)
-    gs = next((s for s in ("gs_sharp", "gs_blur") if s in streams), None)
-    if rs is None or gs is None:
-        rs, gs = (streams + streams)[:2] if streams else (None, None)
-    if rs is None:
+    if not streams:
         raise RssimError(f"{folder}: meta.json lists no streams")
+    # an RS and a GS stream when both were rendered, else the streams there are
+    rs = next((s for s in ("rs_blur", "rs_sharp") if s in streams), streams[0])
+    gs = next((s for s in ("gs_sharp", "gs_blur") if s in streams), streams[-1])
     return folder / rs, folder / gs
 
 

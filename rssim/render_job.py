@@ -84,6 +84,13 @@ def _scene_sha(desc: SceneDesc) -> str:
     return hashlib.sha256(Path(desc.path).read_bytes()).hexdigest()
 
 
+def _scene_ref(desc: SceneDesc, out: Path) -> str:
+    """The scene's path for meta.json: relative when it lies inside ``out`` (a
+    self-contained folder stays relocatable), else absolute."""
+    scene, root = Path(desc.path).resolve(), out.resolve()
+    return str(scene.relative_to(root)) if scene.is_relative_to(root) else str(scene)
+
+
 def _job_key(desc: SceneDesc, settings: RenderSettings, spp: int, variant: str) -> dict:
     return {
         "scene_sha256": _scene_sha(desc),
@@ -167,10 +174,7 @@ def _render(scene, out: Path, settings: RenderSettings, argv, progress: bool, lo
         per_frame.append(frame_meta(desc, k, settings.streams))
         if on_frame is not None:
             on_frame(k)
-    meta = build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, log.lines)
-    scene_path = Path(desc.path).resolve()
-    if scene_path.is_relative_to(out.resolve()):  # a self-contained folder stays relocatable
-        meta["scene"] = str(scene_path.relative_to(out.resolve()))
+    meta = build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, log.lines, out)
     if truth is not None:
         meta["gt"] = {"kinds": list(settings.gt),
                       "object_ids": {name: i + 1 for i, name in enumerate(truth.object_names)},
@@ -190,7 +194,7 @@ def _read_json(path: Path):
         return None
 
 
-def build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, warnings) -> dict:
+def build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, warnings, out: Path) -> dict:
     import drjit
     import mitsuba
 
@@ -200,7 +204,7 @@ def build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, wa
         "versions": {"rssim": __version__, "mitsuba": mitsuba.__version__, "drjit": drjit.__version__,
                      "numpy": np.__version__},
         "command": list(argv) if argv is not None else None,
-        "scene": str(Path(desc.path).resolve()),
+        "scene": _scene_ref(desc, out),
         "scene_sha256": _scene_sha(desc),
         "variant": variant,
         "seed": settings.seed,

@@ -1,7 +1,10 @@
-"""Checkpoints: atomic writes, architecture checks, and the authors' state-dict names.
+"""Checkpoints: atomic writes and architecture checks.
 
-A checkpoint is a ``torch.save`` dict: {"format": "jcd-1", "model_config", "model",
-"optimizer", "scheduler", "step", "epoch", "batch_in_epoch", "rng", "config"}.
+A checkpoint is a ``torch.save`` dict: {"format": "jcd-1", "model_config" (the JCDConfig
+fields), "model" (the state dict of `jcd.model.JCD`, rssim's own parameter names),
+"optimizer", "scheduler", "step", "epoch", "batch_in_epoch", "config" (the training
+config's text)}.  No RNG state is stored: data order and crops are functions of
+(seed, epoch, item) and the model has no stochastic layers (jcd.train).
 """
 from __future__ import annotations
 

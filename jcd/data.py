@@ -1,5 +1,7 @@
 """Datasets: BS-RSCD layout (which rssim writes), Fastec-RS layout, weighted mixtures.
 
+The layouts are the on-disk contract of docs/conventions.md (jcd imports nothing from rssim).
+
 * BS-RSCD / rssim: ``ROOT/<split>/rolling/<seq>/<int>.png`` (RS blurry input) and
   ``ROOT/<split>/global/<seq>/<int>.png`` (GS sharp target).  For rssim data the scan
   direction comes from ``ROOT/<split>/rssim/<seq>/meta.json`` when present.

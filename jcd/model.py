@@ -1,6 +1,6 @@
 """JCD (Zhong et al., CVPR 2021): joint rolling-shutter correction and deblurring.
 
-Structure as published (see ../shared/reference/jcd-reference.md): a shared encoder for
+Structure as published (docs/jcd.md sums up the paper and its protocol): a shared encoder for
 the three RS frames, correlation-based motion estimation (current<->previous and
 current<->next) whose flow, a velocity, times the row-time map gives the displacement
 field; forward warping of the *current* frame's features by Gaussian splatting; a

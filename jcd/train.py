@@ -16,6 +16,7 @@ import math
 import os
 import shutil
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -28,6 +29,8 @@ from .config import Config, load_config
 from .data import Mixture, RSCDWindows, WeightedDistributedSampler, scan
 from .losses import JCDLoss, WeightsUnavailable
 from .model import JCD
+
+SCALARS = ("step", "epoch", "lr", "loss", "psnr")
 
 
 class TrainError(ValueError):
@@ -55,17 +58,17 @@ def batch_psnr(pred: torch.Tensor, target: torch.Tensor) -> float:
     return float("inf") if mse == 0 else 10 * math.log10(1 / mse)
 
 
-def train(config_path: str | Path, out: str | Path, resume: bool = False,
-          max_steps: int | None = None, progress: bool = True) -> Path:
-    """Train; returns the latest checkpoint path.  ``max_steps`` stops early (tests)."""
-    cfg: Config = load_config(config_path)
-    out = Path(out)
-    device = select_device(cfg.train.device)
-    rank, world = _dist_setup(device)
-    if device.type == "cuda":
-        device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
-    torch.manual_seed(cfg.train.seed)
+@dataclass
+class Position:
+    """Where training stands: optimiser steps done, current epoch, batches of it done."""
 
+    step: int = 0
+    epoch: int = 0
+    batch_in_epoch: int = 0
+
+
+def build_loader(cfg: Config, rank: int, world: int):
+    """(dataset, sampler, loader) of the configured source or weighted mixture."""
     parts = [RSCDWindows(scan(src.root, cfg.data.split, src.layout), crop=tuple(cfg.data.crop),
                          seed=cfg.train.seed) for src in cfg.data.source_list()]
     if len(parts) == 1:
@@ -77,10 +80,50 @@ def train(config_path: str | Path, out: str | Path, resume: bool = False,
         sampler = WeightedDistributedSampler(dataset.item_weights(), world, rank, cfg.train.seed)
     loader = DataLoader(dataset, batch_size=cfg.data.batch_size, sampler=sampler,
                         num_workers=cfg.data.workers, drop_last=True)
-    steps_per_epoch = len(loader)
-    if steps_per_epoch == 0:
+    if len(loader) == 0:
         raise TrainError(f"{cfg.data.source_list()[0].root}: {len(dataset)} windows give no full batch of "
                          f"{cfg.data.batch_size} per process")
+    return dataset, sampler, loader
+
+
+def _start_run_folder(out: Path, config_path: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    shutil.copy(config_path, out / f"config{config_path.suffix}")
+    with open(out / "scalars.csv", "w", newline="") as f:
+        csv.writer(f).writerow(SCALARS)
+
+
+def _restore(path: Path, model, opt, sched) -> Position:
+    state = checkpoint.load(path)
+    model.load_state_dict(state["model"])
+    opt.load_state_dict(state["optimizer"])
+    sched.load_state_dict(state["scheduler"])
+    return Position(state["step"], state["epoch"], state["batch_in_epoch"])
+
+
+def _save(path: Path, model, opt, sched, pos: Position, config_path: Path) -> None:
+    checkpoint.save(path, {
+        "model_config": checkpoint.model_config_dict(model), "model": model.state_dict(),
+        "optimizer": opt.state_dict(), "scheduler": sched.state_dict(), "step": pos.step,
+        "epoch": pos.epoch, "batch_in_epoch": pos.batch_in_epoch, "config": config_path.read_text()})
+
+
+def train(config_path: str | Path, out: str | Path, resume: bool = False,
+          max_steps: int | None = None, progress: bool = True, on_step=None) -> Path:
+    """Train; returns the checkpoint path (always written on return).
+
+    ``max_steps`` stops early and saves; ``on_step(step)`` is called after every
+    optimiser step (progress reporting; tests raise from it to simulate a kill).
+    """
+    config_path, out = Path(config_path), Path(out)
+    cfg: Config = load_config(config_path)
+    device = select_device(cfg.train.device)
+    rank, world = _dist_setup(device)
+    if device.type == "cuda":
+        device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
+    torch.manual_seed(cfg.train.seed)
+    dataset, sampler, loader = build_loader(cfg, rank, world)
+    steps_per_epoch = len(loader)
 
     model = JCD(cfg.model).to(device)
     try:
@@ -90,61 +133,46 @@ def train(config_path: str | Path, out: str | Path, resume: bool = False,
     opt = torch.optim.Adam(model.parameters(), lr=cfg.train.lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(
         opt, T_max=cfg.train.epochs * steps_per_epoch, eta_min=cfg.train.lr_min)
-    step, epoch, skip = 0, 0, 0
     ckpt_path = out / "checkpoint.pt"
     if resume:
-        state = checkpoint.load(ckpt_path)
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        sched.load_state_dict(state["scheduler"])
-        step, epoch, skip = state["step"], state["epoch"], state["batch_in_epoch"]
-    elif rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
-        shutil.copy(config_path, out / f"config{Path(config_path).suffix}")
-        with open(out / "scalars.csv", "w", newline="") as f:
-            csv.writer(f).writerow(["step", "epoch", "lr", "loss", "psnr"])
+        pos = _restore(ckpt_path, model, opt, sched)
+    else:
+        pos = Position()
+        if rank == 0:
+            _start_run_folder(out, config_path)
     net = DistributedDataParallel(model) if world > 1 else model
 
-    def save():
+    def save() -> None:
         if rank == 0:
-            checkpoint.save(ckpt_path, {
-                "model_config": checkpoint.model_config_dict(model), "model": model.state_dict(),
-                "optimizer": opt.state_dict(), "scheduler": sched.state_dict(), "step": step,
-                "epoch": epoch, "batch_in_epoch": batch_in_epoch, "config": Path(config_path).read_text()})
+            _save(ckpt_path, model, opt, sched, pos, config_path)
 
     from tqdm import tqdm
 
-    bar = tqdm(total=cfg.train.epochs * steps_per_epoch, initial=step, desc="jcd train",
+    bar = tqdm(total=cfg.train.epochs * steps_per_epoch, initial=pos.step, desc="jcd train",
                disable=not progress or rank != 0, file=sys.stderr)
-    batch_in_epoch = skip
     log = open(out / "scalars.csv", "a", newline="") if rank == 0 else None
     try:
-        while epoch < cfg.train.epochs:
-            sampler.set_epoch(epoch)
-            dataset.set_epoch(epoch)
+        while pos.epoch < cfg.train.epochs:
+            sampler.set_epoch(pos.epoch)
+            dataset.set_epoch(pos.epoch)
+            skip = pos.batch_in_epoch
             for b, batch in enumerate(loader):
                 if b < skip:
                     continue
-                frames, tm = batch["frames"].to(device), batch["time_map"].to(device)
-                target = batch["target"].to(device)
-                outputs = net(frames, tm)
-                loss, _ = criterion(outputs, target)
-                opt.zero_grad(set_to_none=True)
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.train.grad_clip)
-                opt.step()
-                sched.step()
-                step, batch_in_epoch = step + 1, b + 1
+                loss, psnr = _step(net, model, criterion, opt, sched, batch, device, cfg.train.grad_clip)
+                pos.step, pos.batch_in_epoch = pos.step + 1, b + 1
                 bar.update(1)
-                if log is not None and (step % cfg.train.log_every == 0 or step == 1):
-                    csv.writer(log).writerow([step, epoch, sched.get_last_lr()[0], float(loss),
-                                              batch_psnr(outputs["images"][0], target)])
+                if log is not None and (pos.step % cfg.train.log_every == 0 or pos.step == 1):
+                    csv.writer(log).writerow([pos.step, pos.epoch, sched.get_last_lr()[0], loss, psnr])
                     log.flush()
-                if step % cfg.train.checkpoint_every == 0:
+                if pos.step % cfg.train.checkpoint_every == 0:
                     save()
-                if max_steps is not None and step >= max_steps:
+                if on_step is not None:
+                    on_step(pos.step)
+                if max_steps is not None and pos.step >= max_steps:
+                    save()
                     return ckpt_path
-            epoch, skip, batch_in_epoch = epoch + 1, 0, 0
+            pos.epoch, pos.batch_in_epoch = pos.epoch + 1, 0
         save()
         if rank == 0:
             plot_curves(out / "scalars.csv", out / "curves.png")
@@ -155,6 +183,20 @@ def train(config_path: str | Path, out: str | Path, resume: bool = False,
             log.close()
         if world > 1:
             dist.destroy_process_group()
+
+
+def _step(net, model, criterion, opt, sched, batch: dict, device, grad_clip: float) -> tuple[float, float]:
+    """One optimiser step on ``batch``; returns (loss, PSNR of the finest output)."""
+    frames, tm = batch["frames"].to(device), batch["time_map"].to(device)
+    target = batch["target"].to(device)
+    outputs = net(frames, tm)
+    loss, _ = criterion(outputs, target)
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
+    opt.step()
+    sched.step()
+    return float(loss), batch_psnr(outputs["images"][0], target)
 
 
 def plot_curves(csv_path: Path, png_path: Path) -> None:

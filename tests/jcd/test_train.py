@@ -55,7 +55,16 @@ def weights(ckpt):
 def test_killed_and_resumed_run_matches_uninterrupted(tmp_path, tiny_config):
     full = train(tiny_config, tmp_path / "full", progress=False)
     part = tmp_path / "part"
-    train(tiny_config, part, max_steps=5, progress=False)  # "killed" after step 5; last save at 4
+
+    class Killed(Exception):
+        pass
+
+    def kill_at_5(step):
+        if step == 5:
+            raise Killed
+
+    with pytest.raises(Killed):  # "killed" after step 5; the last save was at step 4
+        train(tiny_config, part, progress=False, on_step=kill_at_5)
     assert torch.load(part / "checkpoint.pt", weights_only=False)["step"] == 4
     resumed = train(tiny_config, part, resume=True, progress=False)
     a, b = weights(full), weights(resumed)
@@ -63,6 +72,15 @@ def test_killed_and_resumed_run_matches_uninterrupted(tmp_path, tiny_config):
     assert (part / "curves.png").is_file() and (part / "config.toml").is_file()
     lines = (part / "scalars.csv").read_text().splitlines()
     assert lines[0] == "step,epoch,lr,loss,psnr" and len(lines) > 5
+
+
+def test_max_steps_saves_what_it_trained(tmp_path, tiny_config, capsys):
+    """--max-steps below checkpoint_every still writes the checkpoint it reports."""
+    out = tmp_path / "short"
+    assert main(["train", "--config", str(tiny_config), "--out", str(out), "--max-steps", "1",
+                 "--no-progress"]) == 0
+    assert f"wrote {out / 'checkpoint.pt'}" in capsys.readouterr().out
+    assert torch.load(out / "checkpoint.pt", weights_only=False)["step"] == 1
 
 
 def free_port() -> int:

@@ -49,7 +49,7 @@ def rmse(a, b) -> float:
 
 def frame_averaging(renderer, stream, frame, n_sub, spp_sub, seed=11):
     """Baseline: n_sub GS sub-frames evenly over the span, averaged per line window."""
-    from rssim.timing import STREAMS
+    from rssim.description.timing import STREAMS
 
     timing = renderer.desc.sensor.timing
     start, end = timing.windows(STREAMS[stream], frame)
@@ -81,11 +81,9 @@ def main() -> None:
 
     variant = select_variant()
     from rssim.backend.reference import perspective_scene, render_perspective
-    from rssim.backend.render import Renderer
-    from rssim.backend import register_plugins
-    from rssim.scene import load_scene_description
+    from rssim.backend.renderer import Renderer
+    from rssim.description.scene import load_scene_description
 
-    register_plugins()
     q = args.quick
     w, h = (160, 120) if q else (640, 480)
     spp = 4 if q else 16

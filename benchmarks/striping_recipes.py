@@ -34,13 +34,15 @@ RECIPES = {"rssim": ["generate"], "gopro": ["synth-rowcopy"], "fastec": ["synth-
 
 def sheet(dirs: dict[str, Path], path: Path) -> None:
     """Per recipe: rolling PNG of frame 0 over its residual x8 against its reference."""
+    from rssim.dataset.stats import sequence_pngs
     from rssim.io import write_png8
-    from rssim.stats import sequence_pngs
+    from rssim.layout import DatasetLayout
 
     tiles = []
     for out in dirs.values():
-        seq = next(out.glob("*/rssim/0000"))
-        png, ref = sequence_pngs(seq, json.loads((seq / "meta.json").read_text()), "rolling", 0)
+        layout = DatasetLayout(out)
+        folder = layout.render_folder(*layout.complete_sequences()[0])
+        png, ref = sequence_pngs(folder.root, json.loads(folder.meta.read_text()), "rolling", 0)
         resid = np.clip(128 + 8 * (png - ref).mean(-1, keepdims=True).repeat(3, -1), 0, 255)
         tiles.append(np.concatenate([png, resid], 0).astype(np.uint8))
     write_png8(path, np.concatenate(tiles, 1))

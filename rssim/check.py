@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 
 from .io import atomic_path
-from .scene import SceneDesc, load_scene_description
-from .timing import STREAMS
+from .description.scene import SceneDesc, load_scene_description
+from .description.timing import STREAMS
 
 
 def timing_report(desc: SceneDesc) -> str:
@@ -71,10 +71,8 @@ def check_scene(scene: str | Path, diagram: str | Path | None, load_backend: boo
         from .variant import select_variant
 
         select_variant(variant)
-        from .backend.render import load_mitsuba_scene
-        from .backend import register_plugins
+        from .backend.renderer import load_mitsuba_scene
 
-        register_plugins()
         load_mitsuba_scene(desc)
     if diagram is not None:
         timing_diagram(desc, Path(diagram))

@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 
 from .errors import RssimError
-from .gt import parse_gt_kinds
-from .timing import DEFAULT_STREAMS, parse_streams
+from .description.gt_kinds import parse_gt_kinds
+from .description.timing import DEFAULT_STREAMS, parse_streams
 
 
 class _Parser(argparse.ArgumentParser):
@@ -109,7 +109,7 @@ def _add_generate_flags(g, rowcopy: bool) -> None:
     g.add_argument("--variant", default=None)
     g.add_argument("--no-progress", action="store_true")
     if rowcopy:
-        from .rowcopy import DEFAULT_FPS, DEFAULT_GAIN_JITTER
+        from .dataset.rowcopy import DEFAULT_FPS, DEFAULT_GAIN_JITTER
         g.add_argument("--rowcopy-fps", type=float, default=DEFAULT_FPS,
                        help="frame rate of the high-speed GS video rows are copied from (default %(default)g)")
         g.add_argument("--rowcopy-average", type=int, default=0,
@@ -166,9 +166,9 @@ def build_parser() -> argparse.ArgumentParser:
 def _generate_settings(args):
     import dataclasses
 
-    from .generate import GenerateSettings
-    from .gt import GT_KINDS
-    from .procedural.config import load_config
+    from .dataset.plan import GenerateSettings
+    from .description.gt_kinds import GT_KINDS
+    from .dataset.procedural.config import load_config
 
     if args.sequences is None:
         raise RssimError("--sequences N is required")
@@ -203,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
                                 progress=not args.no_progress)
             print(f"wrote {meta.parent}")
         elif args.command in ("generate", "synth-rowcopy"):
-            from .generate import finalize, generate
+            from .dataset.generate import finalize, generate
 
             settings = _generate_settings(args)
             if args.finalize:
@@ -214,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
                       f"shard {args.shard[0]}/{args.shard[1]} done; other sequences are incomplete: "
                       f"run the remaining shards, then rssim generate {args.out} --finalize")
         elif args.command == "preview":
-            from .preview import preview_folder
+            from .dataset.preview import preview_folder
 
             dest = args.out or args.path
             sheet, gif = preview_folder(args.path, dest / "preview.png", dest / "preview.gif")
@@ -222,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "stats":
             import json
 
-            from .stats import dataset_stats
+            from .dataset.stats import dataset_stats
             print(json.dumps(dataset_stats(args.out), indent=2))
         elif args.command == "check":
             from .check import check_scene

@@ -2,7 +2,7 @@
 
 * `write_exr`: linear float32 RGB (H, W, 3) -> OpenEXR, ZIP compression.
 * `write_png`: linear float32 RGB (H, W, 3) -> 8-bit sRGB preview; `write_png8`: uint8 as is.
-* `write_gt`: a ground-truth field -> EXR with the named channels of rssim.gt.
+* `write_gt`: a ground-truth field -> EXR with the named channels of rssim.description.gt_kinds.
 * `write_json`: sorted keys, 2-space indent, trailing newline (byte-stable).
 """
 from __future__ import annotations
@@ -92,8 +92,8 @@ def read_exr_channels(path: Path) -> dict[str, np.ndarray]:
 
 
 def write_gt(path: Path, kind: str, field: np.ndarray) -> None:
-    """One ground-truth field (see rssim.gt for shapes) -> EXR with its named channels."""
-    from .gt import GT_CHANNELS
+    """One ground-truth field (see rssim.description.gt_kinds for shapes) -> EXR with its named channels."""
+    from .description.gt_kinds import GT_CHANNELS
 
     names = GT_CHANNELS[kind]
     field = field[..., None] if field.ndim == 2 else field
@@ -102,7 +102,7 @@ def write_gt(path: Path, kind: str, field: np.ndarray) -> None:
 
 def read_gt(path: Path, kind: str) -> np.ndarray:
     """Inverse of `write_gt`: (H, W) or (H, W, C) array."""
-    from .gt import GT_CHANNELS
+    from .description.gt_kinds import GT_CHANNELS
 
     ch = read_exr_channels(path)
     names = GT_CHANNELS[kind]

@@ -1,4 +1,4 @@
-"""`rssim render`: a scene -> the conventions.md output folder, resumably.
+"""`rssim render`: a scene -> the docs/conventions.md output folder, resumably.
 
 Layout: ``DIR/<stream>/<k:05d>.exr`` (linear float32 RGB) and ``.png`` (sRGB preview),
 ``DIR/meta.json`` written last.  ``DIR/.rssim-job.json`` identifies the job (scene bytes
@@ -11,21 +11,20 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import __version__
-from .camera import to_opencv_pose
+from .description.camera import to_opencv_pose
 from .errors import RssimError, WarningLog
-from .gt import GT_CHANNELS, GT_KINDS
+from .description.gt_kinds import GT_CHANNELS, GT_KINDS
 from .io import cannot_write, write_exr, write_gt, write_json, write_png
-from .scene import SceneDesc, load_scene_description
-from .timing import DEFAULT_STREAMS, STREAMS
-
-JOB_FILE = ".rssim-job.json"
-PROGRESS_DIR = ".rssim-progress"
+from .layout import RenderFolder
+from .variant import select_variant
+from .description.scene import SceneDesc, load_scene_description
+from .description.timing import DEFAULT_STREAMS, STREAMS
 
 
 @dataclass(frozen=True)
@@ -41,7 +40,7 @@ class RenderSettings:
     object_tolerance_px: float = 0.25
     #: ``-D name=value`` overrides of the scene's ``<default>`` parameters.
     defines: tuple[tuple[str, str], ...] = ()
-    #: ground-truth kinds (rssim.gt.GT_KINDS) written to ``gt/<kind>/``.
+    #: ground-truth kinds (rssim.description.gt_kinds.GT_KINDS) written to ``gt/<kind>/``.
     gt: tuple[str, ...] = ()
 
     def validate(self) -> None:
@@ -106,6 +105,21 @@ def _job_key(desc: SceneDesc, settings: RenderSettings, spp: int, variant: str) 
     }
 
 
+@dataclass
+class JobRecord:
+    """What a render job did, for meta.json: the resolved spp and variant, the command
+    line, per-frame poses and windows, time slices and object error bounds per stream
+    and frame, and the job's warnings."""
+
+    spp: int
+    variant: str
+    argv: list[str] | None
+    per_frame: list[dict] = field(default_factory=list)
+    passes: dict[str, list[int]] = field(default_factory=dict)
+    object_error_px: dict[str, list[float]] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
 def render_scene(scene: str | Path, out: str | Path, settings: RenderSettings,
                  argv: list[str] | None = None, progress: bool = True,
                  on_frame=None, finish=None) -> Path:
@@ -116,75 +130,79 @@ def render_scene(scene: str | Path, out: str | Path, settings: RenderSettings,
     which is always written last, is written.
     """
     with WarningLog() as log:
-        return _render(scene, Path(out), settings, argv, progress, log, on_frame, finish)
+        return _render(scene, RenderFolder(Path(out)), settings, argv, progress, log, on_frame, finish)
 
 
-def _render(scene, out: Path, settings: RenderSettings, argv, progress: bool, log: WarningLog,
+def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progress: bool, log: WarningLog,
             on_frame=None, finish=None) -> Path:
     from tqdm import tqdm
 
     settings.validate()
     desc = load_scene_description(scene, dict(settings.defines))  # validates before writing
-    from .variant import select_variant
-
     variant = select_variant(settings.variant)
-    from .backend import register_plugins
-    register_plugins()
-    from .backend.render import Renderer
+    from .backend.renderer import Renderer
 
     renderer = Renderer(desc, object_tolerance_px=settings.object_tolerance_px)
     truth = None
     if settings.gt:
-        from .backend.groundtruth import GroundTruth
+        from .backend.ground_truth import GroundTruth
         truth = GroundTruth(renderer)
-    spp = settings.spp or desc.sensor.spp or 16
-    key = _job_key(desc, settings, spp, variant)
-    job = out / JOB_FILE
-    resuming = job.is_file() and _read_json(job) == key
-    if not resuming:
-        try:  # an earlier job's meta.json must not mark this folder complete
-            (out / "meta.json").unlink(missing_ok=True)
-        except OSError as e:
-            raise cannot_write(out, e)
-        write_json(job, key)
-
+    record = JobRecord(spp=settings.spp or desc.sensor.spp or 16, variant=variant, argv=argv)
+    resuming = _claim_folder(folder, _job_key(desc, settings, record.spp, variant))
     frames = range(settings.start_frame, settings.start_frame + settings.frames)
-    per_frame, passes, errors = [], {}, {}
-    bar = tqdm(frames, desc="rssim render", unit="frame", disable=not progress, file=sys.stderr)
-    for k in bar:
-        for s in settings.streams:
-            exr, png = out / s / f"{k:05d}.exr", out / s / f"{k:05d}.png"
-            info = out / PROGRESS_DIR / f"{s}_{k:05d}.json"  # written after the images
-            if resuming and exr.is_file() and png.is_file() and info.is_file():
-                stats = _read_json(info)
-            else:
-                res = renderer.render(s, k, spp, settings.seed)
-                write_exr(exr, res.image)
-                write_png(png, res.image)
-                stats = {"passes": res.passes, "object_error_px": res.object_error_px}
-                write_json(info, stats)
-            passes.setdefault(s, []).append(stats["passes"])
-            errors.setdefault(s, []).append(stats["object_error_px"])
-        if truth is not None:
-            done = out / PROGRESS_DIR / f"gt_{k:05d}.json"
-            if not (resuming and done.is_file()):
-                for kind, field in truth.frame(k, settings.gt).items():
-                    write_gt(out / "gt" / kind / f"{k:05d}.exr", kind, field)
-                write_json(done, {"gt": list(settings.gt)})
-        per_frame.append(frame_meta(desc, k, settings.streams))
+    for k in tqdm(frames, desc="rssim render", unit="frame", disable=not progress, file=sys.stderr):
+        _render_frame(folder, renderer, truth, settings, record, k, resuming)
+        record.per_frame.append(frame_meta(desc, k, settings.streams))
         if on_frame is not None:
             on_frame(k)
-    meta = build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, log.lines, out)
+    record.warnings = list(log.lines)
+    meta = build_meta(desc, settings, record, folder.root)
     if truth is not None:
         meta["gt"] = {"kinds": list(settings.gt),
                       "object_ids": {name: i + 1 for i, name in enumerate(truth.object_names)},
                       "channels": {k: list(GT_CHANNELS[k]) for k in settings.gt},
-                      "conventions": "conventions.md ground-truth kinds; pixel centres at +0.5; "
+                      "conventions": "docs/conventions.md ground-truth kinds; pixel centres at +0.5; "
                                      "object points within object_tolerance_px"}
     if finish is not None:
-        finish(out, meta, renderer)
-    write_json(out / "meta.json", meta)
-    return out / "meta.json"
+        finish(folder.root, meta, renderer)
+    write_json(folder.meta, meta)
+    return folder.meta
+
+
+def _claim_folder(folder: RenderFolder, key: dict) -> bool:
+    """True when ``folder`` holds this very job (resume); else mark it as this job's."""
+    if folder.job.is_file() and _read_json(folder.job) == key:
+        return True
+    try:  # an earlier job's meta.json must not mark this folder complete
+        folder.meta.unlink(missing_ok=True)
+    except OSError as e:
+        raise cannot_write(folder.root, e)
+    write_json(folder.job, key)
+    return False
+
+
+def _render_frame(folder: RenderFolder, renderer, truth, settings: RenderSettings, record: JobRecord,
+                  k: int, resuming: bool) -> None:
+    """Every stream (and the ground truth) of frame k, skipping what a resumed job has."""
+    for s in settings.streams:
+        exr, png = folder.image(s, k, "exr"), folder.image(s, k, "png")
+        info = folder.progress(s, k)  # written after the images
+        if resuming and exr.is_file() and png.is_file() and info.is_file():
+            stats = _read_json(info)
+        else:
+            res = renderer.render(s, k, record.spp, settings.seed)
+            write_exr(exr, res.image)
+            write_png(png, res.image)
+            stats = {"passes": res.passes, "object_error_px": res.object_error_px}
+            write_json(info, stats)
+        record.passes.setdefault(s, []).append(stats["passes"])
+        record.object_error_px.setdefault(s, []).append(stats["object_error_px"])
+    if truth is not None:
+        done = folder.progress("gt", k)
+        if not (resuming and done.is_file()):
+            for kind, values in truth.frame(k, settings.gt).items():
+                write_gt(folder.gt(kind, k), kind, values)
+            write_json(done, {"gt": list(settings.gt)})
 
 
 def _read_json(path: Path):
@@ -194,7 +212,8 @@ def _read_json(path: Path):
         return None
 
 
-def build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, warnings, out: Path) -> dict:
+def build_meta(desc: SceneDesc, settings: RenderSettings, record: JobRecord, out: Path) -> dict:
+    """meta.json of a render job (docs/conventions.md lists what it must hold)."""
     import drjit
     import mitsuba
 
@@ -203,14 +222,14 @@ def build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, wa
     return {
         "versions": {"rssim": __version__, "mitsuba": mitsuba.__version__, "drjit": drjit.__version__,
                      "numpy": np.__version__},
-        "command": list(argv) if argv is not None else None,
+        "command": list(record.argv) if record.argv is not None else None,
         "scene": _scene_ref(desc, out),
         "scene_sha256": _scene_sha(desc),
-        "variant": variant,
+        "variant": record.variant,
         "seed": settings.seed,
         "defines": dict(settings.defines),
         "streams": list(settings.streams),
-        "spp": {s: spp for s in settings.streams},
+        "spp": {s: record.spp for s in settings.streams},
         "frames": [settings.start_frame + i for i in range(settings.frames)],
         "timing": sensor.timing.summary(),
         "film": {"width": film.width, "height": film.height, "crop_offset": list(film.crop_offset),
@@ -229,9 +248,9 @@ def build_meta(desc, settings, spp, variant, argv, per_frame, passes, errors, wa
             "objects": "frozen at the centre of each time slice; passes and object_error_px "
                        "per stream and frame bound the image error",
             "object_tolerance_px": settings.object_tolerance_px,
-            "passes": passes,
-            "object_error_px": errors,
+            "passes": record.passes,
+            "object_error_px": record.object_error_px,
         },
-        "per_frame": per_frame,
-        "warnings": list(warnings),
+        "per_frame": record.per_frame,
+        "warnings": list(record.warnings),
     }

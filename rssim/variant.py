@@ -1,4 +1,4 @@
-"""Choosing the Mitsuba variant, once, at the entry point (never at import time).
+"""Choosing the Mitsuba variant, once per process, at the first render (never at import time).
 
 Order: ``cuda_ad_rgb`` when a CUDA device is usable, else ``llvm_ad_rgb`` when a usable
 LLVM is found, else ``scalar_rgb`` with a warning.  drjit's LLVM backend loads
@@ -46,17 +46,46 @@ def _llvm_usable() -> bool:
     return False
 
 
+_selected: str | None = None
+
+
 def select_variant(requested: str | None = None) -> str:
-    """Set and return the Mitsuba variant.  Call once, from the entry point."""
+    """Set the Mitsuba variant and register rssim's plugins, once per process; return it.
+
+    Later calls return the variant already set; asking for a different one then is an
+    error (drjit cannot switch backends under loaded scenes and compiled kernels).
+    """
+    global _selected
+    if _selected is None:
+        variant = _choose(requested)
+        from .backend import register_plugins
+
+        register_plugins()
+        _selected = variant
+    elif requested is not None and requested != _selected:
+        import mitsuba as mi
+
+        _require_available(requested, mi.variants())
+        raise RssimError(f"--variant {requested!r}: this process already renders with {_selected} "
+                         f"(the variant is set once per process)")
+    return _selected
+
+
+def _require_available(requested: str, available) -> None:
+    if requested not in SUPPORTED or requested not in available:
+        raise RssimError(f"--variant {requested!r} is not available here "
+                         f"(choose from {', '.join(v for v in SUPPORTED if v in available)})")
+
+
+def _choose(requested: str | None) -> str:
+    """Pick and set the variant (module docstring's order)."""
     llvm_ok = _llvm_usable()  # sets DRJIT_LIBLLVM_PATH before drjit is imported
     import drjit as dr
     import mitsuba as mi
 
     available = mi.variants()
     if requested is not None:
-        if requested not in SUPPORTED or requested not in available:
-            raise RssimError(f"--variant {requested!r} is not available here "
-                             f"(choose from {', '.join(v for v in SUPPORTED if v in available)})")
+        _require_available(requested, available)
         mi.set_variant(requested)
         return requested
     for variant in AUTO_ORDER:

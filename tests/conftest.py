@@ -6,7 +6,8 @@ import rssim_testing  # noqa: F401  (puts the repository on sys.path)
 
 @pytest.fixture(scope="session")
 def variant():
-    """A vectorised variant (llvm_ad_rgb); tests needing the renderer skip without one."""
+    """A vectorised variant (llvm_ad_rgb, plugins registered); tests needing the renderer
+    skip without one."""
     from rssim.errors import RssimError
     from rssim.variant import select_variant
 
@@ -14,9 +15,6 @@ def variant():
         v = select_variant("llvm_ad_rgb")
     except RssimError as e:
         pytest.skip(f"llvm_ad_rgb unavailable: {e}")
-    from rssim.backend import register_plugins
-
-    register_plugins()
     return v
 
 

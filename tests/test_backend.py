@@ -12,7 +12,7 @@ from rssim_testing import EDGE, edge_profile_stats
 
 def test_transform_parser_matches_mitsuba(variant):
     import mitsuba as mi
-    from rssim.scene import parse_transform
+    from rssim.description.scene import parse_transform
 
     body = ('<translate x="1" y="-2" z="0.5"/><rotate x="0.3" y="1" z="0.2" angle="37"/>'
             '<scale x="2" y="1" z="0.5"/><lookat origin="1, 2, 3" target="0, 1, -1" up="0, 0, 1"/>'
@@ -26,9 +26,9 @@ def test_transform_parser_matches_mitsuba(variant):
 
 def test_sensor_camera_matches_track(variant):
     import mitsuba as mi
-    from rssim.motion import Track
-    from rssim.scene import load_scene_description
-    from rssim.backend.render import Renderer
+    from rssim.description.motion import Track
+    from rssim.description.scene import load_scene_description
+    from rssim.backend.renderer import Renderer
 
     r = Renderer(load_scene_description(EDGE))
     keys = [tf.rotation_matrix(np.radians(a), [0.2, 1, 0.1]) @ tf.translation_matrix(t)
@@ -48,9 +48,9 @@ def test_sensor_camera_matches_track(variant):
 def test_plugin_in_plain_mi_render_has_rs_skew(variant):
     """Used by plain mi.render, the plugin maps each ray's time sample into its line window."""
     import mitsuba as mi
-    from rssim.scene import load_scene_description
-    from rssim.timing import STREAMS
-    from rssim.backend.render import load_mitsuba_scene
+    from rssim.description.scene import load_scene_description
+    from rssim.description.timing import STREAMS
+    from rssim.backend.renderer import load_mitsuba_scene
 
     desc = load_scene_description(EDGE)
     scene = load_mitsuba_scene(desc)
@@ -107,8 +107,8 @@ def test_object_speed_bound_uses_visible_depth(variant, tmp_path, x, z0, expect)
     """A box beside the camera that straddles its plane (never in view: 15 m aside) must
     not be bounded as if it touched the lens (it was: z clamped to the near clip, 512
     slices); a box in front still gets at least its true image speed f v / z."""
-    from rssim.backend.render import Renderer
-    from rssim.scene import load_scene_description
+    from rssim.backend.renderer import Renderer
+    from rssim.description.scene import load_scene_description
 
     path = tmp_path / "s.xml"
     path.write_text(SIDE_CUBE.format(x=x, z0=z0, z1=z0 + 10))  # 10 m/s along the axis

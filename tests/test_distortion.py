@@ -14,7 +14,7 @@ EDGE = ROOT / "scenes" / "analytic" / "edge.xml"
 
 
 def test_undistortion_inverts_distortion():
-    from rssim.camera import check_distortion, distortion_factor, intrinsics, undistortion_factor
+    from rssim.description.camera import check_distortion, distortion_factor, intrinsics, undistortion_factor
 
     K = intrinsics(65.2, "x", 128, 96)
     for k1, k2 in ((-0.15, 0.02), (0.2, 0.0), (0.05, -0.01)):
@@ -25,8 +25,8 @@ def test_undistortion_inverts_distortion():
 
 
 def _edge_centres(variant, **defines):
-    from rssim.backend.render import Renderer
-    from rssim.scene import load_scene_description
+    from rssim.backend.renderer import Renderer
+    from rssim.description.scene import load_scene_description
 
     desc = load_scene_description(EDGE, {"cam_x0": "0", "cam_x1": "0", "plane_x0": "0.8", "plane_x1": "0.8",
                                          **{k: str(v) for k, v in defines.items()}})
@@ -37,7 +37,7 @@ def _edge_centres(variant, **defines):
 def test_straight_edge_follows_the_lens(variant):
     """A still camera sees a vertical edge at normalised x_u; through the lens, row y_d
     shows it at x_d = x_u (1 + k1 r^2 + k2 r^4) with y_d = y_u (1 + k1 r^2 + k2 r^4)."""
-    from rssim.camera import distortion_factor
+    from rssim.description.camera import distortion_factor
 
     k1, k2 = -0.15, 0.02
     pinhole, K = _edge_centres(variant)

@@ -14,7 +14,7 @@ SCENE = ROOT / "scenes" / "analytic" / "flicker.xml"
 
 
 def test_window_mean_closed_form():
-    from rssim.flicker import flicker_factor, window_mean
+    from rssim.description.flicker import flicker_factor, window_mean
 
     t = np.linspace(0.001, 0.004, 200001)
     assert window_mean(0.001, 0.004, 100, 0.7, 30) == pytest.approx(flicker_factor(t, 100, 0.7, 30).mean(), abs=1e-5)
@@ -25,8 +25,8 @@ def test_window_mean_closed_form():
 def _row_ratio(variant, stream, **defines):
     """Per line: row sum with the flicker / row sum of the same render with a steady lamp
     (same seed, so the same paths and times): the lamp's factor averaged over the line."""
-    from rssim.backend.render import Renderer
-    from rssim.scene import load_scene_description
+    from rssim.backend.renderer import Renderer
+    from rssim.description.scene import load_scene_description
 
     defines = {k: str(v) for k, v in defines.items()}
     images = []
@@ -38,8 +38,8 @@ def _row_ratio(variant, stream, **defines):
 
 @pytest.mark.parametrize("exposure", [0.004, 0.01])
 def test_rs_bands_follow_closed_form(variant, exposure):
-    from rssim.flicker import window_mean
-    from rssim.timing import STREAMS
+    from rssim.description.flicker import window_mean
+    from rssim.description.timing import STREAMS
 
     ratio, timing = _row_ratio(variant, "rs_blur", depth=0.8, exposure=exposure, phase=40)
     t0, t1 = timing.windows(STREAMS["rs_blur"], 1)
@@ -52,8 +52,8 @@ def test_rs_bands_follow_closed_form(variant, exposure):
 
 
 def test_gs_frame_is_scaled_uniformly(variant):
-    from rssim.flicker import window_mean
-    from rssim.timing import STREAMS
+    from rssim.description.flicker import window_mean
+    from rssim.description.timing import STREAMS
 
     ratio, timing = _row_ratio(variant, "gs_sharp", depth=0.8, phase=40)
     t0, t1 = timing.windows(STREAMS["gs_sharp"], 1)

@@ -123,8 +123,8 @@ def test_ray_local_two_workers_match_serial(reference, tmp_path):
 
 
 def test_python_api(tmp_path, variant):
-    from rssim.generate import GenerateSettings, generate
-    from rssim.procedural.config import load_config
+    from rssim.dataset.generate import GenerateSettings, generate
+    from rssim.dataset.procedural.config import load_config
 
     manifest = generate(tmp_path / "api", GenerateSettings(sequences=1, config=load_config(TINY), gt=()),
                         progress=False)
@@ -132,7 +132,7 @@ def test_python_api(tmp_path, variant):
 
 
 def test_split_rule_is_stable_and_proportional():
-    from rssim.generate import split_of
+    from rssim.dataset.plan import split_of
 
     splits = (("train", 50.0), ("valid", 15.0), ("test", 15.0))
     names = [split_of(j, splits) for j in range(800)]
@@ -208,8 +208,8 @@ def test_unwritable_out_and_full_disk(tmp_path, variant, monkeypatch):
 
     import rssim.io
     from rssim.errors import RssimError
-    from rssim.generate import GenerateSettings, generate
-    from rssim.procedural.config import load_config
+    from rssim.dataset.generate import GenerateSettings, generate
+    from rssim.dataset.procedural.config import load_config
 
     real = rssim.io.os.replace
 
@@ -249,8 +249,8 @@ def test_night_streets_have_flickering_lamps(tmp_path):
     """night_probability 1: a dim sky and one flickering area light per lamp pole, on the
     drawn mains (flicker at twice it), recorded in the scene summary (scene only: the
     flicker physics is tests/test_flicker.py)."""
-    from rssim.procedural.config import load_config
-    from rssim.procedural.street import build_street
+    from rssim.dataset.procedural.config import load_config
+    from rssim.dataset.procedural.street import build_street
 
     cfg = tmp_path / "night.toml"
     cfg.write_text(TINY.read_text() + "[lighting]\nnight_probability = 1.0\nmains_frequency = [50]\n")
@@ -269,10 +269,10 @@ def test_night_street_rs_frame_bands_at_the_flicker_frequency(tmp_path, variant)
     import dataclasses
     import re
 
-    from rssim.backend.render import Renderer
-    from rssim.procedural.config import load_config
-    from rssim.procedural.street import build_street, write_street
-    from rssim.scene import load_scene_description
+    from rssim.backend.renderer import Renderer
+    from rssim.dataset.procedural.config import load_config
+    from rssim.dataset.procedural.street import build_street, write_street
+    from rssim.description.scene import load_scene_description
 
     cfg = tmp_path / "night.toml"
     cfg.write_text(TINY.read_text().replace("[render]\n", "[render]\nreadout_time = 0.03\nexposure_time = 0.004\n")

@@ -39,7 +39,7 @@ def perspective_reference(desc, frame, spp, seed):
 
 
 def test_zero_line_time_tiny_exposure_is_perspective(variant, tmp_path):
-    from rssim.scene import load_scene_description
+    from rssim.description.scene import load_scene_description
 
     defines = dict(line_time=0, exposure=1e-7, gs_exposure=1e-7, cam_x0=-1, cam_x1=1)
     ours = render(tmp_path / "a", STATIC, ["rs_blur"], frame=3, spp=64, **defines)["rs_blur"]

@@ -7,8 +7,8 @@ import pytest
 import trimesh.transformations as tf
 
 from rssim.errors import RssimError
-from rssim.motion import Track
-from rssim.scene import parse_transform
+from rssim.description.motion import Track
+from rssim.description.scene import parse_transform
 
 
 def rigid(angle_deg, axis, t, scale=1.0):

@@ -12,7 +12,7 @@ V, Z, T_R, T_E = 10.0, 2.0, 4e-4, 0.016  # edge.xml defaults: +-1 m over 0.2 s
 
 
 def focal(width=128, fov=65.2):
-    from rssim.camera import intrinsics
+    from rssim.description.camera import intrinsics
     return intrinsics(fov, "x", width, 96)[0, 0]
 
 

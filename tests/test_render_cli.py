@@ -125,7 +125,7 @@ def test_plain_perspective_scene_renders_static(variant, tmp_path):
 
 def test_annotated_example_renders_every_stream(variant, tmp_path):
     """The documented example (sensor, sphere, mesh and instance motion) stays valid."""
-    from rssim.timing import STREAMS
+    from rssim.description.timing import STREAMS
     out = tmp_path / "ex"
     rc = main(["render", str(ROOT / "scenes" / "example_annotated.xml"), "--out", str(out),
                "--spp", "2", "--frames", "2", "--no-progress", "--streams", ",".join(STREAMS),

@@ -22,7 +22,7 @@ def run(*args, check=True):
 
 
 def test_striping_index_formula():
-    from rssim.metrics import striping_index
+    from rssim.dataset.metrics import striping_index
 
     rng = np.random.default_rng(0)
     ref = rng.random((120, 160, 3))
@@ -46,9 +46,9 @@ def photo_plane(variant, tmp_path_factory):
     what the recipe adds.  Auto-exposure as a rig sets it: radiance 1 -> RS full well."""
     import skimage.data
 
-    from rssim.backend.render import Renderer
+    from rssim.backend.renderer import Renderer
     from rssim.io import write_png8
-    from rssim.scene import load_scene_description
+    from rssim.description.scene import load_scene_description
 
     photo = tmp_path_factory.mktemp("photo") / "astronaut.png"
     write_png8(photo, np.round(25.5 + 0.8 * skimage.data.astronaut()).astype(np.uint8))
@@ -70,9 +70,9 @@ def test_striping_index_rowcopy_vs_rssim(photo_plane):
     renders alike); Fastec-RS lines copied from sub-frames with 3% exposure jitter band
     clearly (about 60-90); without the jitter the same copy does not."""
     from rssim.io import to_uint8
-    from rssim.metrics import noise_free_reference, striping_index
-    from rssim.rowcopy import DEFAULT_GAIN_JITTER, rowcopy_frame
-    from rssim.sensor_model import default_profiles, develop, response_curve
+    from rssim.dataset.metrics import noise_free_reference, striping_index
+    from rssim.dataset.rowcopy import DEFAULT_GAIN_JITTER, rowcopy_frame
+    from rssim.dataset.camera_pipeline import default_profiles, develop, response_curve
 
     make, lt, gain = photo_plane
     r = make()
@@ -107,8 +107,8 @@ def test_rowcopy_static_scene_matches_rs_camera(photo_plane):
     t_e whatever its analog gain (a gain mismatch would show as x2.5 here)."""
     import dataclasses
 
-    from rssim.rowcopy import rowcopy_frame
-    from rssim.sensor_model import default_profiles, expose
+    from rssim.dataset.rowcopy import rowcopy_frame
+    from rssim.dataset.camera_pipeline import default_profiles, expose
 
     make, lt, gain = photo_plane
     r = make(still=True)
@@ -150,10 +150,10 @@ def test_rowcopy_line_times_are_quantised(variant):
     """Lines in one block of 1/fps come from the same sub-frames (no noise, no jitter)."""
     import dataclasses
 
-    from rssim.backend.render import Renderer
-    from rssim.rowcopy import rowcopy_frame
-    from rssim.scene import load_scene_description
-    from rssim.sensor_model import default_profiles
+    from rssim.backend.renderer import Renderer
+    from rssim.dataset.rowcopy import rowcopy_frame
+    from rssim.description.scene import load_scene_description
+    from rssim.dataset.camera_pipeline import default_profiles
 
     desc = load_scene_description(ROOT / "scenes" / "analytic" / "edge.xml", {"width": "64", "height": "48"})
     r = Renderer(desc)

@@ -8,7 +8,7 @@ import pytest
 
 from rssim.errors import RssimError
 from rssim.io import srgb_encode, to_uint8
-from rssim.sensor_model import (CameraProfile, camera_profiles, default_profiles, develop, draw_profiles, expose,
+from rssim.dataset.camera_pipeline import (CameraProfile, camera_profiles, default_profiles, develop, draw_profiles, expose,
                                 misalign)
 
 
@@ -48,7 +48,7 @@ def test_cfa_and_demosaic_keep_a_flat_colour():
 
 
 def test_response_curves_are_monotone_and_span_range():
-    from rssim.sensor_model import response_curve
+    from rssim.dataset.camera_pipeline import response_curve
     v = np.linspace(0, 1, 101)
     for r in ("srgb", "gamma", "filmic"):
         y = response_curve(v, dataclasses.replace(CameraProfile(), response=r))

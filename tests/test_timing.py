@@ -1,9 +1,9 @@
-"""The timing contract of conventions.md, without any renderer."""
+"""The timing contract of docs/conventions.md, without any renderer."""
 import numpy as np
 import pytest
 
 from rssim.errors import RssimError
-from rssim.timing import DIRECTIONS, STREAMS, SensorTiming, parse_streams
+from rssim.description.timing import DIRECTIONS, STREAMS, SensorTiming, parse_streams
 
 
 def timing(**kw):

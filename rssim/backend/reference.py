@@ -10,7 +10,7 @@ import xml.etree.ElementTree as ET
 import mitsuba as mi
 import numpy as np
 
-from ..scene import SceneDesc
+from ..description.scene import SceneDesc
 
 
 def perspective_xml(desc: SceneDesc, time: float) -> str:

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from ..io import atomic_path, to_uint8, write_png8
+from ...io import atomic_path, to_uint8, write_png8
 
 #: scikit-image images used as textures: name -> (loader name, source, licence, tint-able grey).
 PHOTOS = {

@@ -1,13 +1,15 @@
 """Dataset statistics: motion distributions (and, in `rssim stats`, the striping index).
 
 Blur length and RS skew come from each sequence's meta.json (``generator.motion_stats``,
-computed from the renderer's own poses and geometry: see rssim.backend.groundtruth).
+computed from the renderer's own poses and geometry: see rssim.backend.ground_truth).
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+
+from ..layout import DatasetLayout, RenderFolder
 
 
 def motion_values(metas: list[dict], key: str, stat: str = "p95") -> np.ndarray:
@@ -21,7 +23,7 @@ def motion_histogram(metas: list[dict], splits: list[str], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .io import atomic_path
+    from ..io import atomic_path
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
     for ax, key, title in ((axes[0], "blur_px", "blur length (p95 per frame)"),
@@ -53,21 +55,25 @@ def sequence_pngs(folder: Path, meta: dict, kind: str, k: int) -> tuple[np.ndarr
     """
     from PIL import Image
 
-    from .errors import RssimError
-    from .io import read_exr
+    from ..errors import RssimError
+    from ..io import read_exr
     from .metrics import noise_free_reference
-    from .sensor_model import profile_from_record
+    from .camera_pipeline import profile_from_record
 
     gen, timing = meta["generator"], meta["timing"]
     cam, stream, exposure = {
         "rolling": ("rs", "rs_rowcopy" if gen.get("recipe") == "rowcopy" else "rs_blur", timing["exposure_time"]),
         "global": ("gs", "gs_sharp", timing["gs_exposure_time"])}[kind]
-    exr = folder / stream / f"{k:05d}.exr"
+    exr = RenderFolder(folder).image(stream, k)
     if not exr.is_file():
         raise RssimError(f"{exr}: missing (the striping reference of {kind} frame {k})")
     profile = profile_from_record(gen["camera_pipeline"][cam], f"{folder / 'meta.json'}: camera_pipeline.{cam}")
     ref = noise_free_reference(read_exr(exr), profile, exposure, gen["exposure_gain"])
-    png = np.asarray(Image.open(folder.parent.parent / kind / folder.name / f"{k:05d}.png"), dtype=np.float64)
+    located = DatasetLayout.of_render_folder(folder)
+    if located is None:
+        raise RssimError(f"{folder}: not a dataset sequence's render folder (<split>/rssim/<seq>)")
+    layout, split, name = located
+    png = np.asarray(Image.open(layout.frame(split, kind, name, k)), dtype=np.float64)
     return png, ref.astype(np.float64)
 
 
@@ -77,24 +83,26 @@ def dataset_stats(out: Path) -> dict:
     sequences' meta.json."""
     import json
 
-    from .errors import RssimError
+    from ..errors import RssimError
     from .metrics import striping_index
 
-    metas = sorted(Path(out).glob("*/rssim/*/meta.json"))
-    if not metas:
+    layout = DatasetLayout(Path(out))
+    sequences = layout.complete_sequences()
+    if not sequences:
         raise RssimError(f"{out}: no complete rssim sequences (no <split>/rssim/<seq>/meta.json)")
     per_split: dict[str, dict] = {}
-    for meta_path in metas:
+    for split, name in sequences:
+        folder = layout.render_folder(split, name)
+        meta_path = folder.meta
         meta = json.loads(meta_path.read_text())
         if "generator" not in meta:
             raise RssimError(f"{meta_path}: not written by rssim generate")
-        split = meta_path.parent.parent.parent.name
         s = per_split.setdefault(split, {"sequences": 0, "rolling": [], "global": [], "metas": []})
         s["sequences"] += 1
         s["metas"].append(meta)
         for kind in ("rolling", "global"):
             for k in meta["frames"]:
-                s[kind].append(striping_index(*sequence_pngs(meta_path.parent, meta, kind, k)))
+                s[kind].append(striping_index(*sequence_pngs(folder.root, meta, kind, k)))
     report = {}
     for split, s in sorted(per_split.items()):
         blur, skew = motion_values(s["metas"], "blur_px"), motion_values(s["metas"], "skew_px")

@@ -1,4 +1,4 @@
-"""Ground-truth kinds of conventions.md and their EXR channels (no drjit here).
+"""Ground-truth kinds of docs/conventions.md and their EXR channels (no drjit here).
 
 | kind | array | EXR channels |
 |---|---|---|
@@ -10,7 +10,7 @@
 """
 from __future__ import annotations
 
-from .errors import RssimError
+from ..errors import RssimError
 
 GT_CHANNELS: dict[str, tuple[str, ...]] = {
     "depth": ("Z",),

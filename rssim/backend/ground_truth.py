@@ -1,4 +1,4 @@
-"""Ground-truth fields from the renderer's own geometry and poses (conventions.md kinds).
+"""Ground-truth fields from the renderer's own geometry and poses (docs/conventions.md kinds).
 
 One primary ray per pixel centre finds the visible surface point X at the pixel's time
 (camera exact per ray; moving objects posed by time slices, as in the renderer, so an
@@ -17,10 +17,10 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from ..camera import pixels, to_opencv_pose
+from ..description.camera import pixels, to_opencv_pose
 from ..errors import RssimError
-from ..timing import STREAMS
-from .render import Renderer, _jit_float, wavefronts
+from ..description.timing import STREAMS
+from .renderer import Renderer, _jit_float, wavefronts
 
 #: Sky points sit this far along their ray (metres): translation is then negligible.
 SKY_DISTANCE = 1e7
@@ -66,19 +66,18 @@ class GroundTruth:
         times = np.asarray(times, dtype=np.float64)
         n = len(times)
         t0, t1 = float(times.min()), float(times.max())
-        passes, _ = self.r.slices(t0, t1)
-        width = (t1 - t0) / passes if t1 > t0 else 1.0
-        slot = np.clip(((times - t0) / width).astype(np.int64), 0, passes - 1)
+        slices = self.r.slices(t0, t1)
+        slot = slices.slot(times)
         point = np.zeros((n, 3))
         obj = np.zeros(n, dtype=np.int64)
         sky = np.zeros(n, dtype=bool)
         when = times.copy()
-        for j in range(passes):
+        for j in range(slices.count):
             sel = np.flatnonzero(slot == j)
             if not len(sel):
                 continue
             if self.r.motion.moving:
-                centre = t0 + (j + 0.5) * width if passes > 1 else (t0 + t1) / 2
+                centre = slices.centre(j)
                 self.r.motion.pose_at(centre)
                 when[sel] = centre
             for c0, c1, size in wavefronts(len(sel)):

@@ -6,7 +6,7 @@ import math
 import drjit as dr
 import mitsuba as mi
 
-from ..flicker import flicker_factor
+from ..description.flicker import flicker_factor
 
 
 class FlickerTexture(mi.Texture):
@@ -16,7 +16,7 @@ class FlickerTexture(mi.Texture):
     Put it as the ``radiance`` of an ``area`` emitter (or any texture slot): every path
     that reaches the lamp at time t carries the factor of t, so rolling-shutter lines,
     whose windows are shifted by the line time, show mains banding with the closed form of
-    `rssim.flicker.window_mean`, and a global shutter one uniform factor.  The factor's
+    `rssim.description.flicker.window_mean`, and a global shutter one uniform factor.  The factor's
     time mean is 1: the lamp's average radiance is the nested texture's.
 
     .. list-table::

@@ -5,95 +5,32 @@ class derives from the variant's ``mi.Sensor``.  `register()` registers it expli
 """
 from __future__ import annotations
 
+import textwrap
+
 import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from ..camera import check_distortion, intrinsics, undistortion_factor
-from ..motion import Track
-from ..timing import STREAMS, SensorTiming, StreamSpec
+from ..description.camera import undistortion_factor
+from ..description.motion import Track
+from ..description.sensor_params import SENSOR_PARAMS, resolve_sensor, rst_table
+from ..description.timing import STREAMS, StreamSpec, line_index
 
 
 class RollingShutterSensor(mi.Sensor):
-    r"""Rolling-shutter pinhole camera with per-ray time and per-ray camera motion.
+    __doc__ = r"""Rolling-shutter pinhole camera with per-ray time and per-ray camera motion.
 
     Line i (0-based, in output-image coordinates along the scan) of frame k is exposed
     over ``[c_i - T/2, c_i + T/2]`` with ``c_i = k/frame_rate + (i - (M-1)/2) * line_time``.
     Each ray gets a continuous time inside its own line's window, and the camera pose is
     evaluated at that time (keyframes set by rssim from ``<animation name="to_world">``).
+    Parameters (`rssim.description.sensor_params`, their single home):
 
-    .. list-table::
-       :header-rows: 1
+""" + textwrap.indent(rst_table(), "    ") + r"""
 
-       * - Parameter
-         - Type
-         - Unit
-         - Default
-         - Description
-       * - fov
-         - float
-         - degrees
-         - 39.3077
-         - Field of view along ``fov_axis`` (pinhole, square pixels).
-       * - fov_axis
-         - string
-         - --
-         - ``x``
-         - ``x``, ``y``, ``diagonal``, ``smaller`` or ``larger`` (as ``perspective``).
-       * - k1, k2
-         - float
-         - --
-         - 0, 0
-         - Radial lens distortion (OpenCV): pixel = K x (1 + k1 r^2 + k2 r^4) for
-           normalised camera coordinates x, r = |x|; shared by every stream.
-       * - near_clip, far_clip
-         - float
-         - scene units
-         - 0.01, 10000
-         - Clip distances along the optical axis.
-       * - frame_rate
-         - float
-         - 1/s
-         - 15
-         - Frame k is centred at ``k / frame_rate``.
-       * - exposure_time
-         - float
-         - s
-         - 0.016
-         - RS exposure t_e (``rs_blur``, ``gs_blur``); at most the frame period.
-       * - gs_exposure_time
-         - float
-         - s
-         - 0.002
-         - Short exposure t_gs (``gs_sharp``, ``rs_sharp``, ``gs_sharp_first/last``).
-       * - line_time
-         - float
-         - s per line
-         - readout_time / M
-         - Offset between consecutive lines, t_r.  Give this or ``readout_time``.
-       * - readout_time
-         - float
-         - s
-         - 0.016
-         - Time to read all M lines (= M * line_time); ``M * t_r <= 1/frame_rate``.
-       * - readout_direction
-         - string
-         - --
-         - ``top_to_bottom``
-         - ``top_to_bottom``, ``bottom_to_top``, ``left_to_right`` (columns, M = width)
-           or ``right_to_left``.
-       * - to_world
-         - transform
-         - --
-         - identity
-         - Camera-to-world (Mitsuba axes: +z forward, +y up, +x left); may be an
-           ``<animation name="to_world">`` in rssim scenes.
-       * - film, sampler
-         - object
-         - --
-         - hdrfilm, independent
-         - Film size/crop.  The pixel filter is always a box (a wider filter would mix
-           line times).
+    Besides these: ``to_world`` (camera-to-world, Mitsuba axes: +z forward, +y up, +x left;
+    an ``<animation name="to_world">`` in rssim scenes), ``film`` (size and crop; the pixel
+    filter is always a box, as a wider filter would mix line times) and ``sampler``.
 
     Used from plain ``mi.render`` the time sample ``u`` in [0, 1) is mapped into the
     ray's line window (optionally cut to a time slice, `set_slice`), so camera motion and
@@ -112,23 +49,11 @@ class RollingShutterSensor(mi.Sensor):
         offset, crop = self.film().crop_offset(), self.film().crop_size()
         self.crop_offset = (int(offset[0]), int(offset[1]))
         self.crop_size = (int(crop[0]), int(crop[1]))
-        get = props.get
-        self.timing = SensorTiming.from_params(
-            self.width, self.height,
-            frame_rate=float(get("frame_rate", 15.0)),
-            exposure_time=float(get("exposure_time", 0.016)),
-            gs_exposure_time=float(get("gs_exposure_time", 0.002)),
-            line_time=get("line_time", None),
-            readout_time=get("readout_time", None),
-            readout_direction=str(get("readout_direction", "top_to_bottom")),
-            where="rolling_shutter sensor",
-        )
-        self.K = intrinsics(float(get("fov", 39.3077)), str(get("fov_axis", "x")),
-                            self.width, self.height, where="rolling_shutter sensor")
-        self.k1, self.k2 = float(get("k1", 0.0)), float(get("k2", 0.0))
-        check_distortion(self.k1, self.k2, self.K, self.width, self.height, where="rolling_shutter sensor")
-        self.near_clip = float(get("near_clip", 1e-2))
-        self.far_clip = float(get("far_clip", 1e4))
+        values = {p.name: props.get(p.name) for p in SENSOR_PARAMS if p.name in props}
+        resolved = resolve_sensor(values, self.width, self.height, where="rolling_shutter sensor")
+        self.timing, self.K = resolved.timing, resolved.K
+        self.k1, self.k2 = resolved.distortion
+        self.near_clip, self.far_clip = resolved.near_clip, resolved.far_clip
         m = np.array(self.world_transform().matrix, dtype=np.float64).reshape(4, 4)
         self.set_motion(Track.static(m))
         self.set_stream(STREAMS["rs_blur"], 0)
@@ -213,14 +138,8 @@ class RollingShutterSensor(mi.Sensor):
         return mi.Ray3f(origin + d * near_t, d, far_t - near_t, time, mi.Color0f())
 
     def line_index(self, pixel: mi.Point2f) -> mi.Float:
-        d = self.timing.readout_direction
-        if d == "top_to_bottom":
-            return dr.floor(pixel.y)
-        if d == "bottom_to_top":
-            return self.height - 1 - dr.floor(pixel.y)
-        if d == "left_to_right":
-            return dr.floor(pixel.x)
-        return self.width - 1 - dr.floor(pixel.x)
+        return line_index(pixel.x, pixel.y, self.timing.readout_direction, self.width, self.height,
+                          floor=dr.floor)
 
     # ---- mi.Sensor interface -------------------------------------------------------
     def sample_ray(self, time, sample1, sample2, sample3, active=True):

@@ -23,10 +23,10 @@ import mitsuba as mi
 import numpy as np
 
 from ..errors import RssimError, warn
-from ..scene import SceneDesc
-from ..timing import STREAMS
-from .objects import ObjectMotion, ParameterObjectMotion
-from .sensor import RollingShutterSensor
+from ..description.scene import SceneDesc
+from ..description.timing import STREAMS
+from .object_motion import ObjectMotion, ParameterObjectMotion
+from .rolling_shutter import RollingShutterSensor
 
 #: Most rays traced in one wavefront (bounds memory: a few hundred bytes per lane).
 CHUNK = 1 << 20
@@ -49,6 +49,31 @@ class StreamResult:
     image: np.ndarray
     passes: int
     object_error_px: float
+
+
+@dataclass(frozen=True)
+class TimeSlices:
+    """``count`` equal time slices of [t0, t1]; moving objects are posed at slice centres,
+    which keeps them within ``error_px`` of their exact image position."""
+
+    t0: float
+    t1: float
+    count: int
+    error_px: float
+
+    @property
+    def width(self) -> float:
+        return (self.t1 - self.t0) / self.count if self.t1 > self.t0 else 1.0
+
+    def slot(self, times: np.ndarray) -> np.ndarray:
+        """Slice index (int64, same shape) of each time."""
+        return np.clip(((times - self.t0) / self.width).astype(np.int64), 0, self.count - 1)
+
+    def centre(self, j: int) -> float:
+        return (self.t0 + self.t1) / 2 if self.count == 1 else self.t0 + (j + 0.5) * self.width
+
+    def bounds(self, j: int) -> tuple[float, float]:
+        return self.t0 + j * self.width, self.t0 + (j + 1) * self.width
 
 
 def wavefronts(n: int, chunk: int = CHUNK) -> list[tuple[int, int, int]]:
@@ -133,19 +158,19 @@ class Renderer:
         self.pixel_line = desc.sensor.timing.line_of_pixel(xs.ravel(), ys.ravel())
         self.shape = (ch, cw)
 
-    def slices(self, t0: float, t1: float) -> tuple[int, float]:
-        """Number of time slices over [t0, t1] and the resulting object error bound (px)."""
+    def slices(self, t0: float, t1: float) -> "TimeSlices":
+        """The time slices over [t0, t1] that keep moving objects within the tolerance."""
         if not self.motion.moving or t1 <= t0:
-            return 1, 0.0
+            return TimeSlices(t0, t1, 1, 0.0)
         speed = self.motion.image_speed_bound(t0, t1)
         if speed <= 0:
-            return 1, 0.0
+            return TimeSlices(t0, t1, 1, 0.0)
         passes = max(1, math.ceil(speed * (t1 - t0) / (2 * self.tolerance)))
         if passes > self.max_passes:
             warn(f"objects move up to {speed:.0f} px/s: {passes} time slices needed for "
                  f"{self.tolerance} px, capped at {self.max_passes}")
             passes = self.max_passes
-        return passes, speed * (t1 - t0) / passes / 2
+        return TimeSlices(t0, t1, passes, speed * (t1 - t0) / passes / 2)
 
     def render(self, stream_name: str, frame: int, spp: int, seed: int) -> StreamResult:
         """Render one stream of frame ``frame`` with ``spp`` samples per pixel."""
@@ -160,15 +185,15 @@ class Renderer:
                 warn(f"{self.desc.path}: exposure windows leave the keyframe span of {oid}, "
                      f"whose pose is held there (e.g. frame {frame}, {stream_name}, "
                      f"{t0:.4f} to {t1:.4f} s)")
-        passes, err = self.slices(t0, t1)
-        width = (t1 - t0) / passes if t1 > t0 else 1.0
+        slices = self.slices(t0, t1)
+        passes, err = slices.count, slices.error_px
         sidx = list(STREAMS).index(stream_name)
         if not dr.is_jit_v(mi.Float):
-            image = self._render_scalar(stream_name, sidx, frame, spp, seed, t0, width, passes)
+            image = self._render_scalar(stream_name, sidx, frame, spp, seed, slices)
             return StreamResult(image, passes, err)
         if passes == 1:
             if self.motion.moving:
-                self.motion.pose_at((t0 + t1) / 2)
+                self.motion.pose_at(slices.centre(0))
             return StreamResult(self._render_one_pass(pix_start, exposure, spp, (seed, frame, sidx)),
                                 passes, err)
         rng = np.random.default_rng(np.random.SeedSequence([seed, frame, sidx]))
@@ -179,7 +204,7 @@ class Renderer:
             ns = min(per_block, spp - s0)
             strata = (np.arange(s0, s0 + ns) + rng.random((npix, ns))) / spp
             times = pix_start[:, None] + strata * exposure  # (npix, ns), seconds
-            slot = np.clip(((times - t0) / width).astype(np.int64), 0, passes - 1).ravel()
+            slot = slices.slot(times).ravel()
             order = np.argsort(slot, kind="stable")
             bounds = np.concatenate([[0], np.cumsum(np.bincount(slot, minlength=passes))])
             for j in range(passes):
@@ -187,7 +212,7 @@ class Renderer:
                 if len(sel) == 0:
                     continue
                 if self.motion.moving:
-                    self.motion.pose_at(t0 + (j + 0.5) * width)
+                    self.motion.pose_at(slices.centre(j))
                 self._splat(acc, sel // ns, times.ravel()[sel], rng, (seed, frame, sidx, b, j))
         image = (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
         return StreamResult(image, passes, err)
@@ -222,7 +247,7 @@ class Renderer:
             acc[:, p0:p1] += np.array(sums, dtype=np.float64)[:, :p1 - p0]
         return (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
 
-    def _render_scalar(self, stream_name, sidx, frame, spp, seed, t0, width, passes) -> np.ndarray:
+    def _render_scalar(self, stream_name, sidx, frame, spp, seed, slices: "TimeSlices") -> np.ndarray:
         """scalar_rgb: one plain ``mi.render`` per time slice, every pixel at ``spp``,
         the sensor weighting each ray by its window's overlap with the slice.
 
@@ -231,11 +256,11 @@ class Renderer:
         """
         self.sensor.set_stream(STREAMS[stream_name], frame)
         total = 0.0
-        for j in range(passes):
+        for j in range(slices.count):
             if self.motion.moving:
-                self.motion.pose_at(t0 + (j + 0.5) * width)
-            if passes > 1:
-                self.sensor.set_slice(t0 + j * width, t0 + (j + 1) * width)
+                self.motion.pose_at(slices.centre(j))
+            if slices.count > 1:
+                self.sensor.set_slice(*slices.bounds(j))
             img = mi.render(self.scene, sensor=self.sensor, spp=spp, seed=_seed32(seed, frame, sidx, j))
             total = total + np.array(img, dtype=np.float64)[..., :3]
         self.sensor.set_slice()

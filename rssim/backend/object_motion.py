@@ -15,9 +15,9 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from ..camera import lens_extent, project
+from ..description.camera import lens_extent, project
 from ..errors import RssimError
-from ..scene import SceneDesc
+from ..description.scene import SceneDesc
 
 
 class ObjectMotion:

@@ -49,8 +49,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import RssimError
-from .io import srgb_encode, to_uint8
+from ..errors import RssimError
+from ..io import srgb_encode, to_uint8
 
 CFA_PATTERNS = ("none", "RGGB", "BGGR", "GRBG", "GBRG")
 DEMOSAIC = ("malvar2004", "menon2007", "bilinear")

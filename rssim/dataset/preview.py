@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import RssimError
-from .io import atomic_path, read_gt
+from ..errors import RssimError
+from ..io import atomic_path, read_gt
+from ..layout import DatasetLayout, RenderFolder, frame_name
 
 
 def _load_png(path: Path) -> np.ndarray:
@@ -26,9 +27,10 @@ def _load_png(path: Path) -> np.ndarray:
 
 def _sources(folder: Path, meta: dict) -> tuple:
     """(rolling dir, global dir): the developed dataset PNGs when this is a sequence."""
-    split_dir, name = folder.parent.parent, folder.name
-    if folder.parent.name == "rssim" and (split_dir / "rolling" / name).is_dir():
-        return split_dir / "rolling" / name, split_dir / "global" / name
+    located = DatasetLayout.of_render_folder(folder)
+    if located is not None:
+        layout, split, name = located
+        return layout.sequence(split, layout.ROLLING, name), layout.sequence(split, layout.GLOBAL, name)
     streams = meta.get("streams", [])
     if not streams:
         raise RssimError(f"{folder}: meta.json lists no streams")
@@ -70,7 +72,7 @@ def _false_colour(kind: str, a: np.ndarray) -> np.ndarray:
 def preview_folder(folder: str | Path, sheet: Path, gif: Path) -> tuple[Path, Path]:
     """Write the contact sheet and GIF of ``folder``; returns their paths."""
     folder = Path(folder)
-    meta_path = folder / "meta.json"
+    meta_path = RenderFolder(folder).meta
     if not meta_path.is_file():
         raise RssimError(f"{folder}: not an rssim render folder (no meta.json)")
     try:
@@ -88,16 +90,17 @@ def write_preview(folder: Path, meta: dict, sheet: Path, gif: Path) -> tuple[Pat
 
     frames = list(meta["frames"])
     rs_dir, gs_dir = _sources(folder, meta)
-    kinds = [k for k in ("depth", "rs_to_gs", "flow_fwd", "object_id") if (folder / "gt" / k).is_dir()]
+    render = RenderFolder(folder)
+    kinds = [k for k in ("depth", "rs_to_gs", "flow_fwd", "object_id") if render.gt(k, 0).parent.is_dir()]
     picks = sorted({frames[0], frames[len(frames) // 2], frames[-1]})
     rows, labels = [], ["rolling", "global", "|diff| x4", *kinds]
     for k in picks:
         try:
-            rs, gs = _load_png(rs_dir / f"{k:05d}.png"), _load_png(gs_dir / f"{k:05d}.png")
+            rs, gs = _load_png(rs_dir / frame_name(k, "png")), _load_png(gs_dir / frame_name(k, "png"))
         except OSError as e:
             raise RssimError(f"{folder}: frame {k} is missing ({e.strerror or e})")
         diff = np.clip(np.abs(rs.astype(int) - gs.astype(int)) * 4, 0, 255).astype(np.uint8)
-        tiles = [rs, gs, diff] + [_false_colour(g, read_gt(folder / "gt" / g / f"{k:05d}.exr", g)) for g in kinds]
+        tiles = [rs, gs, diff] + [_false_colour(g, read_gt(render.gt(g, k), g)) for g in kinds]
         rows.append(np.concatenate(tiles, 1))
     grid = np.concatenate(rows, 0)
     h, w = rs.shape[:2]
@@ -108,8 +111,8 @@ def write_preview(folder: Path, meta: dict, sheet: Path, gif: Path) -> tuple[Pat
     with atomic_path(sheet) as tmp:
         img.save(tmp, format="PNG")
     fps = float(meta.get("timing", {}).get("frame_rate", 15))
-    gif_frames = [Image.fromarray(np.concatenate([_load_png(rs_dir / f"{k:05d}.png"),
-                                                  _load_png(gs_dir / f"{k:05d}.png")], 1)) for k in frames]
+    gif_frames = [Image.fromarray(np.concatenate([_load_png(rs_dir / frame_name(k, "png")),
+                                                  _load_png(gs_dir / frame_name(k, "png"))], 1)) for k in frames]
     with atomic_path(gif) as tmp:
         gif_frames[0].save(tmp, format="GIF", save_all=True, append_images=gif_frames[1:],
                            duration=int(1000 / fps), loop=0)

@@ -1,6 +1,6 @@
 """Shutter timing: when each sensor line of each stream is exposed.
 
-Pure numpy, no drjit: this is the contract of `conventions.md` in code.
+Pure numpy, no drjit: this is the contract of `docs/conventions.md` in code.
 
 * Frame k is centred at ``t_k = k / frame_rate``.
 * A *line* is a row (``top_to_bottom`` / ``bottom_to_top``) or a column
@@ -16,13 +16,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import RssimError
+from ..errors import RssimError
 
 DIRECTIONS = ("top_to_bottom", "bottom_to_top", "left_to_right", "right_to_left")
 
-#: Default readout span when a scene gives neither ``line_time`` nor ``readout_time``:
-#: the BS-RSCD rig's RS camera reads a frame out in roughly 16 ms.
+#: The BS-RSCD rig's timing, the defaults of the ``rolling_shutter`` sensor
+#: (`rssim.description.sensor_params`): 15 fps, RS exposure 16 ms, GS exposure 2 ms, and a
+#: frame read out in roughly 16 ms when a scene gives neither line_time nor readout_time.
+DEFAULT_FRAME_RATE = 15.0
+DEFAULT_EXPOSURE_TIME = 0.016
+DEFAULT_GS_EXPOSURE_TIME = 0.002
 DEFAULT_READOUT_TIME = 0.016
+DEFAULT_DIRECTION = "top_to_bottom"
 
 
 @dataclass(frozen=True)
@@ -65,6 +70,19 @@ def parse_streams(text: str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(names))
 
 
+def line_index(x, y, direction: str, width: int, height: int, floor=np.floor):
+    """Line index of full-film coordinates (x right, y down; continuous values are floored)
+    along ``direction``.  numpy arrays, or drjit ones with ``floor=dr.floor`` (the sensor
+    plugin): one formula for both."""
+    if direction == "top_to_bottom":
+        return floor(y)
+    if direction == "bottom_to_top":
+        return height - 1 - floor(y)
+    if direction == "left_to_right":
+        return floor(x)
+    return width - 1 - floor(x)
+
+
 @dataclass(frozen=True)
 class SensorTiming:
     """Timing of a rolling-shutter sensor (all times in seconds).
@@ -75,23 +93,23 @@ class SensorTiming:
 
     width: int
     height: int
-    frame_rate: float = 15.0
-    exposure_time: float = 0.016
-    gs_exposure_time: float = 0.002
-    line_time: float = DEFAULT_READOUT_TIME / 480
-    readout_direction: str = "top_to_bottom"
+    frame_rate: float
+    exposure_time: float
+    gs_exposure_time: float
+    line_time: float
+    readout_direction: str
 
     @classmethod
     def from_params(
         cls,
         width: int,
         height: int,
-        frame_rate: float = 15.0,
-        exposure_time: float = 0.016,
-        gs_exposure_time: float = 0.002,
+        frame_rate: float = DEFAULT_FRAME_RATE,
+        exposure_time: float = DEFAULT_EXPOSURE_TIME,
+        gs_exposure_time: float = DEFAULT_GS_EXPOSURE_TIME,
         line_time: float | None = None,
         readout_time: float | None = None,
-        readout_direction: str = "top_to_bottom",
+        readout_direction: str = DEFAULT_DIRECTION,
         where: str = "sensor",
     ) -> "SensorTiming":
         """Build and validate; ``where`` names the element in error messages."""
@@ -157,15 +175,9 @@ class SensorTiming:
         return 1.0 / self.frame_rate
 
     def line_of_pixel(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Line index of integer full-film pixel coordinates (x right, y down)."""
-        d = self.readout_direction
-        if d == "top_to_bottom":
-            return np.asarray(y)
-        if d == "bottom_to_top":
-            return self.height - 1 - np.asarray(y)
-        if d == "left_to_right":
-            return np.asarray(x)
-        return self.width - 1 - np.asarray(x)
+        """Line index (int64) of full-film pixel coordinates (x right, y down)."""
+        return line_index(np.asarray(x), np.asarray(y), self.readout_direction, self.width,
+                          self.height).astype(np.int64)
 
     # ---- time ----------------------------------------------------------------------
     def frame_time(self, k: int) -> float:

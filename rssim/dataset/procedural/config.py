@@ -19,7 +19,7 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
                night_probability 0 (night: dim sky, street lamps on AC mains that flicker at
                twice mains_frequency [50, 60] Hz (one drawn), flicker_depth [0.1, 0.8],
                lamp_radiance [20, 60])
-    [camera]   the camera pipeline (rssim.sensor_model): ``rs`` and ``gs`` profiles
+    [camera]   the camera pipeline (rssim.dataset.camera_pipeline): ``rs`` and ``gs`` profiles
 
 The defaults give BS-RSCD-like motion: blur and RS skew of a few to a few tens of
 pixels at 640x480 (measured distribution: ``OUT/motion_histogram.png``).
@@ -31,7 +31,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import RssimError
+from ...errors import RssimError
 
 Range = tuple[float, float]
 SignedRange = tuple[float, float]  # a range that may be negative (not checked as Range)
@@ -144,7 +144,7 @@ class GenerateConfig:
                 and all(isinstance(f, (int, float)) and f > 0 for f in li.mains_frequency)):
             raise RssimError(f"config [lighting] mains_frequency must be a list of positive Hz, "
                              f"got {li.mains_frequency!r}")
-        from ..sensor_model import camera_profiles
+        from ..camera_pipeline import camera_profiles
         camera_profiles(self.camera)  # validates the [camera] section
         return self
 
@@ -157,7 +157,7 @@ EGO_MODES = ("handheld", "walking", "panning", "driving")
 
 def _check_lens_ranges(r: RenderConfig) -> None:
     """Every corner of the (k1, k2) ranges must be a lens that does not fold the image."""
-    from ..camera import check_distortion, intrinsics
+    from ...description.camera import check_distortion, intrinsics
 
     K = intrinsics(r.fov[1], "x", r.width, r.height)  # the widest view reaches furthest out
     for k1 in r.lens_k1:

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .sensor_model import CameraProfile, expose
-from .timing import STREAMS
+from .camera_pipeline import CameraProfile, expose
+from ..description.timing import STREAMS
 
 #: Sub-frame rate of the high-speed GS video (fps) and the std of its per-frame gain.
 DEFAULT_FPS = 960.0
@@ -33,7 +33,7 @@ class RowCopyFrame:
     """One row-copied RS frame.
 
     sensor: (H, W, 3) float32 normalised sensor values v in [0, 1] (noisy, jittered;
-        `sensor_model.response_curve` encodes them into the rolling PNG).
+        `camera_pipeline.response_curve` encodes them into the rolling PNG).
     radiance: (H, W, 3) float32 linear radiance the recipe assembles from the clean
         sub-frames (no jitter, no noise): the recipe's noise-free image, for the EXR and
         as the striping index's reference.

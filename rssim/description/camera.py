@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from .errors import RssimError
+from ..errors import RssimError
 
 FOV_AXES = ("x", "y", "diagonal", "smaller", "larger")
 MITSUBA_TO_OPENCV = np.diag([-1.0, -1.0, 1.0, 1.0])

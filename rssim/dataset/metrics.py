@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .sensor_model import CameraProfile, develop
+from .camera_pipeline import CameraProfile, develop
 
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 

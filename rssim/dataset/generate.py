@@ -1,0 +1,122 @@
+"""`rssim generate OUT`: paired RS-blurry / GS-sharp sequences in the BS-RSCD layout.
+
+* ``OUT/<split>/rssim/<seq>/`` is an `rssim render` folder (scene.xml, assets/, EXRs, gt/);
+  the camera pipeline makes ``OUT/<split>/rolling/<seq>/<k>.png`` and ``global/``
+  (`rssim.dataset.sequence`); the sequence's meta.json is written last and marks it
+  complete (seeds, splits and shards: `rssim.dataset.plan`);
+* a killed run resumes (render_scene resumes frame by frame; everything else is a
+  deterministic function of the seed) and ends byte-identical to an uninterrupted one.
+
+``OUT/.rssim-dataset.json`` records the dataset identity (config, seed, splits, gt):
+another identity is refused unless ``overwrite``.  ``OUT/manifest.json`` and
+``OUT/motion_histogram.png`` are written once all N sequences are complete (by the run
+that completes them, or by ``finalize``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import shutil
+from pathlib import Path
+
+from .. import __version__
+from ..errors import RssimError
+from ..io import cannot_write, write_json
+from ..layout import DatasetLayout
+from .plan import GenerateSettings, is_complete, plan
+from .runners import make_runner
+from .sequence import run_sequence
+
+
+def _claim(out: Path, settings: GenerateSettings) -> None:
+    """Refuse an OUT holding another dataset; with overwrite, clear it first."""
+    layout = DatasetLayout(out)
+    ident = layout.identity
+    mine = json.loads(json.dumps(settings.identity()))
+    if ident.is_file():
+        try:
+            theirs = json.loads(ident.read_text())
+        except ValueError:
+            theirs = None
+        if theirs == mine:
+            return
+        if not settings.overwrite:
+            raise RssimError(f"{out}: holds a dataset with a different config, seed, splits or gt "
+                             f"(see {ident.name}); use --overwrite to replace it")
+    elif out.is_dir() and any(out.iterdir()) and not settings.overwrite:
+        raise RssimError(f"{out}: exists and is not an rssim dataset; use --overwrite or another folder")
+    if settings.overwrite and out.is_dir():
+        for p in layout.top_level():
+            if p.is_dir():
+                shutil.rmtree(p)
+            elif p.exists():
+                p.unlink()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise cannot_write(out, e)
+    write_json(ident, mine)
+
+
+def generate(out: str | Path, settings: GenerateSettings, progress: bool = True) -> Path | None:
+    """Generate (or resume) the dataset; returns manifest.json once all N are complete.
+
+    Python API of `rssim generate`::
+
+        from rssim.dataset.generate import GenerateSettings, generate
+        from rssim.dataset.procedural.config import load_config
+        generate("data/rssim", GenerateSettings(sequences=4, config=load_config("small.toml")))
+    """
+    out = Path(out)
+    settings.validate()
+    runner = make_runner(settings.workers, settings.threads, settings.ray)  # Ray connects before any write
+    _claim(out, settings)
+    tasks = [t for t in plan(out, settings) if not is_complete(t)]
+    runner(functools.partial(run_sequence, settings=settings), tasks,
+           settings.config.render.frames, progress, "rssim generate")
+    all_tasks = plan(out, dataclasses.replace(settings, shard=(0, 1)))
+    if all(is_complete(t) for t in all_tasks):
+        return finalize(out, settings)
+    return None
+
+
+def finalize(out: str | Path, settings: GenerateSettings) -> Path:
+    """Write manifest.json and motion_histogram.png; every sequence must be complete."""
+    out = Path(out)
+    settings.validate()
+    layout = DatasetLayout(out)
+    ident = layout.identity
+    if not ident.is_file() or json.loads(ident.read_text()) != json.loads(json.dumps(settings.identity())):
+        raise RssimError(f"{out}: no dataset with this config, seed, splits and gt to finalize")
+    tasks = plan(out, dataclasses.replace(settings, shard=(0, 1)))
+    missing = [t.name for t in tasks if not is_complete(t)]
+    if missing:
+        raise RssimError(f"{out}: {len(missing)} of {len(tasks)} sequences are incomplete "
+                         f"(first: {missing[0]}); run the remaining shards first")
+    metas = [json.loads(t.render_folder().meta.read_text()) for t in tasks]
+    assets = {}
+    for m in metas:
+        for a in m["generator"]["assets"]:
+            assets.setdefault((a["source"], a["licence"]), set()).add(a["name"])
+    import drjit
+    import mitsuba
+    manifest = {
+        **settings.identity(),
+        "versions": {"rssim": __version__, "mitsuba": mitsuba.__version__, "drjit": drjit.__version__},
+        "split_rule": "u_j = frac((j + 0.5) * golden ratio); split = the cumulative weight interval holding u_j",
+        "seed_rule": "sequence seed = numpy SeedSequence([dataset seed, j]).generate_state(1)[0]",
+        "layout": "<split>/rolling/<seq>/<k:05d>.png (RS blurry, camera pipeline), <split>/global/<seq>/ "
+                  "(GS sharp), <split>/rssim/<seq>/ (rssim render folder; meta.json written last)",
+        "sequences": [{"index": t.index, "name": t.name, "split": t.split, "seed": t.seed,
+                       "ego": m["generator"]["scene"]["ego"]["mode"], "frames": len(m["frames"])}
+                      for t, m in zip(tasks, metas)],
+        "assets": [{"source": s, "licence": lic, "files": sorted(names)}
+                   for (s, lic), names in sorted(assets.items())],
+    }
+    from .stats import motion_histogram
+    motion_histogram(metas, [t.split for t in tasks], layout.motion_histogram)
+    write_json(layout.manifest, manifest)
+    return layout.manifest
+
+

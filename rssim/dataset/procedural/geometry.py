@@ -1,0 +1,95 @@
+"""Street dimensions, pose maths and Mitsuba XML snippets of the procedural street (no drjit).
+
+World axes are Mitsuba's (y up).  `pose` builds a 4x4 from rotation, position and scale;
+the snippet functions return XML text for shapes, transforms and materials.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: metres: a traffic lane, a sidewalk's width, a curb's height
+LANE_WIDTH, SIDEWALK, CURB = 3.5, 3.0, 0.15
+
+
+def rot_y(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rot_x(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_z(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def pose(rot: np.ndarray, pos, scale=(1.0, 1.0, 1.0)) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, :3] = rot @ np.diag(scale)
+    m[:3, 3] = pos
+    return m
+
+
+def draw(rng, r) -> float:
+    """A float drawn uniformly from the config range ``r = (low, high)``."""
+    return float(rng.uniform(r[0], r[1]))
+
+
+def draw_count(rng, r) -> int:
+    """An integer drawn uniformly from the inclusive config range ``r``."""
+    return int(rng.integers(int(r[0]), int(r[1]) + 1))
+
+
+# --------------------------------------------------------------------------- XML helpers
+
+
+def matrix_xml(m: np.ndarray) -> str:
+    return '<matrix value="' + " ".join(f"{v:.6g}" for v in np.asarray(m).ravel()) + '"/>'
+
+
+def static(m) -> str:
+    return f'<transform name="to_world">{matrix_xml(m)}</transform>'
+
+
+def animated(times, mats) -> str:
+    keys = "".join(f'\n      <transform time="{t:.5f}">{matrix_xml(m)}</transform>' for t, m in zip(times, mats))
+    return f'<animation name="to_world">{keys}\n    </animation>'
+
+
+def rgb(c) -> str:
+    return ", ".join(f"{v:.3f}" for v in c)
+
+
+def diffuse(c) -> str:
+    return f'<bsdf type="diffuse"><rgb name="reflectance" value="{rgb(c)}"/></bsdf>'
+
+
+def textured(name: str, su: float = 1.0, sv: float = 1.0) -> str:
+    return (f'<bsdf type="diffuse"><texture type="bitmap" name="reflectance">'
+            f'<string name="filename" value="assets/{name}"/>'
+            f'<transform name="to_uv"><scale x="{su:.4g}" y="{sv:.4g}"/></transform></texture></bsdf>')
+
+
+def glossy(c, alpha: float | None = None) -> str:
+    if alpha is None:
+        return f'<bsdf type="plastic"><rgb name="diffuse_reflectance" value="{rgb(c)}"/></bsdf>'
+    return (f'<bsdf type="roughplastic"><rgb name="diffuse_reflectance" value="{rgb(c)}"/>'
+            f'<float name="alpha" value="{alpha:.3f}"/></bsdf>')
+
+
+def metal(material: str, alpha: float) -> str:
+    return (f'<bsdf type="roughconductor"><string name="material" value="{material}"/>'
+            f'<float name="alpha" value="{alpha:.3f}"/></bsdf>')
+
+
+def shape(kind: str, transform: str, bsdf: str, sid: str | None = None, extra: str = "") -> str:
+    ident = f' id="{sid}"' if sid else ""
+    return f'  <shape type="{kind}"{ident}>\n    {extra}{transform}\n    {bsdf}\n  </shape>'
+
+
+# --------------------------------------------------------------------------- the builder

@@ -1,0 +1,203 @@
+"""What moves in a procedural street (no drjit): the ego camera and the movers.
+
+* `ego`: the camera's keyframes -- handheld shake, walking with gait bob, panning, driving
+  with vibration; 6-DoF rotation shake in every mode;
+* `vehicles`, `pedestrians`, `spinners`: independently moving objects, each a keyframed
+  ``<animation name="to_world">`` shared by its parts (`mover`).
+
+Each function takes the street builder (`street._Builder`), draws from its random stream
+and appends to its shapes and summary.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import assets as A
+from .config import EGO_MODES
+from .geometry import (CURB, LANE_WIDTH, SIDEWALK, animated, diffuse, draw, draw_count, glossy, metal, pose,
+                       rot_x, rot_y, rot_z, shape, static)
+
+#: Keyframe spacing (s): camera shake up to ~10 Hz, objects turn slowly.
+CAMERA_KEY_DT = 1 / 120
+OBJECT_KEY_DT = 1 / 30
+
+
+class Shake:
+    """Smooth random signal: 3 sinusoids with frequencies in ``freq`` Hz; peak ~ amplitude."""
+
+    def __init__(self, rng, amplitude: float, freq: tuple[float, float]):
+        self.f = rng.uniform(*freq, 3)
+        self.phase = rng.uniform(0, 2 * np.pi, 3)
+        self.a = amplitude * rng.dirichlet(np.ones(3))
+
+    def __call__(self, t):
+        return float(np.sum(self.a * np.sin(2 * np.pi * self.f * t + self.phase)))
+
+
+def ego(street):
+    rng, eg = street.rng, street.cfg.ego
+    names = [m for m in EGO_MODES if eg.modes.get(m, 0) > 0]
+    w = np.array([eg.modes[m] for m in names], dtype=float)
+    mode = str(rng.choice(names, p=w / w.sum()))
+    h = draw(rng, eg.height)
+    amp = math.radians(draw(rng, eg.shake))
+    shakes = [Shake(rng, amp * k, eg.shake_frequency) for k in (1.0, 1.0, 0.5)]  # yaw, pitch, roll
+    pos_shake = [Shake(rng, 0.01, eg.shake_frequency) for _ in range(3)]
+    yaw0, pitch0 = 0.0, rng.uniform(-0.08, 0.12)
+    pan = 0.0
+    if mode == "driving":
+        speed = draw(rng, eg.driving_speed)
+        x0, z0 = -(rng.integers(street.lanes) + 0.5) * LANE_WIDTH, rng.uniform(-15, 0)
+        vel, yaw0 = np.array([0, 0, speed]), rng.uniform(-0.05, 0.05)
+        shakes = [Shake(rng, amp * k, (eg.shake_frequency[1], eg.shake_frequency[1] * 2)) for k in (0.5, 1.0, 0.5)]
+    elif mode == "walking":
+        speed = draw(rng, eg.walking_speed)
+        side = rng.choice([-1, 1])
+        x0, z0 = side * (street.half + SIDEWALK / 2), rng.uniform(-10, 10)
+        vel, yaw0 = np.array([0, 0, speed]), rng.uniform(-0.3, 0.3)
+    else:
+        speed = 0.0
+        side = rng.choice([-1, 1])
+        x0, z0 = side * (street.half + rng.uniform(0.5, SIDEWALK)), rng.uniform(-10, 20)
+        vel = rng.normal(0, 0.05, 3) * np.array([1, 0.2, 1])  # slow drift of the hands
+        yaw0 = side * rng.uniform(0.0, 0.9)
+        if mode == "panning":
+            pan = math.radians(draw(rng, eg.pan_rate)) * rng.choice([-1, 1])
+            yaw0 -= pan * street.t_mid
+    step_f = max(speed, 0.5) / 0.75  # gait: steps per second
+    times = street.times(CAMERA_KEY_DT)
+    mats = []
+    for t in times:
+        p = np.array([x0, h, z0]) + vel * t + np.array([s(t) for s in pos_shake])
+        if mode == "walking":
+            p += [0.015 * math.sin(np.pi * step_f * t), 0.03 * abs(math.sin(np.pi * step_f * t)), 0]
+        yaw = yaw0 + pan * t + shakes[0](t)
+        rot = rot_y(yaw) @ rot_x(pitch0 + shakes[1](t)) @ rot_z(shakes[2](t))
+        mats.append(pose(rot, p))
+    street.cam_times, street.cam_mats = times, mats
+    street.cam_z = lambda t: z0 + vel[2] * t
+    street.ego_lane_x = x0 if mode == "driving" else None
+    fov = draw(rng, street.cfg.render.fov)
+    street.summary["ego"] = {"mode": mode, "speed_mps": round(speed, 3), "pan_deg_s": round(math.degrees(pan), 3),
+                           "shake_deg": round(math.degrees(amp), 4), "height_m": round(h, 3),
+                           "fov_deg": round(fov, 3), "lens_k1": round(street.lens[0], 5),
+                           "lens_k2": round(street.lens[1], 5)}
+    street.fov = fov
+
+
+def mover(street, oid: str, parts, heading0: float, speed: float, turn: float, start, bob: float = 0.0,
+          spin_axis=None, spin_rate: float = 0.0, scale=(1.0, 1.0, 1.0), clearance: float = 3.0) -> bool:
+    """Place one object made of ``parts`` on a track; False (nothing placed) when it would
+    pass within ``clearance`` of the camera.
+
+    Keyframes: heading(t) = heading0 + turn (t - t_mid); position integrates the
+    velocity from ``start`` at t_mid; optional gait bob and a spin about spin_axis.
+
+    parts: (bsdf, file name, trimesh) per mesh shape, or (bsdf, None, None) for a
+    Mitsuba cube; meshes become assets only when the object is placed."""
+    times = street.times(OBJECT_KEY_DT)
+    headings = heading0 + turn * (times - street.t_mid)
+    vel = speed * np.stack([np.sin(headings), np.zeros_like(headings), np.cos(headings)], 1)
+    pos = np.zeros_like(vel)
+    dt = np.diff(times)
+    pos[1:] = np.cumsum((vel[1:] + vel[:-1]) / 2 * dt[:, None], 0)
+    pos -= np.array([np.interp(street.t_mid, times, pos[:, c]) for c in range(3)])
+    pos += start
+    cam = np.stack([np.interp(times, street.cam_times, [m[c, 3] for m in street.cam_mats]) for c in range(3)], 1)
+    if np.min(np.linalg.norm((pos - cam)[:, [0, 2]], axis=1)) < clearance:
+        return False  # would pass through or brush the camera
+    mats = []
+    for t, hd, p in zip(times, headings, pos):
+        rot = rot_y(hd)
+        if spin_axis is not None:
+            rot = rot @ {"y": rot_y, "z": rot_z, "x": rot_x}[spin_axis](spin_rate * t)
+        q = p + [0, bob * abs(math.sin(np.pi * speed / 0.75 * t)), 0]
+        mats.append(pose(rot, q, scale))
+    anim = animated(times, mats)
+    for k, (bsdf, name, mesh) in enumerate(parts):
+        kind, extra = ("obj", street.mesh(name, mesh)) if mesh is not None else ("cube", "")
+        street.shapes.append(shape(kind, anim, bsdf, sid=f"{oid}_{k}", extra=extra))
+    return True
+
+
+def vehicles(street):
+    rng, ob = street.rng, street.cfg.objects
+    n = draw_count(rng, ob.vehicles)
+    lanes = [(-(i + 0.5) * LANE_WIDTH, 0.0) for i in range(street.lanes)] + \
+            [((i + 0.5) * LANE_WIDTH, np.pi) for i in range(street.lanes)]
+    lanes = [ln for ln in lanes if street.ego_lane_x is None or abs(ln[0] - street.ego_lane_x) > 0.1]
+    lane_speed = {i: draw(rng, ob.vehicle_speed) for i in range(len(lanes))}
+    placed: dict[int, list[float]] = {}
+    out = []
+    for v in range(n):
+        body, dark, dims = A.car(rng)
+        paint = rng.uniform(0.03, 0.9, 3)
+        turn = math.radians(draw(rng, ob.turn_rate)) * rng.choice([-1, 1])
+        if rng.random() < 0.3:  # on the cross street, along x
+            heading = rng.choice([np.pi / 2, -np.pi / 2])
+            lane_off = (1 if heading > 0 else -1) * LANE_WIDTH / 2
+            start = [rng.uniform(-20, 20), 0, street.z_cross - lane_off]
+            speed = draw(rng, ob.vehicle_speed)
+        else:
+            li = int(rng.integers(len(lanes)))
+            x, heading = lanes[li]
+            z = street.cam_z(street.t_mid) + rng.uniform(6, 60)
+            if any(abs(z - q) < dims["length"] + 4 for q in placed.get(li, [])):
+                continue
+            placed.setdefault(li, []).append(z)
+            start, speed, turn = [x, 0, z], lane_speed[li] * rng.uniform(0.97, 1.03), turn * 0.1
+        oid = f"vehicle{v}"
+        paint_bsdf = glossy(paint, None if rng.random() < 0.6 else 0.15)
+        placed_ok = mover(street, oid, [(paint_bsdf, f"{oid}_body.obj", body),
+                                      (glossy([0.02, 0.02, 0.025], 0.1), f"{oid}_dark.obj", dark)],
+                    heading, speed, turn, start, clearance=4.0)
+        if placed_ok:
+            out.append({"id": oid, "speed_mps": round(speed, 3), "turn_deg_s": round(math.degrees(turn), 3)})
+    street.summary["vehicles"] = out
+
+
+def pedestrians(street):
+    rng, ob = street.rng, street.cfg.objects
+    out = []
+    for k in range(draw_count(rng, ob.pedestrians)):
+        clothes, skin, _ = A.pedestrian(rng)
+        speed = draw(rng, ob.pedestrian_speed)
+        if rng.random() < 0.3:  # crossing the road
+            heading = rng.choice([np.pi / 2, -np.pi / 2])
+            start = [rng.uniform(-street.half, street.half), 0.0, street.cam_z(street.t_mid) + rng.uniform(8, 30)]
+        else:
+            heading = rng.choice([0.0, np.pi])
+            side = rng.choice([-1, 1])
+            start = [side * (street.half + rng.uniform(0.5, SIDEWALK - 0.5)), CURB,
+                     street.cam_z(street.t_mid) + rng.uniform(3, 35)]
+        oid = f"pedestrian{k}"
+        turn = math.radians(rng.uniform(-10, 10))
+        placed_ok = mover(street, oid, [(diffuse(rng.uniform(0.05, 0.7, 3)), f"{oid}_clothes.obj", clothes),
+                                      (diffuse(np.array([0.8, 0.6, 0.5]) * rng.uniform(0.3, 1.0)),
+                                       f"{oid}_skin.obj", skin)],
+                    heading, speed, turn, start, bob=0.03, clearance=2.0)
+        if placed_ok:
+            out.append({"id": oid, "speed_mps": round(speed, 3)})
+    street.summary["pedestrians"] = out
+
+
+def spinners(street):
+    rng, ob = street.rng, street.cfg.objects
+    out = []
+    for k in range(draw_count(rng, ob.spinners)):
+        side = rng.choice([-1, 1])
+        x, z, h = side * (street.half + 0.6), street.cam_z(street.t_mid) + rng.uniform(6, 25), rng.uniform(2.5, 4.5)
+        street.shapes.append(shape("cylinder", static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.06, 0.06, h])),
+                                 metal("Al", 0.2)))
+        rate = math.radians(draw(rng, ob.spin_rate)) * rng.choice([-1, 1])
+        axis = str(rng.choice(["y", "z"]))  # a rotating sign box, or a board turning like a fan
+        size = [0.6, 0.6, 0.08] if axis == "z" else [0.5, 0.35, 0.5]
+        colour = rng.uniform(0.1, 0.9, 3)
+        oid = f"spinner{k}"
+        if not mover(street, oid, [(glossy(colour, 0.2), None, None)], 0.0, 0.0, 0.0, [x, h + 0.6, z],
+                           spin_axis=axis, spin_rate=rate, scale=size, clearance=2.0):
+            continue
+        out.append({"id": oid, "spin_deg_s": round(math.degrees(rate), 3), "axis": axis})
+    street.summary["spinners"] = out

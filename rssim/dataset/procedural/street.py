@@ -1,0 +1,290 @@
+"""Procedural dynamic street scenes, domain-randomised from one seed (no drjit).
+
+World axes are Mitsuba's (y up); the street runs along +z, a cross street along x.
+Right-hand traffic: lanes towards +z lie at x < 0.  `build_street(config, seed)` draws
+
+* layout: 1-2 lanes per direction with markings, sidewalks and curbs, a cross street,
+  buildings with facade textures (windows) or brick, trees, poles with lamps and signs,
+  posters (scikit-image photographs), clutter (bins, bollards, crates);
+* motion: the ego camera (handheld shake, walking with gait bob, panning, driving with
+  vibration; 6-DoF rotation shake in every mode), vehicles on lanes and on the cross
+  street (yaw-rate turns), pedestrians on sidewalks and crossings (gait bob), spinning
+  signs; every moving thing is a keyframed ``<animation name="to_world">``;
+* lighting: sun + sky (``sunsky``; elevation, azimuth, turbidity), an overcast sky, or
+  night: a dim sky and the lamp poles' heads as area lights on AC mains (``flicker``);
+  materials diffuse, glossy (plastic) and metal (roughconductor).
+
+It returns the scene XML and its assets; `write_street` puts both in a folder so that
+``rssim render scene.xml`` reproduces the sequence.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import assets as A
+from . import movers
+from .config import GenerateConfig
+from .geometry import (CURB, LANE_WIDTH, SIDEWALK, animated, draw, draw_count, diffuse, glossy, metal, pose, rgb, rot_x, rot_y,
+                       shape, static, textured)
+
+
+@dataclass
+class Asset:
+    name: str            # file name under assets/
+    data: object         # (H, W, 3) float array or trimesh.Trimesh
+    source: str
+    licence: str
+
+
+@dataclass
+class StreetScene:
+    xml: str
+    assets: list[Asset] = field(default_factory=list)
+    summary: dict = field(default_factory=dict)
+
+
+class _Builder:
+    def __init__(self, cfg: GenerateConfig, seed: int):
+        self.cfg = cfg
+        self.seed = seed
+        self.rng = np.random.default_rng(np.random.SeedSequence([seed, 0x57EE7]))
+        self.lamps: list = []  # centre of each lamp head, lit at night
+        # the lens from its own stream: drawing it leaves every other draw of the scene alone
+        lens_rng = np.random.default_rng(np.random.SeedSequence([seed, 0x1E45]))
+        self.lens = (draw(lens_rng, cfg.render.lens_k1), draw(lens_rng, cfg.render.lens_k2))
+        r = cfg.render
+        self.t_end = (r.frames - 1) / r.frame_rate
+        margin = r.readout_time / 2 + r.exposure_time / 2 + 0.05
+        self.t_lo, self.t_hi = -margin, self.t_end + margin
+        self.t_mid = self.t_end / 2
+        self.shapes: list[str] = []
+        self.assets: list[Asset] = []
+        self.summary: dict = {}
+
+    def times(self, dt):
+        n = max(2, math.ceil((self.t_hi - self.t_lo) / dt) + 1)
+        return np.linspace(self.t_lo, self.t_hi, n)
+
+    def texture(self, name: str, data, source: str | None = None, licence: str | None = None) -> str:
+        self.assets.append(Asset(name, data, source or "procedural", licence or A.PROCEDURAL_LICENCE))
+        return name
+
+    def photo(self, key: str, name: str, tint=None) -> str:
+        src = A.PHOTOS[key]
+        return self.texture(name, A.photo(key, tint=tint), src[1], src[2])
+
+    def mesh(self, name: str, mesh) -> str:
+        self.assets.append(Asset(name, mesh, "procedural (trimesh)", A.PROCEDURAL_LICENCE))
+        return f'<string name="filename" value="assets/{name}"/>\n    '
+
+    # ---- layout --------------------------------------------------------------------
+    def layout(self):
+        rng, sc = self.rng, self.cfg.scenery
+        self.lanes = draw_count(rng, sc.lanes)
+        self.half = self.lanes * LANE_WIDTH
+        self.z_cross = rng.uniform(18, 45)
+        self.cross_half = LANE_WIDTH * rng.integers(1, 3)
+        road = self.texture("asphalt.png", A.asphalt(rng, self.lanes))
+        self.shapes.append(shape("rectangle", static(pose(rot_x(-np.pi / 2), [0, 0, 60], [self.half, 100, 1])),
+                                 textured(road, 1, 12)))
+        self.shapes.append(shape("rectangle", static(pose(rot_x(-np.pi / 2), [0, -0.005, self.z_cross],
+                                                           [80, self.cross_half, 1])),
+                                 diffuse(np.full(3, rng.uniform(0.12, 0.2)))))
+        ground = self.photo(str(rng.choice(["gravel", "grass"])), "ground.png",
+                            tint=rng.uniform(0.5, 0.9, 3))
+        self.shapes.append(shape("rectangle", static(pose(rot_x(-np.pi / 2), [0, -0.02, 60], [300, 300, 1])),
+                                 textured(ground, 60, 60)))
+        pav = self.texture("pavement.png", A.pavement(rng))
+        for side in (-1, 1):
+            x = side * (self.half + SIDEWALK / 2)
+            self.shapes.append(shape("cube", static(pose(np.eye(3), [x, CURB / 2, 60], [SIDEWALK / 2, CURB / 2, 100])),
+                                     textured(pav, 1.5, 66)))
+        self.summary.update(lanes_per_direction=self.lanes, cross_street_z=round(float(self.z_cross), 3))
+
+    def buildings(self):
+        rng, sc = self.rng, self.cfg.scenery
+        # plaster, stone and painted walls: a grey level with a mild tint
+        walls = [rng.uniform(0.3, 0.8) * (1 + rng.uniform(-0.15, 0.15, 3)) for _ in range(3)]
+        facades = [self.texture(f"facade_{i}.png", A.facade(rng, w, int(rng.integers(3, 6)), int(rng.integers(3, 6))))
+                   for i, w in enumerate(walls)]
+        brick = self.photo("brick", "brick.png", tint=rng.uniform(0.6, 1.0, 3) * np.array([1.0, 0.75, 0.6]))
+        posters = [self.photo(k, f"poster_{k}.png") for k in ("astronaut", "chelsea", "coffee", "rocket")]
+        count = 0
+        for side in (-1, 1):
+            z = -40.0
+            while z < 160:
+                w = draw(rng, sc.building_width)
+                if abs(z + w / 2 - self.z_cross) < self.cross_half + w / 2 + 2:
+                    z = self.z_cross + self.cross_half + 2
+                    continue
+                h, d = draw(rng, sc.building_height), rng.uniform(8, 16)
+                x = side * (self.half + SIDEWALK + rng.uniform(0.0, 3.0) + d / 2)
+                if rng.random() < 0.25:
+                    bsdf = textured(brick, w / 2, h / 2)
+                else:
+                    bsdf = textured(str(rng.choice(facades)), w / rng.uniform(8, 14), h / rng.uniform(8, 14))
+                self.shapes.append(shape("cube", static(pose(np.eye(3), [x, h / 2, z + w / 2], [d / 2, h / 2, w / 2])),
+                                         bsdf))
+                if rng.random() < 0.2:  # a poster on the street-facing wall
+                    px = x - side * (d / 2 + 0.02)
+                    size = rng.uniform(1.0, 2.5)
+                    rot = rot_y(-side * np.pi / 2)
+                    self.shapes.append(shape("rectangle", static(pose(rot, [px, rng.uniform(1.5, 4), z + w / 2],
+                                                                       [size, size, 1])),
+                                             textured(str(rng.choice(posters)))))
+                count += 1
+                z += w + rng.uniform(0.0, 4.0)
+        self.summary["buildings"] = count
+
+    def street_furniture(self):
+        rng, sc = self.rng, self.cfg.scenery
+        leaves = self.photo("grass", "leaves.png", tint=np.array([0.35, 0.75, 0.3]) * rng.uniform(0.6, 1.0))
+        signs = [self.texture(f"sign_{i}.png", A.sign(rng)) for i in range(3)]
+        kerb = self.half + 0.5
+        for _ in range(draw_count(rng, sc.trees)):
+            x, z = rng.choice([-1, 1]) * (kerb + rng.uniform(0, 1.5)), rng.uniform(-10, 120)
+            h = rng.uniform(2.5, 5)
+            self.shapes.append(shape("cylinder", static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.15, 0.15, h])),
+                                     diffuse([0.18, 0.12, 0.08])))
+            for _ in range(int(rng.integers(1, 4))):
+                r = rng.uniform(0.9, 1.8)
+                c = [x + rng.uniform(-0.6, 0.6), h + rng.uniform(-0.3, 0.8), z + rng.uniform(-0.6, 0.6)]
+                self.shapes.append(shape("sphere", static(pose(np.eye(3), c, [r, r, r])), textured(leaves, 2, 2)))
+        for _ in range(draw_count(rng, sc.poles)):
+            side = rng.choice([-1, 1])
+            x, z, h = side * kerb, rng.uniform(-10, 120), rng.uniform(4, 8)
+            self.shapes.append(shape("cylinder", static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.08, 0.08, h])),
+                                     metal(str(rng.choice(["Al", "Cr"])), rng.uniform(0.05, 0.4))))
+            self.shapes.append(shape("cube", static(pose(np.eye(3), [x - side * 0.9, h, z], [1.0, 0.08, 0.15])),
+                                     metal("Al", 0.3)))
+            self.lamps.append([x - side * 1.4, h - 0.09, z])
+        for _ in range(draw_count(rng, sc.signs)):
+            side = rng.choice([-1, 1])
+            x, z = side * kerb, rng.uniform(0, 100)
+            self.shapes.append(shape("cylinder", static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.04, 0.04, 2.2])),
+                                     metal("Al", 0.2)))
+            face = rot_y(np.pi + rng.uniform(-0.3, 0.3))  # facing -z: towards oncoming view
+            self.shapes.append(shape("rectangle", static(pose(face, [x, 2.4, z], [0.35, 0.35, 1])),
+                                     f'<bsdf type="twosided">{textured(str(rng.choice(signs)))}</bsdf>'))
+        for _ in range(draw_count(rng, sc.clutter)):
+            side = rng.choice([-1, 1])
+            x, z = side * (self.half + rng.uniform(0.4, SIDEWALK - 0.3)), rng.uniform(-5, 100)
+            kind = rng.random()
+            colour = rng.uniform(0.05, 0.8, 3)
+            mat = [diffuse(colour), glossy(colour, rng.uniform(0.05, 0.4)), metal(str(rng.choice(["Cr", "Cu", "W"])), rng.uniform(0.1, 0.5))][
+                int(rng.integers(3))]
+            if kind < 0.5:  # bin / crate
+                s = rng.uniform(0.25, 0.6, 3)
+                self.shapes.append(shape("cube", static(pose(rot_y(rng.uniform(0, np.pi)), [x, CURB + s[1], z], s)), mat))
+            else:  # bollard
+                self.shapes.append(shape("cylinder", static(pose(rot_x(-np.pi / 2), [x, CURB, z], [0.1, 0.1, 0.9])), mat))
+
+    # ---- motion --------------------------------------------------------------------
+    def lighting(self) -> str:
+        """Day light from the main stream (always drawn, so it stays aligned); at night
+        (own stream) a dim sky and the street lamps as flickering area lights instead."""
+        day = self._daylight()
+        li = self.cfg.lighting
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0x416E7]))
+        if not (li.night_probability > 0 and rng.random() < li.night_probability):
+            return day
+        mains = float(rng.choice(li.mains_frequency))
+        depth, level, phase0 = draw(rng, li.flicker_depth), draw(rng, li.lamp_radiance), rng.uniform(0, 360)
+        warm = np.array([1.0, 0.78, 0.5])  # sodium-ish white
+        for centre in self.lamps:
+            phase = phase0 + 120.0 * int(rng.integers(0, 3))  # lamps on the three phases of the grid
+            light = (f'<emitter type="area"><texture type="flicker" name="radiance">'
+                     f'<float name="frequency" value="{2 * mains:g}"/><float name="depth" value="{depth:.3f}"/>'
+                     f'<float name="phase" value="{phase % 360:.2f}"/><rgb name="texture" value="{rgb(level * warm)}"/>'
+                     f'</texture></emitter>')
+            # a rectangle facing down (+z normal turned to -y) under the lamp arm
+            self.shapes.append(shape("rectangle", static(pose(rot_x(np.pi / 2), centre, [0.35, 0.12, 1])),
+                                     diffuse([0.0, 0.0, 0.0]) + light))
+        sky = 0.0004  # a night sky: lamp-lit ground is ~10x brighter
+        self.summary["lighting"] = {"kind": "night", "sky_radiance": sky, "lamps": len(self.lamps),
+                                    "mains_hz": mains, "flicker_hz": 2 * mains, "flicker_depth": round(depth, 3),
+                                    "lamp_radiance": round(level, 3)}
+        return f'  <emitter type="constant"><rgb name="radiance" value="{rgb(sky * np.array([0.6, 0.7, 1.0]))}"/></emitter>'
+
+    def _daylight(self) -> str:
+        rng, li = self.rng, self.cfg.lighting
+        if rng.random() < li.overcast_probability:
+            level = rng.uniform(0.8, 1.4)
+            self.summary["lighting"] = {"kind": "overcast", "radiance": round(level, 3)}
+            return f'  <emitter type="constant"><rgb name="radiance" value="{rgb(level * np.array([0.95, 0.97, 1.0]))}"/></emitter>'
+        el, az = math.radians(draw(rng, li.sun_elevation)), math.radians(rng.uniform(-85, 85))  # Mitsuba 3.9 sunsky: z > 0 only
+        turb = draw(rng, li.turbidity)
+        d = [math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)]
+        self.summary["lighting"] = {"kind": "sunsky", "sun_elevation_deg": round(math.degrees(el), 3),
+                                    "sun_azimuth_deg": round(math.degrees(az), 3), "turbidity": round(turb, 3)}
+        return (f'  <emitter type="sunsky"><vector name="sun_direction" x="{d[0]:.5f}" y="{d[1]:.5f}" z="{d[2]:.5f}"/>'
+                f'<float name="turbidity" value="{turb:.3f}"/><float name="sun_scale" value="4"/>'
+                f'<float name="sky_scale" value="5"/></emitter>')
+
+    def _lens_xml(self) -> str:
+        """k1/k2 only for a real lens: pinhole scenes keep the bytes (and job keys) they had."""
+        if self.lens == (0.0, 0.0):
+            return ""
+        return f'\n    <float name="k1" value="{self.lens[0]:.5f}"/><float name="k2" value="{self.lens[1]:.5f}"/>'
+
+    def sensor(self) -> str:
+        r = self.cfg.render
+        return f'''  <sensor type="rolling_shutter">
+    <float name="fov" value="{self.fov:.4f}"/>
+    <string name="fov_axis" value="x"/>{self._lens_xml()}
+    <float name="frame_rate" value="{r.frame_rate:g}"/>
+    <float name="exposure_time" value="{r.exposure_time:g}"/>
+    <float name="gs_exposure_time" value="{r.gs_exposure_time:g}"/>
+    <float name="readout_time" value="{r.readout_time:g}"/>
+    <string name="readout_direction" value="top_to_bottom"/>
+    {animated(self.cam_times, self.cam_mats)}
+    <sampler type="independent"><integer name="sample_count" value="{r.spp}"/></sampler>
+    <film type="hdrfilm">
+      <integer name="width" value="$width"/>
+      <integer name="height" value="$height"/>
+      <rfilter type="box"/>
+    </film>
+  </sensor>'''
+
+    def build(self, seed: int) -> StreetScene:
+        self.layout()
+        movers.ego(self)
+        self.buildings()
+        self.street_furniture()
+        movers.vehicles(self)
+        movers.pedestrians(self)
+        movers.spinners(self)
+        light = self.lighting()
+        r = self.cfg.render
+        head = (f"<!-- rssim procedural street, seed {seed}; {self.summary['ego']['mode']} camera.\n"
+                f"     Regenerate: rssim generate (see meta.json); render: rssim render scene.xml -->\n")
+        xml = (head + '<scene version="3.0.0">\n'
+               f'  <default name="width" value="{r.width}"/>\n  <default name="height" value="{r.height}"/>\n'
+               f'  <integrator type="path"><integer name="max_depth" value="{r.max_depth}"/></integrator>\n'
+               + self.sensor() + "\n" + light + "\n" + "\n".join(self.shapes) + "\n</scene>\n")
+        return StreetScene(xml, self.assets, self.summary)
+
+
+def build_street(cfg: GenerateConfig, seed: int) -> StreetScene:
+    """The scene of one sequence: a function of (config, seed) alone."""
+    return _Builder(cfg, seed).build(seed)
+
+
+def write_street(scene: StreetScene, folder: Path) -> Path:
+    """Write assets/ and scene.xml (last) into ``folder``; returns the scene path."""
+    from ...io import atomic_path
+
+    for a in scene.assets:
+        path = folder / "assets" / a.name
+        if isinstance(a.data, np.ndarray):
+            A.save_png(path, a.data)
+        else:
+            A.save_mesh(path, a.data)
+    xml_path = folder / "scene.xml"
+    with atomic_path(xml_path) as tmp:
+        tmp.write_text(scene.xml)
+    return xml_path

@@ -1,0 +1,206 @@
+"""Mitsuba 3 XML as rssim reads it (no drjit): parsing with line numbers, transforms,
+``<default>``/``$name`` substitution, typed parameters and file names.
+
+Every message names ``file:line: <element>`` (`describe`).
+"""
+from __future__ import annotations
+
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from xml.parsers import expat
+
+import numpy as np
+import trimesh.transformations as tf
+
+from ..errors import RssimError
+
+
+def parse_xml(path: Path) -> ET.Element:
+    """Parse XML with ElementTree's builder fed by expat, which knows line numbers.
+
+    Each element's source line goes to ``_LINES`` (keyed by ``id(el)``) for messages.
+    """
+    builder = ET.TreeBuilder()
+    parser = expat.ParserCreate()
+    lines: dict[int, int] = {}
+
+    def start(tag, attrs):
+        el = builder.start(tag, attrs)
+        lines[id(el)] = parser.CurrentLineNumber
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = builder.end
+    parser.CharacterDataHandler = builder.data
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise RssimError(f"{path}: cannot read scene: {e.strerror}")
+    try:
+        parser.Parse(data, True)
+    except expat.ExpatError as e:
+        raise RssimError(f"{path}:{e.lineno}: malformed XML: {expat.ErrorString(e.code)}")
+    root = builder.close()
+    _LINES.update(lines)
+    return root
+
+
+_LINES: dict[int, int] = {}
+
+
+def describe(path: Path, el: ET.Element) -> str:
+    """``scene.xml:12: <float name="fov">`` for error messages."""
+    attrs = " ".join(f'{k}="{el.attrib[k]}"' for k in ("type", "name", "id") if k in el.attrib)
+    line = _LINES.get(id(el))
+    loc = f"{path}:{line}" if line else str(path)
+    return f"{loc}: <{el.tag}{' ' + attrs if attrs else ''}>"
+
+
+def _floats(text: str, n: int | None, path: Path, el: ET.Element, what: str) -> np.ndarray:
+    parts = [p for p in re.split(r"[,\s]+", text.strip()) if p]
+    try:
+        vals = np.array([float(p) for p in parts])
+    except ValueError:
+        raise RssimError(f"{describe(path, el)}: {what} {text!r} is not a list of numbers")
+    if n is not None and len(vals) != n:
+        raise RssimError(f"{describe(path, el)}: {what} needs {n} numbers, got {text!r}")
+    return vals
+
+
+def _vec3(el: ET.Element, path: Path, default: float) -> np.ndarray:
+    if "value" in el.attrib:
+        v = _floats(el.attrib["value"], None, path, el, "value")
+        if len(v) == 1:
+            return np.repeat(v, 3)
+        if len(v) != 3:
+            raise RssimError(f"{describe(path, el)}: value needs 1 or 3 numbers")
+        return v
+    return np.array([float(number(el, k, path, default)) for k in "xyz"])
+
+
+def number(el: ET.Element, key: str, path: Path, default: float | None = None) -> float:
+    if key not in el.attrib:
+        if default is None:
+            raise RssimError(f"{describe(path, el)}: missing attribute {key!r}")
+        return default
+    try:
+        return float(el.attrib[key])
+    except ValueError:
+        raise RssimError(f"{describe(path, el)}: {key}={el.attrib[key]!r} is not a number")
+
+
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rodrigues' formula on the axis as given, as Mitsuba/drjit compute it (Mitsuba does
+    not normalise a ``<rotate>`` axis, so neither do we: same XML, same matrix)."""
+    x, y, z = axis
+    s, c = np.sin(angle), np.cos(angle)
+    k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
+    m = np.eye(4)
+    m[:3, :3] = c * np.eye(3) + s * k + (1 - c) * np.outer(axis, axis)
+    return m
+
+
+def parse_transform(el: ET.Element, path: Path) -> np.ndarray:
+    """A Mitsuba ``<transform>`` element -> 4x4 matrix (later operations apply last)."""
+    m = np.eye(4)
+    for op in el:
+        if op.tag == "translate":
+            step = tf.translation_matrix(_vec3(op, path, 0.0))
+        elif op.tag == "scale":
+            step = np.diag(np.append(_vec3(op, path, 1.0), 1.0))
+        elif op.tag == "rotate":
+            axis = _vec3(op, path, 0.0)
+            if np.linalg.norm(axis) == 0:
+                raise RssimError(f"{describe(path, op)}: rotation axis is zero")
+            step = _rotation(axis, np.radians(number(op, "angle", path)))
+        elif op.tag == "matrix":
+            v = _floats(op.attrib.get("value", ""), None, path, op, "value")
+            if len(v) == 16:
+                step = v.reshape(4, 4)
+            elif len(v) == 9:
+                step = np.eye(4)
+                step[:3, :3] = v.reshape(3, 3)
+            else:
+                raise RssimError(f"{describe(path, op)}: matrix needs 9 or 16 numbers")
+        elif op.tag == "lookat":
+            o = _floats(op.attrib.get("origin", ""), 3, path, op, "origin")
+            t = _floats(op.attrib.get("target", ""), 3, path, op, "target")
+            up = _floats(op.attrib.get("up", "0 1 0"), 3, path, op, "up")
+            d = t - o
+            if np.linalg.norm(d) == 0:
+                raise RssimError(f"{describe(path, op)}: origin equals target")
+            d /= np.linalg.norm(d)
+            left = np.cross(up, d)
+            if np.linalg.norm(left) == 0:
+                raise RssimError(f"{describe(path, op)}: up is parallel to the view direction")
+            left /= np.linalg.norm(left)
+            step = np.eye(4)
+            step[:3, 0], step[:3, 1], step[:3, 2], step[:3, 3] = left, np.cross(d, left), d, o
+        else:
+            raise RssimError(f"{describe(path, op)}: unknown transform operation <{op.tag}>")
+        m = step @ m
+    return m
+
+
+
+def param_children(el: ET.Element) -> dict[str, ET.Element]:
+    return {c.attrib["name"]: c for c in el
+            if c.tag in ("float", "integer", "string", "boolean") and "name" in c.attrib}
+
+
+def param_value(params: dict, name: str, kind: type, default, path: Path):
+    if name not in params:
+        return default
+    el = params[name]
+    raw = el.attrib.get("value", "")
+    if kind is str:
+        return raw
+    try:
+        v = kind(float(raw)) if kind is int else kind(raw)
+    except ValueError:
+        raise RssimError(f"{describe(path, el)}: value {raw!r} is not a number")
+    if kind is int and float(raw) != int(float(raw)):
+        raise RssimError(f"{describe(path, el)}: value {raw!r} is not an integer")
+    return v
+
+
+def resolve_files(root: ET.Element, path: Path) -> None:
+    parents = {c: p for p in root.iter() for c in p}
+    for el in root.iter("string"):
+        if el.attrib.get("name") != "filename":
+            continue
+        value = el.attrib.get("value", "")
+        f = Path(value)
+        if not f.is_absolute():
+            f = (path.parent / f).resolve()
+        if not f.is_file():
+            owner = parents.get(el)
+            where = describe(path, owner) if owner is not None else describe(path, el)
+            raise RssimError(f"{where}: file not found: {value}")
+        el.attrib["value"] = str(f)
+
+
+def substitute_defaults(root: ET.Element, path: Path, defines: dict[str, str]) -> None:
+    """Mitsuba's ``<default name value>`` + ``$name`` parameters, overridden by ``defines``."""
+    values: dict[str, str] = {}
+    for el in [c for c in root if c.tag == "default"]:
+        if "name" not in el.attrib or "value" not in el.attrib:
+            raise RssimError(f"{describe(path, el)}: <default> needs name and value")
+        values[el.attrib["name"]] = el.attrib["value"]
+        root.remove(el)
+    for k in defines:
+        if k not in values:
+            raise RssimError(f"{path}: -D {k}=...: the scene declares no <default name=\"{k}\">")
+    values.update({k: str(v) for k, v in defines.items()})
+    pattern = re.compile(r"\$([A-Za-z_][A-Za-z0-9_]*)")
+    for el in root.iter():
+        for key, raw in el.attrib.items():
+            if "$" not in raw:
+                continue
+
+            def sub(m, el=el):
+                if m.group(1) not in values:
+                    raise RssimError(f"{describe(path, el)}: undefined parameter ${m.group(1)}")
+                return values[m.group(1)]
+
+            el.attrib[key] = pattern.sub(sub, raw)

@@ -1,0 +1,113 @@
+"""Where every output file lives: the folder layouts of docs/conventions.md, in one place.
+
+* `RenderFolder`: an ``rssim render`` output folder --
+  ``<stream>/<k:05d>.exr|png``, ``gt/<kind>/<k:05d>.exr``, ``meta.json`` (written last),
+  ``.rssim-job.json`` and ``.rssim-progress/`` (resume bookkeeping).
+* `DatasetLayout`: an ``rssim generate`` dataset in the BS-RSCD layout --
+  ``<split>/rolling|global/<seq>/<k:05d>.png`` and ``<split>/rssim/<seq>/`` (a render
+  folder), ``manifest.json``, ``motion_histogram.png``, ``.rssim-dataset.json``.
+
+Frame files are named by the absolute frame index, zero-padded to 5 digits; sequences by
+their global index, zero-padded to 4 digits.  jcd reads the same layout from the on-disk
+contract (it imports nothing from rssim).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+SPLITS = ("train", "valid", "test")
+
+
+def frame_name(k: int, suffix: str) -> str:
+    """``00007.png`` for frame 7."""
+    return f"{k:05d}.{suffix}"
+
+
+def sequence_name(j: int) -> str:
+    """``0003`` for sequence 3."""
+    return f"{j:04d}"
+
+
+@dataclass(frozen=True)
+class RenderFolder:
+    """Paths of one ``rssim render`` output folder."""
+
+    root: Path
+
+    @property
+    def meta(self) -> Path:
+        return self.root / "meta.json"
+
+    @property
+    def job(self) -> Path:
+        return self.root / ".rssim-job.json"
+
+    @property
+    def progress_dir(self) -> Path:
+        return self.root / ".rssim-progress"
+
+    def image(self, stream: str, k: int, suffix: str = "exr") -> Path:
+        return self.root / stream / frame_name(k, suffix)
+
+    def gt(self, kind: str, k: int) -> Path:
+        return self.root / "gt" / kind / frame_name(k, "exr")
+
+    def progress(self, name: str, k: int) -> Path:
+        """Marks that ``name`` (a stream, or "gt") of frame k is finished."""
+        return self.progress_dir / f"{name}_{k:05d}.json"
+
+
+@dataclass(frozen=True)
+class DatasetLayout:
+    """Paths of one ``rssim generate`` dataset rooted at ``root``."""
+
+    root: Path
+
+    #: PNG folders of a sequence: RS blurry input, GS sharp target (BS-RSCD names)
+    ROLLING, GLOBAL, RENDER = "rolling", "global", "rssim"
+
+    @property
+    def manifest(self) -> Path:
+        return self.root / "manifest.json"
+
+    @property
+    def identity(self) -> Path:
+        return self.root / ".rssim-dataset.json"
+
+    @property
+    def motion_histogram(self) -> Path:
+        return self.root / "motion_histogram.png"
+
+    def top_level(self) -> tuple[Path, ...]:
+        """Everything a dataset owns at its root (what ``--overwrite`` clears)."""
+        return (*(self.root / s for s in SPLITS), self.manifest, self.motion_histogram, self.identity)
+
+    def sequence(self, split: str, kind: str, name: str) -> Path:
+        """``<split>/<kind>/<seq>``; kind is rolling, global or rssim."""
+        return self.root / split / kind / name
+
+    def render_folder(self, split: str, name: str) -> RenderFolder:
+        return RenderFolder(self.sequence(split, self.RENDER, name))
+
+    def frame(self, split: str, kind: str, name: str, k: int) -> Path:
+        """A developed PNG: kind rolling or global."""
+        return self.sequence(split, kind, name) / frame_name(k, "png")
+
+    def complete_sequences(self) -> list[tuple[str, str]]:
+        """(split, sequence name) of every sequence whose meta.json exists, sorted."""
+        return sorted((p.parent.parent.parent.name, p.parent.name)
+                      for p in self.root.glob(f"*/{self.RENDER}/*/meta.json")
+                      if p.parent.parent.parent.name in SPLITS)
+
+    @classmethod
+    def of_render_folder(cls, folder: Path) -> tuple["DatasetLayout", str, str] | None:
+        """(layout, split, name) when ``folder`` is a dataset sequence's render folder."""
+        folder = Path(folder)
+        split = folder.parent.parent.name
+        if folder.parent.name != cls.RENDER or split not in SPLITS:
+            return None
+        layout = cls(folder.parent.parent.parent)
+        if not layout.sequence(split, cls.ROLLING, folder.name).is_dir():
+            return None
+        return layout, split, folder.name

@@ -1,0 +1,119 @@
+"""The house rules of the code itself: layers, import graph, one home for shared facts."""
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+from rssim_testing import ROOT
+
+PACKAGES = ("rssim", "jcd")
+#: modules allowed past ~400 lines, and why
+LONG_MODULES: dict[str, str] = {}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for pkg in PACKAGES:
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            out[".".join(parts)] = path
+    return out
+
+
+def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
+    """Project modules ``name`` imports anywhere in its body (function-level included)."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        targets = []
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                up = package.split(".")[:len(package.split(".")) - node.level + 1]
+                base = ".".join(up + ([base] if base else []))
+            targets = [base] + [f"{base}.{a.name}" for a in node.names]
+        for t in targets:
+            while t and t not in modules:
+                t = t.rpartition(".")[0]
+            if t and t != name:
+                found.add(t)
+    return found
+
+
+def test_no_import_cycle_and_jcd_stays_independent():
+    modules = _modules()
+    graph = {m: _imports(m, p, modules) for m, p in modules.items()}
+    # a package's __init__ importing its own submodules is not a cycle of the layers
+    graph = {m: {t for t in deps if not t.startswith(m + ".")} for m, deps in graph.items()}
+    assert not [m for m, deps in graph.items() if m.startswith("jcd") and any(d.startswith("rssim") for d in deps)]
+    state: dict[str, int] = {}
+
+    def visit(m, stack):
+        state[m] = 1
+        for d in graph[m]:
+            if state.get(d) == 1:
+                raise AssertionError("import cycle: " + " -> ".join(stack[stack.index(d):] + [d]))
+            if d not in state:
+                visit(d, stack + [d])
+        state[m] = 2
+
+    for m in graph:
+        if m not in state:
+            visit(m, [m])
+
+
+#: rssim's layers, lowest first (rssim/__init__.py): a module may import its own layer
+#: and the ones before it
+LAYERS = (("rssim", "rssim.errors", "rssim.layout"), ("rssim.description",), ("rssim.io",),
+          ("rssim.variant", "rssim.backend"), ("rssim.render_job",), ("rssim.dataset",),
+          ("rssim.check", "rssim.cli", "rssim.__main__"))
+
+
+def _layer(module: str) -> int:
+    best = max((p for layer in LAYERS for p in layer if module == p or module.startswith(p + ".")), key=len)
+    return next(i for i, layer in enumerate(LAYERS) if best in layer)
+
+
+def test_layers_import_only_downwards():
+    modules = _modules()
+    wrong = [(m, d) for m, p in modules.items() if m.startswith("rssim")
+             for d in _imports(m, p, modules) if d.startswith("rssim") and _layer(d) > _layer(m)]
+    assert not wrong, wrong
+
+
+def test_description_layer_imports_no_renderer():
+    """rssim.description (timing, camera, motion, scene XML, gt kinds, flicker) is plain
+    Python + numpy: it must load and validate scenes without drjit or Mitsuba."""
+    names = sorted(m for m in _modules() if m.startswith("rssim.description"))
+    code = ("import sys, importlib\n"
+            f"for m in {names!r}: importlib.import_module(m)\n"
+            "from rssim.description.scene import load_scene_description\n"
+            f"load_scene_description({str(ROOT / 'scenes' / 'demo_street' / 'demo_street.xml')!r})\n"
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('drjit', 'mitsuba')]\n"
+            "assert not bad, bad\n")
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+def test_modules_readable_in_one_sitting():
+    long = {m: len(p.read_text().splitlines()) for m, p in _modules().items()}
+    too_long = {m: n for m, n in long.items() if n > 420 and m not in LONG_MODULES}
+    assert not too_long, too_long
+
+
+def test_readme_sensor_table_is_the_schema():
+    from rssim.description.sensor_params import markdown_table
+
+    assert markdown_table() in (ROOT / "README.md").read_text()
+
+
+def test_public_names():
+    import jcd
+
+    assert jcd.JCD.__name__ == "JCD" and jcd.JCDConfig().width == 1.0

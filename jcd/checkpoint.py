@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import pickle
 import tempfile
 from pathlib import Path
 
@@ -43,11 +44,19 @@ def load(path: str | Path) -> dict:
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint")
     try:
-        state = torch.load(path, map_location="cpu", weights_only=False)
+        # tensors, state dicts and plain types only: a pickled object cannot run code here
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:
+        unsafe = "GLOBAL" in str(e)  # a class or function to call: what weights_only blocks
+        raise CheckpointError(f"{path}: refused: it holds Python objects other than tensors and plain data"
+                              if unsafe else f"{path}: not a readable checkpoint (UnpicklingError)")
     except Exception as e:
         raise CheckpointError(f"{path}: not a readable checkpoint ({type(e).__name__})")
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not a jcd checkpoint")
+    missing = [k for k in ("model_config", "model") if not isinstance(state.get(k), dict)]
+    if missing:
+        raise CheckpointError(f"{path}: not a complete jcd checkpoint (no {missing[0]!r})")
     return state
 
 
@@ -58,12 +67,18 @@ def model_from(state: dict, path: str | Path = "checkpoint") -> JCD:
     except TypeError as e:
         raise CheckpointError(f"{path}: unknown model configuration ({e})")
     model = JCD(cfg)
-    try:
-        model.load_state_dict(state["model"])
-    except (RuntimeError, KeyError) as e:
-        first = str(e).splitlines()[1].strip() if "\n" in str(e) else str(e)
-        raise CheckpointError(f"{path}: weights do not fit the JCD architecture ({first[:160]})")
+    load_weights(model, state["model"], path)
     return model
+
+
+def load_weights(model: JCD, weights: dict, path: str | Path, what: str = "the JCD architecture") -> None:
+    """``model.load_state_dict`` with a one-line error when the shapes or names differ."""
+    try:
+        model.load_state_dict(weights)
+    except (RuntimeError, KeyError) as e:
+        lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+        first = lines[1] if len(lines) > 1 else (lines[0] if lines else type(e).__name__)
+        raise CheckpointError(f"{path}: weights do not fit {what} ({first[:160]})")
 
 
 def model_config_dict(model: JCD) -> dict:

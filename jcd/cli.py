@@ -19,6 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--config", type=Path, required=True)
     t.add_argument("--out", type=Path, required=True, help="run folder")
     t.add_argument("--resume", action="store_true", help="continue from RUN/checkpoint.pt")
+    t.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
     t.add_argument("--max-steps", type=int, default=None, help="stop after this many steps")
     t.add_argument("--no-progress", action="store_true")
     e = sub.add_parser("test", help="the published evaluation protocol")
@@ -51,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "train":
             from .train import train
 
-            print(f"wrote {train(args.config, args.out, args.resume, args.max_steps, not args.no_progress)}")
+            print(f"wrote {train(args.config, args.out, args.resume, args.max_steps, not args.no_progress, overwrite=args.overwrite)}")
         elif args.command == "test":
             from .evaluate import evaluate
 
@@ -65,6 +66,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {len(files)} files to {args.out}")
     except (ConfigError, DataError, CheckpointError, TrainError) as e:
         print(f"jcd: error: {' '.join(str(e).split())}", file=sys.stderr)
+        return 2
+    except OSError as e:  # an output path that is a file, a full disk, no permission
+        where = e.filename or getattr(args, "out", "")
+        print(f"jcd: error: {where}: cannot write: {e.strerror or e}", file=sys.stderr)
         return 2
     return 0
 

@@ -23,6 +23,26 @@ class ConfigError(ValueError):
     pass
 
 
+def resolve_device(name: str, what: str = "--device"):
+    """``auto``, ``cpu``, ``cuda`` or ``cuda:N`` -> torch.device; one-line errors for
+    unknown names and for CUDA on a machine without a usable GPU."""
+    import torch
+
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        device = torch.device(name)
+    except (RuntimeError, TypeError):
+        raise ConfigError(f"{what} {name!r}: not a device (auto, cpu, cuda or cuda:N)")
+    if device.type not in ("cpu", "cuda"):
+        raise ConfigError(f"{what} {name!r}: jcd runs on cpu or cuda")
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"{what} {name!r}: no CUDA device is usable on this machine")
+    if device.type == "cuda" and device.index is not None and device.index >= torch.cuda.device_count():
+        raise ConfigError(f"{what} {name!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
+    return device
+
+
 @dataclass(frozen=True)
 class SourceConfig:
     """One dataset of a weighted mixture (``[[data.sources]]``)."""
@@ -108,6 +128,8 @@ def _build(cls, data: dict, where: str):
                 raise ConfigError(f"{where}.sources: expected a list of tables")
             kwargs[name] = tuple(_build(SourceConfig, v, f"{where}.sources[{i}]") for i, v in enumerate(value))
         elif isinstance(default, tuple):
+            if not isinstance(value, (list, tuple)) or len(value) != len(default):
+                raise ConfigError(f"{where}.{name}: expected a list of {len(default)}, got {value!r}")
             kwargs[name] = tuple(value)
         elif isinstance(default, bool):
             if not isinstance(value, bool):

@@ -24,6 +24,7 @@ from PIL import Image
 from torch.utils.data import ConcatDataset, Dataset, Sampler
 
 LAYOUTS = ("bsrscd", "fastec", "auto")
+DIRECTIONS = ("top_to_bottom", "bottom_to_top", "left_to_right", "right_to_left")
 
 
 class DataError(ValueError):
@@ -64,12 +65,23 @@ def scan_bsrscd(root: Path, split: str) -> list[Sequence]:
         direction = "top_to_bottom"
         meta = root / split / "rssim" / seq / "meta.json"
         if meta.is_file():
-            direction = json.loads(meta.read_text())["timing"]["readout_direction"]
+            direction = readout_direction_of(meta)
         keys = sorted(ins)
         seqs.append(Sequence(seq, [ins[k] for k in keys], [outs[k] for k in keys], direction))
     if not seqs:
         raise DataError(f"{rolling}: no sequences")
     return seqs
+
+
+def readout_direction_of(meta: Path) -> str:
+    """The scan direction an rssim sequence's meta.json records (timing.readout_direction)."""
+    try:
+        direction = json.loads(meta.read_text())["timing"]["readout_direction"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise DataError(f"{meta}: no timing.readout_direction ({type(e).__name__})")
+    if direction not in DIRECTIONS:
+        raise DataError(f"{meta}: unknown readout_direction {direction!r}")
+    return direction
 
 
 def scan_fastec(root: Path, split: str) -> list[Sequence]:
@@ -120,13 +132,18 @@ def time_map(h: int, w: int, direction: str = "top_to_bottom") -> torch.Tensor:
 
 
 def load_png(path: Path) -> torch.Tensor:
-    """(3, H, W) float32 in [0, 1]."""
+    """(3, H, W) float32 in [0, 1], scaled by the file's bit depth (8 or 16 bit; grey
+    images become three equal channels)."""
     try:
         with Image.open(path) as im:
-            arr = np.asarray(im.convert("RGB"), dtype=np.float32) / 255.0
-    except OSError as e:
+            if im.mode in ("I;16", "I;16B", "I;16L", "I"):  # 16-bit grey (PIL reads 16-bit RGB as 8-bit)
+                arr = np.asarray(im, dtype=np.float32) / 65535.0
+                arr = np.repeat(arr[..., None], 3, -1)
+            else:
+                arr = np.asarray(im.convert("RGB"), dtype=np.float32) / 255.0
+    except (OSError, ValueError) as e:
         raise DataError(f"{path}: cannot read image ({e})")
-    return torch.from_numpy(arr).permute(2, 0, 1).contiguous()
+    return torch.from_numpy(np.clip(arr, 0, 1)).permute(2, 0, 1).contiguous()
 
 
 class RSCDWindows(Dataset):

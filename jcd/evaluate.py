@@ -17,6 +17,7 @@ import torch
 import torch.nn.functional as F
 
 from . import checkpoint
+from .config import resolve_device
 from .data import RSCDWindows, scan
 from .metrics import LPIPS, psnr, ssim, to_uint8
 
@@ -41,6 +42,7 @@ def restore(model, frames: torch.Tensor, time_map: torch.Tensor) -> torch.Tensor
 
 def evaluate(ckpt: str | Path, data: str | Path, split: str = "test", layout: str = "auto",
              out: str | Path = "eval", device: str = "cpu", save_frames: bool = False) -> dict:
+    device = resolve_device(device)
     model = checkpoint.model_from(checkpoint.load(ckpt), ckpt).to(device).eval()
     dataset = RSCDWindows(scan(data, split, layout))
     lp = LPIPS(device)

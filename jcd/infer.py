@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from . import checkpoint
+from .config import resolve_device
 from .data import DataError, load_png, time_map
 from .evaluate import restore
 from .metrics import to_uint8
@@ -71,6 +72,7 @@ def infer(ckpt: str | Path, src: str | Path, out: str | Path, device: str = "cpu
           direction: str = "top_to_bottom", progress: bool = True) -> list[Path]:
     from tqdm import tqdm
 
+    device = resolve_device(device)
     model = checkpoint.model_from(checkpoint.load(ckpt), ckpt).to(device).eval()
     src, out = Path(src), Path(out)
     frames, rate = read_frames(src)

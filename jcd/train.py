@@ -25,7 +25,7 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, DistributedSampler
 
 from . import checkpoint
-from .config import Config, load_config
+from .config import Config, load_config, resolve_device
 from .data import Mixture, RSCDWindows, WeightedDistributedSampler, scan
 from .losses import JCDLoss, WeightsUnavailable
 from .model import JCD
@@ -35,14 +35,6 @@ SCALARS = ("step", "epoch", "lr", "loss", "psnr")
 
 class TrainError(ValueError):
     pass
-
-
-def select_device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name == "cuda" and not torch.cuda.is_available():
-        raise TrainError("train.device = cuda, but no CUDA device is usable")
-    return torch.device(name)
 
 
 def _dist_setup(device: torch.device) -> tuple[int, int]:
@@ -86,7 +78,17 @@ def build_loader(cfg: Config, rank: int, world: int):
     return dataset, sampler, loader
 
 
-def _start_run_folder(out: Path, config_path: Path) -> None:
+RUN_FILES = ("checkpoint.pt", "scalars.csv", "curves.png", "config.toml", "config.yaml", "config.yml")
+
+
+def _start_run_folder(out: Path, config_path: Path, overwrite: bool) -> None:
+    """A fresh run folder; one holding a run is refused unless ``overwrite`` (then cleared)."""
+    held = [out / f for f in RUN_FILES if (out / f).exists()]
+    if held and not overwrite:
+        raise TrainError(f"{out}: holds a training run ({held[0].name}); use --resume to continue it "
+                         f"or --overwrite to start over")
+    for f in held:
+        f.unlink()
     out.mkdir(parents=True, exist_ok=True)
     shutil.copy(config_path, out / f"config{config_path.suffix}")
     with open(out / "scalars.csv", "w", newline="") as f:
@@ -95,10 +97,14 @@ def _start_run_folder(out: Path, config_path: Path) -> None:
 
 def _restore(path: Path, model, opt, sched) -> Position:
     state = checkpoint.load(path)
-    model.load_state_dict(state["model"])
-    opt.load_state_dict(state["optimizer"])
-    sched.load_state_dict(state["scheduler"])
-    return Position(state["step"], state["epoch"], state["batch_in_epoch"])
+    checkpoint.load_weights(model, state["model"], path, "the model of this config (--resume needs the "
+                                                          "config the run was started with)")
+    try:
+        opt.load_state_dict(state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+        return Position(state["step"], state["epoch"], state["batch_in_epoch"])
+    except (KeyError, ValueError, TypeError) as e:
+        raise TrainError(f"{path}: cannot resume from it ({type(e).__name__}: {e})")
 
 
 def _save(path: Path, model, opt, sched, pos: Position, config_path: Path) -> None:
@@ -109,15 +115,16 @@ def _save(path: Path, model, opt, sched, pos: Position, config_path: Path) -> No
 
 
 def train(config_path: str | Path, out: str | Path, resume: bool = False,
-          max_steps: int | None = None, progress: bool = True, on_step=None) -> Path:
+          max_steps: int | None = None, progress: bool = True, on_step=None, overwrite: bool = False) -> Path:
     """Train; returns the checkpoint path (always written on return).
 
     ``max_steps`` stops early and saves; ``on_step(step)`` is called after every
-    optimiser step (progress reporting; tests raise from it to simulate a kill).
+    optimiser step (progress reporting; tests raise from it to simulate a kill);
+    ``overwrite`` replaces a run already in ``out`` (else that is an error).
     """
     config_path, out = Path(config_path), Path(out)
     cfg: Config = load_config(config_path)
-    device = select_device(cfg.train.device)
+    device = resolve_device(cfg.train.device, "train.device")
     rank, world = _dist_setup(device)
     if device.type == "cuda":
         device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
@@ -139,7 +146,7 @@ def train(config_path: str | Path, out: str | Path, resume: bool = False,
     else:
         pos = Position()
         if rank == 0:
-            _start_run_folder(out, config_path)
+            _start_run_folder(out, config_path, overwrite)
     net = DistributedDataParallel(model) if world > 1 else model
 
     def save() -> None:

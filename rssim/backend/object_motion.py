@@ -72,6 +72,7 @@ class ParameterObjectMotion(ObjectMotion):
             self.boxes[oid] = (lo, hi, a0_inv)
 
     def pose_at(self, t: float) -> None:
+        normals = {}
         for oid, track in self.tracks.items():
             m = track.matrix_at(t)
             if self.kind[oid] == "to_world":
@@ -87,9 +88,14 @@ class ParameterObjectMotion(ObjectMotion):
                 if nrm is not None:
                     n = nrm @ np.linalg.inv(m[:3, :3])  # (M^-T n) as row vectors
                     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-                    key = f"{oid}.vertex_normals"
-                    self.params[key] = type(self.params[key])(n.astype(np.float32).ravel())
+                    normals[f"{oid}.vertex_normals"] = n.astype(np.float32).ravel()
         self.params.update()
+        if normals:
+            # Mitsuba recomputed the moved meshes' normals (with atomic, order-dependent
+            # sums: rssim.backend.mesh_normals); the rest normals carried along are exact.
+            for key, n in normals.items():
+                self.params[key] = type(self.params[key])(n)
+            self.params.update()
 
     def image_speed_bound(self, t0: float, t1: float, steps: int = 64) -> float:
         """max f * |corner displacement| / (dt * depth) over sampled times in [t0, t1].

@@ -25,6 +25,7 @@ import numpy as np
 from ..errors import RssimError, warn
 from ..description.scene import SceneDesc
 from ..description.timing import STREAMS
+from .mesh_normals import make_normals_deterministic
 from .object_motion import ObjectMotion, ParameterObjectMotion
 from .rolling_shutter import RollingShutterSensor
 
@@ -316,7 +317,7 @@ def load_mitsuba_scene(desc: SceneDesc) -> mi.Scene:
     try:
         # Mitsuba's load-time optimisation merges meshes whose BSDFs are identical into
         # one mesh, which would weld a moving object to static (or other moving) ones.
-        return mi.load_string(desc.xml, optimize=not desc.objects)
+        scene = mi.load_string(desc.xml, optimize=not desc.objects)
     except Exception as e:  # Mitsuba raises RuntimeError with multi-line text
         lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
         msg = "; ".join(lines)
@@ -327,3 +328,7 @@ def load_mitsuba_scene(desc: SceneDesc) -> mi.Scene:
         msg = msg.replace("While loading string", "while loading").replace(
             "Error while loading string", "error while loading")
         raise RssimError(f"{desc.path}: Mitsuba rejected the scene: {msg}")
+    params = mi.traverse(scene)
+    if make_normals_deterministic(params):
+        params.update()
+    return scene

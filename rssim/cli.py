@@ -5,6 +5,7 @@ Bad input prints one line ``rssim: error: ...`` and exits with status 2.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -33,6 +34,16 @@ def _int_at_least(low: int):
 
 
 _positive_int, _non_negative_int = _int_at_least(1), _int_at_least(0)
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number")
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return v
 
 
 def _argtype(parse):
@@ -107,6 +118,8 @@ def _add_generate_flags(g, rowcopy: bool) -> None:
     g.add_argument("--finalize", action="store_true", help="only write the manifest (all shards done)")
     g.add_argument("--preview", action="store_true", help="write a contact sheet and GIF per sequence")
     g.add_argument("--variant", default=None)
+    g.add_argument("--max-memory", type=_positive_float, default=None, metavar="GIB",
+                   help="memory limit of all workers together (default: 80%% of the available memory)")
     g.add_argument("--no-progress", action="store_true")
     if rowcopy:
         from .dataset.rowcopy import DEFAULT_FPS, DEFAULT_GAIN_JITTER
@@ -140,6 +153,10 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar="NAME=VALUE", help="override a <default> parameter of the scene")
     r.add_argument("--gt", type=_gt_kinds, default=(),
                    help="ground truth to write under gt/: all or depth,rs_to_gs,flow_fwd,flow_bwd,line_time,object_id")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace another render job's files in --out (else that is an error)")
+    r.add_argument("--max-memory", type=_positive_float, default=None, metavar="GIB",
+                   help="memory limit (default: 80%% of the available memory)")
     r.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
     for name, text in (("generate", "generate a paired RS/GS dataset (BS-RSCD layout) into OUT"),
@@ -181,7 +198,7 @@ def _generate_settings(args):
     return GenerateSettings(sequences=args.sequences, config=cfg, seed=args.seed, splits=args.splits,
                             gt=GT_KINDS if args.gt is None else args.gt, workers=args.workers,
                             threads=args.threads, ray=args.ray, shard=args.shard, overwrite=args.overwrite,
-                            preview=args.preview, variant=args.variant,
+                            preview=args.preview, variant=args.variant, max_memory_gib=args.max_memory,
                             recipe="rowcopy" if args.command == "synth-rowcopy" else "rssim",
                             **({"rowcopy_fps": args.rowcopy_fps, "rowcopy_average": args.rowcopy_average,
                                 "rowcopy_jitter": args.rowcopy_jitter} if args.command == "synth-rowcopy" else {})
@@ -198,7 +215,8 @@ def main(argv: list[str] | None = None) -> int:
             settings = RenderSettings(frames=args.frames, start_frame=args.start_frame, spp=args.spp,
                                       seed=args.seed, streams=args.streams, variant=args.variant,
                                       object_tolerance_px=args.object_tolerance_px,
-                                      defines=tuple(args.defines), gt=args.gt)
+                                      defines=tuple(args.defines), gt=args.gt, overwrite=args.overwrite,
+                                      max_memory_gib=args.max_memory)
             meta = render_scene(args.scene, args.out, settings, argv=["rssim", *argv],
                                 progress=not args.no_progress)
             print(f"wrote {meta.parent}")

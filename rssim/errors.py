@@ -18,10 +18,16 @@ class RssimError(Exception):
 
 
 class WarningLog:
-    """Collects the warnings said while it is open (``with WarningLog() as log``)."""
+    """Collects the warnings said while it is open (``with WarningLog() as log``).
 
-    def __init__(self):
+    ``echo=False`` collects without printing: a render job records each image's warnings
+    with its progress and replays them (`warn`) into the job's log, so meta.json lists the
+    same warnings whether or not a resumed run had to render that image again.
+    """
+
+    def __init__(self, echo: bool = True):
         self.lines: list[str] = []
+        self.echo = echo
 
     def __enter__(self) -> "WarningLog":
         _open_logs.append(self)
@@ -47,4 +53,5 @@ def warn(message: str) -> None:
     if any(_key(seen) == _key(line) for seen in log.lines):
         return
     log.lines.append(line)
-    print(f"rssim: warning: {line}", file=sys.stderr)
+    if log.echo:
+        print(f"rssim: warning: {line}", file=sys.stderr)

@@ -58,29 +58,33 @@ def _remove(p) -> None:
 
 def write_exr(path: Path, image: np.ndarray) -> None:
     """image: (H, W, 3) float32 linear RGB."""
-    import OpenEXR
-
     img = np.ascontiguousarray(image, dtype=np.float32)
     if img.ndim != 3 or img.shape[2] != 3:
         raise ValueError(f"write_exr wants (H, W, 3), got {img.shape}")
+    _write_exr_layers(path, {"RGB": img})
+
+
+def _write_exr_layers(path: Path, layers: dict[str, np.ndarray]) -> None:
+    """The one OpenEXR writer (ZIP, scanlines); its RuntimeErrors (a full disk, a
+    vanished folder) become the one-line 'cannot write' error."""
+    import OpenEXR
+
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     with atomic_path(path) as tmp:
-        with OpenEXR.File(header, {"RGB": img}) as f:
-            f.write(str(tmp))
+        try:
+            with OpenEXR.File(header, layers) as f:
+                f.write(str(tmp))
+        except RuntimeError as e:
+            raise RssimError(f"{path}: cannot write: {str(e).splitlines()[0] if str(e) else 'OpenEXR failed'}")
 
 
 def write_exr_channels(path: Path, channels: dict[str, np.ndarray]) -> None:
     """Named single-channel layers, each (H, W): float32 -> FLOAT, uint -> UINT (32 bit)."""
-    import OpenEXR
-
     data = {}
     for name, a in channels.items():
         a = np.asarray(a)
         data[name] = np.ascontiguousarray(a, dtype=np.uint32 if a.dtype.kind == "u" else np.float32)
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    with atomic_path(path) as tmp:
-        with OpenEXR.File(header, data) as f:
-            f.write(str(tmp))
+    _write_exr_layers(path, data)
 
 
 def read_exr_channels(path: Path) -> dict[str, np.ndarray]:
@@ -116,8 +120,35 @@ def read_exr(path: Path) -> np.ndarray:
     """(H, W, 3) float32 from an RGB EXR written by `write_exr`."""
     import OpenEXR
 
-    with OpenEXR.File(str(path)) as f:
-        return np.array(f.channels()["RGB"].pixels, dtype=np.float32)
+    try:
+        with OpenEXR.File(str(path)) as f:
+            return np.array(f.channels()["RGB"].pixels, dtype=np.float32)
+    except (RuntimeError, KeyError) as e:
+        raise RssimError(f"{path}: not a readable RGB EXR ({str(e).splitlines()[0] if str(e) else type(e).__name__})")
+
+
+def read_png(path: Path) -> np.ndarray:
+    """(H, W, C) array of a PNG (uint8, or uint16 for 16-bit files); one-line errors."""
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            return np.asarray(im)
+    except (OSError, ValueError) as e:
+        raise RssimError(f"{path}: not a readable image ({e})")
+
+
+def read_json(path: Path, what: str = "JSON file") -> dict:
+    """A JSON object from ``path``; a missing, truncated or non-object file is one line."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except OSError as e:
+        raise RssimError(f"{path}: cannot read {what}: {e.strerror or e}")
+    except ValueError as e:
+        raise RssimError(f"{path}: not a valid {what} ({e})")
+    if not isinstance(data, dict):
+        raise RssimError(f"{path}: not a valid {what} (not a JSON object)")
+    return data
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:

@@ -35,6 +35,17 @@ class RenderFolder:
 
     root: Path
 
+    #: image folders the dataset layer adds to a sequence's render folder (row copy's
+    #: noise-free assembly), and the preview files `rssim preview` may write there
+    ROWCOPY = "rs_rowcopy"
+    PREVIEWS = ("preview.png", "preview.gif")
+
+    def owned(self, streams) -> list[Path]:
+        """Everything a render job writes here (``streams``: every stream name); the
+        scene and its assets are inputs and are not listed."""
+        return [self.job, self.meta, self.progress_dir, self.root / "gt",
+                *(self.root / s for s in (*streams, self.ROWCOPY)), *(self.root / p for p in self.PREVIEWS)]
+
     @property
     def meta(self) -> Path:
         return self.root / "meta.json"

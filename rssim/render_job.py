@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,18 +19,24 @@ import numpy as np
 
 from . import __version__
 from .description.camera import to_opencv_pose
-from .errors import RssimError, WarningLog
+from .errors import RssimError, WarningLog, warn
+from .folder_lock import FolderLock
 from .description.gt_kinds import GT_CHANNELS, GT_KINDS
 from .io import cannot_write, write_exr, write_gt, write_json, write_png
 from .layout import RenderFolder
+from .memory import check_fits, render_bytes
 from .variant import select_variant
 from .description.scene import SceneDesc, load_scene_description
 from .description.timing import DEFAULT_STREAMS, STREAMS
 
 
+#: samples per pixel when neither --spp nor the scene's sampler says
+DEFAULT_SPP = 16
+
+
 @dataclass(frozen=True)
 class RenderSettings:
-    """What to render.  ``spp`` None means the scene's sampler sample_count (else 16)."""
+    """What to render.  ``spp`` None means the scene's sampler sample_count (else DEFAULT_SPP)."""
 
     frames: int = 1
     start_frame: int = 0
@@ -42,6 +49,10 @@ class RenderSettings:
     defines: tuple[tuple[str, str], ...] = ()
     #: ground-truth kinds (rssim.description.gt_kinds.GT_KINDS) written to ``gt/<kind>/``.
     gt: tuple[str, ...] = ()
+    #: replace another job's files in the output folder (else that is an error)
+    overwrite: bool = False
+    #: memory limit in GiB (None: 80 % of what the machine has available; rssim.memory)
+    max_memory_gib: float | None = None
 
     def validate(self) -> None:
         if self.frames < 1:
@@ -58,6 +69,8 @@ class RenderSettings:
         for g in self.gt:
             if g not in GT_KINDS:
                 raise RssimError(f"unknown ground-truth kind {g!r}")
+        if self.max_memory_gib is not None and not self.max_memory_gib > 0:
+            raise RssimError(f"--max-memory must be positive (GiB), got {self.max_memory_gib}")
 
 
 def frame_meta(desc: SceneDesc, k: int, streams) -> dict:
@@ -138,7 +151,11 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
     from tqdm import tqdm
 
     settings.validate()
+    check_path(folder.root, "--out")
     desc = load_scene_description(scene, dict(settings.defines))  # validates before writing
+    film = desc.sensor.film
+    check_fits(render_bytes(film.width * film.height), f"{desc.path}: rendering a {film.width}x{film.height} film",
+               settings.max_memory_gib)
     variant = select_variant(settings.variant)
     from .backend.renderer import Renderer
 
@@ -147,34 +164,54 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
     if settings.gt:
         from .backend.ground_truth import GroundTruth
         truth = GroundTruth(renderer)
-    record = JobRecord(spp=settings.spp or desc.sensor.spp or 16, variant=variant, argv=argv)
-    resuming = _claim_folder(folder, _job_key(desc, settings, record.spp, variant))
-    frames = range(settings.start_frame, settings.start_frame + settings.frames)
-    for k in tqdm(frames, desc="rssim render", unit="frame", disable=not progress, file=sys.stderr):
-        _render_frame(folder, renderer, truth, settings, record, k, resuming)
-        record.per_frame.append(frame_meta(desc, k, settings.streams))
-        if on_frame is not None:
-            on_frame(k)
-    record.warnings = list(log.lines)
-    meta = build_meta(desc, settings, record, folder.root)
-    if truth is not None:
-        meta["gt"] = {"kinds": list(settings.gt),
-                      "object_ids": {name: i + 1 for i, name in enumerate(truth.object_names)},
-                      "channels": {k: list(GT_CHANNELS[k]) for k in settings.gt},
-                      "conventions": "docs/conventions.md ground-truth kinds; pixel centres at +0.5; "
-                                     "object points within object_tolerance_px"}
-    if finish is not None:
-        finish(folder.root, meta, renderer)
-    write_json(folder.meta, meta)
+    record = JobRecord(spp=settings.spp or desc.sensor.spp or DEFAULT_SPP, variant=variant, argv=argv)
+    key = _job_key(desc, settings, record.spp, variant)
+    with FolderLock(folder.root) as lock:
+        resuming = _claim_folder(folder, key, settings.overwrite)
+        frames = range(settings.start_frame, settings.start_frame + settings.frames)
+        for k in tqdm(frames, desc="rssim render", unit="frame", disable=not progress, file=sys.stderr):
+            lock.check()
+            _render_frame(folder, renderer, truth, settings, record, k, resuming)
+            record.per_frame.append(frame_meta(desc, k, settings.streams))
+            if on_frame is not None:
+                on_frame(k)
+        record.warnings = list(log.lines)
+        meta = build_meta(desc, settings, record, folder.root)
+        if truth is not None:
+            meta["gt"] = {"kinds": list(settings.gt),
+                          "object_ids": {name: i + 1 for i, name in enumerate(truth.object_names)},
+                          "channels": {k: list(GT_CHANNELS[k]) for k in settings.gt},
+                          "conventions": "docs/conventions.md ground-truth kinds; pixel centres at +0.5; "
+                                         "object points within object_tolerance_px"}
+        if finish is not None:
+            finish(folder.root, meta, renderer)
+        lock.check()
+        write_json(folder.meta, meta)
     return folder.meta
 
 
-def _claim_folder(folder: RenderFolder, key: dict) -> bool:
-    """True when ``folder`` holds this very job (resume); else mark it as this job's."""
-    if folder.job.is_file() and _read_json(folder.job) == key:
+def check_path(path: Path, flag: str) -> None:
+    """A path rssim will write must be text (it goes into meta.json and messages)."""
+    try:
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:
+        raise RssimError(f"{flag} {ascii(str(path))}: the path is not valid UTF-8")
+
+
+def _claim_folder(folder: RenderFolder, key: dict, overwrite: bool) -> bool:
+    """True when ``folder`` holds this very job (resume).  Otherwise make it this job's:
+    another job's files there are an error, or with ``overwrite`` are removed first."""
+    theirs = _read_json(folder.job) if folder.job.is_file() else None
+    if theirs == key:
         return True
-    try:  # an earlier job's meta.json must not mark this folder complete
-        folder.meta.unlink(missing_ok=True)
+    owned = [p for p in folder.owned(STREAMS) if p.exists()]
+    if owned and not overwrite:
+        what = "another render job" if theirs is not None else "files of an rssim render"
+        raise RssimError(f"{folder.root}: holds {what} (a different scene, settings or rssim version; "
+                         f"see {owned[0].name}); use --overwrite to replace it, or another --out")
+    try:
+        for p in owned:
+            shutil.rmtree(p) if p.is_dir() else p.unlink()
     except OSError as e:
         raise cannot_write(folder.root, e)
     write_json(folder.job, key)
@@ -183,26 +220,36 @@ def _claim_folder(folder: RenderFolder, key: dict) -> bool:
 
 def _render_frame(folder: RenderFolder, renderer, truth, settings: RenderSettings, record: JobRecord,
                   k: int, resuming: bool) -> None:
-    """Every stream (and the ground truth) of frame k, skipping what a resumed job has."""
+    """Every stream (and the ground truth) of frame k, skipping what a resumed job has.
+    Each image's warnings are kept in its progress file and replayed, so the job's
+    warnings do not depend on which run rendered which image."""
     for s in settings.streams:
         exr, png = folder.image(s, k, "exr"), folder.image(s, k, "png")
         info = folder.progress(s, k)  # written after the images
-        if resuming and exr.is_file() and png.is_file() and info.is_file():
-            stats = _read_json(info)
-        else:
-            res = renderer.render(s, k, record.spp, settings.seed)
+        stats = _read_json(info) if resuming and exr.is_file() and png.is_file() and info.is_file() else None
+        if stats is None:
+            with WarningLog(echo=False) as said:
+                res = renderer.render(s, k, record.spp, settings.seed)
             write_exr(exr, res.image)
             write_png(png, res.image)
-            stats = {"passes": res.passes, "object_error_px": res.object_error_px}
+            stats = {"passes": res.passes, "object_error_px": res.object_error_px, "warnings": said.lines}
             write_json(info, stats)
+        for line in stats.get("warnings", []):
+            warn(line)
         record.passes.setdefault(s, []).append(stats["passes"])
         record.object_error_px.setdefault(s, []).append(stats["object_error_px"])
     if truth is not None:
         done = folder.progress("gt", k)
-        if not (resuming and done.is_file()):
-            for kind, values in truth.frame(k, settings.gt).items():
+        stats = _read_json(done) if resuming and done.is_file() else None
+        if stats is None:
+            with WarningLog(echo=False) as said:
+                fields = truth.frame(k, settings.gt)
+            for kind, values in fields.items():
                 write_gt(folder.gt(kind, k), kind, values)
-            write_json(done, {"gt": list(settings.gt)})
+            stats = {"gt": list(settings.gt), "warnings": said.lines}
+            write_json(done, stats)
+        for line in stats.get("warnings", []):
+            warn(line)
 
 
 def _read_json(path: Path):

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import RssimError
+from ..folder_lock import holder, live_lock_below
 from ..io import cannot_write, write_json
 from ..layout import DatasetLayout
 from .plan import GenerateSettings, is_complete, plan
@@ -47,6 +48,9 @@ def _claim(out: Path, settings: GenerateSettings) -> None:
     elif out.is_dir() and any(out.iterdir()) and not settings.overwrite:
         raise RssimError(f"{out}: exists and is not an rssim dataset; use --overwrite or another folder")
     if settings.overwrite and out.is_dir():
+        busy = live_lock_below(out, f"*/{layout.RENDER}/*")
+        if busy is not None:
+            raise RssimError(f"{out}: cannot --overwrite while {busy[0]} is being written by {holder(busy[1])}")
         for p in layout.top_level():
             if p.is_dir():
                 shutil.rmtree(p)

@@ -21,6 +21,7 @@ import numpy as np
 from ..description.gt_kinds import GT_KINDS
 from ..errors import RssimError
 from ..layout import SPLITS, DatasetLayout, RenderFolder, sequence_name
+from ..memory import DEVELOP_BYTES_PER_PIXEL, SUBFRAME_BYTES_PER_PIXEL, check_fits, render_bytes
 from .procedural.config import GenerateConfig
 from .rowcopy import DEFAULT_FPS, DEFAULT_GAIN_JITTER
 
@@ -53,6 +54,8 @@ class GenerateSettings:
     rowcopy_average: int = 0
     #: std of the per-sub-frame exposure/gain factor
     rowcopy_jitter: float = DEFAULT_GAIN_JITTER
+    #: memory limit in GiB for all local workers together (None: 80 % of the available memory)
+    max_memory_gib: float | None = None
 
     def validate(self) -> "GenerateSettings":
         if self.sequences < 1:
@@ -74,13 +77,34 @@ class GenerateSettings:
                 raise RssimError(f"unknown ground-truth kind {g!r}")
         if self.recipe not in ("rssim", "rowcopy"):
             raise RssimError(f"unknown recipe {self.recipe!r}")
-        if not self.rowcopy_fps >= self.config.render.frame_rate:
-            raise RssimError(f"--rowcopy-fps must be >= the frame rate, got {self.rowcopy_fps}")
-        if self.rowcopy_average < 0 or not 0 <= self.rowcopy_jitter < 0.5:
-            raise RssimError(f"--rowcopy-average must be >= 0 and --rowcopy-jitter in [0, 0.5), got "
-                             f"{self.rowcopy_average} and {self.rowcopy_jitter}")
         self.config.validate()
+        if self.recipe == "rowcopy":
+            if not (self.rowcopy_fps >= self.config.render.frame_rate and math.isfinite(self.rowcopy_fps)):
+                raise RssimError(f"--rowcopy-fps must be a finite rate >= the frame rate, got {self.rowcopy_fps}")
+            if self.rowcopy_average < 0 or not 0 <= self.rowcopy_jitter < 0.5:
+                raise RssimError(f"--rowcopy-average must be >= 0 and --rowcopy-jitter in [0, 0.5), got "
+                                 f"{self.rowcopy_average} and {self.rowcopy_jitter}")
+        if self.max_memory_gib is not None and not self.max_memory_gib > 0:
+            raise RssimError(f"--max-memory must be positive (GiB), got {self.max_memory_gib}")
+        check_fits(self.workers_in_parallel() * self.memory_per_sequence(),
+                   f"generating {self.config.render.width}x{self.config.render.height} sequences on "
+                   f"{self.workers_in_parallel()} worker(s)", self.max_memory_gib)
         return self
+
+    def workers_in_parallel(self) -> int:
+        """Sequences rendered at once on this machine (Ray spreads over its own nodes)."""
+        return 1 if self.ray and self.ray != "local" else self.workers
+
+    def memory_per_sequence(self) -> int:
+        """Estimated peak bytes of one sequence job (rssim.memory)."""
+        r = self.config.render
+        pixels = r.width * r.height
+        need = render_bytes(pixels) + DEVELOP_BYTES_PER_PIXEL * pixels
+        if self.recipe == "rowcopy":
+            span = r.readout_time + r.exposure_time + 2 / self.rowcopy_fps
+            subframes = math.ceil(span * self.rowcopy_fps) + max(1, self.rowcopy_average)
+            need += subframes * SUBFRAME_BYTES_PER_PIXEL * pixels
+        return need
 
     def identity(self) -> dict:
         """What makes two runs the same dataset (N, workers, shard and Ray do not)."""

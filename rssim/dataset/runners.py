@@ -21,6 +21,7 @@ import sys
 from typing import Callable
 
 from ..errors import RssimError, WarningLog
+from ..folder_lock import process_alive
 
 Job = Callable  # job(item, on_frame=None) -> result
 
@@ -61,13 +62,34 @@ def _serial(job: Job, items, frames: int, progress: bool, desc: str, threads: in
     bar.close()
 
 
+# --------------------------------------------------------------------------- orphans
+def exit_with_parent(host: str, pid: int, interval: float = 1.0) -> None:
+    """A worker's watchdog: leave at once when the process that started the run (``pid``
+    on ``host``) is gone -- a ``kill -9`` of ``rssim generate`` must not leave workers
+    rendering on.  Only a process on the same host can be watched this way; on other
+    hosts Ray itself stops the tasks of a driver that went away."""
+    import threading
+    import time
+
+    if host != socket.gethostname() or pid == os.getpid():
+        return
+
+    def watch():
+        while process_alive(pid):
+            time.sleep(interval)
+        os._exit(3)
+
+    threading.Thread(target=watch, name="rssim-parent-watchdog", daemon=True).start()
+
+
 # --------------------------------------------------------------------------- process pool
 _QUEUE = None
 
 
-def _pool_init(threads, queue):
+def _pool_init(threads, queue, parent):
     global _QUEUE
     _QUEUE = queue
+    exit_with_parent(*parent)
     limit_threads(threads)
 
 
@@ -83,11 +105,12 @@ def _pool(job: Job, items, frames: int, progress: bool, desc: str, workers: int,
 
     threads = threads or max(1, (os.cpu_count() or 1) // workers)
     ctx = mp.get_context("spawn")  # drjit's thread pool does not survive fork
-    manager = ctx.Manager()
-    q = manager.Queue()
+    q = ctx.Queue()  # inherited by the workers at start (no manager process to orphan)
     bar = _bar(len(items) * frames, progress, desc, len(items))
     done = 0
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_pool_init, initargs=(threads, q)) as pool:
+    parent = (socket.gethostname(), os.getpid())
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_pool_init,
+                             initargs=(threads, q, parent)) as pool:
         pending = {pool.submit(_pool_task, job, item) for item in items}
         while pending:
             finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
@@ -101,7 +124,7 @@ def _pool(job: Job, items, frames: int, progress: bool, desc: str, workers: int,
             except queue_mod.Empty:
                 pass
     bar.close()
-    manager.shutdown()
+    q.close()
 
 
 # --------------------------------------------------------------------------- Ray
@@ -136,7 +159,8 @@ def _ray_runner(address: str, workers: int, threads: int | None):
 
         per_task = threads or 1
         remote = ray.remote(num_cpus=per_task)(_ray_task)
-        pending = [remote.remote(job, item, per_task) for item in items]
+        driver = (socket.gethostname(), os.getpid())
+        pending = [remote.remote(job, item, per_task, driver) for item in items]
         bar = tqdm(total=len(items) * frames, desc=f"{desc} (ray)", unit="frame", disable=not progress,
                    file=sys.stderr)
         try:
@@ -155,7 +179,8 @@ def _ray_runner(address: str, workers: int, threads: int | None):
     return run
 
 
-def _ray_task(job: Job, item, threads: int):
+def _ray_task(job: Job, item, threads: int, driver: tuple[str, int]):
+    exit_with_parent(*driver)
     limit_threads(threads)
     with WarningLog():
         return job(item)

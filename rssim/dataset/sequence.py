@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..folder_lock import FolderLock
 from ..io import read_exr, write_exr, write_png8
 from ..layout import DatasetLayout
 from .plan import STREAMS, GenerateSettings, SequenceTask, is_complete
@@ -24,18 +25,24 @@ _NOISE_STREAM = {"rs": 1, "gs": 2}
 
 def run_sequence(task: SequenceTask, settings: GenerateSettings, on_frame=None) -> dict:
     """Generate one sequence (skips it when complete); returns its summary."""
-    from ..render_job import RenderSettings, render_scene
-    from .procedural.street import build_street, write_street
-
     folder = task.render_folder()
     if is_complete(task):
         return _summary(task)
+    with FolderLock(folder.root):  # the sequence folder is this job's unit (shards, Ray tasks)
+        _render_sequence(task, settings, folder, on_frame)
+    return _summary(task)
+
+
+def _render_sequence(task: SequenceTask, settings: GenerateSettings, folder, on_frame) -> None:
+    from ..render_job import RenderSettings, render_scene
+    from .procedural.street import build_street, write_street
+
     cfg = settings.config
     scene = build_street(cfg, task.seed)
     xml = write_street(scene, folder.root)
     r = cfg.render
     render = RenderSettings(frames=r.frames, spp=r.spp, seed=task.seed, streams=STREAMS, gt=settings.gt,
-                            variant=settings.variant)
+                            variant=settings.variant, max_memory_gib=settings.max_memory_gib)
     command = ["rssim", "render", "scene.xml", "--out", ".", "--frames", str(r.frames), "--spp", str(r.spp),
                "--seed", str(task.seed), "--streams", ",".join(STREAMS)]
     if settings.gt:
@@ -48,7 +55,6 @@ def run_sequence(task: SequenceTask, settings: GenerateSettings, on_frame=None) 
             write_preview(out, meta, out / "preview.png", out / "preview.gif")
 
     render_scene(xml, folder.root, render, argv=command, progress=False, on_frame=on_frame, finish=finish)
-    return _summary(task)
 
 
 def write_dataset_frames(task: SequenceTask, settings: GenerateSettings, scene, renderer) -> dict:

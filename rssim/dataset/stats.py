@@ -53,10 +53,8 @@ def sequence_pngs(folder: Path, meta: dict, kind: str, k: int) -> tuple[np.ndarr
     (rs_blur, rs_rowcopy for the row-copy recipe, gs_sharp) through the camera recorded
     in meta.json: what the PNG would be without noise (and, for row copy, jitter).
     """
-    from PIL import Image
-
     from ..errors import RssimError
-    from ..io import read_exr
+    from ..io import read_exr, read_png
     from .metrics import noise_free_reference
     from .camera_pipeline import profile_from_record
 
@@ -73,7 +71,10 @@ def sequence_pngs(folder: Path, meta: dict, kind: str, k: int) -> tuple[np.ndarr
     if located is None:
         raise RssimError(f"{folder}: not a dataset sequence's render folder (<split>/rssim/<seq>)")
     layout, split, name = located
-    png = np.asarray(Image.open(layout.frame(split, kind, name, k)), dtype=np.float64)
+    path = layout.frame(split, kind, name, k)
+    png = read_png(path).astype(np.float64)
+    if png.shape != ref.shape:
+        raise RssimError(f"{path}: {png.shape[1::-1]} image, but its EXR {exr.name} is {ref.shape[1::-1]}")
     return png, ref.astype(np.float64)
 
 
@@ -81,9 +82,8 @@ def dataset_stats(out: Path) -> dict:
     """Per split: median striping index of the rolling and the global PNGs, each against
     its noise-free reference (`sequence_pngs`), and blur/skew distributions from the
     sequences' meta.json."""
-    import json
-
     from ..errors import RssimError
+    from ..io import read_json
     from .metrics import striping_index
 
     layout = DatasetLayout(Path(out))
@@ -94,15 +94,17 @@ def dataset_stats(out: Path) -> dict:
     for split, name in sequences:
         folder = layout.render_folder(split, name)
         meta_path = folder.meta
-        meta = json.loads(meta_path.read_text())
-        if "generator" not in meta:
-            raise RssimError(f"{meta_path}: not written by rssim generate")
+        meta = read_json(meta_path, "meta.json")
         s = per_split.setdefault(split, {"sequences": 0, "rolling": [], "global": [], "metas": []})
         s["sequences"] += 1
         s["metas"].append(meta)
-        for kind in ("rolling", "global"):
-            for k in meta["frames"]:
-                s[kind].append(striping_index(*sequence_pngs(folder.root, meta, kind, k)))
+        try:
+            for kind in ("rolling", "global"):
+                for k in meta["frames"]:
+                    s[kind].append(striping_index(*sequence_pngs(folder.root, meta, kind, k)))
+            motion_values([meta], "blur_px")
+        except (KeyError, TypeError) as e:
+            raise RssimError(f"{meta_path}: not a meta.json written by rssim generate ({type(e).__name__}: {e})")
     report = {}
     for split, s in sorted(per_split.items()):
         blur, skew = motion_values(s["metas"], "blur_px"), motion_values(s["metas"], "skew_px")

@@ -157,7 +157,7 @@ def param_value(params: dict, name: str, kind: type, default, path: Path):
         return raw
     try:
         v = kind(float(raw)) if kind is int else kind(raw)
-    except ValueError:
+    except (ValueError, OverflowError):
         raise RssimError(f"{describe(path, el)}: value {raw!r} is not a number")
     if kind is int and float(raw) != int(float(raw)):
         raise RssimError(f"{describe(path, el)}: value {raw!r} is not an integer")
@@ -204,3 +204,32 @@ def substitute_defaults(root: ET.Element, path: Path, defines: dict[str, str]) -
                 return values[m.group(1)]
 
             el.attrib[key] = pattern.sub(sub, raw)
+
+
+#: attributes that hold numbers, by element (Mitsuba 3's XML schema)
+NUMERIC_ATTRIBUTES = {
+    "float": ("value",), "integer": ("value",), "rgb": ("value",), "spectrum": ("value",),
+    "point": ("value", "x", "y", "z"), "vector": ("value", "x", "y", "z"),
+    "translate": ("value", "x", "y", "z"), "scale": ("value", "x", "y", "z"),
+    "rotate": ("value", "x", "y", "z", "angle"), "matrix": ("value",),
+    "lookat": ("origin", "target", "up"), "transform": ("time",), "blackbody": ("temperature",),
+}
+
+
+def check_finite(root: ET.Element, path: Path) -> None:
+    """Reject NaN and infinity in every numeric attribute (after ``$name`` substitution,
+    so ``-D`` values are covered): Mitsuba and numpy would render garbage or fail deep
+    inside with a traceback."""
+    for el in root.iter():
+        for key in NUMERIC_ATTRIBUTES.get(el.tag, ()):
+            raw = el.attrib.get(key)
+            if raw is None:
+                continue
+            for token in re.split(r"[,:\s]+", raw.strip()):
+                try:
+                    bad = not np.isfinite(float(token))
+                except ValueError:
+                    continue  # not a number (a hex colour, a name): Mitsuba judges it
+                if bad:
+                    raise RssimError(f"{describe(path, el)}: {key}={raw!r} is not a finite number")
+

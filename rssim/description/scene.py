@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import RssimError, warn
 from .camera import intrinsics
-from .mitsuba_xml import (describe, number, param_children, param_value, parse_transform, parse_xml,
+from .mitsuba_xml import (check_finite, describe, number, param_children, param_value, parse_transform, parse_xml,
                           resolve_files, substitute_defaults)
 from .motion import Track
 from .sensor_params import PARAMS_BY_NAME, TIMING_KEYS, resolve_sensor
@@ -171,6 +171,8 @@ def _read_sensor(root: ET.Element, path: Path) -> tuple[ET.Element, SensorDesc]:
              f"rfilter {film.rfilter!r} is ignored (a wider filter would mix line times)")
     samplers = [c for c in sensor if c.tag == "sampler"]
     spp = param_value(param_children(samplers[0]), "sample_count", int, None, path) if samplers else None
+    if spp is not None and spp < 1:
+        raise RssimError(f"{describe(path, samplers[0])}: sample_count must be >= 1, got {spp}")
     camera = _strip_animation(sensor, path, "sensor")
     if camera is None:
         statics = [c for c in sensor if c.tag == "transform" and c.attrib.get("name") == "to_world"]
@@ -214,6 +216,7 @@ def load_scene_description(path: str | Path, defines: dict[str, str] | None = No
     if root.tag != "scene":
         raise RssimError(f"{describe(path, root)}: the root element must be <scene>")
     substitute_defaults(root, path, defines or {})
+    check_finite(root, path)
     resolve_files(root, path)
     sensor, sensor_desc = _read_sensor(root, path)
     objects = _read_objects(root, sensor, path)

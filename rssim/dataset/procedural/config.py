@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -109,6 +110,9 @@ class GenerateConfig:
     camera: dict = field(default_factory=dict)
 
     def validate(self) -> "GenerateConfig":
+        """Every rule, before anything is written: types and ranges, and the sensor rules
+        of `rssim check` (exposures and readout within the frame period, fov, lens)."""
+        _check_finite(self.to_dict())
         r = self.render
         for name in ("frames", "width", "height", "spp", "max_depth"):
             if int(getattr(r, name)) < 1:
@@ -118,6 +122,11 @@ class GenerateConfig:
                 raise RssimError(f"config [render] {name} must be positive, got {getattr(r, name)}")
         if r.readout_time < 0:
             raise RssimError(f"config [render] readout_time must be >= 0, got {r.readout_time}")
+        from ...description.timing import SensorTiming
+
+        SensorTiming.from_params(r.width, r.height, frame_rate=r.frame_rate, exposure_time=r.exposure_time,
+                                 gs_exposure_time=r.gs_exposure_time, readout_time=r.readout_time,
+                                 where="config [render]")
         for section in ("render", "ego", "objects", "scenery", "lighting"):
             for f in dataclasses.fields(getattr(self, section)):
                 v = getattr(getattr(self, section), f.name)
@@ -163,6 +172,18 @@ def _check_lens_ranges(r: RenderConfig) -> None:
     for k1 in r.lens_k1:
         for k2 in r.lens_k2:
             check_distortion(k1, k2, K, r.width, r.height, where="config [render] lens_k1/lens_k2")
+
+
+def _check_finite(data, where: str = "config") -> None:
+    """NaN and infinity are nowhere valid (JSON and YAML can spell them)."""
+    if isinstance(data, dict):
+        for k, v in data.items():
+            _check_finite(v, f"{where} [{k}]" if where == "config" else f"{where} {k}")
+    elif isinstance(data, (list, tuple)):
+        for v in data:
+            _check_finite(v, where)
+    elif isinstance(data, float) and not math.isfinite(data):
+        raise RssimError(f"{where} must be a finite number, got {data}")
 
 
 def _check_range(section: str, name: str, v, signed: bool = False) -> None:

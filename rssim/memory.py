@@ -1,0 +1,52 @@
+"""Refusing jobs that cannot fit in memory, before they start.
+
+The figures are measured peaks (``/usr/bin/time -f %M`` of ``rssim render`` on the demo
+street with ``--gt all``, llvm_ad_rgb, two cores): about 390 MB of fixed cost (drjit,
+Mitsuba, kernels and wavefronts, bounded by the renderer's CHUNK) plus about 0.6 KB per
+film pixel (64x48: 0.39 GB, 640x480: 0.57 GB, 1280x960: 1.0 GB).  Estimates use 1 KB
+per pixel, so they err on the safe side.  A job whose estimate exceeds the limit -- 80 %
+of the memory this machine has available, or ``--max-memory GIB`` -- is refused with one
+line saying both numbers and how to override.
+"""
+from __future__ import annotations
+
+import os
+
+from .errors import RssimError
+
+GIB = 1 << 30
+FIXED_BYTES = 512 << 20
+RENDER_BYTES_PER_PIXEL = 1024
+#: the camera pipeline (float64 copies of an RGB frame, CFA, demosaic) per developed frame
+DEVELOP_BYTES_PER_PIXEL = 256
+#: a row-copy sub-frame is kept clean and exposed, float32 RGB each
+SUBFRAME_BYTES_PER_PIXEL = 24
+
+
+def available_bytes() -> int:
+    """MemAvailable of /proc/meminfo (Linux), else the physical memory."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+
+
+def render_bytes(pixels: int) -> int:
+    """Peak memory of one render job on a film of ``pixels`` (full film) pixels."""
+    return FIXED_BYTES + RENDER_BYTES_PER_PIXEL * pixels
+
+
+def check_fits(need: int, what: str, max_memory_gib: float | None = None) -> None:
+    """Raise a one-line RssimError when ``need`` bytes exceed the limit."""
+    if max_memory_gib is not None:
+        limit, source = max_memory_gib * GIB, f"--max-memory {max_memory_gib:g}"
+    else:
+        limit = 0.8 * available_bytes()
+        source = "80% of this machine's available memory; override with --max-memory GIB"
+    if need > limit:
+        raise RssimError(f"{what} needs about {need / GIB:.1f} GiB of memory, more than the limit of "
+                         f"{limit / GIB:.1f} GiB ({source})")

@@ -1,0 +1,330 @@
+"""Reliability under hostile input, concurrency and kills (issue #14), through the CLIs.
+
+Every bad input gets one line, exit status 2 and nothing written; two processes never
+share an output folder; a killed run resumes to the same bytes; workers die with their
+parent; memory is refused from the estimate before anything is allocated.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from rssim_testing import ROOT
+
+from rssim.cli import main
+
+RSSIM = [sys.executable, "-m", "rssim"]
+STATIC = ROOT / "scenes" / "analytic" / "static_textured.xml"
+TINY = ROOT / "tests" / "data" / "tiny_generate.toml"
+
+BASE = """<scene version="3.0.0">
+  <default name="w" value="16"/>
+  <sensor type="rolling_shutter">
+    <float name="fov" value="40"/>
+    <float name="exposure_time" value="0.01"/>
+    <transform name="to_world"><lookat origin="0, 0, -3" target="0, 0, 0" up="0, 1, 0"/></transform>
+    <sampler type="independent"><integer name="sample_count" value="1"/></sampler>
+    <film type="hdrfilm"><integer name="width" value="$w"/><integer name="height" value="12"/></film>
+  </sensor>
+  <emitter type="constant"><rgb name="radiance" value="1"/></emitter>
+  <shape type="sphere" id="ball">
+    <float name="radius" value="0.5"/>
+    <bsdf type="diffuse"><rgb name="reflectance" value="0.5, 0.5, 0.5"/></bsdf>
+    <animation name="to_world">
+      <transform time="0"><translate x="0"/></transform>
+      <transform time="1"><rotate y="1" angle="10"/><translate x="1"/></transform>
+    </animation>
+  </shape>
+</scene>
+"""
+
+
+def one_line_error(capsys, argv, *words, out: Path | None = None) -> str:
+    try:
+        rc = main(argv)
+    except SystemExit as e:
+        rc = e.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1, err
+    for w in words:
+        assert w in err[0], err[0]
+    if out is not None:
+        assert not out.exists(), sorted(out.rglob("*"))
+    return err[0]
+
+
+HOSTILE = [
+    ('<float name="fov" value="40"/>', '<float name="fov" value="nan"/>', ["not a finite number", "fov"]),
+    ('<float name="exposure_time" value="0.01"/>', '<float name="exposure_time" value="inf"/>', ["not a finite"]),
+    ('<transform time="1">', '<transform time="nan">', ["<transform", "not a finite"]),
+    ('<translate x="1"/>', '<translate x="-inf"/>', ["<translate", "not a finite"]),
+    ('<rotate y="1" angle="10"/>', '<rotate y="1" angle="NaN"/>', ["<rotate", "angle"]),
+    ('<translate x="0"/>', '<matrix value="1 0 0 0 0 1 0 0 0 0 1 nan 0 0 0 1"/>', ["<matrix", "not a finite"]),
+    ('origin="0, 0, -3"', 'origin="0, nan, -3"', ["<lookat", "origin"]),
+    ('<float name="radius" value="0.5"/>', '<float name="radius" value="1e999"/>', ['name="radius"']),
+    ('value="0.5, 0.5, 0.5"', 'value="nan, 0.5, 0.5"', ["<rgb", "not a finite"]),
+    ('<integer name="sample_count" value="1"/>', '<integer name="sample_count" value="0"/>',
+     ["sample_count must be >= 1"]),
+    ('value="$w"/><integer name="height" value="12"/>', 'value="100000"/><integer name="height" value="100000"/>',
+     ["100000x100000 film", "GiB", "--max-memory"]),
+]
+
+
+@pytest.mark.parametrize("old, new, words", HOSTILE)
+def test_hostile_scene_fragments(variant, tmp_path, capsys, old, new, words):
+    assert old in BASE
+    scene = tmp_path / "s.xml"
+    scene.write_text(BASE.replace(old, new, 1))
+    out = tmp_path / "out"
+    one_line_error(capsys, ["render", str(scene), "--out", str(out), "--no-progress"], "s.xml", *words, out=out)
+
+
+@pytest.mark.parametrize("define, words", [("w=nan", ["<integer", "not a finite"]),
+                                           ("w=inf", ["not a finite"])])
+def test_hostile_defines(variant, tmp_path, capsys, define, words):
+    scene = tmp_path / "s.xml"
+    scene.write_text(BASE)
+    out = tmp_path / "out"
+    one_line_error(capsys, ["render", str(scene), "--out", str(out), "-D", define, "--no-progress"], *words, out=out)
+
+
+def test_memory_refused_from_the_estimate(variant, tmp_path, capsys):
+    """No allocation happens: the 149 GiB film is refused before Mitsuba sees it, and
+    --max-memory states the limit."""
+    scene = tmp_path / "s.xml"
+    scene.write_text(BASE)
+    out = tmp_path / "out"
+    t0 = time.time()
+    one_line_error(capsys, ["render", str(scene), "--out", str(out), "-D", "w=4000", "--no-progress",
+                            "--max-memory", "0.25"], "4000x12 film", "GiB", "--max-memory 0.25", out=out)
+    assert time.time() - t0 < 5
+    one_line_error(capsys, ["generate", str(out), "--sequences", "1", "--size", "12000x12000"], "GiB", out=out)
+    one_line_error(capsys, ["synth-rowcopy", str(out), "--sequences", "1", "--config", str(TINY),
+                            "--rowcopy-fps", "1e9"], "GiB", out=out)
+
+
+def test_non_utf8_out_path(variant, tmp_path, capsys):
+    bad = Path(os.fsdecode(bytes(tmp_path) + b"/\xff\xfe"))
+    one_line_error(capsys, ["render", str(STATIC), "--out", str(bad), "--no-progress"], "not valid UTF-8")
+    assert not os.path.exists(bad)
+
+
+def test_full_disk_while_writing_an_exr(variant, tmp_path, capsys, monkeypatch):
+    """ENOSPC injected into OpenEXR's writer: one line, and no half image left."""
+    import OpenEXR
+
+    real = OpenEXR.File.write
+
+    def full(self, name):
+        raise RuntimeError(f"Cannot write image file \"{name}\". No space left on device")
+
+    monkeypatch.setattr(OpenEXR.File, "write", full)
+    out = tmp_path / "out"
+    one_line_error(capsys, ["render", str(STATIC), "--out", str(out), "--spp", "1", "--no-progress",
+                            "-D", "width=16", "-D", "height=12"], "cannot write", "No space left")
+    monkeypatch.setattr(OpenEXR.File, "write", real)
+    assert not list(out.rglob("*.exr")) and not list(out.rglob("*.tmp*")) and not (out / "meta.json").exists()
+
+
+# --------------------------------------------------------------------------- one writer per folder
+def _render_cmd(out, *extra):
+    return [*RSSIM, "render", str(STATIC), "--out", str(out), "-D", "width=96", "-D", "height=64",
+            "--no-progress", *extra]
+
+
+def test_two_renders_never_share_a_folder(variant, tmp_path):
+    out = tmp_path / "o"
+    first = subprocess.Popen(_render_cmd(out, "--spp", "4096", "--frames", "3", "--seed", "1"), cwd=ROOT,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.time() + 60
+        while not (out / ".rssim-lock").exists() and time.time() < deadline:
+            time.sleep(0.05)
+        second = subprocess.run(_render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2"), cwd=ROOT,
+                                capture_output=True, text=True)
+        assert first.poll() is None, "the first render finished too soon for this test"
+        assert second.returncode == 2, second.stderr
+        assert f"pid {first.pid}" in second.stderr and len(second.stderr.strip().splitlines()) == 1
+    finally:
+        os.killpg(first.pid, signal.SIGKILL)
+        first.wait()
+    # the holder is gone: its lock is stale and taken over, but its files are another job's
+    again = subprocess.run(_render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2"), cwd=ROOT,
+                           capture_output=True, text=True)
+    assert again.returncode == 2 and "--overwrite" in again.stderr, again.stderr
+    ok = subprocess.run(_render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2", "--overwrite"), cwd=ROOT,
+                        capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    assert json.loads((out / "meta.json").read_text())["seed"] == 2 and not (out / ".rssim-lock").exists()
+
+
+def test_other_job_in_a_used_folder_needs_overwrite_which_clears_it(variant, tmp_path, capsys):
+    out = tmp_path / "o"
+    args = ["render", str(STATIC), "--out", str(out), "--spp", "1", "--no-progress", "-D", "width=16",
+            "-D", "height=12"]
+    assert main([*args, "--frames", "3"]) == 0
+    capsys.readouterr()
+    one_line_error(capsys, [*args, "--frames", "1", "--seed", "2"], "holds another render job", "--overwrite")
+    assert (out / "rs_blur" / "00002.exr").is_file()  # refused: nothing touched
+    assert main([*args, "--frames", "1", "--seed", "2", "--overwrite"]) == 0
+    names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
+    assert not [n for n in names if "00001" in n or "00002" in n], names
+    assert json.loads((out / "meta.json").read_text())["frames"] == [0]
+
+
+def test_resume_is_byte_identical_including_warnings(variant, tmp_path):
+    """Frame 0 warns (its windows leave the camera's keyframe span); a run killed after
+    frame 0 and resumed must still list that warning in meta.json."""
+    edge = ROOT / "scenes" / "analytic" / "edge.xml"
+    common = ["--frames", "3", "--spp", "1", "--no-progress", "-D", "width=16", "-D", "height=12"]
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert main(["render", str(edge), "--out", str(full), *common]) == 0
+    assert main(["render", str(edge), "--out", str(part), *common]) == 0
+    for p in [part / "meta.json", *part.glob(".rssim-progress/*_00001.json"), *part.glob(".rssim-progress/*_00002.json")]:
+        p.unlink()  # killed in frame 1: frame 0 is kept, its warning is not re-said by rendering
+    assert main(["render", str(edge), "--out", str(part), *common]) == 0
+    a, b = (json.loads((d / "meta.json").read_text()) for d in (full, part))
+    assert any("keyframe span" in w for w in a["warnings"])
+    for m in (a, b):
+        m.pop("command")
+    assert a == b
+
+
+# --------------------------------------------------------------------------- generate
+def _generate(out, *args, cfg=TINY):
+    return subprocess.run([*RSSIM, "generate", str(out), "--config", str(cfg), "--no-progress", *args],
+                          cwd=ROOT, capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("[render]\nexposure_time = 0.1\n", ["exposure_time 0.1 s is longer than the frame period"]),
+    ("[render]\nreadout_time = 0.2\n", ["readout of 32 lines"]),
+    ("[render]\nframe_rate = inf\n", ["finite"]),
+])
+def test_generate_validates_everything_before_writing(variant, tmp_path, text, words):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(TINY.read_text().replace("[render]\n", text, 1))
+    out = tmp_path / "d"
+    p = _generate(out, "--sequences", "1", cfg=cfg)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert all(w in p.stderr for w in words) and "--rowcopy-fps" not in p.stderr, p.stderr
+    assert not out.exists()
+
+
+def test_json_nan_ranges_and_overwrite_keeps_data_on_bad_config(variant, tmp_path):
+    out = tmp_path / "d"
+    assert _generate(out, "--sequences", "1", "--gt", "none").returncode == 0
+    before = sorted(p.relative_to(out) for p in out.rglob("*"))
+    nan = tmp_path / "nan.json"
+    nan.write_text('{"objects": {"vehicle_speed": [NaN, 3]}}')
+    p = _generate(out, "--sequences", "1", "--overwrite", cfg=nan)
+    assert p.returncode == 2 and "finite" in p.stderr and str(nan) in p.stderr, p.stderr
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TINY.read_text().replace("[render]\n", "[render]\nexposure_time = 0.1\n", 1))
+    p = _generate(out, "--sequences", "1", "--overwrite", cfg=bad)
+    assert p.returncode == 2, p.stderr
+    assert sorted(p.relative_to(out) for p in out.rglob("*")) == before  # nothing deleted
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rpartition(")")[2].split()[1]) == pid:
+                out.append(int(d.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rpartition(")")[2].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def test_workers_exit_when_the_parent_is_killed(variant, tmp_path):
+    out = tmp_path / "d"
+    parent = subprocess.Popen([*RSSIM, "generate", str(out), "--config", str(TINY), "--no-progress",
+                               "--sequences", "6", "--workers", "2"], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline, workers = time.time() + 60, []
+    while time.time() < deadline and len(workers) < 2:
+        time.sleep(0.2)
+        workers = [c for c in _children(parent.pid) if _alive(c)]
+    time.sleep(2)  # inside their first sequence
+    workers = [c for c in _children(parent.pid) if _alive(c)]
+    assert len(workers) >= 2, workers
+    parent.kill()  # SIGKILL: no cleanup code of the parent runs
+    parent.wait()
+    deadline = time.time() + 15
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.2)
+    assert not [w for w in workers if _alive(w)]
+
+
+def test_stats_on_damaged_datasets(variant, tmp_path, capsys):
+    out = tmp_path / "d"
+    assert _generate(out, "--sequences", "1", "--gt", "none", "--frames", "1").returncode == 0
+    png = next(out.glob("*/rolling/0000/00000.png"))
+    good = png.read_bytes()
+    png.write_bytes(good[: len(good) // 2])
+    one_line_error(capsys, ["stats", str(out)], "00000.png", "not a readable image")
+    png.write_bytes(good)
+    meta = next(out.glob("*/rssim/0000/meta.json"))
+    meta.write_text(meta.read_text()[:100])
+    one_line_error(capsys, ["stats", str(out)], "meta.json", "not a valid")
+    meta.write_text(json.dumps({"frames": [0], "timing": {}}))
+    one_line_error(capsys, ["stats", str(out)], "meta.json", "not a meta.json written by rssim generate")
+
+
+def test_scene_sample_count_is_the_default_spp(variant, tmp_path):
+    scene = tmp_path / "s.xml"
+    scene.write_text(BASE.replace('value="$w"', 'value="8"'))
+    assert main(["render", str(scene), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    assert json.loads((tmp_path / "o" / "meta.json").read_text())["spp"]["rs_blur"] == 1
+
+
+def _ray_pids(prefix: bytes = b"ray::_ray_task") -> set[int]:
+    pids = set()
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if (d / "cmdline").read_bytes().startswith(prefix) and _alive(int(d.name)):
+                    pids.add(int(d.name))
+            except OSError:
+                pass
+    return pids
+
+
+def test_ray_tasks_exit_when_the_driver_is_killed(variant, tmp_path):
+    pytest.importorskip("ray")
+    before, agents = _ray_pids(), _ray_pids(b"ray::")
+    driver = subprocess.Popen([*RSSIM, "generate", str(tmp_path / "d"), "--config", str(TINY), "--no-progress",
+                               "--sequences", "6", "--ray", "local", "--workers", "2"], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline, tasks = time.time() + 90, set()
+    while time.time() < deadline and len(tasks) < 2:
+        time.sleep(0.5)
+        tasks = _ray_pids() - before
+    assert tasks, "no Ray task started"
+    driver.kill()
+    driver.wait()
+    deadline = time.time() + 20
+    while time.time() < deadline and any(_alive(p) for p in tasks):
+        time.sleep(0.5)
+    left = [p for p in tasks if _alive(p)]
+    for pid in _ray_pids(b"ray::") - agents:  # Ray's own agents outlive a killed local head
+        os.kill(pid, signal.SIGKILL)
+    assert not left

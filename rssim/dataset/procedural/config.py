@@ -8,7 +8,10 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
                lens distortion, OpenCV k1 k2, shared by both cameras; e.g. [-0.1, 0] barrel)
     [ego]      modes {handheld 1, walking 1, panning 1, driving 1} (weights),
                height [1.2, 1.7] m, driving_speed [4, 12] m/s, walking_speed [0.8, 1.8] m/s,
-               pan_rate [10, 45] deg/s, shake [0.1, 0.6] deg, shake_frequency [1, 8] Hz
+               pan_rate [10, 45] deg/s; rotation shake (rssim.description.ego_motion): sway
+               [0.1, 0.6] deg rms over sway_frequency [0.3, 2] Hz, hand tremor [2, 10] deg/s
+               rms over tremor_frequency [6, 12] Hz, a vehicle's vibration [3, 15] deg/s rms
+               over vibration_frequency [8, 20] Hz, walking bob [0.02, 0.04] m
     [objects]  vehicles [1, 4], pedestrians [1, 5], spinners [0, 2] (counts),
                vehicle_speed [3, 14] m/s, pedestrian_speed [0.6, 1.8] m/s,
                turn_rate [0, 20] deg/s, spin_rate [30, 240] deg/s
@@ -32,6 +35,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ...description.ego_motion import EGO_MODES
 from ...errors import RssimError
 
 Range = tuple[float, float]
@@ -62,8 +66,13 @@ class EgoConfig:
     driving_speed: Range = (4.0, 12.0)
     walking_speed: Range = (0.8, 1.8)
     pan_rate: Range = (10.0, 45.0)
-    shake: Range = (0.1, 0.6)
-    shake_frequency: Range = (1.0, 8.0)
+    sway: Range = (0.1, 0.6)
+    sway_frequency: Range = (0.3, 2.0)
+    tremor: Range = (2.0, 10.0)
+    tremor_frequency: Range = (6.0, 12.0)
+    vibration: Range = (3.0, 15.0)
+    vibration_frequency: Range = (8.0, 20.0)
+    bob: Range = (0.02, 0.04)
 
 
 @dataclass(frozen=True)
@@ -161,7 +170,6 @@ class GenerateConfig:
         return dataclasses.asdict(self)
 
 
-EGO_MODES = ("handheld", "walking", "panning", "driving")
 
 
 def _check_lens_ranges(r: RenderConfig) -> None:

@@ -5,27 +5,14 @@ the snippet functions return XML text for shapes, transforms and materials.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from ...description.ego_motion import rotation_x as rot_x  # noqa: F401 (re-exported for the street)
+from ...description.ego_motion import rotation_y as rot_y  # noqa: F401
+from ...description.ego_motion import rotation_z as rot_z  # noqa: F401
 
 #: metres: a traffic lane, a sidewalk's width, a curb's height
 LANE_WIDTH, SIDEWALK, CURB = 3.5, 3.0, 0.15
-
-
-def rot_y(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def rot_x(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def rot_z(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
 
 def pose(rot: np.ndarray, pos, scale=(1.0, 1.0, 1.0)) -> np.ndarray:

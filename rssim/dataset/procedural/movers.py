@@ -15,75 +15,52 @@ import math
 import numpy as np
 
 from . import assets as A
-from .config import EGO_MODES
+from ...description.ego_motion import EGO_MODES, EgoMotion, ego_poses
+from ...description.ego_motion import summary as ego_summary
 from .geometry import (CURB, LANE_WIDTH, SIDEWALK, animated, diffuse, draw, draw_count, glossy, metal, pose,
                        rot_x, rot_y, rot_z, shape, static)
 
-#: Keyframe spacing (s): camera shake up to ~10 Hz, objects turn slowly.
-CAMERA_KEY_DT = 1 / 120
+#: Keyframe spacing (s): camera vibration up to ~20-25 Hz, objects turn slowly.
+CAMERA_KEY_DT = 1 / 240
 OBJECT_KEY_DT = 1 / 30
 
 
-class Shake:
-    """Smooth random signal: 3 sinusoids with frequencies in ``freq`` Hz; peak ~ amplitude."""
-
-    def __init__(self, rng, amplitude: float, freq: tuple[float, float]):
-        self.f = rng.uniform(*freq, 3)
-        self.phase = rng.uniform(0, 2 * np.pi, 3)
-        self.a = amplitude * rng.dirichlet(np.ones(3))
-
-    def __call__(self, t):
-        return float(np.sum(self.a * np.sin(2 * np.pi * self.f * t + self.phase)))
-
-
 def ego(street):
+    """The camera: a mode drawn by weight, its start pose on the street and its motion
+    (`rssim.description.ego_motion`), keyframed every CAMERA_KEY_DT."""
     rng, eg = street.rng, street.cfg.ego
     names = [m for m in EGO_MODES if eg.modes.get(m, 0) > 0]
     w = np.array([eg.modes[m] for m in names], dtype=float)
     mode = str(rng.choice(names, p=w / w.sum()))
     h = draw(rng, eg.height)
-    amp = math.radians(draw(rng, eg.shake))
-    shakes = [Shake(rng, amp * k, eg.shake_frequency) for k in (1.0, 1.0, 0.5)]  # yaw, pitch, roll
-    pos_shake = [Shake(rng, 0.01, eg.shake_frequency) for _ in range(3)]
-    yaw0, pitch0 = 0.0, rng.uniform(-0.08, 0.12)
-    pan = 0.0
+    pitch0 = math.degrees(rng.uniform(-0.08, 0.12))
+    side = rng.choice([-1, 1])
+    common = dict(sway=draw(rng, eg.sway), sway_frequency=tuple(eg.sway_frequency), pitch=pitch0)
     if mode == "driving":
-        speed = draw(rng, eg.driving_speed)
         x0, z0 = -(rng.integers(street.lanes) + 0.5) * LANE_WIDTH, rng.uniform(-15, 0)
-        vel, yaw0 = np.array([0, 0, speed]), rng.uniform(-0.05, 0.05)
-        shakes = [Shake(rng, amp * k, (eg.shake_frequency[1], eg.shake_frequency[1] * 2)) for k in (0.5, 1.0, 0.5)]
+        motion = EgoMotion("driving", speed=draw(rng, eg.driving_speed), yaw=math.degrees(rng.uniform(-0.05, 0.05)),
+                           tremor=draw(rng, eg.vibration), tremor_frequency=tuple(eg.vibration_frequency), **common)
     elif mode == "walking":
-        speed = draw(rng, eg.walking_speed)
-        side = rng.choice([-1, 1])
         x0, z0 = side * (street.half + SIDEWALK / 2), rng.uniform(-10, 10)
-        vel, yaw0 = np.array([0, 0, speed]), rng.uniform(-0.3, 0.3)
+        motion = EgoMotion("walking", speed=draw(rng, eg.walking_speed), yaw=math.degrees(rng.uniform(-0.3, 0.3)),
+                           tremor=draw(rng, eg.tremor), tremor_frequency=tuple(eg.tremor_frequency),
+                           bob=draw(rng, eg.bob), **common)
     else:
-        speed = 0.0
-        side = rng.choice([-1, 1])
         x0, z0 = side * (street.half + rng.uniform(0.5, SIDEWALK)), rng.uniform(-10, 20)
-        vel = rng.normal(0, 0.05, 3) * np.array([1, 0.2, 1])  # slow drift of the hands
-        yaw0 = side * rng.uniform(0.0, 0.9)
-        if mode == "panning":
-            pan = math.radians(draw(rng, eg.pan_rate)) * rng.choice([-1, 1])
-            yaw0 -= pan * street.t_mid
-    step_f = max(speed, 0.5) / 0.75  # gait: steps per second
+        pan = draw(rng, eg.pan_rate) * rng.choice([-1, 1]) if mode == "panning" else 0.0
+        motion = EgoMotion(mode, pan_rate=pan, yaw=math.degrees(side * rng.uniform(0.0, 0.9)),
+                           tremor=draw(rng, eg.tremor), tremor_frequency=tuple(eg.tremor_frequency),
+                           drift=0.05, **common)
+    base = np.eye(4)
+    base[:3, 3] = [x0, h, z0]
     times = street.times(CAMERA_KEY_DT)
-    mats = []
-    for t in times:
-        p = np.array([x0, h, z0]) + vel * t + np.array([s(t) for s in pos_shake])
-        if mode == "walking":
-            p += [0.015 * math.sin(np.pi * step_f * t), 0.03 * abs(math.sin(np.pi * step_f * t)), 0]
-        yaw = yaw0 + pan * t + shakes[0](t)
-        rot = rot_y(yaw) @ rot_x(pitch0 + shakes[1](t)) @ rot_z(shakes[2](t))
-        mats.append(pose(rot, p))
-    street.cam_times, street.cam_mats = times, mats
-    street.cam_z = lambda t: z0 + vel[2] * t
+    mats = ego_poses(motion.validate("config [ego]"), base, times, rng, t_ref=street.t_mid)
+    street.cam_times, street.cam_mats = times, list(mats)
+    street.cam_z = lambda t: z0 + motion.speed * (t - street.t_mid)
     street.ego_lane_x = x0 if mode == "driving" else None
     fov = draw(rng, street.cfg.render.fov)
-    street.summary["ego"] = {"mode": mode, "speed_mps": round(speed, 3), "pan_deg_s": round(math.degrees(pan), 3),
-                           "shake_deg": round(math.degrees(amp), 4), "height_m": round(h, 3),
-                           "fov_deg": round(fov, 3), "lens_k1": round(street.lens[0], 5),
-                           "lens_k2": round(street.lens[1], 5)}
+    street.summary["ego"] = {**ego_summary(motion), "height_m": round(h, 3), "fov_deg": round(fov, 3),
+                             "lens_k1": round(street.lens[0], 5), "lens_k2": round(street.lens[1], 5)}
     street.fov = fov
 
 

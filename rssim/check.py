@@ -6,19 +6,47 @@ from pathlib import Path
 import numpy as np
 
 from .io import atomic_path
+from .memory import check_fits, render_bytes
 from .description.scene import SceneDesc, load_scene_description
 from .description.timing import STREAMS
 
 
-def timing_report(desc: SceneDesc) -> str:
+def scene_facts(desc: SceneDesc, scene=None) -> dict:
+    """What rssim makes of a scene: the camera, the film and -- when the loaded Mitsuba
+    ``scene`` is given -- the shapes and emitters Mitsuba built from rssim's XML (tests
+    compare these with what plain Mitsuba loads from the original file)."""
+    sensor, film = desc.sensor, desc.sensor.film
+    o = sensor.optics
+    facts = {
+        "sensor": {"type": sensor.source_type, "fov_x": o.fov, "K": sensor.K.tolist(),
+                   "near_clip": o.near_clip, "far_clip": o.far_clip, "aperture_radius": o.aperture_radius,
+                   "focus_distance": o.focus_distance, "camera_to_world_t0": sensor.camera.matrix_at(0.0).tolist()},
+        "film": {"size": [film.width, film.height], "crop_offset": list(film.crop_offset),
+                 "crop_size": list(film.crop_size), "pixel_format": film.pixel_format,
+                 "component_format": film.component_format},
+    }
+    if scene is not None:
+        facts["shapes"] = sorted(
+            [sh.id(), [float(v) for v in sh.bbox().min], [float(v) for v in sh.bbox().max]] for sh in scene.shapes())
+        facts["emitters"] = len(scene.emitters())
+    return facts
+
+
+def timing_report(desc: SceneDesc, facts: dict | None = None) -> str:
     t = desc.sensor.timing
     s = t.summary()
     film = desc.sensor.film
+    o = desc.sensor.optics
     ms = 1e3
+    lens = (f"thin lens r {o.aperture_radius:g}, focus {o.focus_distance:g}" if o.aperture_radius > 0
+            else "pinhole")
     lines = [
         f"scene            {desc.path}",
+        f"camera           {desc.sensor.source_type} as rolling_shutter: fov_x {o.fov:.3f} deg, principal point "
+        f"({desc.sensor.K[0, 2]:.2f}, {desc.sensor.K[1, 2]:.2f}) px, {lens}",
         f"film             {film.width}x{film.height} (crop {film.crop_size[0]}x{film.crop_size[1]} "
-        f"at {film.crop_offset[0]},{film.crop_offset[1]}), focal length {desc.sensor.K[0, 0]:.2f} px",
+        f"at {film.crop_offset[0]},{film.crop_offset[1]}), focal length {desc.sensor.K[0, 0]:.2f} px, "
+        f"{film.pixel_format} {film.component_format}",
         f"readout          {t.readout_direction}, M = {t.num_lines} lines, "
         f"line time {t.line_time * 1e6:.3f} us",
         f"frame period     {s['frame_period'] * ms:.3f} ms ({t.frame_rate:g} fps)",
@@ -29,6 +57,10 @@ def timing_report(desc: SceneDesc) -> str:
         f"camera keyframes {len(desc.sensor.camera.times)}; moving objects {len(desc.objects)}"
         + (f" ({', '.join(sorted(desc.objects))})" if desc.objects else ""),
     ]
+    if facts is not None and "shapes" in facts:
+        ids = [i for i, _, _ in facts["shapes"] if i]
+        lines.append(f"shapes           {len(facts['shapes'])}" + (f" ({', '.join(ids)})" if ids else "")
+                     + f"; emitters {facts['emitters']}")
     return "\n".join(lines)
 
 
@@ -67,13 +99,16 @@ def check_scene(scene: str | Path, diagram: str | Path | None, load_backend: boo
                 variant: str | None = None, defines: dict | None = None) -> str:
     """Validate (description and, by default, Mitsuba loading); return the report."""
     desc = load_scene_description(scene, defines)
+    facts = None
     if load_backend:
+        film = desc.sensor.film
+        check_fits(render_bytes(film.width * film.height), f"{desc.path}: loading a {film.width}x{film.height} film")
         from .variant import select_variant
 
         select_variant(variant)
         from .backend.renderer import load_mitsuba_scene
 
-        load_mitsuba_scene(desc)
+        facts = scene_facts(desc, load_mitsuba_scene(desc))
     if diagram is not None:
         timing_diagram(desc, Path(diagram))
-    return timing_report(desc)
+    return timing_report(desc, facts)

@@ -153,6 +153,8 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar="NAME=VALUE", help="override a <default> parameter of the scene")
     r.add_argument("--gt", type=_gt_kinds, default=(),
                    help="ground truth to write under gt/: all or depth,rs_to_gs,flow_fwd,flow_bwd,line_time,object_id")
+    r.add_argument("--motion", type=Path, default=None, metavar="MOTION.toml",
+                   help="set the scene in motion: camera preset or keyframes, object tracks by id")
     r.add_argument("--overwrite", action="store_true",
                    help="replace another render job's files in --out (else that is an error)")
     r.add_argument("--max-memory", type=_positive_float, default=None, metavar="GIB",
@@ -216,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
                                       seed=args.seed, streams=args.streams, variant=args.variant,
                                       object_tolerance_px=args.object_tolerance_px,
                                       defines=tuple(args.defines), gt=args.gt, overwrite=args.overwrite,
-                                      max_memory_gib=args.max_memory)
+                                      max_memory_gib=args.max_memory, motion=args.motion)
             meta = render_scene(args.scene, args.out, settings, argv=["rssim", *argv],
                                 progress=not args.no_progress)
             print(f"wrote {meta.parent}")

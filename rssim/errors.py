@@ -1,9 +1,10 @@
 """Errors and warnings shared by every rssim module.
 
 `RssimError` carries a one-line, user-facing message (it names the file, element or
-value at fault); the CLI prints it and exits with status 2.  `warn` prints a one-line
-warning to stderr, once per distinct message within the innermost `WarningLog` (a
-render job opens one, so its meta.json lists exactly the warnings of that job).
+value at fault); the CLI prints it and exits with status 2.  `warn` (and `note`) prints
+a one-line warning to stderr, once per distinct message within the innermost
+`WarningLog` (a render job opens one, so its meta.json lists exactly the warnings of
+that job).
 """
 from __future__ import annotations
 
@@ -48,10 +49,25 @@ def _key(line: str) -> str:
 
 def warn(message: str) -> None:
     """Print a one-line warning unless the current log already holds the same one."""
-    line = " ".join(str(message).split())
+    say(" ".join(str(message).split()))
+
+
+def note(message: str) -> None:
+    """Like `warn`, for what is worth knowing but not wrong (a parameter accepted and
+    not used); recorded as ``note: ...`` among the job's warnings."""
+    say(NOTE + " ".join(str(message).split()))
+
+
+NOTE = "note: "
+
+
+def say(line: str) -> None:
+    """Record ``line`` (a warning, or a ``note: ...``) in the innermost log and print it,
+    once per log; render jobs replay recorded lines through here."""
     log = _open_logs[-1] if _open_logs else _process_log
     if any(_key(seen) == _key(line) for seen in log.lines):
         return
     log.lines.append(line)
     if log.echo:
-        print(f"rssim: warning: {line}", file=sys.stderr)
+        text = f"rssim: note: {line[len(NOTE):]}" if line.startswith(NOTE) else f"rssim: warning: {line}"
+        print(text, file=sys.stderr)

@@ -56,12 +56,28 @@ def _remove(p) -> None:
         pass
 
 
-def write_exr(path: Path, image: np.ndarray) -> None:
-    """image: (H, W, 3) float32 linear RGB."""
+#: Rec. 709 / sRGB primaries: luminance Y of linear RGB (as Mitsuba's luminance films)
+LUMINANCE = np.array([0.212671, 0.715160, 0.072169])
+
+
+def write_exr(path: Path, image: np.ndarray, pixel_format: str = "rgb", half: bool = False,
+              alpha: np.ndarray | None = None) -> None:
+    """image: (H, W, 3) float32 linear RGB -> an EXR in the film's ``pixel_format``
+    (rgb, rgba, luminance, luminance_alpha; alpha (H, W), 1 when not given), float32 or
+    ``half`` float16 components."""
     img = np.ascontiguousarray(image, dtype=np.float32)
     if img.ndim != 3 or img.shape[2] != 3:
         raise ValueError(f"write_exr wants (H, W, 3), got {img.shape}")
-    _write_exr_layers(path, {"RGB": img})
+    dtype = np.float16 if half else np.float32
+    a = np.ones(img.shape[:2], np.float32) if alpha is None else np.asarray(alpha, np.float32)
+    if pixel_format == "rgb":
+        layers = {"RGB": img}
+    elif pixel_format == "rgba":
+        layers = {"RGBA": np.concatenate([img, a[..., None]], -1)}
+    else:
+        y = (img.astype(np.float64) @ LUMINANCE).astype(np.float32)
+        layers = {"Y": y, "A": a} if pixel_format == "luminance_alpha" else {"Y": y}
+    _write_exr_layers(path, {k: np.ascontiguousarray(v, dtype=dtype) for k, v in layers.items()})
 
 
 def _write_exr_layers(path: Path, layers: dict[str, np.ndarray]) -> None:
@@ -117,12 +133,16 @@ def read_gt(path: Path, kind: str) -> np.ndarray:
 
 
 def read_exr(path: Path) -> np.ndarray:
-    """(H, W, 3) float32 from an RGB EXR written by `write_exr`."""
+    """(H, W, 3) float32 from an EXR written by `write_exr` (luminance files as grey)."""
     import OpenEXR
 
     try:
         with OpenEXR.File(str(path)) as f:
-            return np.array(f.channels()["RGB"].pixels, dtype=np.float32)
+            channels = f.channels()
+            if "RGB" in channels or "RGBA" in channels:
+                return np.array(channels.get("RGB", channels.get("RGBA")).pixels, dtype=np.float32)[..., :3]
+            y = np.array(channels["Y"].pixels, dtype=np.float32)
+            return np.repeat(y[..., None], 3, -1)
     except (RuntimeError, KeyError) as e:
         raise RssimError(f"{path}: not a readable RGB EXR ({str(e).splitlines()[0] if str(e) else type(e).__name__})")
 
@@ -172,6 +192,11 @@ def write_png8(path: Path, pixels: np.ndarray) -> None:
 
     with atomic_path(path) as tmp:
         Image.fromarray(pixels).save(tmp, format="PNG")
+
+
+def write_text(path: Path, text: str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
 
 
 def write_json(path: Path, data: dict) -> None:

@@ -19,17 +19,20 @@ import numpy as np
 
 from . import __version__
 from .description.camera import to_opencv_pose
-from .errors import RssimError, WarningLog, warn
+from .errors import RssimError, WarningLog, say
 from .folder_lock import FolderLock
 from .description.gt_kinds import GT_CHANNELS, GT_KINDS
-from .io import cannot_write, write_exr, write_gt, write_json, write_png
+from .io import cannot_write, write_exr, write_gt, write_json, write_png, write_text
 from .layout import RenderFolder
 from .memory import check_fits, render_bytes
 from .variant import select_variant
+from .description.motion_file import apply_motion, load_motion, motion_record, scene_xml_with_motion
 from .description.scene import SceneDesc, load_scene_description
 from .description.timing import DEFAULT_STREAMS, STREAMS
 
 
+#: the moving scene `--motion` writes into the render folder
+WRITTEN_SCENE = "scene.xml"
 #: samples per pixel when neither --spp nor the scene's sampler says
 DEFAULT_SPP = 16
 
@@ -53,6 +56,8 @@ class RenderSettings:
     overwrite: bool = False
     #: memory limit in GiB (None: 80 % of what the machine has available; rssim.memory)
     max_memory_gib: float | None = None
+    #: a motion file (rssim.description.motion_file) setting the scene in motion
+    motion: Path | None = None
 
     def validate(self) -> None:
         if self.frames < 1:
@@ -91,9 +96,12 @@ def frame_meta(desc: SceneDesc, k: int, streams) -> dict:
 
 
 def _scene_sha(desc: SceneDesc) -> str:
-    """sha256 of the scene file as written (not of the resolved XML, which holds absolute
-    paths: a moved or copied folder stays the same job)."""
-    return hashlib.sha256(Path(desc.path).read_bytes()).hexdigest()
+    """sha256 of the scene file as written, and of the files it includes (not of the
+    resolved XML, which holds absolute paths: a moved or copied folder stays the same job)."""
+    h = hashlib.sha256(Path(desc.path).read_bytes())
+    for f in desc.included:
+        h.update(Path(f).read_bytes())
+    return h.hexdigest()
 
 
 def _scene_ref(desc: SceneDesc, out: Path) -> str:
@@ -103,8 +111,10 @@ def _scene_ref(desc: SceneDesc, out: Path) -> str:
     return str(scene.relative_to(root)) if scene.is_relative_to(root) else str(scene)
 
 
-def _job_key(desc: SceneDesc, settings: RenderSettings, spp: int, variant: str) -> dict:
+def _job_key(desc: SceneDesc, settings: RenderSettings, spp: int, variant: str, motion=None) -> dict:
+    extra = {} if motion is None else {"motion_sha256": hashlib.sha256(motion.text.encode()).hexdigest()}
     return {
+        **extra,
         "scene_sha256": _scene_sha(desc),
         "frames": [settings.start_frame, settings.frames],
         "spp": spp,
@@ -153,6 +163,14 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
     settings.validate()
     check_path(folder.root, "--out")
     desc = load_scene_description(scene, dict(settings.defines))  # validates before writing
+    motion = None
+    if settings.motion is not None:
+        motion = load_motion(settings.motion)
+        if Path(scene).resolve() == (folder.root / WRITTEN_SCENE).resolve():
+            raise RssimError(f"--out {folder.root}: would overwrite the scene itself with the moving one; "
+                             f"choose another --out")
+        span = desc.sensor.timing.frames_span(settings.start_frame, settings.start_frame + settings.frames - 1)
+        desc = apply_motion(desc, motion, span)
     film = desc.sensor.film
     check_fits(render_bytes(film.width * film.height), f"{desc.path}: rendering a {film.width}x{film.height} film",
                settings.max_memory_gib)
@@ -165,9 +183,11 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
         from .backend.ground_truth import GroundTruth
         truth = GroundTruth(renderer)
     record = JobRecord(spp=settings.spp or desc.sensor.spp or DEFAULT_SPP, variant=variant, argv=argv)
-    key = _job_key(desc, settings, record.spp, variant)
+    key = _job_key(desc, settings, record.spp, variant, motion)
     with FolderLock(folder.root) as lock:
         resuming = _claim_folder(folder, key, settings.overwrite)
+        if motion is not None:  # the scene as it moved: renders the same without the motion file
+            write_text(folder.root / WRITTEN_SCENE, scene_xml_with_motion(desc))
         frames = range(settings.start_frame, settings.start_frame + settings.frames)
         for k in tqdm(frames, desc="rssim render", unit="frame", disable=not progress, file=sys.stderr):
             lock.check()
@@ -177,6 +197,9 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
                 on_frame(k)
         record.warnings = list(log.lines)
         meta = build_meta(desc, settings, record, folder.root)
+        if motion is not None:
+            meta.update(scene=WRITTEN_SCENE, scene_sha256=hashlib.sha256(
+                (folder.root / WRITTEN_SCENE).read_bytes()).hexdigest(), motion=motion_record(motion, desc))
         if truth is not None:
             meta["gt"] = {"kinds": list(settings.gt),
                           "object_ids": {name: i + 1 for i, name in enumerate(truth.object_names)},
@@ -230,12 +253,13 @@ def _render_frame(folder: RenderFolder, renderer, truth, settings: RenderSetting
         if stats is None:
             with WarningLog(echo=False) as said:
                 res = renderer.render(s, k, record.spp, settings.seed)
-            write_exr(exr, res.image)
+            film = renderer.desc.sensor.film
+            write_exr(exr, res.image, film.pixel_format, film.component_format == "float16", res.alpha)
             write_png(png, res.image)
             stats = {"passes": res.passes, "object_error_px": res.object_error_px, "warnings": said.lines}
             write_json(info, stats)
         for line in stats.get("warnings", []):
-            warn(line)
+            say(line)
         record.passes.setdefault(s, []).append(stats["passes"])
         record.object_error_px.setdefault(s, []).append(stats["object_error_px"])
     if truth is not None:
@@ -249,7 +273,7 @@ def _render_frame(folder: RenderFolder, renderer, truth, settings: RenderSetting
             stats = {"gt": list(settings.gt), "warnings": said.lines}
             write_json(done, stats)
         for line in stats.get("warnings", []):
-            warn(line)
+            say(line)
 
 
 def _read_json(path: Path):

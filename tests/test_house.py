@@ -110,7 +110,7 @@ def test_modules_readable_in_one_sitting():
 def test_readme_sensor_table_is_the_schema():
     from rssim.description.sensor_params import markdown_table
 
-    assert markdown_table() in (ROOT / "README.md").read_text()
+    assert markdown_table() in (ROOT / "README.md").read_text(), "run tools/update_readme_table.py"
 
 
 def test_public_names():

@@ -15,7 +15,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from ..description.camera import lens_extent, project
+from ..description.camera import corner_radius, lens_extent, project
 from ..errors import RssimError
 from ..description.scene import SceneDesc
 
@@ -113,7 +113,7 @@ class ParameterObjectMotion(ObjectMotion):
         # magnification, frustum test against the frame grown by its reach
         mag, reach = lens_extent(*sensor.distortion, K, w, h)
         # a visible point lies within the frustum's corner angle of the axis: z >= |p| cos
-        cos_corner = 1.0 / math.hypot(1.0, reach * math.hypot(w / 2, h / 2) / f)
+        cos_corner = 1.0 / math.hypot(1.0, reach * corner_radius(K, w, h) / f)
         times = np.linspace(t0, t1, steps + 1)
         bound = 0.0
         for oid, track in self.tracks.items():

@@ -25,7 +25,9 @@ def perspective_xml(desc: SceneDesc, time: float) -> str:
     sensor = ET.fromstring(f"""
       <sensor type="perspective">
         <float name="fov" value="{desc.sensor.fov!r}"/>
-        <string name="fov_axis" value="{desc.sensor.fov_axis}"/>
+        <string name="fov_axis" value="x"/>
+        <float name="principal_point_offset_x" value="{desc.sensor.optics.principal_point[0]!r}"/>
+        <float name="principal_point_offset_y" value="{desc.sensor.optics.principal_point[1]!r}"/>
         <float name="near_clip" value="{desc.sensor.near_clip!r}"/>
         <float name="far_clip" value="{desc.sensor.far_clip!r}"/>
         <transform name="to_world"><matrix value="{' '.join(repr(float(v)) for v in m.ravel())}"/></transform>

@@ -29,6 +29,8 @@ from .mesh_normals import make_normals_deterministic
 from .object_motion import ObjectMotion, ParameterObjectMotion
 from .rolling_shutter import RollingShutterSensor
 
+#: accumulated per pixel: R, G, B and the valid-sample count (alpha)
+CHANNELS = 4
 #: Most rays traced in one wavefront (bounds memory: a few hundred bytes per lane).
 CHUNK = 1 << 20
 #: A launch's fixed cost (tracing the sensor and integrator) in traced samples:
@@ -45,11 +47,14 @@ class StreamResult:
     image: (H_crop, W_crop, 3) float32, linear RGB radiance (time average over each
     line's window).  passes: number of time slices.  object_error_px: bound on the image
     distance between an object point's rendered and exact position (0 without objects).
+    alpha: (H_crop, W_crop) float32, the share of samples the integrator calls valid
+    (Mitsuba's film alpha: 1 everywhere under an environment emitter).
     """
 
     image: np.ndarray
     passes: int
     object_error_px: float
+    alpha: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -190,16 +195,16 @@ class Renderer:
         passes, err = slices.count, slices.error_px
         sidx = list(STREAMS).index(stream_name)
         if not dr.is_jit_v(mi.Float):
-            image = self._render_scalar(stream_name, sidx, frame, spp, seed, slices)
-            return StreamResult(image, passes, err)
+            image, alpha = self._render_scalar(stream_name, sidx, frame, spp, seed, slices)
+            return StreamResult(image, passes, err, alpha)
         if passes == 1:
             if self.motion.moving:
                 self.motion.pose_at(slices.centre(0))
-            return StreamResult(self._render_one_pass(pix_start, exposure, spp, (seed, frame, sidx)),
-                                passes, err)
+            image, alpha = self._render_one_pass(pix_start, exposure, spp, (seed, frame, sidx))
+            return StreamResult(image, passes, err, alpha)
         rng = np.random.default_rng(np.random.SeedSequence([seed, frame, sidx]))
         npix = len(pix_start)
-        acc = np.zeros((3, npix), dtype=np.float64)
+        acc = np.zeros((CHANNELS, npix), dtype=np.float64)
         per_block = max(1, min(spp, BLOCK // npix))
         for b, s0 in enumerate(range(0, spp, per_block)):
             ns = min(per_block, spp - s0)
@@ -215,18 +220,24 @@ class Renderer:
                 if self.motion.moving:
                     self.motion.pose_at(slices.centre(j))
                 self._splat(acc, sel // ns, times.ravel()[sel], rng, (seed, frame, sidx, b, j))
-        image = (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
-        return StreamResult(image, passes, err)
+        image, alpha = self._pixels(acc, spp)
+        return StreamResult(image, passes, err, alpha)
 
-    def _render_one_pass(self, pix_start: np.ndarray, exposure: float, spp: int, seed_parts) -> np.ndarray:
+    def _pixels(self, acc: np.ndarray, spp: int) -> tuple[np.ndarray, np.ndarray]:
+        """(4, npix) sums of RGB and validity -> (H, W, 3) radiance and (H, W) alpha."""
+        mean = (acc / spp).astype(np.float32)
+        return mean[:3].T.reshape(*self.shape, 3), mean[3].reshape(self.shape)
+
+    def _render_one_pass(self, pix_start: np.ndarray, exposure: float, spp: int,
+                         seed_parts) -> tuple[np.ndarray, np.ndarray]:
         """Single time slice: everything per sample happens inside the kernel.
 
         Samples of a pixel are contiguous, ``t = start + (s + xi) / spp * exposure``, and
         ``dr.block_sum`` adds them per pixel (deterministic, no atomics).  Pixels go in
-        power-of-two groups so kernels are reused.  Returns (H_crop, W_crop, 3) float32.
+        power-of-two groups so kernels are reused.  Returns `_pixels`.
         """
         npix = len(self.px)
-        acc = np.zeros((3, npix), dtype=np.float64)
+        acc = np.zeros((CHANNELS, npix), dtype=np.float64)
         start = _jit_float(pix_start)
         chunk = 1 << (max(1, CHUNK // spp).bit_length() - 1)  # pixels per launch, a power of 2
         for c, (p0, p1, size) in enumerate(wavefronts(npix, chunk)):
@@ -237,18 +248,21 @@ class Renderer:
             pixel = dr.minimum(local, dr.opaque(mi.UInt32, p1 - p0 - 1)) + dr.opaque(mi.UInt32, p0)
             jitter = self.sampler.next_2d()
             u = (mi.Float(idx - local * spp) + self.sampler.next_1d()) / spp
+            aperture = self.sampler.next_2d() if self.sensor.thin_lens else None  # pinholes: same draws as ever
             t = dr.gather(mi.Float, start, pixel) + u * dr.opaque(mi.Float, exposure)
             pos = mi.Point2f(dr.gather(mi.Float, self.px_jit, pixel) + jitter.x,
                              dr.gather(mi.Float, self.py_jit, pixel) + jitter.y)
-            spec, valid, _ = self.integrator.sample(self.scene, self.sampler,
-                                                    mi.RayDifferential3f(self.sensor.ray_at(pos, t)), None, True)
+            ray = self.sensor.ray_at(pos, t, aperture)
+            spec, valid, _ = self.integrator.sample(self.scene, self.sampler, mi.RayDifferential3f(ray), None, True)
             spec = dr.select(valid, spec, 0.0)
-            dr.eval(spec)  # one kernel for all three channels, then the per-pixel sums
-            sums = dr.block_sum(spec, spp)
-            acc[:, p0:p1] += np.array(sums, dtype=np.float64)[:, :p1 - p0]
-        return (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
+            cover = mi.Float(valid)
+            dr.eval(spec, cover)  # one kernel for the channels, then the per-pixel sums
+            acc[:3, p0:p1] += np.array(dr.block_sum(spec, spp), dtype=np.float64)[:, :p1 - p0]
+            acc[3, p0:p1] += np.array(dr.block_sum(cover, spp), dtype=np.float64)[:p1 - p0]
+        return self._pixels(acc, spp)
 
-    def _render_scalar(self, stream_name, sidx, frame, spp, seed, slices: "TimeSlices") -> np.ndarray:
+    def _render_scalar(self, stream_name, sidx, frame, spp, seed,
+                       slices: "TimeSlices") -> tuple[np.ndarray, np.ndarray | None]:
         """scalar_rgb: one plain ``mi.render`` per time slice, every pixel at ``spp``,
         the sensor weighting each ray by its window's overlap with the slice.
 
@@ -262,10 +276,11 @@ class Renderer:
                 self.motion.pose_at(slices.centre(j))
             if slices.count > 1:
                 self.sensor.set_slice(*slices.bounds(j))
-            img = mi.render(self.scene, sensor=self.sensor, spp=spp, seed=_seed32(seed, frame, sidx, j))
-            total = total + np.array(img, dtype=np.float64)[..., :3]
+            img = np.array(mi.render(self.scene, sensor=self.sensor, spp=spp, seed=_seed32(seed, frame, sidx, j)),
+                           dtype=np.float64)
+            total = total + (img[..., :3] if img.shape[-1] >= 3 else np.repeat(img[..., :1], 3, -1))
         self.sensor.set_slice()
-        return np.asarray(total, dtype=np.float32)
+        return np.asarray(total, dtype=np.float32), None
 
     def render_instant(self, time: float, spp: int, seed: int) -> np.ndarray:
         """A global-shutter image of one instant: camera and objects at ``time``.
@@ -278,18 +293,18 @@ class Renderer:
         npix = len(self.px)
         instant = int(round(time * 1e9)) & 0xFFFFFFFF  # ns: each instant its own samples
         rng = np.random.default_rng(np.random.SeedSequence([seed, instant]))
-        acc = np.zeros((3, npix), dtype=np.float64)
+        acc = np.zeros((CHANNELS, npix), dtype=np.float64)
         per_block = max(1, BLOCK // npix)
         for s0 in range(0, spp, per_block):
             pix = np.repeat(np.arange(npix), min(per_block, spp - s0))
             # the instant is in the sampler seed too: sub-frames of a video are independent renders
             self._splat(acc, pix, np.full(len(pix), time), rng, (seed, instant, s0, 0x5EED))
-        return (acc / spp).T.reshape(*self.shape, 3).astype(np.float32)
+        return self._pixels(acc, spp)[0]
 
     def _splat(self, acc: np.ndarray, pix: np.ndarray, times: np.ndarray,
                rng: np.random.Generator, seed_parts: tuple) -> None:
         """Trace one sample in each listed pixel (uniform within it) at ``times`` and add
-        the radiance into ``acc`` (3, npix).  pix, times: (n,)."""
+        radiance and validity into ``acc`` (4, npix).  pix, times: (n,)."""
         npix = acc.shape[1]
         jitter = rng.random((2, len(pix)), dtype=np.float32)
         for c, (c0, c1, size) in enumerate(wavefronts(len(pix))):
@@ -298,18 +313,19 @@ class Renderer:
             rgb = self._trace(self.px[p] + jitter[0, part], self.py[p] + jitter[1, part],
                               times[part], _seed32(*seed_parts, c))
             n = c1 - c0
-            for ch in range(3):
+            for ch in range(CHANNELS):
                 acc[ch] += np.bincount(p[:n], weights=rgb[ch, :n], minlength=npix)
 
     def _trace(self, x: np.ndarray, y: np.ndarray, t: np.ndarray, seed: int) -> np.ndarray:
-        """Radiance of rays through pixels (x, y) at times t: (3, n) float64."""
+        """Radiance and validity (1/0) of rays through pixels (x, y) at times t: (4, n) float64."""
         n = len(x)
         self.sampler.seed(dr.opaque(mi.UInt32, seed), n)  # opaque: no recompile per seed
-        ray = self.sensor.ray_at(mi.Point2f(_jit_float(x), _jit_float(y)), _jit_float(t))
+        aperture = self.sampler.next_2d() if self.sensor.thin_lens else None
+        ray = self.sensor.ray_at(mi.Point2f(_jit_float(x), _jit_float(y)), _jit_float(t), aperture)
         spec, valid, _ = self.integrator.sample(self.scene, self.sampler,
                                                 mi.RayDifferential3f(ray), None, True)
         spec = dr.select(valid, spec, 0.0)
-        return np.array(spec, dtype=np.float64)  # Color3f -> (3, n)
+        return np.concatenate([np.array(spec, dtype=np.float64), np.array(valid, dtype=np.float64)[None]])
 
 
 def load_mitsuba_scene(desc: SceneDesc) -> mi.Scene:

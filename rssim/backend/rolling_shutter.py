@@ -54,6 +54,8 @@ class RollingShutterSensor(mi.Sensor):
         self.timing, self.K = resolved.timing, resolved.K
         self.k1, self.k2 = resolved.distortion
         self.near_clip, self.far_clip = resolved.near_clip, resolved.far_clip
+        self.aperture_radius, self.focus_distance = resolved.aperture_radius, resolved.focus_distance
+        self.m_needs_sample_3 = self.thin_lens  # mi.render then draws aperture samples
         m = np.array(self.world_transform().matrix, dtype=np.float64).reshape(4, 4)
         self.set_motion(Track.static(m))
         self.set_stream(STREAMS["rs_blur"], 0)
@@ -123,15 +125,34 @@ class RollingShutterSensor(mi.Sensor):
             2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
         return rot, mi.Point3f(*pos)
 
-    def ray_at(self, pixel: mi.Point2f, time: mi.Float) -> mi.Ray3f:
-        """Primary ray through full-film pixel coordinates ``pixel`` at absolute ``time``."""
+    @property
+    def thin_lens(self) -> bool:
+        """True when rays start on an aperture disk (depth of field), not at a pinhole."""
+        return self.aperture_radius > 0.0
+
+    def ray_at(self, pixel: mi.Point2f, time: mi.Float, aperture: mi.Point2f | None = None) -> mi.Ray3f:
+        """Primary ray through full-film pixel coordinates ``pixel`` at absolute ``time``.
+
+        With a thin lens, ``aperture`` (a uniform sample of [0, 1)^2; None: the lens
+        centre, the chief ray the ground truth uses) picks the ray's point on the aperture
+        disk, aimed at the pinhole ray's point on the plane z = focus_distance (as
+        Mitsuba's thinlens).
+        """
         fx, cx, cy = float(self.K[0, 0]), float(self.K[0, 2]), float(self.K[1, 2])
         x, y = (pixel.x - cx) / fx, (pixel.y - cy) / fx  # distorted normalised coordinates
         if self.k1 != 0.0 or self.k2 != 0.0:  # the lens: back to the pinhole ray
             s = undistortion_factor(x * x + y * y, self.k1, self.k2)
             x, y = x * s, y * s
-        local = dr.normalize(mi.Vector3f(-x, -y, 1.0))
+        local = mi.Vector3f(-x, -y, 1.0)  # Mitsuba camera axes: +x left, +y up
+        lens = None
+        if self.thin_lens and aperture is not None:
+            disk = self.aperture_radius * mi.warp.square_to_uniform_disk_concentric(aperture)
+            lens = mi.Point3f(disk.x, disk.y, 0.0)
+            local = local * self.focus_distance - mi.Vector3f(lens)
+        local = dr.normalize(local)
         rot, origin = self.camera_at(time)
+        if self.thin_lens and aperture is not None:
+            origin = origin + rot @ mi.Vector3f(lens)
         d = rot @ local
         inv_z = dr.rcp(local.z)
         near_t, far_t = self.near_clip * inv_z, self.far_clip * inv_z
@@ -149,7 +170,7 @@ class RollingShutterSensor(mi.Sensor):
         lo = dr.maximum(centre - 0.5 * self.t_exposure, self.slice_lo)
         hi = dr.minimum(centre + 0.5 * self.t_exposure, self.slice_hi)
         width = dr.maximum(hi - lo, 0.0)
-        return self.ray_at(pixel, lo + time * width), mi.Spectrum(width / self.t_exposure)
+        return self.ray_at(pixel, lo + time * width, sample3), mi.Spectrum(width / self.t_exposure)
 
     def sample_ray_differential(self, time, sample1, sample2, sample3, active=True):
         ray, weight = self.sample_ray(time, sample1, sample2, sample3, active)

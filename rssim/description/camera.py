@@ -45,10 +45,15 @@ def horizontal_fov(fov_deg: float, fov_axis: str, width: int, height: int,
 
 
 def intrinsics(fov_deg: float, fov_axis: str, width: int, height: int,
-               where: str = "sensor") -> np.ndarray:
-    """3x3 K (OpenCV: x right, y down, origin at the top-left pixel corner), pixels."""
+               where: str = "sensor", principal_point: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """3x3 K (OpenCV: x right, y down, origin at the top-left pixel corner), pixels.
+
+    ``principal_point``: Mitsuba's principal_point_offset_x/y, in film widths/heights:
+    c = (W (1/2 - ox), H (1/2 - oy)) (measured against Mitsuba's perspective camera).
+    """
     fx = (width / 2) / math.tan(math.radians(horizontal_fov(fov_deg, fov_axis, width, height, where)) / 2)
-    return np.array([[fx, 0.0, width / 2], [0.0, fx, height / 2], [0.0, 0.0, 1.0]])
+    ox, oy = principal_point
+    return np.array([[fx, 0.0, width * (0.5 - ox)], [0.0, fx, height * (0.5 - oy)], [0.0, 0.0, 1.0]])
 
 
 def distortion_factor(r2, k1: float, k2: float):
@@ -74,9 +79,15 @@ def undistortion_factor(rd2, k1: float, k2: float, iterations: int = 10):
     return s
 
 
+def corner_radius(K: np.ndarray, width: int, height: int) -> float:
+    """Pixels from the principal point to the farthest film corner."""
+    cx, cy = K[0, 2], K[1, 2]
+    return math.hypot(max(cx, width - cx), max(cy, height - cy))
+
+
 def _corner_r2(K: np.ndarray, width: int, height: int) -> float:
-    """Distorted normalised radius^2 of the film corner."""
-    return ((width / 2) ** 2 + (height / 2) ** 2) / K[0, 0] ** 2
+    """Distorted normalised radius^2 of the farthest film corner."""
+    return (corner_radius(K, width, height) / K[0, 0]) ** 2
 
 
 def check_distortion(k1: float, k2: float, K: np.ndarray, width: int, height: int, where: str = "sensor") -> None:

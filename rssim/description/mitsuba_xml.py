@@ -1,7 +1,8 @@
-"""Mitsuba 3 XML as rssim reads it (no drjit): parsing with line numbers, transforms,
-``<default>``/``$name`` substitution, typed parameters and file names.
+"""Mitsuba 3 XML elements as rssim reads them (no drjit): parsing with file and line
+numbers, transforms, typed parameters, finite numbers.
 
-Every message names ``file:line: <element>`` (`describe`).
+Every message names ``file:line: <element>`` (`describe`).  Whole scenes -- includes,
+search paths, defaults, versions -- are `rssim.description.scene_source`.
 """
 from __future__ import annotations
 
@@ -19,15 +20,16 @@ from ..errors import RssimError
 def parse_xml(path: Path) -> ET.Element:
     """Parse XML with ElementTree's builder fed by expat, which knows line numbers.
 
-    Each element's source line goes to ``_LINES`` (keyed by ``id(el)``) for messages.
+    Each element's (file, line) goes to ``_WHERE`` (keyed by ``id(el)``) for messages, so
+    elements of included files keep pointing at their own file.
     """
     builder = ET.TreeBuilder()
     parser = expat.ParserCreate()
-    lines: dict[int, int] = {}
+    where: dict[int, tuple[Path, int]] = {}
 
     def start(tag, attrs):
         el = builder.start(tag, attrs)
-        lines[id(el)] = parser.CurrentLineNumber
+        where[id(el)] = (path, parser.CurrentLineNumber)
 
     parser.StartElementHandler = start
     parser.EndElementHandler = builder.end
@@ -41,18 +43,24 @@ def parse_xml(path: Path) -> ET.Element:
     except expat.ExpatError as e:
         raise RssimError(f"{path}:{e.lineno}: malformed XML: {expat.ErrorString(e.code)}")
     root = builder.close()
-    _LINES.update(lines)
+    _WHERE.update(where)
     return root
 
 
-_LINES: dict[int, int] = {}
+_WHERE: dict[int, tuple[Path, int]] = {}
+
+
+def source_of(el: ET.Element) -> Path | None:
+    """The file an element was read from (None for elements rssim made)."""
+    return _WHERE[id(el)][0] if id(el) in _WHERE else None
 
 
 def describe(path: Path, el: ET.Element) -> str:
-    """``scene.xml:12: <float name="fov">`` for error messages."""
+    """``scene.xml:12: <float name="fov">`` for error messages (the element's own file
+    when it came from an included one, else ``path``)."""
     attrs = " ".join(f'{k}="{el.attrib[k]}"' for k in ("type", "name", "id") if k in el.attrib)
-    line = _LINES.get(id(el))
-    loc = f"{path}:{line}" if line else str(path)
+    file, line = _WHERE.get(id(el), (path, None))
+    loc = f"{file}:{line}" if line else str(file)
     return f"{loc}: <{el.tag}{' ' + attrs if attrs else ''}>"
 
 
@@ -162,48 +170,6 @@ def param_value(params: dict, name: str, kind: type, default, path: Path):
     if kind is int and float(raw) != int(float(raw)):
         raise RssimError(f"{describe(path, el)}: value {raw!r} is not an integer")
     return v
-
-
-def resolve_files(root: ET.Element, path: Path) -> None:
-    parents = {c: p for p in root.iter() for c in p}
-    for el in root.iter("string"):
-        if el.attrib.get("name") != "filename":
-            continue
-        value = el.attrib.get("value", "")
-        f = Path(value)
-        if not f.is_absolute():
-            f = (path.parent / f).resolve()
-        if not f.is_file():
-            owner = parents.get(el)
-            where = describe(path, owner) if owner is not None else describe(path, el)
-            raise RssimError(f"{where}: file not found: {value}")
-        el.attrib["value"] = str(f)
-
-
-def substitute_defaults(root: ET.Element, path: Path, defines: dict[str, str]) -> None:
-    """Mitsuba's ``<default name value>`` + ``$name`` parameters, overridden by ``defines``."""
-    values: dict[str, str] = {}
-    for el in [c for c in root if c.tag == "default"]:
-        if "name" not in el.attrib or "value" not in el.attrib:
-            raise RssimError(f"{describe(path, el)}: <default> needs name and value")
-        values[el.attrib["name"]] = el.attrib["value"]
-        root.remove(el)
-    for k in defines:
-        if k not in values:
-            raise RssimError(f"{path}: -D {k}=...: the scene declares no <default name=\"{k}\">")
-    values.update({k: str(v) for k, v in defines.items()})
-    pattern = re.compile(r"\$([A-Za-z_][A-Za-z0-9_]*)")
-    for el in root.iter():
-        for key, raw in el.attrib.items():
-            if "$" not in raw:
-                continue
-
-            def sub(m, el=el):
-                if m.group(1) not in values:
-                    raise RssimError(f"{describe(path, el)}: undefined parameter ${m.group(1)}")
-                return values[m.group(1)]
-
-            el.attrib[key] = pattern.sub(sub, raw)
 
 
 #: attributes that hold numbers, by element (Mitsuba 3's XML schema)

@@ -1,11 +1,14 @@
 """Scene description: parse an rssim scene (Mitsuba 3 XML + keyframed motion).
 
-No drjit here.  `load_scene_description` reads the XML, validates the sensor timing,
-collects ``<animation name="to_world">`` keyframes on the sensor, shapes and instances,
-and returns the XML that Mitsuba will load: animations stripped (each replaced by its
-first keyframe as a static ``to_world``), relative file names made absolute, and the
-sensor converted to ``rolling_shutter`` (a plain ``perspective`` sensor renders as a
-rolling-shutter camera with default timing: for a static scene every stream agrees).
+No drjit here.  `load_scene_description` reads the scene with Mitsuba's file semantics
+(`rssim.description.scene_source`: includes, search paths, defaults, versions), validates
+the sensor, collects ``<animation name="to_world">`` keyframes on the sensor, shapes and
+instances, and returns the XML that Mitsuba will load: one self-contained string,
+animations stripped (each replaced by its first keyframe as a static ``to_world``), file
+names absolute, and the camera -- ``perspective``, ``thinlens`` or ``rolling_shutter`` --
+converted to ``rolling_shutter`` with its resolved parameters (a still perspective camera
+renders as a rolling-shutter camera with default timing: for a static scene every stream
+agrees).
 """
 from __future__ import annotations
 
@@ -16,22 +19,27 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import RssimError, warn
-from .camera import intrinsics
-from .mitsuba_xml import (check_finite, describe, number, param_children, param_value, parse_transform, parse_xml,
-                          resolve_files, substitute_defaults)
+from ..errors import RssimError, note, warn
+from .mitsuba_xml import check_finite, describe, number, param_children, param_value, parse_transform
 from .motion import Track
-from .sensor_params import PARAMS_BY_NAME, TIMING_KEYS, resolve_sensor
+from .scene_source import read_scene_tree
+from .sensor_params import IGNORED_PARAMS, PARAMS_BY_NAME, TIMING_KEYS, ResolvedSensor, resolve_sensor
 from .timing import SensorTiming
 
-SENSOR_TYPES = ("rolling_shutter", "perspective")
+SENSOR_TYPES = ("rolling_shutter", "perspective", "thinlens")
+#: the film's pixel formats rssim writes (EXR channels), and its component formats
+PIXEL_FORMATS = {"rgb": ("R", "G", "B"), "rgba": ("R", "G", "B", "A"), "luminance": ("Y",),
+                 "luminance_alpha": ("Y", "A")}
+COMPONENT_FORMATS = ("float32", "float16")
+_XML_KIND = {float: "float", str: "string", int: "integer"}
 
 
 @dataclass(frozen=True)
 class FilmDesc:
-    """Full film size and crop window (pixels).
+    """Full film size, crop window (pixels) and what the EXRs hold.
 
     rfilter: the filter type the XML asked for, None if none; rssim always uses a box.
+    pixel_format / component_format: hdrfilm's (``rgb`` float32 unless the scene says).
     """
 
     width: int
@@ -39,27 +47,44 @@ class FilmDesc:
     crop_offset: tuple[int, int]
     crop_size: tuple[int, int]
     rfilter: str | None
+    pixel_format: str = "rgb"
+    component_format: str = "float32"
 
 
 @dataclass
 class SensorDesc:
-    """The camera: intrinsics, timing, film and keyframed camera-to-world motion."""
+    """The camera: optics and timing (resolved), film, keyframed camera-to-world motion."""
 
     source_type: str
-    fov: float
-    fov_axis: str
-    near_clip: float
-    far_clip: float
-    timing: SensorTiming
+    optics: ResolvedSensor
     film: FilmDesc
     camera: Track
     spp: int | None
-    #: radial lens distortion (k1, k2), OpenCV convention (rssim.description.camera)
-    distortion: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def timing(self) -> SensorTiming:
+        return self.optics.timing
 
     @property
     def K(self) -> np.ndarray:
-        return intrinsics(self.fov, self.fov_axis, self.film.width, self.film.height)
+        return self.optics.K
+
+    @property
+    def fov(self) -> float:
+        return self.optics.fov
+
+    @property
+    def near_clip(self) -> float:
+        return self.optics.near_clip
+
+    @property
+    def far_clip(self) -> float:
+        return self.optics.far_clip
+
+    @property
+    def distortion(self) -> tuple[float, float]:
+        """radial lens distortion (k1, k2), OpenCV convention (rssim.description.camera)"""
+        return self.optics.distortion
 
 
 @dataclass
@@ -74,6 +99,8 @@ class SceneDesc:
     sensor: SensorDesc
     objects: dict[str, Track] = field(default_factory=dict)
     xml: str = ""
+    #: the files ``path`` includes, in reading order (not ``path`` itself)
+    included: tuple[Path, ...] = ()
 
     @property
     def has_moving_objects(self) -> bool:
@@ -99,12 +126,24 @@ def _parse_film(sensor: ET.Element, path: Path) -> FilmDesc:
     ch = param_value(p, "crop_height", int, h - oy, path)
     if ox < 0 or oy < 0 or cw <= 0 or ch <= 0 or ox + cw > w or oy + ch > h:
         raise RssimError(f"{describe(path, film)}: crop window {ox},{oy} {cw}x{ch} is outside the {w}x{h} film")
+    pixel_format = param_value(p, "pixel_format", str, "rgb", path).lower()
+    component = param_value(p, "component_format", str, "float32", path).lower()
+    if pixel_format not in PIXEL_FORMATS:
+        note(f"{describe(path, p['pixel_format'])}: rssim renders RGB radiance; pixel_format {pixel_format!r} "
+             f"is written as rgb")
+        pixel_format = "rgb"
+    if component not in COMPONENT_FORMATS:
+        note(f"{describe(path, p['component_format'])}: component_format {component!r} is written as float32")
+        component = "float32"
+    for name, value in (("pixel_format", pixel_format), ("component_format", component)):
+        if name in p:  # what rssim writes (rssim.io), so a written scene.xml keeps it
+            p[name].attrib["value"] = value
     filters = [c for c in film if c.tag == "rfilter"]
     rfilter = filters[0].attrib.get("type") if filters else None
     for f in filters:
         film.remove(f)
     ET.SubElement(film, "rfilter", {"type": "box"})
-    return FilmDesc(w, h, (ox, oy), (cw, ch), rfilter)
+    return FilmDesc(w, h, (ox, oy), (cw, ch), rfilter, pixel_format, component)
 
 
 def _animation_track(anim: ET.Element, path: Path, name: str) -> Track:
@@ -155,17 +194,25 @@ def _read_sensor(root: ET.Element, path: Path) -> tuple[ET.Element, SensorDesc]:
         raise RssimError(f"{describe(path, sensor)}: unsupported sensor type {stype!r} "
                          f"(use one of {', '.join(SENSOR_TYPES)})")
     params = param_children(sensor)
-    if stype == "perspective":
+    if stype != "rolling_shutter":
         extra = [k for k in TIMING_KEYS if k in params]
         if extra:
             raise RssimError(f"{describe(path, params[extra[0]])}: timing parameters need "
                              f"type=\"rolling_shutter\"")
+    if stype == "thinlens" and "aperture_radius" not in params:
+        raise RssimError(f"{describe(path, sensor)}: a thinlens camera needs aperture_radius")
     film = _parse_film(sensor, path)
     where = describe(path, sensor)
     kinds = {"float": float, "string": str}
     values = {name: param_value(params, name, kinds[PARAMS_BY_NAME[name].kind], None, path)
               for name in PARAMS_BY_NAME if name in params}
-    resolved = resolve_sensor(values, film.width, film.height, where)
+    if stype == "perspective" and values.get("aperture_radius", 0.0) == 0.0 and "focus_distance" in values:
+        note(f"{describe(path, params['focus_distance'])}: a pinhole camera is in focus everywhere; "
+             f"focus_distance does not change the image")
+    for name, why in IGNORED_PARAMS.items():
+        if name in params:
+            note(f"{describe(path, params[name])}: accepted and not used ({why})")
+    optics = resolve_sensor(values, film.width, film.height, where)
     if film.rfilter not in (None, "box"):
         warn(f"{where}: the rolling_shutter sensor uses a box pixel filter; "
              f"rfilter {film.rfilter!r} is ignored (a wider filter would mix line times)")
@@ -179,9 +226,20 @@ def _read_sensor(root: ET.Element, path: Path) -> tuple[ET.Element, SensorDesc]:
         camera = Track.static(parse_transform(statics[0], path) if statics else np.eye(4), name=where)
     if not camera.stretch_is_identity():
         raise RssimError(f"{where}: the camera's to_world must be rigid (no scale)")
+    _canonical_sensor(sensor, optics)
+    return sensor, SensorDesc(stype, optics, film, camera, spp)
+
+
+def _canonical_sensor(sensor: ET.Element, optics: ResolvedSensor) -> None:
+    """The sensor as the rolling_shutter plugin receives it: its camera parameters
+    replaced by the resolved set (so the plugin and rssim cannot disagree)."""
+    for c in list(param_children(sensor).values()):
+        if c.attrib["name"] in PARAMS_BY_NAME or c.attrib["name"] in IGNORED_PARAMS:
+            sensor.remove(c)
+    for k, (name, value) in enumerate(optics.plugin_values().items()):
+        sensor.insert(k, ET.Element(_XML_KIND[type(value)], {"name": name, "value": repr(value)
+                                                            if isinstance(value, float) else str(value)}))
     sensor.attrib["type"] = "rolling_shutter"
-    return sensor, SensorDesc(stype, resolved.fov, resolved.fov_axis, resolved.near_clip, resolved.far_clip,
-                              resolved.timing, film, camera, spp, resolved.distortion)
 
 
 def _read_objects(root: ET.Element, sensor: ET.Element, path: Path) -> dict[str, Track]:
@@ -212,12 +270,8 @@ def load_scene_description(path: str | Path, defines: dict[str, str] | None = No
     ``defines`` override the scene's ``<default>`` parameters (like Mitsuba's ``-D``).
     """
     path = Path(path)
-    root = parse_xml(path)
-    if root.tag != "scene":
-        raise RssimError(f"{describe(path, root)}: the root element must be <scene>")
-    substitute_defaults(root, path, defines or {})
+    root, files = read_scene_tree(path, defines)
     check_finite(root, path)
-    resolve_files(root, path)
     sensor, sensor_desc = _read_sensor(root, path)
     objects = _read_objects(root, sensor, path)
-    return SceneDesc(path, sensor_desc, objects, ET.tostring(root, encoding="unicode"))
+    return SceneDesc(path, sensor_desc, objects, ET.tostring(root, encoding="unicode"), tuple(files[1:]))

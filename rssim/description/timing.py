@@ -211,6 +211,12 @@ class SensorTiming:
         s, e = self.windows(stream, k)
         return float(s.min()), float(e.max())
 
+    def frames_span(self, first: int, last: int, margin: float = 0.05) -> tuple[float, float]:
+        """Seconds covering every line window of frames first..last of every stream, with
+        ``margin`` on both sides (what a keyframed track must span)."""
+        half = self.readout_time / 2 + max(self.exposure_time, self.gs_exposure_time) / 2 + margin
+        return self.frame_time(first) - half, self.frame_time(last) + half
+
     def summary(self) -> dict:
         """The resolved timing, for `rssim check` and meta.json."""
         period = self.frame_period

@@ -61,7 +61,7 @@ def frame_averaging(renderer, stream, frame, n_sub, spp_sub, seed=11):
     nearest = np.full(len(line), np.inf)
     fallback = np.zeros((len(line), 3))
     for j, tau in enumerate(taus):
-        img = renderer.render_instant(float(tau), spp_sub, seed + j).reshape(-1, 3)
+        img = renderer.render_instant(float(tau), spp_sub, seed + j).image.reshape(-1, 3)
         inside = (start[line] <= tau) & (tau <= end[line])
         acc[inside] += img[inside]
         count[inside] += 1

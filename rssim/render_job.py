@@ -23,6 +23,10 @@ from .errors import RssimError, WarningLog, say
 from .folder_lock import FolderLock
 from .description.gt_kinds import GT_CHANNELS, GT_KINDS
 from .io import cannot_write, write_exr, write_gt, write_json, write_png, write_text
+from .denoise import DEFAULT_METHOD as DEFAULT_DENOISE
+from .denoise import check_available as check_denoiser
+from .denoise import denoise
+from .denoise import record as denoise_record
 from .layout import RenderFolder
 from .memory import check_fits, render_bytes
 from .variant import select_variant
@@ -58,6 +62,8 @@ class RenderSettings:
     max_memory_gib: float | None = None
     #: a motion file (rssim.description.motion_file) setting the scene in motion
     motion: Path | None = None
+    #: Monte Carlo denoising of every image (rssim.denoise): "oidn" or "none"
+    denoise: str = DEFAULT_DENOISE
 
     def validate(self) -> None:
         if self.frames < 1:
@@ -76,6 +82,7 @@ class RenderSettings:
                 raise RssimError(f"unknown ground-truth kind {g!r}")
         if self.max_memory_gib is not None and not self.max_memory_gib > 0:
             raise RssimError(f"--max-memory must be positive (GiB), got {self.max_memory_gib}")
+        check_denoiser(self.denoise)
 
 
 def frame_meta(desc: SceneDesc, k: int, streams) -> dict:
@@ -113,6 +120,8 @@ def _scene_ref(desc: SceneDesc, out: Path) -> str:
 
 def _job_key(desc: SceneDesc, settings: RenderSettings, spp: int, variant: str, motion=None) -> dict:
     extra = {} if motion is None else {"motion_sha256": hashlib.sha256(motion.text.encode()).hexdigest()}
+    if settings.denoise != "none":
+        extra["denoise"] = settings.denoise
     return {
         **extra,
         "scene_sha256": _scene_sha(desc),
@@ -177,7 +186,7 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
     variant = select_variant(settings.variant)
     from .backend.renderer import Renderer
 
-    renderer = Renderer(desc, object_tolerance_px=settings.object_tolerance_px)
+    renderer = Renderer(desc, object_tolerance_px=settings.object_tolerance_px, aovs=settings.denoise != "none")
     truth = None
     if settings.gt:
         from .backend.ground_truth import GroundTruth
@@ -197,6 +206,7 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
                 on_frame(k)
         record.warnings = list(log.lines)
         meta = build_meta(desc, settings, record, folder.root)
+        meta["denoise"] = denoise_record(settings.denoise)
         if motion is not None:
             meta.update(scene=WRITTEN_SCENE, scene_sha256=hashlib.sha256(
                 (folder.root / WRITTEN_SCENE).read_bytes()).hexdigest(), motion=motion_record(motion, desc))
@@ -253,9 +263,10 @@ def _render_frame(folder: RenderFolder, renderer, truth, settings: RenderSetting
         if stats is None:
             with WarningLog(echo=False) as said:
                 res = renderer.render(s, k, record.spp, settings.seed)
+            image = denoise(res.image, res.albedo, res.normal, settings.denoise, res.variance)
             film = renderer.desc.sensor.film
-            write_exr(exr, res.image, film.pixel_format, film.component_format == "float16", res.alpha)
-            write_png(png, res.image)
+            write_exr(exr, image, film.pixel_format, film.component_format == "float16", res.alpha)
+            write_png(png, image)
             stats = {"passes": res.passes, "object_error_px": res.object_error_px, "warnings": said.lines}
             write_json(info, stats)
         for line in stats.get("warnings", []):

@@ -12,13 +12,14 @@ EDGE = ROOT / "scenes" / "analytic" / "edge.xml"
 
 
 def render(out: Path, scene: Path, streams, frame: int = 1, spp: int | None = None,
-           seed: int = 0, frames: int = 1, **defines) -> dict:
-    """Render via the Python API; return {stream: (H, W, 3) float32} of the first frame."""
+           seed: int = 0, frames: int = 1, denoise: str = "oidn", **defines) -> dict:
+    """Render via the Python API (denoised, as by default); return {stream: (H, W, 3)
+    float32} of the first frame."""
     from rssim.io import read_exr
     from rssim.render_job import RenderSettings, render_scene
 
     settings = RenderSettings(frames=frames, start_frame=frame, spp=spp, seed=seed,
-                              streams=tuple(streams), variant="llvm_ad_rgb",
+                              streams=tuple(streams), variant="llvm_ad_rgb", denoise=denoise,
                               defines=tuple((k, str(v)) for k, v in defines.items()))
     render_scene(scene, out, settings, progress=False)
     return {s: read_exr(out / s / f"{frame:05d}.exr") for s in streams}

@@ -70,7 +70,7 @@ def test_no_import_cycle_and_jcd_stays_independent():
 
 #: rssim's layers, lowest first (rssim/__init__.py): a module may import its own layer
 #: and the ones before it
-LAYERS = (("rssim", "rssim.errors", "rssim.layout"), ("rssim.description",), ("rssim.io",),
+LAYERS = (("rssim", "rssim.errors", "rssim.layout"), ("rssim.description",), ("rssim.io", "rssim.denoise"),
           ("rssim.variant", "rssim.backend"), ("rssim.render_job",), ("rssim.dataset",),
           ("rssim.check", "rssim.cli", "rssim.__main__"))
 

@@ -1,5 +1,9 @@
 """Invariants: a static scene looks the same through every shutter, and a rolling
-shutter with no line time and a tiny exposure is Mitsuba's own perspective camera."""
+shutter with no line time and a tiny exposure is Mitsuba's own perspective camera.
+
+These are properties of the Monte Carlo estimator (unbiased, noise-limited agreement),
+so they are checked on the raw estimate (``denoise="none"``); tests/test_physics.py
+checks the geometry of denoised images."""
 import numpy as np
 
 from rssim_testing import ROOT, render
@@ -19,8 +23,8 @@ def mean_diff(a, b):
 
 def test_static_scene_all_streams_agree(variant, tmp_path):
     streams = ["rs_blur", "gs_sharp", "rs_sharp", "gs_blur", "gs_sharp_first", "gs_sharp_last"]
-    a = render(tmp_path / "a", STATIC, streams, frame=2, seed=0)
-    b = render(tmp_path / "b", STATIC, ["rs_blur"], frame=2, seed=1)
+    a = render(tmp_path / "a", STATIC, streams, frame=2, seed=0, denoise="none")
+    b = render(tmp_path / "b", STATIC, ["rs_blur"], frame=2, seed=1, denoise="none")
     noise = mad(a["rs_blur"], b["rs_blur"])  # two independent estimates of one image
     assert noise > 0
     for s in streams[1:]:
@@ -42,8 +46,8 @@ def test_zero_line_time_tiny_exposure_is_perspective(variant, tmp_path):
     from rssim.description.scene import load_scene_description
 
     defines = dict(line_time=0, exposure=1e-7, gs_exposure=1e-7, cam_x0=-1, cam_x1=1)
-    ours = render(tmp_path / "a", STATIC, ["rs_blur"], frame=3, spp=64, **defines)["rs_blur"]
-    ours2 = render(tmp_path / "b", STATIC, ["rs_blur"], frame=3, spp=64, seed=7, **defines)["rs_blur"]
+    ours = render(tmp_path / "a", STATIC, ["rs_blur"], frame=3, spp=64, denoise="none", **defines)["rs_blur"]
+    ours2 = render(tmp_path / "b", STATIC, ["rs_blur"], frame=3, spp=64, seed=7, denoise="none", **defines)["rs_blur"]
     desc = load_scene_description(STATIC, {k: str(v) for k, v in defines.items()})
     ref = perspective_reference(desc, 3, 64, seed=3)
     noise = mad(ours, ours2)

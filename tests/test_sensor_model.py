@@ -12,15 +12,18 @@ from rssim.dataset.camera_pipeline import (CameraProfile, camera_profiles, defau
                                 misalign)
 
 
+@pytest.mark.parametrize("binning", [1, 2])
 @pytest.mark.parametrize("level,gain,read", [(0.05, 1.0, 3.0), (0.3, 1.0, 0.0), (0.2, 4.0, 6.0)])
-def test_mean_and_variance_follow_poisson_plus_read_noise(level, gain, read):
-    gs = dataclasses.replace(default_profiles()["gs"], cfa="none", gain=gain, read_noise=read)
+def test_mean_and_variance_follow_poisson_plus_read_noise(level, gain, read, binning):
+    gs = dataclasses.replace(default_profiles()["gs"], cfa="none", gain=gain, read_noise=read, binning=binning)
     flat = np.full((300, 300, 3), level)
     v = expose(flat, gs, 0.002, np.random.default_rng(0))
-    e = level * gs.electrons_per_unit(0.002)           # mean electrons
+    e = level * gs.electrons_per_unit(0.002)           # mean electrons of one photosite
     scale = gain / gs.full_well                        # electrons -> normalised value
+    assert v.shape == flat.shape
     assert v.mean() == pytest.approx(e * scale, rel=0.01)
-    assert v.var() == pytest.approx((e + read ** 2) * scale ** 2, rel=0.05)
+    # a pixel averages binning^2 independent photosites
+    assert v.var() == pytest.approx((e + read ** 2) * scale ** 2 / binning ** 2, rel=0.05)
 
 
 def test_rs_and_gs_defaults_record_equal_intensities():

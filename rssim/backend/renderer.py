@@ -29,8 +29,12 @@ from .mesh_normals import make_normals_deterministic
 from .object_motion import ObjectMotion, ParameterObjectMotion
 from .rolling_shutter import RollingShutterSensor
 
-#: accumulated per pixel: R, G, B and the valid-sample count (alpha)
+#: accumulated per pixel: R, G, B and the valid-sample count (alpha), then with AOVs the
+#: albedo (3) and shading normal (3) of Mitsuba's aov integrator
 CHANNELS = 4
+AOV_CHANNELS = 11  # + albedo, normal and the squared luminance (the estimate's variance)
+AOVS = "al:albedo,nn:sh_normal"  # its outputs: img.RGBA, al.RGB, nn.XYZ
+LUMA = (0.2126, 0.7152, 0.0722)
 #: Most rays traced in one wavefront (bounds memory: a few hundred bytes per lane).
 CHUNK = 1 << 20
 #: A launch's fixed cost (tracing the sensor and integrator) in traced samples:
@@ -49,12 +53,19 @@ class StreamResult:
     distance between an object point's rendered and exact position (0 without objects).
     alpha: (H_crop, W_crop) float32, the share of samples the integrator calls valid
     (Mitsuba's film alpha: 1 everywhere under an environment emitter).
+    albedo, normal: (H_crop, W_crop, 3) float32 when the renderer was asked for AOVs: the
+    first hit's diffuse albedo and world shading normal (0 on misses), averaged over the
+    same samples as the radiance -- so over each line's own window, like the image.
     """
 
     image: np.ndarray
     passes: int
     object_error_px: float
     alpha: np.ndarray | None = None
+    albedo: np.ndarray | None = None
+    normal: np.ndarray | None = None
+    #: (H_crop, W_crop) float32 with AOVs: the variance of each pixel's luminance estimate
+    variance: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -136,7 +147,8 @@ def _seed32(*parts: int) -> int:
 class Renderer:
     """Loads a SceneDesc into Mitsuba (variant already set) and renders streams."""
 
-    def __init__(self, desc: SceneDesc, object_tolerance_px: float = 0.25, max_passes: int = 512):
+    def __init__(self, desc: SceneDesc, object_tolerance_px: float = 0.25, max_passes: int = 512,
+                 aovs: bool = False):
         if not mi.variant().endswith("_rgb"):
             raise RssimError(f"variant {mi.variant()} is not an RGB variant")
         if not object_tolerance_px > 0:  # NaN too
@@ -152,6 +164,10 @@ class Renderer:
         self.sensor = sensor
         # Mitsuba's default when the scene names none: a path tracer.
         self.integrator = self.scene.integrator() or mi.load_dict({"type": "path"})
+        self.aovs = aovs
+        self.channels = AOV_CHANNELS if aovs else CHANNELS
+        if aovs:  # Mitsuba's aov integrator wraps the scene's: same radiance, plus the features
+            self.integrator = mi.load_dict({"type": "aov", "aovs": AOVS, "img": self.integrator})
         self.motion: ObjectMotion = ParameterObjectMotion(self.scene, desc)
         self.sampler = mi.load_dict({"type": "independent"})
         film = desc.sensor.film
@@ -200,11 +216,11 @@ class Renderer:
         if passes == 1:
             if self.motion.moving:
                 self.motion.pose_at(slices.centre(0))
-            image, alpha = self._render_one_pass(pix_start, exposure, spp, (seed, frame, sidx))
-            return StreamResult(image, passes, err, alpha)
+            return StreamResult(passes=passes, object_error_px=err,
+                                **self._render_one_pass(pix_start, exposure, spp, (seed, frame, sidx)))
         rng = np.random.default_rng(np.random.SeedSequence([seed, frame, sidx]))
         npix = len(pix_start)
-        acc = np.zeros((CHANNELS, npix), dtype=np.float64)
+        acc = np.zeros((self.channels, npix), dtype=np.float64)
         per_block = max(1, min(spp, BLOCK // npix))
         for b, s0 in enumerate(range(0, spp, per_block)):
             ns = min(per_block, spp - s0)
@@ -220,13 +236,29 @@ class Renderer:
                 if self.motion.moving:
                     self.motion.pose_at(slices.centre(j))
                 self._splat(acc, sel // ns, times.ravel()[sel], rng, (seed, frame, sidx, b, j))
-        image, alpha = self._pixels(acc, spp)
-        return StreamResult(image, passes, err, alpha)
+        return StreamResult(passes=passes, object_error_px=err, **self._pixels(acc, spp))
 
-    def _pixels(self, acc: np.ndarray, spp: int) -> tuple[np.ndarray, np.ndarray]:
-        """(4, npix) sums of RGB and validity -> (H, W, 3) radiance and (H, W) alpha."""
+    def _sample_rows(self, spec, valid, aovs) -> list:
+        """Per-sample values summed per pixel: RGB, validity and, with AOVs, albedo,
+        normal and squared luminance (CHANNELS / AOV_CHANNELS rows)."""
+        rgb = [*dr.select(valid, spec, 0.0)]
+        rows = [*rgb, mi.Float(valid)]
+        if self.aovs:
+            y = LUMA[0] * rgb[0] + LUMA[1] * rgb[1] + LUMA[2] * rgb[2]
+            rows += [*aovs[4:10], y * y]
+        return rows
+
+    def _pixels(self, acc: np.ndarray, spp: int) -> dict:
+        """(channels, npix) per-pixel sums -> StreamResult's image, alpha (and AOV) fields."""
         mean = (acc / spp).astype(np.float32)
-        return mean[:3].T.reshape(*self.shape, 3), mean[3].reshape(self.shape)
+        image = lambda rows: mean[rows].T.reshape(*self.shape, 3)  # noqa: E731
+        out = {"image": image(slice(0, 3)), "alpha": mean[3].reshape(self.shape)}
+        if self.aovs:
+            y = np.tensordot(LUMA, acc[:3] / spp, 1)
+            var = np.maximum(acc[10] / spp - y * y, 0.0) / max(spp - 1, 1)  # of the pixel mean
+            out.update(albedo=image(slice(4, 7)), normal=image(slice(7, 10)),
+                       variance=var.astype(np.float32).reshape(self.shape))
+        return out
 
     def _render_one_pass(self, pix_start: np.ndarray, exposure: float, spp: int,
                          seed_parts) -> tuple[np.ndarray, np.ndarray]:
@@ -237,7 +269,7 @@ class Renderer:
         power-of-two groups so kernels are reused.  Returns `_pixels`.
         """
         npix = len(self.px)
-        acc = np.zeros((CHANNELS, npix), dtype=np.float64)
+        acc = np.zeros((self.channels, npix), dtype=np.float64)
         start = _jit_float(pix_start)
         chunk = 1 << (max(1, CHUNK // spp).bit_length() - 1)  # pixels per launch, a power of 2
         for c, (p0, p1, size) in enumerate(wavefronts(npix, chunk)):
@@ -253,12 +285,11 @@ class Renderer:
             pos = mi.Point2f(dr.gather(mi.Float, self.px_jit, pixel) + jitter.x,
                              dr.gather(mi.Float, self.py_jit, pixel) + jitter.y)
             ray = self.sensor.ray_at(pos, t, aperture)
-            spec, valid, _ = self.integrator.sample(self.scene, self.sampler, mi.RayDifferential3f(ray), None, True)
-            spec = dr.select(valid, spec, 0.0)
-            cover = mi.Float(valid)
-            dr.eval(spec, cover)  # one kernel for the channels, then the per-pixel sums
-            acc[:3, p0:p1] += np.array(dr.block_sum(spec, spp), dtype=np.float64)[:, :p1 - p0]
-            acc[3, p0:p1] += np.array(dr.block_sum(cover, spp), dtype=np.float64)[:p1 - p0]
+            spec, valid, aovs = self.integrator.sample(self.scene, self.sampler, mi.RayDifferential3f(ray), None, True)
+            rows = self._sample_rows(spec, valid, aovs)
+            dr.eval(*rows)  # one kernel for the channels, then the per-pixel sums
+            for row, value in enumerate(rows):
+                acc[row, p0:p1] += np.array(dr.block_sum(value, spp), dtype=np.float64)[:p1 - p0]
         return self._pixels(acc, spp)
 
     def _render_scalar(self, stream_name, sidx, frame, spp, seed,
@@ -282,29 +313,30 @@ class Renderer:
         self.sensor.set_slice()
         return np.asarray(total, dtype=np.float32), None
 
-    def render_instant(self, time: float, spp: int, seed: int) -> np.ndarray:
+    def render_instant(self, time: float, spp: int, seed: int) -> StreamResult:
         """A global-shutter image of one instant: camera and objects at ``time``.
 
         The building block of frame-averaging and row-copy baselines (sub-frames of a
-        high-speed GS video).  Returns (H_crop, W_crop, 3) float32 linear RGB.
+        high-speed GS video): a StreamResult (image (H_crop, W_crop, 3) float32 linear
+        RGB, alpha and -- with AOVs -- the guides), one pass, no object error.
         """
         if self.motion.moving:
             self.motion.pose_at(time)
         npix = len(self.px)
         instant = int(round(time * 1e9)) & 0xFFFFFFFF  # ns: each instant its own samples
         rng = np.random.default_rng(np.random.SeedSequence([seed, instant]))
-        acc = np.zeros((CHANNELS, npix), dtype=np.float64)
+        acc = np.zeros((self.channels, npix), dtype=np.float64)
         per_block = max(1, BLOCK // npix)
         for s0 in range(0, spp, per_block):
             pix = np.repeat(np.arange(npix), min(per_block, spp - s0))
             # the instant is in the sampler seed too: sub-frames of a video are independent renders
             self._splat(acc, pix, np.full(len(pix), time), rng, (seed, instant, s0, 0x5EED))
-        return self._pixels(acc, spp)[0]
+        return StreamResult(passes=1, object_error_px=0.0, **self._pixels(acc, spp))
 
     def _splat(self, acc: np.ndarray, pix: np.ndarray, times: np.ndarray,
                rng: np.random.Generator, seed_parts: tuple) -> None:
         """Trace one sample in each listed pixel (uniform within it) at ``times`` and add
-        radiance and validity into ``acc`` (4, npix).  pix, times: (n,)."""
+        radiance, validity and AOVs into ``acc`` (channels, npix).  pix, times: (n,)."""
         npix = acc.shape[1]
         jitter = rng.random((2, len(pix)), dtype=np.float32)
         for c, (c0, c1, size) in enumerate(wavefronts(len(pix))):
@@ -313,19 +345,20 @@ class Renderer:
             rgb = self._trace(self.px[p] + jitter[0, part], self.py[p] + jitter[1, part],
                               times[part], _seed32(*seed_parts, c))
             n = c1 - c0
-            for ch in range(CHANNELS):
+            for ch in range(acc.shape[0]):
                 acc[ch] += np.bincount(p[:n], weights=rgb[ch, :n], minlength=npix)
 
     def _trace(self, x: np.ndarray, y: np.ndarray, t: np.ndarray, seed: int) -> np.ndarray:
-        """Radiance and validity (1/0) of rays through pixels (x, y) at times t: (4, n) float64."""
+        """Radiance, validity (1/0) and AOVs of rays through pixels (x, y) at times t:
+        (channels, n) float64."""
         n = len(x)
         self.sampler.seed(dr.opaque(mi.UInt32, seed), n)  # opaque: no recompile per seed
         aperture = self.sampler.next_2d() if self.sensor.thin_lens else None
         ray = self.sensor.ray_at(mi.Point2f(_jit_float(x), _jit_float(y)), _jit_float(t), aperture)
-        spec, valid, _ = self.integrator.sample(self.scene, self.sampler,
-                                                mi.RayDifferential3f(ray), None, True)
-        spec = dr.select(valid, spec, 0.0)
-        return np.concatenate([np.array(spec, dtype=np.float64), np.array(valid, dtype=np.float64)[None]])
+        spec, valid, aovs = self.integrator.sample(self.scene, self.sampler,
+                                                   mi.RayDifferential3f(ray), None, True)
+        rows = self._sample_rows(spec, valid, aovs)
+        return np.stack([np.array(r, dtype=np.float64) for r in rows])
 
 
 def load_mitsuba_scene(desc: SceneDesc) -> mi.Scene:

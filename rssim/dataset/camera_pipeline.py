@@ -14,7 +14,15 @@ For a pixel of linear radiance L (the EXR value) and a camera of exposure t (s):
 the same factor, so a higher gain means fewer electrons and more relative noise.
 Defaults mimic the BS-RSCD rig: a 50/50 beam splitter (transmission 0.5 for both
 cameras) and an ND filter of t_gs / t_e on the RS camera (1/8 for 16 ms and 2 ms), so
-both record equal intensities; radiance 1 fills the full well.  The GS camera may be
+both record equal intensities; radiance 1 fills the full well.  The sensor has
+``binning`` x ``binning`` photosites per output pixel and the frame is averaged down to
+the output size, as BS-RSCD's 1280x920 frames were downsampled 2x: noise halves and
+demosaicing artifacts vanish (with the 2x2 Bayer pattern at output resolution, Malvar's
+demosaic alone measured 1.3 grey levels on a noiseless street).  The photosites' full
+well (15 ke-) and the gain range [1, 1.8] give daylight frames the noise of real footage
+(about one grey level on `metrics.noise_sigma`, Immerkaer's estimator) and a static
+RS/GS pair 37-40 dB apart (tests/test_denoise.py; 4 ke- at output resolution and gains
+up to 4 gave 2-4 levels, seven times real footage).  The GS camera may be
 misaligned by a sub-pixel homography residual (``misalign_px`` shift, ``misalign_deg``
 rotation about the image centre), applied to its linear image before noise.
 
@@ -22,8 +30,8 @@ Parameters of `CameraProfile` (one per camera):
 
 | name | type | unit | default |
 |---|---|---|---|
-| full_well | float | electrons | 4000 |
-| quantum_scale | float | e- per (radiance * s) | 4e6 |
+| full_well | float | electrons (per photosite) | 15000 |
+| quantum_scale | float | e- per (radiance * s) | 1.5e7 |
 | transmission | float | - | 0.5 (GS), 0.5 t_gs / t_e (RS: 0.0625 at 2 ms / 16 ms) |
 | read_noise | float | electrons (std) | 3 |
 | shot_noise | bool | - | true |
@@ -34,11 +42,17 @@ Parameters of `CameraProfile` (one per camera):
 | gamma | float | - | 2.2 |
 | misalign_px | (float, float) | px (dx, dy) | (0, 0) |
 | misalign_deg | float | degrees | 0 |
+| psf_px | float | px (Gaussian sigma) | 0 |
+| binning | int | photosites per pixel side | 2 |
 
 `[camera]` in the generate config: ``rs = {...}`` and ``gs = {...}`` override fields;
-``random = {gain = [1, 4], read_noise = [2, 6], gamma = [2.0, 2.4], misalign_px = [0, 0.6],
-misalign_deg = [0, 0.05]}`` are ranges drawn per sequence (misalign_px is the shift's
-length, in a random direction).  ``noiseless()`` of a default profile (no noise, no CFA,
+``random = {gain = [1, 1.8], read_noise = [2, 6], gamma = [2.0, 2.4], misalign_px = [0, 0.25],
+misalign_deg = [0, 0.05], psf_px = [0.4, 0.8]}`` are ranges drawn per sequence
+(misalign_px is the shift's length, in a random direction).  ``psf_px`` is the lens's
+blur (with the sensor's optical low-pass filter): a Gaussian point-spread function of
+that sigma on the linear image, one draw for both cameras of the rig.  Real frames are
+that soft: without it, rendered edges and textures alone measured 2 grey levels on the
+noise estimator, twice real footage's total.  ``noiseless()`` of a default profile (no noise, no CFA,
 sRGB) reproduces plain sRGB encoding.
 """
 from __future__ import annotations
@@ -55,13 +69,13 @@ from ..io import srgb_encode, to_uint8
 CFA_PATTERNS = ("none", "RGGB", "BGGR", "GRBG", "GBRG")
 DEMOSAIC = ("malvar2004", "menon2007", "bilinear")
 RESPONSES = ("srgb", "gamma", "filmic")
-RANDOM_KEYS = ("gain", "read_noise", "gamma", "misalign_px", "misalign_deg")
+RANDOM_KEYS = ("gain", "read_noise", "gamma", "misalign_px", "misalign_deg", "psf_px")
 
 
 @dataclass(frozen=True)
 class CameraProfile:
-    full_well: float = 4000.0
-    quantum_scale: float = 4e6
+    full_well: float = 15000.0
+    quantum_scale: float = 1.5e7
     transmission: float = 0.5
     read_noise: float = 3.0
     shot_noise: bool = True
@@ -72,12 +86,14 @@ class CameraProfile:
     gamma: float = 2.2
     misalign_px: tuple[float, float] = (0.0, 0.0)
     misalign_deg: float = 0.0
+    psf_px: float = 0.0
+    binning: int = 2
 
     def noiseless(self) -> "CameraProfile":
-        """The same camera without noise, CFA or misalignment and with the sRGB curve: for
+        """The same camera without noise, CFA, lens blur or misalignment and with the sRGB curve: for
         the default profiles (radiance 1 fills the full well) this is plain sRGB encoding."""
         return dataclasses.replace(self, read_noise=0.0, shot_noise=False, cfa="none", response="srgb",
-                                   misalign_px=(0.0, 0.0), misalign_deg=0.0)
+                                   misalign_px=(0.0, 0.0), misalign_deg=0.0, psf_px=0.0)
 
     def without_noise(self) -> "CameraProfile":
         """The same camera without shot and read noise (CFA, demosaic, response curve and
@@ -97,6 +113,10 @@ class CameraProfile:
             raise RssimError(f"{where}: unknown demosaic {self.demosaic!r} (expected {', '.join(DEMOSAIC)})")
         if self.response not in RESPONSES:
             raise RssimError(f"{where}: unknown response {self.response!r} (expected {', '.join(RESPONSES)})")
+        if not (isinstance(self.binning, int) and 1 <= self.binning <= 4):
+            raise RssimError(f"{where}: binning must be an integer in [1, 4], got {self.binning!r}")
+        if not (isinstance(self.psf_px, (int, float)) and 0 <= self.psf_px <= 5):
+            raise RssimError(f"{where}: psf_px must be in [0, 5] px, got {self.psf_px!r}")
         if len(self.misalign_px) != 2 or math.hypot(*self.misalign_px) >= 1 or abs(self.misalign_deg) > 1:
             raise RssimError(f"{where}: misalignment must stay under 1 px (misalign_px {list(self.misalign_px)}, "
                              f"misalign_deg {self.misalign_deg})")
@@ -142,8 +162,8 @@ def camera_profiles(section: dict, exposures: tuple[float, float] = (0.016, 0.00
         raise RssimError(f"config [camera]: unknown key {sorted(unknown)[0]!r} (expected rs, gs, random)")
     base = default_profiles(*exposures)
     profiles = {c: _profile(base[c], section.get(c, {}), f"config [camera.{c}]") for c in ("rs", "gs")}
-    ranges = {"gain": (1.0, 4.0), "read_noise": (2.0, 6.0), "gamma": (2.0, 2.4),
-              "misalign_px": (0.0, 0.6), "misalign_deg": (0.0, 0.05)}
+    ranges = {"gain": (1.0, 1.8), "read_noise": (2.0, 6.0), "gamma": (2.0, 2.4),
+              "misalign_px": (0.0, 0.25), "misalign_deg": (0.0, 0.05), "psf_px": (0.4, 0.8)}
     for k, v in dict(section.get("random", {})).items():
         if k not in RANDOM_KEYS:
             raise RssimError(f"config [camera.random]: unknown key {k!r} (expected {', '.join(RANDOM_KEYS)})")
@@ -159,8 +179,9 @@ def draw_profiles(section: dict, rng: np.random.Generator,
                   exposures: tuple[float, float] = (0.016, 0.002)) -> dict[str, CameraProfile]:
     """Per-sequence profiles: the configured ones with the random ranges drawn.
 
-    Gain and read noise are drawn per camera; gamma is shared (one response family per
-    rig); the misalignment applies to the GS camera only.
+    Gain and read noise are drawn per camera; gamma and the lens blur are shared (one
+    response family, one lens design per rig); the misalignment applies to the GS camera
+    only.  The blur is drawn last, so the other draws are those of earlier versions.
     """
     profiles, ranges = camera_profiles(section, exposures)
     u = lambda k: float(rng.uniform(*ranges[k]))  # noqa: E731
@@ -172,6 +193,8 @@ def draw_profiles(section: dict, rng: np.random.Generator,
     shift = u("misalign_px")
     out["gs"] = dataclasses.replace(out["gs"], misalign_px=(shift * math.cos(angle), shift * math.sin(angle)),
                                     misalign_deg=u("misalign_deg") * float(rng.choice([-1, 1])))
+    psf = u("psf_px")
+    out = {c: dataclasses.replace(p, psf_px=psf) for c, p in out.items()}
     return {c: p.validate(f"camera {c}") for c, p in out.items()}
 
 
@@ -191,6 +214,15 @@ def response_curve(v: np.ndarray, profile: CameraProfile) -> np.ndarray:
 
     scale = 4.0  # v = 1 maps to the curve's linear input 4 (its shoulder)
     return np.clip(hable(v * scale) / hable(scale), 0, 1) ** (1.0 / profile.gamma)
+
+
+def lens_blur(image: np.ndarray, profile: CameraProfile) -> np.ndarray:
+    """(H, W, C) linear image through the lens's Gaussian PSF of sigma ``psf_px`` pixels."""
+    if profile.psf_px <= 0:
+        return image
+    from scipy.ndimage import gaussian_filter
+
+    return gaussian_filter(image, sigma=(profile.psf_px, profile.psf_px, 0), mode="nearest")
 
 
 def misalign(image: np.ndarray, profile: CameraProfile) -> np.ndarray:
@@ -232,8 +264,12 @@ def cfa_mask(h: int, w: int, pattern: str) -> np.ndarray:
 def expose(linear: np.ndarray, profile: CameraProfile, exposure: float, rng: np.random.Generator,
            exposure_gain: float = 1.0) -> np.ndarray:
     """Linear (H, W, 3) radiance -> normalised sensor values v (H, W, 3) float64 in [0, 1]
-    (before the response curve): misalignment, electrons, noise, full well, CFA + demosaic."""
-    img = misalign(np.asarray(linear, dtype=np.float64), profile)
+    (before the response curve): lens blur, misalignment, electrons, noise, full well,
+    CFA + demosaic on ``binning`` x ``binning`` photosites per pixel, averaged back."""
+    img = misalign(lens_blur(np.asarray(linear, dtype=np.float64), profile), profile)
+    b = profile.binning
+    if b > 1:  # each photosite of a pixel sees the pixel's (area-averaged) radiance
+        img = np.repeat(np.repeat(img, b, 0), b, 1)
     e = np.clip(img, 0, None) * profile.electrons_per_unit(exposure, exposure_gain)
     if profile.cfa != "none":
         mask = cfa_mask(*e.shape[:2], profile.cfa)
@@ -245,6 +281,10 @@ def expose(linear: np.ndarray, profile: CameraProfile, exposure: float, rng: np.
     v = np.clip(e * profile.gain / profile.full_well, 0.0, 1.0)
     if profile.cfa != "none":
         v = np.clip(_demosaic(v, profile), 0.0, 1.0)
+    if b > 1:  # the frame downsampled to the output size (BS-RSCD: 1280x920 -> 640x460)
+        h, w = v.shape[0] // b, v.shape[1] // b
+        v = v.reshape(h, b, w, b, -1).mean((1, 3))
+        v = v[..., 0] if np.ndim(linear) == 2 else v
     return v
 
 

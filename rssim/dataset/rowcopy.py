@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..denoise import denoise
 from .camera_pipeline import CameraProfile, expose
 from ..description.timing import STREAMS
 
@@ -47,11 +48,13 @@ class RowCopyFrame:
 
 def rowcopy_frame(renderer, frame: int, spp: int, seed: int, camera: CameraProfile, rng: np.random.Generator,
                   fps: float = DEFAULT_FPS, gain_jitter: float = DEFAULT_GAIN_JITTER,
-                  exposure_gain: float = 1.0, average: int | None = None) -> RowCopyFrame:
+                  exposure_gain: float = 1.0, average: int | None = None,
+                  denoise_method: str = "none") -> RowCopyFrame:
     """The row copy of RS frame ``frame`` (radiance x exposure_gain -> sensor values).
 
     ``camera`` is the high-speed camera's sensor (each sub-frame goes through its CFA and
-    demosaic, as a colour video camera's frames do); ``average`` overrides n.
+    demosaic, as a colour video camera's frames do); ``average`` overrides n;
+    ``denoise_method`` cleans each sub-frame as the physical streams are cleaned.
     """
     timing = renderer.desc.sensor.timing
     centres = timing.window_centres(STREAMS["rs_blur"], frame)           # (M,) per line
@@ -66,7 +69,8 @@ def rowcopy_frame(renderer, frame: int, spp: int, seed: int, camera: CameraProfi
     scale = timing.exposure_time * fps
     clean, exposed = [], []  # (J, H, W, 3) each, in the order of ``needed``
     for j in needed:
-        clean.append(renderer.render_instant(j / fps, spp, seed))
+        sub = renderer.render_instant(j / fps, spp, seed)
+        clean.append(denoise(sub.image, sub.albedo, sub.normal, denoise_method, sub.variance))  # a camera's frame: no MC noise
         jitter = 1.0 + gain_jitter * rng.standard_normal()
         exposed.append(expose(clean[-1] * (exposure_gain * jitter), video, 1.0 / fps, rng,
                               exposure_gain=scale).astype(np.float32))

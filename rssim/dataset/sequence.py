@@ -42,11 +42,12 @@ def _render_sequence(task: SequenceTask, settings: GenerateSettings, folder, on_
     xml = write_street(scene, folder.root)
     r = cfg.render
     render = RenderSettings(frames=r.frames, spp=r.spp, seed=task.seed, streams=STREAMS, gt=settings.gt,
-                            variant=settings.variant, max_memory_gib=settings.max_memory_gib)
+                            variant=settings.variant, max_memory_gib=settings.max_memory_gib, denoise=r.denoise)
     command = ["rssim", "render", "scene.xml", "--out", ".", "--frames", str(r.frames), "--spp", str(r.spp),
                "--seed", str(task.seed), "--streams", ",".join(STREAMS)]
     if settings.gt:
         command += ["--gt", ",".join(settings.gt)]
+    command += ["--denoise", r.denoise]
 
     def finish(out: Path, meta: dict, renderer) -> None:
         meta["generator"] = write_dataset_frames(task, settings, scene, renderer)
@@ -81,7 +82,8 @@ def write_dataset_frames(task: SequenceTask, settings: GenerateSettings, scene, 
             if cam == "rs" and settings.recipe == "rowcopy":
                 copy = rowcopy_frame(renderer, k, cfg.render.spp, task.seed, profiles["rs"], noise,
                                      fps=settings.rowcopy_fps, gain_jitter=settings.rowcopy_jitter,
-                                     exposure_gain=gain, average=settings.rowcopy_average or None)
+                                     exposure_gain=gain, average=settings.rowcopy_average or None,
+                                     denoise_method=cfg.render.denoise)
                 rowcopy = copy.info
                 write_exr(folder.image("rs_rowcopy", k), copy.radiance)  # noise-free, as all EXRs
                 png = to_uint8(response_curve(copy.sensor, profiles["rs"]))

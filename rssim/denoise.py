@@ -1,0 +1,95 @@
+"""Removing the path tracer's Monte Carlo noise before the camera adds its own.
+
+``--denoise oidn`` (the default) runs Intel Open Image Denoise (the ``pyoidn`` package:
+OIDN 2.5 with its trained weights built in, CPU and CUDA devices, nothing downloaded) on
+every rendered image, guided by the first hit's albedo and shading normal that the
+renderer averages over the same samples -- hence over each line's own exposure window,
+so rolling-shutter skew and motion blur are in the guides exactly as in the colour.
+``--denoise none`` keeps the raw estimate.  The EXRs hold the result (linear radiance,
+never sensor noise); meta.json records what was done.
+
+The colour is passed as HDR linear radiance.  The guides are passed as noisy
+(``clean_aux`` off: OIDN prefilters them), which measured best on textured streets
+(benchmarks/denoise_quality.py).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import RssimError
+
+METHODS = ("oidn", "none")
+DEFAULT_METHOD = "oidn"
+
+
+def check_available(method: str) -> None:
+    """Raise a one-line error when ``method`` cannot run here (before any rendering)."""
+    if method not in METHODS:
+        raise RssimError(f"--denoise {method!r}: choose one of {', '.join(METHODS)}")
+    if method == "oidn":
+        try:
+            import pyoidn  # noqa: F401 (the check is the import)
+        except (ImportError, OSError) as e:
+            raise RssimError(f"--denoise oidn needs Intel Open Image Denoise: pip install pyoidn "
+                             f"(or --denoise none); {type(e).__name__}: {e}")
+
+
+#: relative standard error below which a pixel's own estimate is kept (0.2 %: far below
+#: the camera's noise, about 1 % of mid-grey)
+TOLERANCE = 0.002
+#: dark pixels' errors count relative to this share of the frame's bright level
+DARK_FLOOR = 0.01
+
+
+def confidence(image: np.ndarray, variance: np.ndarray, albedo: np.ndarray | None = None) -> np.ndarray:
+    """(H, W) weight in [0, 1] of the denoised value: r^2 / (r^2 + TOLERANCE^2), r the
+    pixel estimate's relative standard error.  An estimate that is already exact (a flat
+    emitter, a constant sky) keeps its value bit for bit; a noisy one takes the
+    denoiser's.  Without this, OIDN's small ripples (1 % on flat regions, 0.2 at film
+    corners) moved the measured edges of the analytic scenes by 10 % of their skew.
+
+    A pixel on a surface (albedo > 0) whose samples all came back black has a sample
+    variance of 0 but is an unlucky estimate, not an exact one: it takes the denoiser's
+    value (left alone, dim streets kept such pixels as black dots)."""
+    y = np.asarray(image, dtype=np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+    floor = DARK_FLOOR * max(float(np.percentile(y, 99)), 1e-12)
+    variance = np.asarray(variance, dtype=np.float64)
+    r2 = variance / np.maximum(y, floor) ** 2
+    w = r2 / (r2 + TOLERANCE ** 2)
+    if albedo is not None:
+        w[(variance == 0) & (y == 0) & (np.asarray(albedo).max(-1) > 0)] = 1.0
+    return w.astype(np.float32)
+
+
+def denoise(image: np.ndarray, albedo: np.ndarray | None, normal: np.ndarray | None,
+            method: str = DEFAULT_METHOD, variance: np.ndarray | None = None) -> np.ndarray:
+    """(H, W, 3) float32 linear radiance, guides (H, W, 3) and the estimate's variance
+    (H, W) -> denoised (H, W, 3) float32, blended by `confidence` where the variance is
+    given."""
+    if method == "none":
+        return image
+    import pyoidn
+
+    color = np.ascontiguousarray(np.nan_to_num(image, nan=0.0, posinf=0.0), dtype=np.float32)
+    aux = () if albedo is None else (np.ascontiguousarray(np.clip(albedo, 0, 1), dtype=np.float32),
+                                     np.ascontiguousarray(np.clip(normal, -1, 1), dtype=np.float32))
+    try:
+        out = np.maximum(pyoidn.denoise(color, *aux, hdr=True, quality="high"), 0.0)
+    except RuntimeError as e:
+        raise RssimError(f"Open Image Denoise failed: {str(e).splitlines()[0]}")
+    if variance is not None:
+        w = confidence(color, variance, albedo)[..., None]
+        out = color + w * (out - color)
+    return out.astype(np.float32)
+
+
+def record(method: str) -> dict:
+    """meta.json's ``denoise`` entry."""
+    if method == "none":
+        return {"method": "none"}
+    import pyoidn
+
+    return {"method": "oidn", "library": f"Open Image Denoise {pyoidn.version.oidn_version} (pyoidn)",
+            "inputs": "colour (HDR linear) + albedo + shading normal, averaged over each pixel's own samples",
+            "quality": "high", "blend": f"per pixel by the estimate's relative standard error r: "
+                                        f"r^2 / (r^2 + {TOLERANCE}^2) of the denoised value"}

@@ -103,7 +103,7 @@ def _add_generate_flags(g, rowcopy: bool) -> None:
     g.add_argument("--sequences", type=_positive_int, default=None, help="number of sequences N")
     g.add_argument("--frames", type=_positive_int, default=None, help="frames per sequence (default 50)")
     g.add_argument("--size", type=_size, default=None, help="WxH (default 640x480)")
-    g.add_argument("--spp", type=_positive_int, default=None, help="samples per pixel (default 32)")
+    g.add_argument("--spp", type=_positive_int, default=None, help="samples per pixel (default 24, then denoised)")
     g.add_argument("--seed", type=_non_negative_int, default=0, help="dataset seed")
     g.add_argument("--splits", type=_splits, default=(("train", 50.0), ("valid", 15.0), ("test", 15.0)),
                    help="split weights, e.g. train:50,valid:15,test:15")
@@ -117,6 +117,8 @@ def _add_generate_flags(g, rowcopy: bool) -> None:
     g.add_argument("--overwrite", action="store_true", help="replace a different dataset in OUT")
     g.add_argument("--finalize", action="store_true", help="only write the manifest (all shards done)")
     g.add_argument("--preview", action="store_true", help="write a contact sheet and GIF per sequence")
+    g.add_argument("--denoise", default=None, choices=("oidn", "none"),
+                   help="Monte Carlo denoising of every image (default: the config's, oidn)")
     g.add_argument("--variant", default=None)
     g.add_argument("--max-memory", type=_positive_float, default=None, metavar="GIB",
                    help="memory limit of all workers together (default: 80%% of the available memory)")
@@ -153,6 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar="NAME=VALUE", help="override a <default> parameter of the scene")
     r.add_argument("--gt", type=_gt_kinds, default=(),
                    help="ground truth to write under gt/: all or depth,rs_to_gs,flow_fwd,flow_bwd,line_time,object_id")
+    r.add_argument("--denoise", default="oidn", choices=("oidn", "none"),
+                   help="remove Monte Carlo noise (Open Image Denoise with albedo/normal guides; default) "
+                        "or keep the raw estimate")
     r.add_argument("--motion", type=Path, default=None, metavar="MOTION.toml",
                    help="set the scene in motion: camera preset or keyframes, object tracks by id")
     r.add_argument("--overwrite", action="store_true",
@@ -171,6 +176,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("stats", help="striping index and blur/skew distributions of a dataset, per split")
     t.add_argument("out", type=Path)
+
+    k = sub.add_parser("calibrate", help="RS-to-GS displacement of real (or any) pairs vs rssim data; fitted motion")
+    k.add_argument("pairs", type=Path, help="a dataset of RS/GS pairs (BS-RSCD, Fastec-RS or pairs layout)")
+    k.add_argument("--layout", default="auto", choices=("bsrscd", "fastec", "pairs", "auto"))
+    k.add_argument("--rssim", type=Path, default=None, metavar="DATASET",
+                   help="an rssim dataset to measure with the same instrument (and its ground truth)")
+    k.add_argument("--flow", default="dis", choices=("dis", "tvl1"), help="the instrument (default: OpenCV DIS)")
+    k.add_argument("--fit", action="store_true",
+                   help="also fit the generator's motion ranges to the pairs (probe sequences, a few minutes)")
+    k.add_argument("--config", type=Path, default=None, help="the generator config to fit (default: defaults)")
+    k.add_argument("--out", type=Path, default=Path("calibration"), help="folder for the JSON, histogram, TOML")
 
     c = sub.add_parser("check", help="validate a scene and report/draw its timing")
     c.add_argument("scene", type=Path)
@@ -193,7 +209,8 @@ def _generate_settings(args):
         raise RssimError("--sequences N is required")
     cfg = load_config(args.config)
     r = cfg.render
-    changes = {k: v for k, v in (("frames", args.frames), ("spp", args.spp)) if v is not None}
+    changes = {k: v for k, v in (("frames", args.frames), ("spp", args.spp), ("denoise", args.denoise))
+               if v is not None}
     if args.size:
         changes.update(width=args.size[0], height=args.size[1])
     cfg = dataclasses.replace(cfg, render=dataclasses.replace(r, **changes))
@@ -218,7 +235,8 @@ def main(argv: list[str] | None = None) -> int:
                                       seed=args.seed, streams=args.streams, variant=args.variant,
                                       object_tolerance_px=args.object_tolerance_px,
                                       defines=tuple(args.defines), gt=args.gt, overwrite=args.overwrite,
-                                      max_memory_gib=args.max_memory, motion=args.motion)
+                                      max_memory_gib=args.max_memory, motion=args.motion,
+                                      denoise=args.denoise)
             meta = render_scene(args.scene, args.out, settings, argv=["rssim", *argv],
                                 progress=not args.no_progress)
             print(f"wrote {meta.parent}")
@@ -244,6 +262,11 @@ def main(argv: list[str] | None = None) -> int:
 
             from .dataset.stats import dataset_stats
             print(json.dumps(dataset_stats(args.out), indent=2))
+        elif args.command == "calibrate":
+            from .dataset.calibrate import calibrate
+
+            for path in calibrate(args.pairs, args.layout, args.rssim, args.flow, args.fit, args.config, args.out):
+                print(f"wrote {path}")
         elif args.command == "check":
             from .check import check_scene
 

@@ -186,12 +186,12 @@ def write_png(path: Path, image: np.ndarray) -> None:
     write_png8(path, to_uint8(srgb_encode(image)))
 
 
-def write_png8(path: Path, pixels: np.ndarray) -> None:
+def write_png8(path: Path, pixels: np.ndarray, compress_level: int = 6) -> None:
     """pixels: (H, W, 3) uint8, already encoded (camera pipeline, textures) -> PNG."""
     from PIL import Image
 
     with atomic_path(path) as tmp:
-        Image.fromarray(pixels).save(tmp, format="PNG")
+        Image.fromarray(pixels).save(tmp, format="PNG", compress_level=compress_level)
 
 
 def write_text(path: Path, text: str) -> None:

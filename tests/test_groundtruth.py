@@ -69,7 +69,7 @@ def test_flow_is_reprojection_of_depth_and_poses(tmp_path, variant):
     """Static street, moving camera: flow_fwd/bwd from gt/depth, K and meta.json poses alone."""
     cfg = tmp_path / "static.toml"
     cfg.write_text("[render]\nframes = 3\nspp = 1\nmax_depth = 1\n"
-                   "[objects]\nvehicles = [0, 0]\npedestrians = [0, 0]\nspinners = [0, 0]\n"
+                   "[objects]\nvehicles = [0, 0]\npedestrians = [0, 0]\ncyclists = [0, 0]\nspinners = [0, 0]\n"
                    "[ego]\nmodes = {driving = 1}\n")
     out = tmp_path / "d"
     subprocess.run([sys.executable, "-m", "rssim", "generate", str(out), "--sequences", "1", "--config", str(cfg),

@@ -1,5 +1,11 @@
 """Image metrics of rssim datasets.
 
+`noise_sigma(image)`: Immerkaer's fast noise variance estimator (1996) on the grey image
+in 8-bit levels: the mean absolute response to the 3x3 Laplacian-difference kernel
+[[1, -2, 1], [-2, 4, -2], [1, -2, 1]], times sqrt(pi/2) / 6.  The kernel cancels
+smooth image content to second order, so what remains is mostly noise (strong texture
+and edges add a little); the same instrument measures rssim frames and real footage.
+
 `striping_index(image, reference, axis)`: how much line-structured error an image has.
 With luminance residual ``R = Y(image) - Y(reference)``, row means ``r_i = mean_x R[i, x]``
 and column means ``c_x = mean_i R[i, x]``:
@@ -50,3 +56,54 @@ def noise_free_reference(linear: np.ndarray, profile: CameraProfile, exposure: f
     """Linear (H, W, 3) render -> uint8 (H, W, 3) as ``profile``'s camera would deliver it
     without shot or read noise (CFA, demosaic, response and misalignment as the PNGs)."""
     return develop(linear, profile.without_noise(), exposure, np.random.default_rng(0), exposure_gain)
+
+
+def noise_sigma(image: np.ndarray) -> float:
+    """image: (H, W, 3) or (H, W) in 8-bit levels (uint8 or float) -> Immerkaer's sigma."""
+    from scipy.signal import convolve2d
+
+    a = np.asarray(image, dtype=np.float64)
+    grey = a @ LUMA if a.ndim == 3 else a
+    kernel = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], dtype=np.float64)
+    response = convolve2d(grey, kernel, mode="valid")
+    return float(np.sqrt(np.pi / 2) / 6 * np.abs(response).mean())
+
+
+
+#: gradient magnitude (8-bit grey levels per pixel) above which a pixel is an edge
+EDGE_THRESHOLD = 20.0
+
+
+def edge_density(image: np.ndarray, threshold: float = EDGE_THRESHOLD) -> float:
+    """(H, W, 3) or (H, W) in 8-bit levels -> the fraction of pixels whose grey gradient
+    magnitude (scikit-image's Sobel, in levels per pixel) exceeds ``threshold``: how much
+    of a frame is fine structure.  Sensor noise of 1.5 levels crosses 20 on one pixel in
+    a million."""
+    from skimage.filters import sobel
+
+    a = np.asarray(image, dtype=np.float64)
+    grey = a @ LUMA if a.ndim == 3 else a
+    # skimage's sobel is normalised so that a unit step gives 1/4 per axis: x4 for levels/px
+    return float((sobel(grey) * 4 > threshold)[1:-1, 1:-1].mean())
+
+
+def spectrum_slope(image: np.ndarray) -> float:
+    """(H, W, 3) or (H, W) -> the slope of log radially averaged power against log spatial
+    frequency (Hann-windowed grey image, from 10 cycles per image to 0.3 cycles per
+    pixel).  Natural images are near -2; flatter (closer to 0) means more fine detail,
+    steeper means smoother."""
+    a = np.asarray(image, dtype=np.float64)
+    grey = a @ LUMA if a.ndim == 3 else a
+    h, w = grey.shape
+    win = np.outer(np.hanning(h), np.hanning(w))
+    power = np.abs(np.fft.fft2((grey - grey.mean()) * win)) ** 2
+    fy, fx = np.meshgrid(np.fft.fftfreq(h), np.fft.fftfreq(w), indexing="ij")
+    f = np.hypot(fy, fx)
+    edges = np.geomspace(10 / min(h, w), 0.3, 16)
+    centres, means = [], []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        ring = (f >= lo) & (f < hi)
+        if ring.any():
+            centres.append(np.sqrt(lo * hi))
+            means.append(power[ring].mean())
+    return float(np.polyfit(np.log(centres), np.log(means), 1)[0])

@@ -78,10 +78,20 @@ def sequence_pngs(folder: Path, meta: dict, kind: str, k: int) -> tuple[np.ndarr
     return png, ref.astype(np.float64)
 
 
+def _calibrate_figures(metas: list[dict]) -> dict:
+    """`rssim calibrate`'s figures of the ground truth: quantiles over frames of the
+    per-frame p50 and p95 |rs_to_gs|, scaled to calibrate's width."""
+    from .calibrate import WIDTH, summarize
+
+    frames = [{stat: f["skew_px"][stat] * WIDTH / m["film"]["crop_size"][0] for stat in ("p50", "p95")}
+              for m in metas for f in m["generator"]["motion_stats"]]
+    return summarize(frames)
+
+
 def dataset_stats(out: Path) -> dict:
     """Per split: median striping index of the rolling and the global PNGs, each against
     its noise-free reference (`sequence_pngs`), and blur/skew distributions from the
-    sequences' meta.json."""
+    sequences' meta.json (also as `rssim calibrate` reports them)."""
     from ..errors import RssimError
     from ..io import read_json
     from .metrics import striping_index
@@ -114,6 +124,7 @@ def dataset_stats(out: Path) -> dict:
             "striping_index_global": float(np.median(s["global"])),
             "blur_px_p95": {"median": float(np.median(blur)), "max": float(blur.max())},
             "skew_px_p95": {"median": float(np.median(skew)), "max": float(skew.max())},
+            "rs_to_gs_at_640px": _calibrate_figures(s["metas"]),
             "recipe": s["metas"][0]["generator"].get("recipe", "rssim"),
         }
     return report

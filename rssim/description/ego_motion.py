@@ -9,11 +9,14 @@ any scene's camera along its viewing direction and turns it about its own up axi
 Rotation is the sum of
 
 * a constant pan rate (``pan_rate``, deg/s, about +y),
-* *sway*: slow wander of a hand, a body or a car's suspension, ``sway`` deg rms per axis
-  over ``sway_frequency`` Hz,
-* *tremor*: physiological hand tremor, or a vehicle's vibration, given as its rms angular
-  *velocity* ``tremor`` deg/s per axis over ``tremor_frequency`` Hz (what rolling shutter
-  sees is angular velocity: a line's skew is its image speed times the line time),
+* *sway*: the swings of a hand-held camera, a walker's head or a car's suspension,
+  ``sway`` deg/s rms angular velocity per axis over ``sway_frequency`` Hz -- raised
+  where needed so that no axis swings by more than `AXIS_ANGLE_RMS`,
+* *tremor*: physiological hand tremor, or a vehicle's vibration, ``tremor`` deg/s rms per
+  axis over ``tremor_frequency`` Hz,
+
+both given as angular *velocity*, since that is what a rolling shutter sees (a line's
+skew is its image speed times the line time),
 
 and translation of a forward speed (``speed`` m/s along +z), hand drift (``drift`` m/s rms)
 and, walking, a gait bob (``bob`` m at the step rate, with a lateral sway at half of it).
@@ -33,6 +36,9 @@ from ..errors import RssimError
 EGO_MODES = ("handheld", "walking", "panning", "driving")
 #: relative strength of the oscillations on yaw, pitch and roll
 AXIS_WEIGHTS = (1.0, 1.0, 0.5)
+#: rms angle (deg) a swing may reach on yaw, pitch and roll: a camera stays pointed at the
+#: street; a fast swing of a small angle is a quick one (its frequencies are raised)
+AXIS_ANGLE_RMS = (20.0, 6.0, 3.0)
 #: step length of a walker (m): steps per second = speed / STEP_LENGTH
 STEP_LENGTH = 0.75
 
@@ -61,7 +67,7 @@ class EgoMotion:
     pan_rate: float = 0.0
     yaw: float = 0.0
     pitch: float = 0.0
-    sway: float = 0.5
+    sway: float = 30.0
     sway_frequency: tuple[float, float] = (0.3, 2.0)
     tremor: float = 6.0
     tremor_frequency: tuple[float, float] = (6.0, 12.0)
@@ -87,10 +93,10 @@ class EgoMotion:
 
 #: what ``--motion`` presets start from: the middle of the generator's default ranges
 PRESETS = {
-    "handheld": EgoMotion("handheld", sway=0.8, tremor=8.0, drift=0.05),
-    "walking": EgoMotion("walking", speed=1.4, sway=1.0, tremor=8.0, bob=0.03),
-    "panning": EgoMotion("panning", pan_rate=60.0, sway=0.6, tremor=6.0, drift=0.03),
-    "driving": EgoMotion("driving", speed=10.0, sway=0.4, sway_frequency=(0.5, 2.0), tremor=10.0,
+    "handheld": EgoMotion("handheld", sway=60.0, tremor=10.0, drift=0.05),
+    "walking": EgoMotion("walking", speed=1.4, sway=40.0, tremor=10.0, bob=0.03),
+    "panning": EgoMotion("panning", pan_rate=120.0, sway=20.0, tremor=8.0, drift=0.03),
+    "driving": EgoMotion("driving", speed=12.0, sway=10.0, sway_frequency=(0.5, 2.0), tremor=15.0,
                          tremor_frequency=(8.0, 20.0)),
 }
 
@@ -109,16 +115,23 @@ def preset(mode: str, where: str = "--motion", **overrides) -> EgoMotion:
 class Oscillation:
     """A sum of ``n`` sinusoids with frequencies log-uniform in ``band`` Hz and random
     phases, scaled to an rms of ``rms`` (of the value, or with ``velocity`` of its time
-    derivative)."""
+    derivative).  ``max_value_rms``: with ``velocity``, all frequencies are multiplied by
+    the factor that brings the value's rms down to it, keeping the velocity's."""
 
     def __init__(self, rng: np.random.Generator, rms: float, band: tuple[float, float], n: int = 4,
-                 velocity: bool = False):
+                 velocity: bool = False, max_value_rms: float | None = None):
         self.f = np.exp(rng.uniform(math.log(band[0]), math.log(band[1]), n))
         self.phase = rng.uniform(0, 2 * math.pi, n)
         weights = rng.dirichlet(np.ones(n))
         gain = 2 * math.pi * self.f if velocity else np.ones(n)
         # sum_i (a_i g_i)^2 / 2 = rms^2, split by the weights
         self.a = np.sqrt(2 * weights) * rms / gain
+        if velocity and max_value_rms is not None and self.value_rms() > max_value_rms:
+            k = self.value_rms() / max_value_rms
+            self.f, self.a = self.f * k, self.a / k
+
+    def value_rms(self) -> float:
+        return math.sqrt(float((self.a ** 2).sum()) / 2)
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=np.float64)[..., None]
@@ -131,7 +144,8 @@ def ego_poses(motion: EgoMotion, base: np.ndarray, times: np.ndarray, rng: np.ra
     constant-rate parts (pan, forward motion) are zero, e.g. the middle of a sequence."""
     times = np.asarray(times, dtype=np.float64)
     rad = math.radians
-    sway = [Oscillation(rng, rad(motion.sway) * w, motion.sway_frequency) for w in AXIS_WEIGHTS]
+    sway = [Oscillation(rng, rad(motion.sway) * w, motion.sway_frequency, velocity=True, max_value_rms=rad(cap))
+            for w, cap in zip(AXIS_WEIGHTS, AXIS_ANGLE_RMS)]
     tremor = [Oscillation(rng, rad(motion.tremor) * w, motion.tremor_frequency, velocity=True)
               for w in AXIS_WEIGHTS]
     drift = [Oscillation(rng, motion.drift, (0.2, 1.0), velocity=True) for _ in range(3)]

@@ -3,29 +3,40 @@
 Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per sequence):
 
     [render]   frames 50, width 640, height 480, frame_rate 15 (fps), exposure_time 0.016,
-               gs_exposure_time 0.002, readout_time 0.016 (s), spp 32, max_depth 4,
+               gs_exposure_time 0.002, readout_time 0.016 (s), spp 24 (then denoised), max_depth 4,
                fov [60, 80] (degrees, horizontal), lens_k1 [0, 0], lens_k2 [0, 0] (radial
-               lens distortion, OpenCV k1 k2, shared by both cameras; e.g. [-0.1, 0] barrel)
+               lens distortion, OpenCV k1 k2, shared by both cameras; e.g. [-0.1, 0] barrel),
+               denoise "oidn" (Monte Carlo denoising, rssim.denoise; or "none")
     [ego]      modes {handheld 1, walking 1, panning 1, driving 1} (weights),
-               height [1.2, 1.7] m, driving_speed [4, 12] m/s, walking_speed [0.8, 1.8] m/s,
-               pan_rate [10, 45] deg/s; rotation shake (rssim.description.ego_motion): sway
-               [0.1, 0.6] deg rms over sway_frequency [0.3, 2] Hz, hand tremor [2, 10] deg/s
-               rms over tremor_frequency [6, 12] Hz, a vehicle's vibration [3, 15] deg/s rms
-               over vibration_frequency [8, 20] Hz, walking bob [0.02, 0.04] m
-    [objects]  vehicles [1, 4], pedestrians [1, 5], spinners [0, 2] (counts),
-               vehicle_speed [3, 14] m/s, pedestrian_speed [0.6, 1.8] m/s,
+               height [1.2, 1.7] m, driving_speed [8, 20] m/s, walking_speed [1, 2] m/s,
+               pan_rate [150, 450] deg/s; rotation as rms angular velocity per axis
+               (rssim.description.ego_motion): the swings of a hand-held or walking camera,
+               sway [110, 220] deg/s over sway_frequency [0.3, 2] Hz (a third of it while
+               panning), a car's suspension [35, 70] deg/s, hand tremor [8, 22] deg/s over
+               tremor_frequency [6, 12] Hz, a vehicle's vibration [30, 80] deg/s over
+               vibration_frequency [8, 20] Hz; walking bob [0.02, 0.04] m
+    [objects]  vehicles [1, 4], pedestrians [1, 5], cyclists [0, 3], spinners [0, 2] (counts),
+               vehicle_speed [5, 20] m/s, pedestrian_speed [0.6, 1.8] m/s, cyclist_speed
+               [4, 9] m/s,
                turn_rate [0, 20] deg/s, spin_rate [30, 240] deg/s
-    [scenery]  lanes [1, 2] per direction, building_width [6, 16] m,
-               building_height [6, 30] m, trees [2, 10], poles [2, 8], signs [1, 4],
-               clutter [2, 10]
+    [scenery]  lanes [1, 2] per direction (plus a parking strip), building_width [6, 16] m,
+               building_height [6, 30] m, trees [4, 12] (alpha-cut leaf cards), poles
+               [3, 8], signs [1, 4], clutter [2, 10], railings [1, 4], fences [0, 3],
+               bollard_rows [1, 3], cross_wires [1, 4] (plus cables between poles),
+               parked_cars [2, 8], shop_probability 0.5 (a lettered fascia per building)
     [lighting] sun_elevation [8, 70] deg, turbidity [2, 6], overcast_probability 0.2,
+               cloud_cover [0, 0.6] (of the sky, a cloud deck 400 m up),
                night_probability 0 (night: dim sky, street lamps on AC mains that flicker at
                twice mains_frequency [50, 60] Hz (one drawn), flicker_depth [0.1, 0.8],
                lamp_radiance [20, 60])
     [camera]   the camera pipeline (rssim.dataset.camera_pipeline): ``rs`` and ``gs`` profiles
 
-The defaults give BS-RSCD-like motion: blur and RS skew of a few to a few tens of
-pixels at 640x480 (measured distribution: ``OUT/motion_histogram.png``).
+The motion defaults are calibrated to real RS/GS street pairs (docs/calibration.md,
+`rssim calibrate`): at 640x480 with the 16 ms readout, the per-frame p95 of the ground
+truth |rs_to_gs| has a median of about 16 px and a 95th percentile over frames of about
+36 px, the per-frame median displacement a median of about 6 px (48 probe sequences;
+tests/test_calibrate.py checks the ranges).  Real pairs measure 11-22 px (median 16) and
+3-11 px (median 8).  Each dataset's distribution: ``OUT/motion_histogram.png``.
 """
 from __future__ import annotations
 
@@ -51,11 +62,13 @@ class RenderConfig:
     exposure_time: float = 0.016
     gs_exposure_time: float = 0.002
     readout_time: float = 0.016
-    spp: int = 32
+    spp: int = 24
     max_depth: int = 4
     fov: Range = (60.0, 80.0)
     lens_k1: SignedRange = (0.0, 0.0)
     lens_k2: SignedRange = (0.0, 0.0)
+    #: Monte Carlo denoising of every rendered image (rssim.denoise): "oidn" or "none"
+    denoise: str = "oidn"
 
 
 @dataclass(frozen=True)
@@ -63,14 +76,15 @@ class EgoConfig:
     modes: dict = field(default_factory=lambda: {"handheld": 1.0, "walking": 1.0, "panning": 1.0,
                                                  "driving": 1.0})
     height: Range = (1.2, 1.7)
-    driving_speed: Range = (4.0, 12.0)
-    walking_speed: Range = (0.8, 1.8)
-    pan_rate: Range = (10.0, 45.0)
-    sway: Range = (0.1, 0.6)
+    driving_speed: Range = (8.0, 20.0)
+    walking_speed: Range = (1.0, 2.0)
+    pan_rate: Range = (150.0, 450.0)
+    sway: Range = (110.0, 220.0)
     sway_frequency: Range = (0.3, 2.0)
-    tremor: Range = (2.0, 10.0)
+    suspension: Range = (35.0, 70.0)
+    tremor: Range = (8.0, 22.0)
     tremor_frequency: Range = (6.0, 12.0)
-    vibration: Range = (3.0, 15.0)
+    vibration: Range = (30.0, 80.0)
     vibration_frequency: Range = (8.0, 20.0)
     bob: Range = (0.02, 0.04)
 
@@ -79,9 +93,11 @@ class EgoConfig:
 class ObjectsConfig:
     vehicles: Range = (1, 4)
     pedestrians: Range = (1, 5)
+    cyclists: Range = (0, 3)
     spinners: Range = (0, 2)
-    vehicle_speed: Range = (3.0, 14.0)
+    vehicle_speed: Range = (5.0, 20.0)
     pedestrian_speed: Range = (0.6, 1.8)
+    cyclist_speed: Range = (4.0, 9.0)
     turn_rate: Range = (0.0, 20.0)
     spin_rate: Range = (30.0, 240.0)
 
@@ -91,10 +107,16 @@ class SceneryConfig:
     lanes: Range = (1, 2)
     building_width: Range = (6.0, 16.0)
     building_height: Range = (6.0, 30.0)
-    trees: Range = (2, 10)
-    poles: Range = (2, 8)
+    trees: Range = (4, 12)
+    poles: Range = (3, 8)
     signs: Range = (1, 4)
     clutter: Range = (2, 10)
+    railings: Range = (1, 4)
+    fences: Range = (0, 3)
+    bollard_rows: Range = (1, 3)
+    cross_wires: Range = (1, 4)
+    parked_cars: Range = (2, 8)
+    shop_probability: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -102,6 +124,8 @@ class LightingConfig:
     sun_elevation: Range = (8.0, 70.0)
     turbidity: Range = (2.0, 6.0)
     overcast_probability: float = 0.2
+    #: fraction of the sky a cloud deck 400 m up covers (0: none)
+    cloud_cover: Range = (0.0, 0.6)
     #: night: a dim sky and the street lamps on AC mains (``flicker`` lights)
     night_probability: float = 0.0
     mains_frequency: tuple = (50.0, 60.0)  # one drawn per night sequence; lamps flicker at twice it
@@ -144,6 +168,8 @@ class GenerateConfig:
         if not 0 < self.render.fov[0] <= self.render.fov[1] < 180:
             raise RssimError(f"config [render] fov must be within (0, 180) degrees, got {list(self.render.fov)}")
         _check_lens_ranges(self.render)
+        if self.render.denoise not in ("oidn", "none"):
+            raise RssimError(f"config [render] denoise must be oidn or none, got {self.render.denoise!r}")
         modes = self.ego.modes
         unknown = set(modes) - set(EGO_MODES)
         if unknown:
@@ -152,6 +178,8 @@ class GenerateConfig:
         if any(not (isinstance(w, (int, float)) and w >= 0) for w in modes.values()) or not sum(modes.values()) > 0:
             raise RssimError(f"config [ego] modes: weights must be >= 0 with a positive sum, got {modes}")
         li = self.lighting
+        if not 0 <= self.scenery.shop_probability <= 1:
+            raise RssimError(f"config [scenery] shop_probability must be in [0, 1], got {self.scenery.shop_probability}")
         for name in ("overcast_probability", "night_probability"):
             p = getattr(li, name)
             if not (isinstance(p, (int, float)) and 0 <= p <= 1):

@@ -11,8 +11,8 @@ from ...description.ego_motion import rotation_x as rot_x  # noqa: F401 (re-expo
 from ...description.ego_motion import rotation_y as rot_y  # noqa: F401
 from ...description.ego_motion import rotation_z as rot_z  # noqa: F401
 
-#: metres: a traffic lane, a sidewalk's width, a curb's height
-LANE_WIDTH, SIDEWALK, CURB = 3.5, 3.0, 0.15
+#: metres: a traffic lane, a parking strip, a sidewalk's width, a curb's height, a storey
+LANE_WIDTH, PARKING, SIDEWALK, CURB, STOREY = 3.5, 2.4, 3.0, 0.15, 3.2
 
 
 def pose(rot: np.ndarray, pos, scale=(1.0, 1.0, 1.0)) -> np.ndarray:
@@ -80,3 +80,16 @@ def shape(kind: str, transform: str, bsdf: str, sid: str | None = None, extra: s
 
 
 # --------------------------------------------------------------------------- the builder
+
+
+def alpha_cut(colour: str, opacity: str, repeat: float = 1.0, filtered: bool = False) -> str:
+    """A two-sided diffuse BSDF textured with ``colour`` and cut out by ``opacity`` (grey
+    PNG, 1 = solid), both repeated ``repeat`` times over the shape's uv square: leaves,
+    fences, clouds.  Hard cut-outs (leaves) look the opacity up without filtering."""
+    uv = f'<transform name="to_uv"><scale x="{repeat:.4g}" y="{repeat:.4g}"/></transform>'
+    lookup = "" if filtered else '<string name="filter_type" value="nearest"/>'
+    return (f'<bsdf type="mask"><texture type="bitmap" name="opacity">'
+            f'<string name="filename" value="assets/{opacity}"/><boolean name="raw" value="true"/>'
+            f'{lookup}{uv if repeat != 1 else ""}</texture>'
+            f'<bsdf type="twosided"><bsdf type="diffuse"><texture type="bitmap" name="reflectance">'
+            f'<string name="filename" value="assets/{colour}"/>{uv if repeat != 1 else ""}</texture></bsdf></bsdf></bsdf>')

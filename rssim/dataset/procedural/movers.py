@@ -2,7 +2,7 @@
 
 * `ego`: the camera's keyframes -- handheld shake, walking with gait bob, panning, driving
   with vibration; 6-DoF rotation shake in every mode;
-* `vehicles`, `pedestrians`, `spinners`: independently moving objects, each a keyframed
+* `vehicles`, `cyclists`, `pedestrians`, `spinners`: independently moving objects, each a keyframed
   ``<animation name="to_world">`` shared by its parts (`mover`).
 
 Each function takes the street builder (`street._Builder`), draws from its random stream
@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from . import assets as A
+from . import structures as S
 from ...description.ego_motion import EGO_MODES, EgoMotion, ego_poses
 from ...description.ego_motion import summary as ego_summary
 from .geometry import (CURB, LANE_WIDTH, SIDEWALK, animated, diffuse, draw, draw_count, glossy, metal, pose,
@@ -35,9 +35,11 @@ def ego(street):
     h = draw(rng, eg.height)
     pitch0 = math.degrees(rng.uniform(-0.08, 0.12))
     side = rng.choice([-1, 1])
-    common = dict(sway=draw(rng, eg.sway), sway_frequency=tuple(eg.sway_frequency), pitch=pitch0)
+    sway = draw(rng, eg.sway)
+    common = dict(sway=sway, sway_frequency=tuple(eg.sway_frequency), pitch=pitch0)
     if mode == "driving":
         x0, z0 = -(rng.integers(street.lanes) + 0.5) * LANE_WIDTH, rng.uniform(-15, 0)
+        common["sway"] = draw(rng, eg.suspension)
         motion = EgoMotion("driving", speed=draw(rng, eg.driving_speed), yaw=math.degrees(rng.uniform(-0.05, 0.05)),
                            tremor=draw(rng, eg.vibration), tremor_frequency=tuple(eg.vibration_frequency), **common)
     elif mode == "walking":
@@ -48,6 +50,8 @@ def ego(street):
     else:
         x0, z0 = side * (street.half + rng.uniform(0.5, SIDEWALK)), rng.uniform(-10, 20)
         pan = draw(rng, eg.pan_rate) * rng.choice([-1, 1]) if mode == "panning" else 0.0
+        if mode == "panning":
+            common["sway"] = sway / 3
         motion = EgoMotion(mode, pan_rate=pan, yaw=math.degrees(side * rng.uniform(0.0, 0.9)),
                            tremor=draw(rng, eg.tremor), tremor_frequency=tuple(eg.tremor_frequency),
                            drift=0.05, **common)
@@ -109,7 +113,7 @@ def vehicles(street):
     placed: dict[int, list[float]] = {}
     out = []
     for v in range(n):
-        body, dark, dims = A.car(rng)
+        body, glass, wheels, dims = S.car(rng)
         paint = rng.uniform(0.03, 0.9, 3)
         turn = math.radians(draw(rng, ob.turn_rate)) * rng.choice([-1, 1])
         if rng.random() < 0.3:  # on the cross street, along x
@@ -128,8 +132,9 @@ def vehicles(street):
         oid = f"vehicle{v}"
         paint_bsdf = glossy(paint, None if rng.random() < 0.6 else 0.15)
         placed_ok = mover(street, oid, [(paint_bsdf, f"{oid}_body.obj", body),
-                                      (glossy([0.02, 0.02, 0.025], 0.1), f"{oid}_dark.obj", dark)],
-                    heading, speed, turn, start, clearance=4.0)
+                                        (glossy([0.02, 0.025, 0.03], 0.05), f"{oid}_glass.obj", glass),
+                                        (diffuse([0.03, 0.03, 0.03]), f"{oid}_wheels.obj", wheels)],
+                          heading, speed, turn, start, clearance=4.0)
         if placed_ok:
             out.append({"id": oid, "speed_mps": round(speed, 3), "turn_deg_s": round(math.degrees(turn), 3)})
     street.summary["vehicles"] = out
@@ -139,7 +144,7 @@ def pedestrians(street):
     rng, ob = street.rng, street.cfg.objects
     out = []
     for k in range(draw_count(rng, ob.pedestrians)):
-        clothes, skin, _ = A.pedestrian(rng)
+        clothes, skin, _ = S.pedestrian(rng, phase=rng.uniform(0, 2 * np.pi))
         speed = draw(rng, ob.pedestrian_speed)
         if rng.random() < 0.3:  # crossing the road
             heading = rng.choice([np.pi / 2, -np.pi / 2])
@@ -154,10 +159,29 @@ def pedestrians(street):
         placed_ok = mover(street, oid, [(diffuse(rng.uniform(0.05, 0.7, 3)), f"{oid}_clothes.obj", clothes),
                                       (diffuse(np.array([0.8, 0.6, 0.5]) * rng.uniform(0.3, 1.0)),
                                        f"{oid}_skin.obj", skin)],
-                    heading, speed, turn, start, bob=0.03, clearance=2.0)
+                          heading, speed, turn, start, bob=0.03, clearance=2.0)
         if placed_ok:
             out.append({"id": oid, "speed_mps": round(speed, 3)})
     street.summary["pedestrians"] = out
+
+
+def cyclists(street):
+    """Cyclists in the outer lanes, with the traffic and a little faster or slower."""
+    rng, ob = street.rng, street.cfg.objects
+    out = []
+    for k in range(draw_count(rng, ob.cyclists)):
+        bike, rider, _ = S.cyclist(rng)
+        side = rng.choice([-1, 1])  # right-hand traffic: towards +z at x < 0
+        heading = 0.0 if side < 0 else np.pi
+        x = side * (street.lanes * LANE_WIDTH - rng.uniform(0.6, 1.0))
+        start = [x, 0.0, street.cam_z(street.t_mid) + rng.uniform(5, 40)]
+        speed = draw(rng, ob.cyclist_speed)
+        oid = f"cyclist{k}"
+        if mover(street, oid, [(metal("Al", 0.25), f"{oid}_bike.obj", bike),
+                               (diffuse(rng.uniform(0.05, 0.8, 3)), f"{oid}_rider.obj", rider)],
+                 heading, speed, math.radians(rng.uniform(-2, 2)), start, clearance=2.5):
+            out.append({"id": oid, "speed_mps": round(speed, 3)})
+    street.summary["cyclists"] = out
 
 
 def spinners(street):

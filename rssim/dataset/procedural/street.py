@@ -3,15 +3,19 @@
 World axes are Mitsuba's (y up); the street runs along +z, a cross street along x.
 Right-hand traffic: lanes towards +z lie at x < 0.  `build_street(config, seed)` draws
 
-* layout: 1-2 lanes per direction with markings, sidewalks and curbs, a cross street,
-  buildings with facade textures (windows) or brick, trees, poles with lamps and signs,
-  posters (scikit-image photographs), clutter (bins, bollards, crates);
+* layout: 1-2 lanes per direction with markings, parking strips, sidewalks and curbs, a
+  cross street, buildings whose street walls carry brick or windows at their real size,
+  shop fascias with lettering, posters (scikit-image photographs), poles with lamps and
+  signs, clutter (bins, bollards, crates);
+* fine structure (`scenery`): trees of alpha-cut leaf cards, railings, picket fences,
+  bollard rows, overhead cables, parked cars, a cloud deck;
 * motion: the ego camera (handheld shake, walking with gait bob, panning, driving with
   vibration; 6-DoF rotation shake in every mode), vehicles on lanes and on the cross
-  street (yaw-rate turns), pedestrians on sidewalks and crossings (gait bob), spinning
-  signs; every moving thing is a keyframed ``<animation name="to_world">``;
-* lighting: sun + sky (``sunsky``; elevation, azimuth, turbidity), an overcast sky, or
-  night: a dim sky and the lamp poles' heads as area lights on AC mains (``flicker``);
+  street (yaw-rate turns), cyclists, pedestrians on sidewalks and crossings (gait bob),
+  spinning signs; every moving thing is a keyframed ``<animation name="to_world">``;
+* lighting: sun + sky (``sunsky``; elevation, azimuth, turbidity) under clouds, an
+  overcast sky, or night: a dim sky and the lamp poles' heads as area lights on AC mains
+  (``flicker``);
   materials diffuse, glossy (plastic) and metal (roughconductor).
 
 It returns the scene XML and its assets; `write_street` puts both in a folder so that
@@ -26,9 +30,9 @@ from pathlib import Path
 import numpy as np
 
 from . import assets as A
-from . import movers
+from . import movers, scenery
 from .config import GenerateConfig
-from .geometry import (CURB, LANE_WIDTH, SIDEWALK, animated, draw, draw_count, diffuse, glossy, metal, pose, rgb, rot_x, rot_y,
+from .geometry import (CURB, LANE_WIDTH, PARKING, SIDEWALK, STOREY, animated, draw, draw_count, diffuse, glossy, metal, pose, rgb, rot_x, rot_y,
                        shape, static, textured)
 
 
@@ -53,6 +57,7 @@ class _Builder:
         self.seed = seed
         self.rng = np.random.default_rng(np.random.SeedSequence([seed, 0x57EE7]))
         self.lamps: list = []  # centre of each lamp head, lit at night
+        self.pole_tops: list = []  # where the overhead cables hang
         # the lens from its own stream: drawing it leaves every other draw of the scene alone
         lens_rng = np.random.default_rng(np.random.SeedSequence([seed, 0x1E45]))
         self.lens = (draw(lens_rng, cfg.render.lens_k1), draw(lens_rng, cfg.render.lens_k2))
@@ -85,33 +90,44 @@ class _Builder:
     def layout(self):
         rng, sc = self.rng, self.cfg.scenery
         self.lanes = draw_count(rng, sc.lanes)
-        self.half = self.lanes * LANE_WIDTH
+        self.parking = PARKING  # a parking strip along each kerb
+        self.half = self.lanes * LANE_WIDTH + self.parking
         self.z_cross = rng.uniform(18, 45)
         self.cross_half = LANE_WIDTH * rng.integers(1, 3)
-        road = self.texture("asphalt.png", A.asphalt(rng, self.lanes))
+        road, tile = A.asphalt(rng, self.lanes, self.lanes * LANE_WIDTH / self.half), A.ASPHALT_TILE
+        # the texture spans the road's width; repeated along it so that its pixels are square
+        along = 200 / (2 * self.half * tile[0] / tile[1])
         self.shapes.append(shape("rectangle", static(pose(rot_x(-np.pi / 2), [0, 0, 60], [self.half, 100, 1])),
-                                 textured(road, 1, 12)))
+                                 textured(self.texture("asphalt.png", road), 1, along)))
         self.shapes.append(shape("rectangle", static(pose(rot_x(-np.pi / 2), [0, -0.005, self.z_cross],
                                                            [80, self.cross_half, 1])),
                                  diffuse(np.full(3, rng.uniform(0.12, 0.2)))))
         ground = self.photo(str(rng.choice(["gravel", "grass"])), "ground.png",
                             tint=rng.uniform(0.5, 0.9, 3))
         self.shapes.append(shape("rectangle", static(pose(rot_x(-np.pi / 2), [0, -0.02, 60], [300, 300, 1])),
-                                 textured(ground, 60, 60)))
-        pav = self.texture("pavement.png", A.pavement(rng))
+                                 textured(ground, 150, 150)))  # a 4 m photo tile
+        pav, slab = A.pavement(rng)
         for side in (-1, 1):
             x = side * (self.half + SIDEWALK / 2)
             self.shapes.append(shape("cube", static(pose(np.eye(3), [x, CURB / 2, 60], [SIDEWALK / 2, CURB / 2, 100])),
-                                     textured(pav, 1.5, 66)))
+                                     textured(self.texture("pavement.png", pav) if side < 0 else "pavement.png",
+                                              SIDEWALK / slab, 200 / slab)))
         self.summary.update(lanes_per_direction=self.lanes, cross_street_z=round(float(self.z_cross), 3))
 
     def buildings(self):
+        """Blocks along both sidewalks; each street-facing wall a rectangle textured at its
+        real size: brick (0.215 x 0.065 m bricks) or storeys of windows (3.2 m a storey,
+        2.5-3.5 m a bay), some with a lettered shop fascia and a poster."""
         rng, sc = self.rng, self.cfg.scenery
         # plaster, stone and painted walls: a grey level with a mild tint
         walls = [rng.uniform(0.3, 0.8) * (1 + rng.uniform(-0.15, 0.15, 3)) for _ in range(3)]
-        facades = [self.texture(f"facade_{i}.png", A.facade(rng, w, int(rng.integers(3, 6)), int(rng.integers(3, 6))))
-                   for i, w in enumerate(walls)]
-        brick = self.photo("brick", "brick.png", tint=rng.uniform(0.6, 1.0, 3) * np.array([1.0, 0.75, 0.6]))
+        facades = []
+        for i, w in enumerate(walls):
+            rows, cols = int(rng.integers(2, 5)), int(rng.integers(2, 5))
+            name = self.texture(f"facade_{i}.png", A.facade(rng, w, rows, cols))
+            facades.append((name, w, (cols * rng.uniform(2.5, 3.5), rows * STOREY)))
+        brick_tint = rng.uniform(0.6, 1.0, 3) * np.array([1.0, 0.75, 0.6])
+        brick = (self.photo("brick", "brick.png", tint=brick_tint), brick_tint * 0.5, A.brick_tile_metres())
         posters = [self.photo(k, f"poster_{k}.png") for k in ("astronaut", "chelsea", "coffee", "rocket")]
         count = 0
         for side in (-1, 1):
@@ -123,18 +139,18 @@ class _Builder:
                     continue
                 h, d = draw(rng, sc.building_height), rng.uniform(8, 16)
                 x = side * (self.half + SIDEWALK + rng.uniform(0.0, 3.0) + d / 2)
-                if rng.random() < 0.25:
-                    bsdf = textured(brick, w / 2, h / 2)
-                else:
-                    bsdf = textured(str(rng.choice(facades)), w / rng.uniform(8, 14), h / rng.uniform(8, 14))
+                texture, wall, tile = brick if rng.random() < 0.25 else facades[int(rng.integers(len(facades)))]
                 self.shapes.append(shape("cube", static(pose(np.eye(3), [x, h / 2, z + w / 2], [d / 2, h / 2, w / 2])),
-                                         bsdf))
+                                         diffuse(wall)))
+                front = x - side * (d / 2 + 0.01)
+                scenery.facade(self, front, z + w / 2, w, h, side, scenery.facade_bsdf(texture, w, h, tile))
+                if rng.random() < sc.shop_probability:
+                    scenery.shop_signs(self, front - side * 0.03, z + w / 2, w, side, count)
                 if rng.random() < 0.2:  # a poster on the street-facing wall
-                    px = x - side * (d / 2 + 0.02)
                     size = rng.uniform(1.0, 2.5)
                     rot = rot_y(-side * np.pi / 2)
-                    self.shapes.append(shape("rectangle", static(pose(rot, [px, rng.uniform(1.5, 4), z + w / 2],
-                                                                       [size, size, 1])),
+                    self.shapes.append(shape("rectangle", static(pose(rot, [front - side * 0.02, rng.uniform(1.5, 4),
+                                                                             z + w / 2], [size, size, 1])),
                                              textured(str(rng.choice(posters)))))
                 count += 1
                 z += w + rng.uniform(0.0, 4.0)
@@ -142,18 +158,9 @@ class _Builder:
 
     def street_furniture(self):
         rng, sc = self.rng, self.cfg.scenery
-        leaves = self.photo("grass", "leaves.png", tint=np.array([0.35, 0.75, 0.3]) * rng.uniform(0.6, 1.0))
         signs = [self.texture(f"sign_{i}.png", A.sign(rng)) for i in range(3)]
         kerb = self.half + 0.5
-        for _ in range(draw_count(rng, sc.trees)):
-            x, z = rng.choice([-1, 1]) * (kerb + rng.uniform(0, 1.5)), rng.uniform(-10, 120)
-            h = rng.uniform(2.5, 5)
-            self.shapes.append(shape("cylinder", static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.15, 0.15, h])),
-                                     diffuse([0.18, 0.12, 0.08])))
-            for _ in range(int(rng.integers(1, 4))):
-                r = rng.uniform(0.9, 1.8)
-                c = [x + rng.uniform(-0.6, 0.6), h + rng.uniform(-0.3, 0.8), z + rng.uniform(-0.6, 0.6)]
-                self.shapes.append(shape("sphere", static(pose(np.eye(3), c, [r, r, r])), textured(leaves, 2, 2)))
+        scenery.trees(self)
         for _ in range(draw_count(rng, sc.poles)):
             side = rng.choice([-1, 1])
             x, z, h = side * kerb, rng.uniform(-10, 120), rng.uniform(4, 8)
@@ -162,6 +169,7 @@ class _Builder:
             self.shapes.append(shape("cube", static(pose(np.eye(3), [x - side * 0.9, h, z], [1.0, 0.08, 0.15])),
                                      metal("Al", 0.3)))
             self.lamps.append([x - side * 1.4, h - 0.09, z])
+            self.pole_tops.append([x, h - 0.3, z])
         for _ in range(draw_count(rng, sc.signs)):
             side = rng.choice([-1, 1])
             x, z = side * kerb, rng.uniform(0, 100)
@@ -255,8 +263,12 @@ class _Builder:
         movers.ego(self)
         self.buildings()
         self.street_furniture()
+        for add in (scenery.railings, scenery.fences, scenery.bollard_rows, scenery.overhead_wires,
+                    scenery.parked_cars, scenery.clouds):
+            add(self)
         movers.vehicles(self)
         movers.pedestrians(self)
+        movers.cyclists(self)
         movers.spinners(self)
         light = self.lighting()
         r = self.cfg.render

@@ -1,0 +1,159 @@
+"""The street's fine structure (no drjit): what real street frames are full of.
+
+Railings along the kerb, picket fences, rows of bollards, overhead cables between lamp
+poles and across the street, trees with alpha-cut leaf cards, parked cars, shop signs
+with lettering and a cloud deck.  Each function takes the street builder (`street._Builder`), draws from
+its random stream and appends shapes; counts come from ``[scenery]`` of the config.
+Thin repeated parts are merged into one mesh per object (`structures`).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import assets as A
+from . import structures as S
+from .geometry import (CURB, SIDEWALK, alpha_cut, diffuse, draw_count, glossy, metal, pose, rot_x, rot_y, shape,
+                       static, textured)
+
+IDENTITY = static(np.eye(4))
+
+
+def _mesh_shape(street, name: str, mesh, bsdf: str) -> None:
+    street.shapes.append(shape("obj", IDENTITY, bsdf, extra=street.mesh(name, mesh)))
+
+
+def railings(street) -> None:
+    """Kerb railings: rails and balusters every 10-15 cm, in runs of 6-24 m."""
+    rng, sc = street.rng, street.cfg.scenery
+    for i in range(draw_count(rng, sc.railings)):
+        side = rng.choice([-1, 1])
+        length, z = rng.uniform(6, 24), rng.uniform(-5, 90)
+        mesh = S.railing(length, rng.uniform(0.85, 1.1), rng.uniform(0.1, 0.15), rng)
+        mesh.apply_translation([side * (street.half + 0.25), CURB, z])
+        colour = rng.choice([[0.05, 0.05, 0.05], [0.1, 0.25, 0.12], [0.5, 0.5, 0.52]])
+        _mesh_shape(street, f"railing_{i}.obj", mesh, metal("Cr", 0.35) if rng.random() < 0.3 else glossy(colour, 0.3))
+
+
+def fences(street) -> None:
+    """Picket fences at the back of the sidewalk, in front of yards between buildings."""
+    rng, sc = street.rng, street.cfg.scenery
+    for i in range(draw_count(rng, sc.fences)):
+        side = rng.choice([-1, 1])
+        length, z = rng.uniform(4, 15), rng.uniform(-5, 100)
+        mesh = S.fence(length, rng.uniform(1.0, 1.8), rng)
+        mesh.apply_translation([side * (street.half + SIDEWALK - 0.1), CURB, z])
+        wood = rng.uniform(0.25, 0.85) * np.array([1.0, 0.85, 0.7])
+        _mesh_shape(street, f"fence_{i}.obj", mesh, diffuse(wood))
+
+
+def bollard_rows(street) -> None:
+    """Rows of thin bollards along the kerb, 1.2-2 m apart."""
+    rng, sc = street.rng, street.cfg.scenery
+    for i in range(draw_count(rng, sc.bollard_rows)):
+        side, z0 = rng.choice([-1, 1]), rng.uniform(0, 80)
+        step, n = rng.uniform(1.2, 2.0), int(rng.integers(4, 12))
+        height, r = rng.uniform(0.7, 1.0), rng.uniform(0.04, 0.08)
+        x = side * (street.half + 0.35)
+        mesh = S.merge(S.rod([x, CURB, z0 + k * step], [x, CURB + height, z0 + k * step], r, 10) for k in range(n))
+        _mesh_shape(street, f"bollards_{i}.obj", mesh, glossy(rng.uniform(0.05, 0.9, 3), 0.2))
+
+
+def overhead_wires(street) -> None:
+    """Cables between consecutive lamp poles on each side and a few across the street."""
+    rng, sc = street.rng, street.cfg.scenery
+    heads = sorted(street.pole_tops, key=lambda p: (p[0] > 0, p[2]))
+    parts = []
+    for a, b in zip(heads, heads[1:]):
+        if np.sign(a[0]) == np.sign(b[0]) and abs(a[2] - b[2]) < 60:
+            parts += [S.wire(np.array(a) - [0, k * 0.3, 0], np.array(b) - [0, k * 0.3, 0], rng.uniform(0.2, 0.8))
+                      for k in range(int(rng.integers(1, 3)))]
+    width = street.half + SIDEWALK
+    for _ in range(draw_count(rng, sc.cross_wires)):
+        z, h = rng.uniform(5, 80), rng.uniform(6, 9)
+        parts.append(S.wire([-width, h, z], [width, h + rng.uniform(-0.5, 0.5), z + rng.uniform(-2, 2)],
+                            rng.uniform(0.3, 1.0), radius=rng.uniform(0.008, 0.02)))
+    if parts:
+        _mesh_shape(street, "wires.obj", S.merge(parts), diffuse([0.03, 0.03, 0.03]))
+
+
+def trees(street) -> None:
+    """Trees: a trunk, a few branches and a crown of alpha-cut leaf cards."""
+    rng, sc = street.rng, street.cfg.scenery
+    rgb, alpha = A.leaf_atlas(rng)
+    street.texture("leaves.png", rgb)
+    street.texture("leaves_alpha.png", alpha)
+    leaves = alpha_cut("leaves.png", "leaves_alpha.png")
+    kerb = street.half + 0.5
+    for i in range(draw_count(rng, sc.trees)):
+        x, z = rng.choice([-1, 1]) * (kerb + rng.uniform(0, 1.5)), rng.uniform(-10, 120)
+        h, r = rng.uniform(3.0, 6.0), rng.uniform(1.2, 2.4)
+        top = np.array([x, h, z])
+        wood = [S.rod([x, 0, z], top, rng.uniform(0.1, 0.2), 10)]
+        for _ in range(int(rng.integers(3, 7))):
+            d = rng.normal(size=3) * [1, 0.4, 1] + [0, 0.8, 0]
+            wood.append(S.rod(top - [0, rng.uniform(0, 1.0), 0], top + d / np.linalg.norm(d) * r * 0.8,
+                              rng.uniform(0.03, 0.07), 6))
+        _mesh_shape(street, f"tree_{i}_wood.obj", S.merge(wood), diffuse([0.16, 0.11, 0.07]))
+        crown = S.leaf_cards(top + [0, r * 0.4, 0], r, int(rng.integers(250, 450)), rng.uniform(0.35, 0.6), rng)
+        _mesh_shape(street, f"tree_{i}_leaves.obj", crown, leaves)
+
+
+def parked_cars(street) -> None:
+    """Cars parked along both kerbs in the parking strips."""
+    rng, sc = street.rng, street.cfg.scenery
+    for i in range(draw_count(rng, sc.parked_cars)):
+        side = rng.choice([-1, 1])
+        body, glass, wheels, dims = S.car(rng)
+        m = pose(rot_y(0.0 if side < 0 else np.pi) @ rot_y(rng.uniform(-0.03, 0.03)),
+                 [side * (street.half - street.parking / 2), 0, rng.uniform(-5, 110)])
+        for part in (body, glass, wheels):
+            part.apply_transform(m)
+        paint = rng.uniform(0.03, 0.9, 3)
+        for name, part, bsdf in ((f"parked_{i}_body.obj", body, glossy(paint, None if rng.random() < 0.6 else 0.15)),
+                                 (f"parked_{i}_glass.obj", glass, glossy([0.02, 0.025, 0.03], 0.05)),
+                                 (f"parked_{i}_wheels.obj", wheels, diffuse([0.03, 0.03, 0.03]))):
+            _mesh_shape(street, name, part, bsdf)
+
+
+def shop_signs(street, x: float, z: float, width: float, side: int, index: int) -> None:
+    """A fascia board with lettering above a building's ground floor (street-facing)."""
+    rng = street.rng
+    name = street.texture(f"shop_{index}.png", A.shop_sign(rng))
+    w = min(width * 0.8, rng.uniform(2.5, 6.0)) / 2
+    face = rot_y(-side * np.pi / 2)
+    street.shapes.append(shape("rectangle", static(pose(face, [x, rng.uniform(3.0, 3.6), z], [w, w * 96 / 512, 1])),
+                               textured(name)))
+
+
+def facade_bsdf(texture: str, width: float, height: float, tile: tuple[float, float]) -> str:
+    """A facade texture repeated at its real size (``tile`` metres wide and high) over a
+    ``width`` x ``height`` m wall (rectangle uv span [0, 1] x [0, 1])."""
+    return textured(texture, width / tile[0], height / tile[1])
+
+
+def facade(street, x: float, z: float, width: float, height: float, side: int, bsdf: str) -> None:
+    """The street-facing wall of a building as its own rectangle, so its uv axes are the
+    wall's width and height (a cube face's are not)."""
+    face = rot_y(-side * np.pi / 2)
+    street.shapes.append(shape("rectangle", static(pose(face, [x, height / 2, z], [width / 2, height / 2, 1])), bsdf))
+
+
+
+CLOUD_HEIGHT, CLOUD_TILE = 400.0, 1500.0  # metres: the deck's height, one texture tile
+
+
+def clouds(street) -> None:
+    """A cloud deck: an alpha-cut plane 400 m up, lit by the sun and sky from above and
+    casting cloud shadows; ``[lighting] cloud_cover`` of it opaque."""
+    rng = street.rng
+    cover = float(rng.uniform(*street.cfg.lighting.cloud_cover))
+    street.summary["cloud_cover"] = round(cover, 3)
+    if cover <= 0.01:
+        return
+    rgb, opacity = A.clouds(rng, cover)
+    street.texture("clouds.png", rgb)
+    street.texture("clouds_alpha.png", opacity)
+    half = 6000.0
+    bsdf = alpha_cut("clouds.png", "clouds_alpha.png", repeat=2 * half / CLOUD_TILE, filtered=True)
+    street.shapes.append(shape("rectangle", static(pose(rot_x(np.pi / 2), [0, CLOUD_HEIGHT, 0], [half, half, 1])),
+                               bsdf))

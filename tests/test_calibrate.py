@@ -1,0 +1,140 @@
+"""`rssim calibrate` and the calibrated motion (issue #11): the instrument recovers rssim's
+exact ground truth, the fit lands on its target, the default config moves like real RS
+street footage, bad pairs folders are one-line errors."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rssim_testing import ROOT
+
+from rssim.cli import main
+from rssim.dataset.calibrate import config_toml, fit_motion_scale, probe_motion, scaled_config, summarize
+from rssim.dataset.procedural.config import GenerateConfig, load_config
+from rssim.description.ego_motion import Oscillation
+
+CALIBRATE_DATA = ROOT / "tests" / "data" / "calibrate_generate.toml"
+
+
+def test_calibrate_recovers_the_ground_truth_displacement(variant, tmp_path):
+    data = tmp_path / "data"
+    p = subprocess.run([sys.executable, "-m", "rssim", "generate", str(data), "--config", str(CALIBRATE_DATA),
+                        "--sequences", "2", "--gt", "rs_to_gs", "--no-progress"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    out = tmp_path / "cal"
+    assert main(["calibrate", str(data), "--rssim", str(data), "--out", str(out)]) == 0
+    report = json.loads((out / "calibration.json").read_text())
+    assert report["instrument"]["width"] == 640
+    for name in ("pairs", "rssim"):
+        measured, truth = report[name]["measured"], report[name]["ground_truth"]
+        assert measured["frames"] == truth["frames"] == 8
+        assert set(measured["per_frame_p95"]) == {"q5", "q25", "q50", "q75", "q95"}
+        assert truth["per_frame_p95"]["q50"] > 8  # clear motion: a pan
+        assert measured["per_frame_p95"]["q50"] == pytest.approx(truth["per_frame_p95"]["q50"], rel=0.2)
+    assert report["rssim"]["blur_ground_truth"]["frames"] == 8
+    assert (out / "calibration.png").stat().st_size > 10_000
+
+
+def _light(config: GenerateConfig) -> GenerateConfig:
+    """Few shapes, so that probing is quick; the motion ranges are the config's."""
+    sc = dataclasses.replace(config.scenery, trees=(0, 0), railings=(0, 0), fences=(0, 0), bollard_rows=(0, 0),
+                             cross_wires=(0, 0), parked_cars=(0, 1), clutter=(0, 1), poles=(1, 2))
+    return dataclasses.replace(config, scenery=sc)
+
+
+def test_fit_lands_on_a_fixed_target(variant):
+    config = _light(GenerateConfig())
+    seeds = [0, 1, 2]
+    target = 40.0
+    scale, probes = fit_motion_scale(config, target, seeds, size=(48, 36), frames=2)
+    assert scale > 1.2  # the defaults move less than that
+    assert float(np.median([p["p95"] for p in probes])) == pytest.approx(target, rel=0.2)
+    # and the probes at that scale are what the scaled config does: the fit is reproducible
+    again = probe_motion(scaled_config(config, scale), seeds, (48, 36), 2)
+    assert again == probes
+
+
+def test_default_motion_is_calibrated_to_real_street_pairs(variant):
+    """Issue #11 item 2, at 640 px wide: median per-frame p95 |rs_to_gs| 12-20 px, its p95
+    over frames 25-40 px, median per-frame median 5-10 px (ground truth, 12 streets)."""
+    stats = summarize(probe_motion(GenerateConfig(), list(range(12)), (48, 36), 2))
+    assert 12 <= stats["per_frame_p95"]["q50"] <= 20, stats
+    assert 25 <= stats["per_frame_p95"]["q95"] <= 40, stats
+    assert 5 <= stats["per_frame_p50"]["q50"] <= 10, stats
+
+
+def test_a_fast_swing_stays_a_small_angle():
+    """Sway is an rms angular velocity (what the shutter sees); capping its angle raises its
+    frequencies and keeps the velocity."""
+    rng = np.random.default_rng(0)
+    rms = math.radians(200)
+    free = Oscillation(np.random.default_rng(0), rms, (0.3, 2.0), velocity=True)
+    capped = Oscillation(rng, rms, (0.3, 2.0), velocity=True, max_value_rms=math.radians(6))
+    t = np.linspace(0, 200, 400_001)
+    for osc in (free, capped):
+        v = np.gradient(osc(t), t)
+        assert np.sqrt(np.mean(v ** 2)) == pytest.approx(rms, rel=0.05)
+    assert free.value_rms() > math.radians(20)
+    assert np.sqrt(np.mean(capped(t) ** 2)) == pytest.approx(math.radians(6), rel=0.05)
+
+
+def test_motion_ranges_round_trip_through_the_fitted_toml(tmp_path):
+    fitted = scaled_config(GenerateConfig(), 1.5)
+    path = tmp_path / "calibrated.toml"
+    path.write_text(config_toml(fitted))
+    loaded = load_config(path)
+    assert loaded.ego == fitted.ego and loaded.objects == fitted.objects
+    assert loaded.ego.pan_rate == tuple(1.5 * v for v in GenerateConfig().ego.pan_rate)
+
+
+def _pairs(root, names, sizes=((32, 24), (32, 24))):
+    from rssim.io import write_png8
+
+    rng = np.random.default_rng(0)
+    for name in names:
+        for frame, (w, h) in zip(("rs_1", "gs_1"), sizes):
+            write_png8(root / name / f"{frame}.png", rng.integers(0, 255, (h, w, 3), dtype=np.uint8))
+
+
+@pytest.mark.parametrize("case", ["empty", "missing_gs", "sizes", "layout"])
+def test_bad_pairs_are_one_line_errors(tmp_path, capsys, case):
+    root = tmp_path / "pairs"
+    root.mkdir()
+    args = []
+    if case == "missing_gs":
+        _pairs(root, ["a"])
+        (root / "a" / "gs_1.png").unlink()
+    elif case == "sizes":
+        _pairs(root, ["a"], sizes=((32, 24), (40, 24)))
+    elif case == "layout":
+        _pairs(root, ["a"])
+        args = ["--layout", "fastec"]
+    out = tmp_path / "out"
+    assert main(["calibrate", str(root), "--out", str(out), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(root) in err, err
+    assert not out.exists()
+
+
+def test_detail_metrics_measure_known_images():
+    """edge_density of a step is its two edge columns; spectrum_slope of 1/f^e noise is -2e."""
+    from rssim.dataset.metrics import edge_density, spectrum_slope
+
+    step = np.zeros((50, 50))
+    step[:, 25:] = 100
+    assert edge_density(step) == pytest.approx(2 / 48)
+    assert edge_density(step + np.random.default_rng(0).normal(0, 1.5, step.shape)) == pytest.approx(2 / 48, abs=0.01)
+    n = 256
+    f = np.fft.fftfreq(n)
+    k = np.hypot(f[:, None], f[None, :])
+    k[0, 0] = 1
+    for e in (0.75, 1.0, 1.25):
+        slopes = [spectrum_slope(np.real(np.fft.ifft2(np.fft.fft2(np.random.default_rng(s).standard_normal((n, n)))
+                                                         * k ** -e))) for s in range(3)]
+        assert np.mean(slopes) == pytest.approx(-2 * e, abs=0.15)

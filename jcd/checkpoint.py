@@ -4,7 +4,8 @@ A checkpoint is a ``torch.save`` dict: {"format": "jcd-1", "model_config" (the J
 fields), "model" (the state dict of `jcd.model.JCD`, rssim's own parameter names),
 "optimizer", "scheduler", "step", "epoch", "batch_in_epoch", "config" (the training
 config's text)}.  No RNG state is stored: data order and crops are functions of
-(seed, epoch, item) and the model has no stochastic layers (jcd.train).
+(seed, epoch, item) and the model has no stochastic layers (jcd.train).  A weights file
+(`save_weights`) holds only "model_config" and "model", in half precision.
 """
 from __future__ import annotations
 
@@ -79,6 +80,14 @@ def load_weights(model: JCD, weights: dict, path: str | Path, what: str = "the J
         lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
         first = lines[1] if len(lines) > 1 else (lines[0] if lines else type(e).__name__)
         raise CheckpointError(f"{path}: weights do not fit {what} ({first[:160]})")
+
+
+def save_weights(path: Path, model: JCD) -> None:
+    """The model alone, in half precision (a shareable few-MB file that `load`,
+    `model_from` and ``[train] init`` read like any checkpoint)."""
+    save(path, {"model_config": model_config_dict(model),
+                "model": {k: v.detach().to(torch.float16) if v.is_floating_point() else v
+                          for k, v in model.state_dict().items()}})
 
 
 def model_config_dict(model: JCD) -> dict:

@@ -1,9 +1,11 @@
-"""`jcd train | test | infer`: bad input gives one line ``jcd: error: ...`` and exit 2."""
+"""`jcd train | test | study | infer`: bad input gives one line ``jcd: error: ...`` and exit 2."""
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
+
+from .conventions import DIRECTIONS, LAYOUTS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -26,17 +28,23 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--checkpoint", type=Path, required=True)
     e.add_argument("--data", type=Path, required=True)
     e.add_argument("--split", default="test")
-    e.add_argument("--layout", default="auto", choices=("bsrscd", "fastec", "auto"))
+    e.add_argument("--layout", default="auto", choices=LAYOUTS)
     e.add_argument("--out", type=Path, default=Path("eval"))
     e.add_argument("--device", default="cpu")
     e.add_argument("--save-frames", action="store_true")
+    e.add_argument("--readout-direction", default="top_to_bottom", choices=DIRECTIONS,
+                   help="scan direction of sequences without meta.json (Fastec-RS, pairs)")
+    s = sub.add_parser("study", help="train arms alike on different data, score every arm on every test set")
+    s.add_argument("config", type=Path, help="study config (jcd/study_config.py; e.g. jcd/configs/study_cpu.toml)")
+    s.add_argument("--out", type=Path, required=True, help="study folder")
+    s.add_argument("--resume", action="store_true", help="continue the study already in --out")
+    s.add_argument("--overwrite", action="store_true", help="replace what --out holds")
     i = sub.add_parser("infer", help="restore a folder of frames or a video")
     i.add_argument("--checkpoint", type=Path, required=True)
     i.add_argument("--input", type=Path, required=True)
     i.add_argument("--out", type=Path, required=True)
     i.add_argument("--device", default="cpu")
-    i.add_argument("--readout-direction", default="top_to_bottom",
-                   choices=("top_to_bottom", "bottom_to_top", "left_to_right", "right_to_left"))
+    i.add_argument("--readout-direction", default="top_to_bottom", choices=DIRECTIONS)
     i.add_argument("--no-progress", action="store_true")
     return p
 
@@ -46,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     from .checkpoint import CheckpointError
     from .config import ConfigError
     from .data import DataError
+    from .study import StudyError
     from .train import TrainError
 
     try:
@@ -56,15 +65,20 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "test":
             from .evaluate import evaluate
 
-            evaluate(args.checkpoint, args.data, args.split, args.layout, args.out, args.device, args.save_frames)
+            evaluate(args.checkpoint, args.data, args.split, args.layout, args.out, args.device, args.save_frames,
+                     args.readout_direction)
             print((args.out / "results.md").read_text(), end="")
+        elif args.command == "study":
+            from .study import run_study
+
+            print(run_study(args.config, args.out, args.resume, args.overwrite).read_text(), end="")
         else:
             from .infer import infer
 
             files = infer(args.checkpoint, args.input, args.out, args.device, args.readout_direction,
                           not args.no_progress)
             print(f"wrote {len(files)} files to {args.out}")
-    except (ConfigError, DataError, CheckpointError, TrainError) as e:
+    except (ConfigError, DataError, CheckpointError, TrainError, StudyError) as e:
         print(f"jcd: error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
     except OSError as e:  # an output path that is a file, a full disk, no permission

@@ -1,9 +1,11 @@
 """Typed training configuration, read from TOML or YAML; unknown keys are rejected.
 
-    [model]  width, no_middle_stream, no_dcn, single_warp
+    [model]  width, no_middle_stream, no_dcn, single_warp, identity_init
     [loss]   charbonnier_weight, perceptual_weight, tv_weight
     [data]   root, layout, split, crop, batch_size, workers
-    [train]  epochs, lr, lr_min, grad_clip, seed, checkpoint_every, log_every, device
+    [train]  epochs, lr, lr_min, grad_clip, seed, checkpoint_every, log_every, device,
+             init (a checkpoint or weights file whose model weights start the run:
+             pretrain, then fine-tune; the optimiser starts fresh)
 
 Defaults are the published profile (Adam 3e-4, cosine to 1e-8 over 400 epochs, batch 8,
 256x256 crops, gradient-norm clip 20, seed 39).
@@ -14,7 +16,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .data import LAYOUTS
+from .conventions import LAYOUTS
 from .losses import LossConfig
 from .model import JCDConfig
 
@@ -79,6 +81,7 @@ class TrainConfig:
     checkpoint_every: int = 1000
     log_every: int = 50
     device: str = "auto"
+    init: str = ""
 
 
 @dataclass(frozen=True)
@@ -142,7 +145,8 @@ def _build(cls, data: dict, where: str):
     return cls(**kwargs)
 
 
-def load_config(path: str | Path) -> Config:
+def read_mapping(path: str | Path) -> dict:
+    """A TOML or YAML file's top-level table; one-line errors for unreadable files."""
     path = Path(path)
     try:
         text = path.read_text()
@@ -163,6 +167,41 @@ def load_config(path: str | Path) -> Config:
         raise
     except Exception as e:
         raise ConfigError(f"{path}: cannot parse: {' '.join(str(e).split())}")
-    cfg = _build(Config, data, str(path))
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a table at the top level")
+    return data
+
+
+def load_config(path: str | Path) -> Config:
+    cfg = _build(Config, read_mapping(path), str(path))
     cfg.validate(str(path))
     return cfg
+
+
+def to_toml(cfg: Config) -> str:
+    """``cfg`` as a TOML config that `load_config` reads back equal."""
+    import json
+
+    def value(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return json.dumps(v) if isinstance(v, str) else repr(v)
+
+    lines = []
+    for section in dataclasses.fields(cfg):
+        table = getattr(cfg, section.name)
+        lines.append(f"[{section.name}]")
+        nested = []
+        for f in dataclasses.fields(table):
+            v = getattr(table, f.name)
+            if f.name == "sources":
+                nested = v
+            else:
+                lines.append(f"{f.name} = {value(v)}")
+        for src in nested:
+            lines += ["", f"[[{section.name}.sources]]"] + [f"{f.name} = {value(getattr(src, f.name))}"
+                                                            for f in dataclasses.fields(src)]
+        lines.append("")
+    return "\n".join(lines)

@@ -1,4 +1,4 @@
-"""Datasets: BS-RSCD layout (which rssim writes), Fastec-RS layout, weighted mixtures.
+"""Datasets: BS-RSCD layout (which rssim writes), Fastec-RS and pairs layouts, mixtures.
 
 The layouts are the on-disk contract of docs/conventions.md (jcd imports nothing from rssim).
 
@@ -6,10 +6,14 @@ The layouts are the on-disk contract of docs/conventions.md (jcd imports nothing
   ``ROOT/<split>/global/<seq>/<int>.png`` (GS sharp target).  For rssim data the scan
   direction comes from ``ROOT/<split>/rssim/<seq>/meta.json`` when present.
 * Fastec-RS: ``ROOT/<split>/<seq>/NNN_rolling.png`` and ``NNN_global_middle.png``.
+* pairs: ``ROOT/<seq>/rs_0.png, rs_1.png, gs_1.png`` (no split folders: the split is
+  ignored): two RS frames and the GS target of the second.
 
-Each item is a 3-frame window (previous, current, next) around a current frame that has
-both neighbours, with the row-time map of the reference, built on the full frame before
-cropping (so a crop keeps each row's place in the readout).
+Each item is a window of 3 frames (previous, current, next) around a current frame that
+has both neighbours, or of 2 (previous, current) for single-warp models, with the
+row-time map of the reference, built on the full frame before cropping (so a crop keeps
+each row's place in the readout).  Sequences without meta.json (Fastec-RS, pairs, real
+BS-RSCD) scan in the direction the caller gives (default top to bottom).
 """
 from __future__ import annotations
 
@@ -23,8 +27,7 @@ import torch
 from PIL import Image
 from torch.utils.data import ConcatDataset, Dataset, Sampler
 
-LAYOUTS = ("bsrscd", "fastec", "auto")
-DIRECTIONS = ("top_to_bottom", "bottom_to_top", "left_to_right", "right_to_left")
+from .conventions import DIRECTIONS, LAYOUTS, PAIR_FILES
 
 
 class DataError(ValueError):
@@ -33,10 +36,12 @@ class DataError(ValueError):
 
 @dataclass
 class Sequence:
+    """RS frames and their GS targets (None where a frame has no target: a pair's first)."""
+
     name: str
     inputs: list[Path]
-    targets: list[Path]
-    readout_direction: str = "top_to_bottom"
+    targets: list[Path | None]
+    readout_direction: str | None = None  # None: not recorded (the caller's default applies)
 
 
 def _frames(folder: Path, pattern: str) -> dict[int, Path]:
@@ -62,10 +67,8 @@ def scan_bsrscd(root: Path, split: str) -> list[Sequence]:
         outs = _frames(glob_ / seq, r"(\d+)\.png")
         if sorted(ins) != sorted(outs):
             raise DataError(f"{rolling / seq}: frames differ from {glob_ / seq}")
-        direction = "top_to_bottom"
         meta = root / split / "rssim" / seq / "meta.json"
-        if meta.is_file():
-            direction = readout_direction_of(meta)
+        direction = readout_direction_of(meta) if meta.is_file() else None
         keys = sorted(ins)
         seqs.append(Sequence(seq, [ins[k] for k in keys], [outs[k] for k in keys], direction))
     if not seqs:
@@ -101,21 +104,46 @@ def scan_fastec(root: Path, split: str) -> list[Sequence]:
     return seqs
 
 
+def scan_pairs(root: Path) -> list[Sequence]:
+    """``ROOT/<seq>/rs_0.png, rs_1.png, gs_1.png``, sequences sorted by name."""
+    if not root.is_dir():
+        raise DataError(f"{root}: missing folder (pairs layout: <seq>/rs_0.png, rs_1.png, gs_1.png)")
+    seqs = []
+    for seq in sorted(p for p in root.iterdir() if p.is_dir()):
+        missing = [f for f in PAIR_FILES if not (seq / f).is_file()]
+        if missing:
+            raise DataError(f"{seq}: a pairs sequence needs {', '.join(PAIR_FILES)} (missing {missing[0]})")
+        seqs.append(Sequence(seq.name, [seq / "rs_0.png", seq / "rs_1.png"], [None, seq / "gs_1.png"]))
+    if not seqs:
+        raise DataError(f"{root}: no sequences (pairs layout: <seq>/rs_0.png, rs_1.png, gs_1.png)")
+    return seqs
+
+
 def detect_layout(root: Path, split: str) -> str:
     if (root / split / "rolling").is_dir():
         return "bsrscd"
     if (root / split).is_dir() and any((root / split).glob("*/*_rolling.png")):
         return "fastec"
-    raise DataError(f"{root / split}: neither the BS-RSCD nor the Fastec-RS layout")
+    if root.is_dir() and any(root.glob("*/rs_1.png")):
+        return "pairs"
+    raise DataError(f"{root / split}: neither the BS-RSCD, the Fastec-RS nor the pairs layout")
 
 
-def scan(root: str | Path, split: str, layout: str = "auto") -> list[Sequence]:
+def scan(root: str | Path, split: str, layout: str = "auto", readout_direction: str = "top_to_bottom") -> list[Sequence]:
+    """The sequences of ``split`` (pairs: all of them); ``readout_direction`` for those
+    whose files do not record one."""
     root = Path(root)
     if layout not in LAYOUTS:
         raise DataError(f"--layout {layout!r}: choose one of {', '.join(LAYOUTS)}")
+    if readout_direction not in DIRECTIONS:
+        raise DataError(f"--readout-direction {readout_direction!r}: choose one of {', '.join(DIRECTIONS)}")
     if layout == "auto":
         layout = detect_layout(root, split)
-    return scan_bsrscd(root, split) if layout == "bsrscd" else scan_fastec(root, split)
+    seqs = {"bsrscd": lambda: scan_bsrscd(root, split), "fastec": lambda: scan_fastec(root, split),
+            "pairs": lambda: scan_pairs(root)}[layout]()
+    for seq in seqs:
+        seq.readout_direction = seq.readout_direction or readout_direction
+    return seqs
 
 
 def time_map(h: int, w: int, direction: str = "top_to_bottom") -> torch.Tensor:
@@ -147,22 +175,29 @@ def load_png(path: Path) -> torch.Tensor:
 
 
 class RSCDWindows(Dataset):
-    """3-frame windows over sequences.
+    """Windows of ``frames`` (3: previous, current, next; 2: previous, current) over sequences.
 
-    Item: {"frames": (3, 3, h, w), "time_map": (1, h, w), "target": (3, h, w),
-    "sequence": str, "index": int (the current frame's position)}.  With ``crop`` = (h, w)
+    Item: {"frames": (frames, 3, h, w), "time_map": (1, h, w), "target": (3, h, w),
+    "sequence": str, "index": int (the current frame's position)}.  Every frame with the
+    neighbours its window needs and a target is a current frame.  With ``crop`` = (h, w)
     a random crop is taken; its position depends only on (seed, epoch, item), so every
     worker and every resumed run sees the same crops.
     """
 
-    def __init__(self, sequences: list[Sequence], crop: tuple[int, int] | None = None, seed: int = 0):
-        self.sequences, self.crop, self.seed, self.epoch = sequences, crop, seed, 0
+    def __init__(self, sequences: list[Sequence], crop: tuple[int, int] | None = None, seed: int = 0,
+                 frames: int = 3):
+        if frames not in (2, 3):
+            raise DataError(f"windows of {frames} frames: jcd uses 2 or 3")
+        self.sequences, self.crop, self.seed, self.epoch, self.frames = sequences, crop, seed, 0, frames
         self.items = []
         for s_idx, seq in enumerate(sequences):
-            if len(seq.inputs) < 3:
-                raise DataError(f"{seq.inputs[0].parent if seq.inputs else seq.name}: sequence "
-                                f"{seq.name} has {len(seq.inputs)} frames, needs at least 3")
-            self.items += [(s_idx, i) for i in range(1, len(seq.inputs) - 1)]
+            if len(seq.inputs) < frames:
+                where = seq.inputs[0].parent if seq.inputs else seq.name
+                hint = " (a single_warp model scores two-frame sequences)" if len(seq.inputs) == 2 else ""
+                raise DataError(f"{where}: sequence {seq.name} has {len(seq.inputs)} frames, a {frames}-frame "
+                                f"model needs at least {frames}{hint}")
+            last = len(seq.inputs) - (1 if frames == 3 else 0)
+            self.items += [(s_idx, i) for i in range(1, last) if seq.targets[i] is not None]
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = epoch
@@ -173,9 +208,10 @@ class RSCDWindows(Dataset):
     def __getitem__(self, n: int) -> dict:
         s_idx, i = self.items[n]
         seq = self.sequences[s_idx]
-        frames = [load_png(p) for p in seq.inputs[i - 1:i + 2]]
+        paths = seq.inputs[i - 1:i - 1 + self.frames]
+        frames = [load_png(p) for p in paths]
         target = load_png(seq.targets[i])
-        for p, f in zip([*seq.inputs[i - 1:i + 2], seq.targets[i]], [*frames, target]):
+        for p, f in zip([*paths, seq.targets[i]], [*frames, target]):
             if f.shape != frames[1].shape:
                 raise DataError(f"{p}: size {tuple(f.shape[1:])} differs from {seq.inputs[i]} "
                                 f"{tuple(frames[1].shape[1:])}")

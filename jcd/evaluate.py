@@ -1,7 +1,9 @@
 """`jcd test`: the published evaluation protocol.
 
 Full frames, a sliding 3-frame window, the first and last frame of every sequence not
-scored; output clamped to [0, 1], x 255, rounded to uint8; PSNR over RGB with no crop,
+scored (single-warp models: a 2-frame window (previous, current), only the first frame
+not scored, so a pair ``rs_0, rs_1 -> gs_1`` scores its second frame; a 3-frame model
+refuses pairs: it has no next frame to use); output clamped to [0, 1], x 255, rounded to uint8; PSNR over RGB with no crop,
 scikit-image SSIM (Gaussian, sigma 1.5, no sample covariance, range 255), LPIPS-Alex when
 its weights are local.  The identity baseline (input vs ground truth) is always reported.
 Writes ``results.md`` (a table like the paper's) and ``results.csv`` (one row per frame).
@@ -33,7 +35,8 @@ def pad_to_multiple(x: torch.Tensor, m: int = 4) -> tuple[torch.Tensor, tuple[in
 
 
 def restore(model, frames: torch.Tensor, time_map: torch.Tensor) -> torch.Tensor:
-    """(3, 3, H, W) frames, (1, H, W) time map -> (3, H, W) restored current frame, any H, W."""
+    """(n, 3, H, W) frames (n = model.frames_needed), (1, H, W) time map -> (3, H, W)
+    restored current frame, any H, W."""
     (fr, size), (tm, _) = pad_to_multiple(frames), pad_to_multiple(time_map)
     with torch.no_grad():
         out = model(fr[None], tm[None])["images"][0][0]
@@ -41,10 +44,13 @@ def restore(model, frames: torch.Tensor, time_map: torch.Tensor) -> torch.Tensor
 
 
 def evaluate(ckpt: str | Path, data: str | Path, split: str = "test", layout: str = "auto",
-             out: str | Path = "eval", device: str = "cpu", save_frames: bool = False) -> dict:
+             out: str | Path = "eval", device: str = "cpu", save_frames: bool = False,
+             readout_direction: str = "top_to_bottom") -> dict:
+    """Score ``ckpt`` on ``data``; writes results.md and results.csv into ``out``.
+    ``readout_direction``: for sequences whose files record none (Fastec-RS, pairs)."""
     device = resolve_device(device)
     model = checkpoint.model_from(checkpoint.load(ckpt), ckpt).to(device).eval()
-    dataset = RSCDWindows(scan(data, split, layout))
+    dataset = RSCDWindows(scan(data, split, layout, readout_direction), frames=model.frames_needed)
     lp = LPIPS(device)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -52,7 +58,7 @@ def evaluate(ckpt: str | Path, data: str | Path, split: str = "test", layout: st
     for n in range(len(dataset)):
         item = dataset[n]
         pred = restore(model, item["frames"].to(device), item["time_map"].to(device)).cpu()
-        gt, pr, inp = to_uint8(item["target"]), to_uint8(pred), to_uint8(item["frames"][1])
+        gt, pr, inp = to_uint8(item["target"]), to_uint8(pred), to_uint8(item["frames"][1])  # [1]: current
         rows.append({"sequence": item["sequence"], "frame": item["index"],
                      "psnr": psnr(pr, gt), "ssim": ssim(pr, gt), "lpips": lp(pr, gt),
                      "input_psnr": psnr(inp, gt), "input_ssim": ssim(inp, gt), "input_lpips": lp(inp, gt)})
@@ -68,6 +74,7 @@ def evaluate(ckpt: str | Path, data: str | Path, split: str = "test", layout: st
         w.writerows(rows)
     summary = {k: _mean([r[k] for r in rows]) for k in rows[0] if k not in ("sequence", "frame")}
     summary["frames"] = len(rows)
+    summary["window"] = model.frames_needed
     summary["lpips_note"] = "" if lp.available else lp.reason
     (out / "results.md").write_text(markdown_table(summary, Path(ckpt).name))
     return summary
@@ -81,6 +88,11 @@ def _mean(values):
     return float(np.mean(finite)) if len(finite) == len(vals) else math.inf
 
 
+def skipped(window: int) -> str:
+    """Which frames a window of ``window`` frames cannot score."""
+    return "first and last frame" if window == 3 else "first frame"
+
+
 def markdown_table(s: dict, name: str) -> str:
     def fmt(v, digits):
         return "n/a" if v is None else ("inf" if math.isinf(v) else f"{v:.{digits}f}")
@@ -88,7 +100,7 @@ def markdown_table(s: dict, name: str) -> str:
     lines = ["| method | PSNR (dB) | SSIM | LPIPS |", "|---|---|---|---|",
              f"| input (identity) | {fmt(s['input_psnr'], 2)} | {fmt(s['input_ssim'], 3)} | {fmt(s['input_lpips'], 3)} |",
              f"| {name} | {fmt(s['psnr'], 2)} | {fmt(s['ssim'], 3)} | {fmt(s['lpips'], 3)} |",
-             "", f"{s['frames']} frames scored (first and last frame of each sequence skipped)."]
+             "", f"{s['frames']} frames scored ({skipped(s.get('window', 3))} of each sequence skipped)."]
     if s["lpips_note"]:
         lines.append(s["lpips_note"] + ".")
     return "\n".join(lines) + "\n"

@@ -9,7 +9,9 @@ coarse-to-fine decoder with outputs at 1/4, 1/2 and full scale.
 
 Shapes: B batch, H x W the input size (multiples of 4), c = (32, 64, 128) * width.
 Each output image is predicted as a residual on the current RS frame at its scale
-(a choice the paper does not spell out).
+(a choice the paper does not spell out), and the residual heads start at zero
+(``identity_init``), so a fresh model returns its input exactly and training starts from
+the identity's score instead of below it.
 """
 from __future__ import annotations
 
@@ -18,9 +20,7 @@ from dataclasses import dataclass
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
-from torchvision.ops import deform_conv2d
-
-from .ops import correlation, forward_warp
+from .ops import correlation, deform_conv3x3, forward_warp
 
 MAX_DISP = 4
 DCN_GROUPS = 8
@@ -138,8 +138,9 @@ class DeblurStream(nn.Module):
 
 
 class ModulatedDeformConv(nn.Module):
-    """DCNv2 3x3 (torchvision.ops.deform_conv2d) with offsets and mask from a 3x3 conv
-    on its own input; offsets start at zero, i.e. as a plain convolution."""
+    """DCNv2 3x3 (`jcd.ops.deform_conv3x3`, torchvision.ops.deform_conv2d's maths) with
+    offsets and mask from a 3x3 conv on its own input; offsets start at zero, i.e. as a
+    plain convolution."""
 
     def __init__(self, n: int, groups: int = DCN_GROUPS):
         super().__init__()
@@ -154,8 +155,7 @@ class ModulatedDeformConv(nn.Module):
     def forward(self, x):
         om = self.offset_mask(x)
         k = 2 * self.groups * 9
-        return deform_conv2d(x, om[:, :k], self.weight, self.bias, padding=1,
-                             mask=torch.sigmoid(om[:, k:]))
+        return deform_conv3x3(x, om[:, :k], torch.sigmoid(om[:, k:]), self.weight, self.bias, self.groups)
 
 
 class Fusion(nn.Module):
@@ -186,6 +186,8 @@ class JCDConfig:
     no_middle_stream: bool = False
     no_dcn: bool = False
     single_warp: bool = False
+    #: residual heads start at zero (a fresh model is the identity); false: PyTorch's default init
+    identity_init: bool = True
 
     def channels(self) -> tuple[int, int, int]:
         # multiples of DCN_GROUPS so that every fusion width splits into 8 groups
@@ -197,7 +199,8 @@ class JCD(nn.Module):
     """Joint RS correction and deblurring.
 
     forward(frames, time_map):
-      frames: (B, 3, 3, H, W) RS frames (previous, current, next), RGB in [0, 1];
+      frames: (B, 3, 3, H, W) RS frames (previous, current, next), RGB in [0, 1]; with
+      ``single_warp`` also (B, 2, 3, H, W) (previous, current): the next frame is unused;
       time_map: (B, 1, H, W) each row's readout time normalised over the full frame,
       ``row / (H_full - 1) - 0.5`` for a top-to-bottom scan, built before cropping.
     Returns a dict:
@@ -230,13 +233,26 @@ class JCD(nn.Module):
         self.mix1 = nn.Sequential(conv(c[0] + 3, c[0]), nn.ReLU(inplace=True))
         self.dec1 = res_stack(c[0])
         self.out1 = conv(c[0], 3)
+        if cfg.identity_init:  # start at the identity
+            for head in (self.out4, self.out2, self.out1):
+                nn.init.zeros_(head.weight)
+                nn.init.zeros_(head.bias)
+
+    @property
+    def frames_needed(self) -> int:
+        """Input frames per window: 2 (previous, current) with ``single_warp``, else 3."""
+        return 2 if self.config.single_warp else 3
 
     def forward(self, frames: torch.Tensor, time_map: torch.Tensor) -> dict:
         b, n, _, h, w = frames.shape
-        if n != 3 or h % 4 or w % 4:
-            raise ValueError(f"JCD wants (B, 3, 3, H, W) with H, W multiples of 4, got {tuple(frames.shape)}")
-        f1, f2, f4 = self.encoder(frames.reshape(b * 3, 3, h, w))
-        f1, f2, f4 = (f.reshape(b, 3, *f.shape[1:]) for f in (f1, f2, f4))
+        if n not in (self.frames_needed, 3) or h % 4 or w % 4:
+            raise ValueError(f"JCD wants (B, {'2 or 3' if self.frames_needed == 2 else 3}, 3, H, W) with H, W "
+                             f"multiples of 4, got {tuple(frames.shape)}")
+        # encode only the frames used: a single-warp model never sees the next frame
+        n = self.frames_needed
+        frames = frames[:, :n]
+        f1, f2, f4 = self.encoder(frames.reshape(b * n, 3, h, w))
+        f1, f2, f4 = (f.reshape(b, n, *f.shape[1:]) for f in (f1, f2, f4))
         tm2 = F.avg_pool2d(time_map, 2)
         tm4 = F.avg_pool2d(time_map, 4)
 

@@ -1,4 +1,4 @@
-"""JCD's two custom operators, in pure PyTorch (CPU and GPU, autograd throughout).
+"""JCD's custom operators, in pure PyTorch (CPU and GPU, autograd throughout).
 
 * `correlation`: PWC-style cost volume, kernel 1, max displacement d -> (2d+1)^2 channels,
   averaged over feature channels.
@@ -7,6 +7,7 @@
   pixels around round(q) with weight exp(-|t - q|^2 / (2 * 0.5)); the output is
   sum(w f) / (sum(w) + 1e-8).  Splatting blurs: an integer shift is reproduced only up to
   the normalised kernel.
+* `deform_conv3x3`: modulated deformable convolution, torchvision's maths, faster on CPU.
 
 Coordinates are pixel indices (x right, y down); displacements are in pixels.
 """
@@ -60,3 +61,36 @@ def forward_warp(features: torch.Tensor, displacement: torch.Tensor, radius: int
             num = num.scatter_add(2, index.expand(b, c, h * w), flat * weight)
             den = den.scatter_add(2, index, weight)
     return (num / (den + EPS)).reshape(b, c, h, w)
+
+
+def deform_conv3x3(x: torch.Tensor, offset: torch.Tensor, mask: torch.Tensor, weight: torch.Tensor,
+                   bias: torch.Tensor, groups: int) -> torch.Tensor:
+    """Modulated deformable 3x3 convolution (DCNv2), stride 1, padding 1: the same maths as
+    ``torchvision.ops.deform_conv2d`` (tested equal within float tolerance), written with
+    ``grid_sample`` and one matmul because torchvision's CPU backward took 44 % of a
+    training step (benchmarks/jcd_speed.py).
+
+    x: (B, C, H, W); offset: (B, 2 * groups * 9, H, W), (dy, dx) per group and tap, taps
+    row-major; mask: (B, groups * 9, H, W); weight: (O, C, 3, 3); bias: (O,).
+    Returns (B, O, H, W).  Samples outside the image read 0 (bilinear, as torchvision).
+    """
+    b, c, h, w = x.shape
+    g = groups
+    ys, xs = torch.meshgrid(torch.arange(h, device=x.device, dtype=x.dtype),
+                            torch.arange(w, device=x.device, dtype=x.dtype), indexing="ij")
+    off = offset.reshape(b, g, 9, 2, h, w)
+    m = mask.reshape(b, g, 9, 1, h, w)
+    taps = torch.arange(9, device=x.device)
+    ky = (taps // 3 - 1).to(x.dtype).view(1, 1, 9, 1, 1)
+    kx = (taps % 3 - 1).to(x.dtype).view(1, 1, 9, 1, 1)
+    py = ys + ky + off[:, :, :, 0]  # (B, G, 9, H, W) sample rows
+    px = xs + kx + off[:, :, :, 1]
+    # grid_sample's align_corners=True maps -1..1 onto pixel centres 0..W-1
+    grid = torch.stack([2 * px / max(w - 1, 1) - 1, 2 * py / max(h - 1, 1) - 1], -1)  # (B, G, 9, H, W, 2)
+    grid = grid.reshape(b * g, 9 * h, w, 2)
+    sampled = F.grid_sample(x.reshape(b * g, c // g, h, w), grid, mode="bilinear", padding_mode="zeros",
+                            align_corners=True)  # (B*G, C/G, 9*H, W)
+    sampled = sampled.reshape(b, g, c // g, 9, h, w) * m.reshape(b, g, 1, 9, h, w)
+    cols = sampled.reshape(b, c * 9, h * w)  # channel-major, then tap: weight's (C, 3, 3) order
+    out = torch.matmul(weight.reshape(weight.shape[0], c * 9), cols)
+    return (out + bias.view(1, -1, 1)).reshape(b, -1, h, w)

@@ -61,8 +61,9 @@ class Position:
 
 def build_loader(cfg: Config, rank: int, world: int):
     """(dataset, sampler, loader) of the configured source or weighted mixture."""
+    window = 2 if cfg.model.single_warp else 3
     parts = [RSCDWindows(scan(src.root, cfg.data.split, src.layout), crop=tuple(cfg.data.crop),
-                         seed=cfg.train.seed) for src in cfg.data.source_list()]
+                         seed=cfg.train.seed, frames=window) for src in cfg.data.source_list()]
     if len(parts) == 1:
         dataset = parts[0]
         sampler = DistributedSampler(dataset, num_replicas=world, rank=rank, shuffle=True,
@@ -132,7 +133,12 @@ def train(config_path: str | Path, out: str | Path, resume: bool = False,
     dataset, sampler, loader = build_loader(cfg, rank, world)
     steps_per_epoch = len(loader)
 
-    model = JCD(cfg.model).to(device)
+    model = JCD(cfg.model)
+    if cfg.train.init and not resume:
+        init = Path(cfg.train.init)
+        checkpoint.load_weights(model, checkpoint.load(init)["model"], init,
+                                f"the model of {config_path} ([train] init must come from the same architecture)")
+    model = model.to(device)
     try:
         criterion = JCDLoss(cfg.loss).to(device)
     except WeightsUnavailable as e:

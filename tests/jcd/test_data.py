@@ -56,12 +56,12 @@ def test_errors_name_the_folder(tmp_path, bsrscd):
     with pytest.raises(DataError, match="valid/rolling: missing folder"):
         scan(bsrscd, "valid", "bsrscd")
     short = make_bsrscd(tmp_path / "short", splits=("train",), frames=2)
-    with pytest.raises(DataError, match="has 2 frames, needs at least 3"):
+    with pytest.raises(DataError, match="has 2 frames, a 3-frame model needs at least 3"):
         RSCDWindows(scan(short, "train"))
     odd = make_bsrscd(tmp_path / "odd", splits=("train",), seqs=1)
     from PIL import Image
     Image.new("RGB", (30, 32)).save(odd / "train" / "rolling" / "0000" / "00002.png")
     with pytest.raises(DataError, match="00002.png: size"):
         RSCDWindows(scan(odd, "train"))[0]
-    with pytest.raises(DataError, match="neither the BS-RSCD nor the Fastec-RS layout"):
+    with pytest.raises(DataError, match="neither the BS-RSCD, the Fastec-RS nor the pairs layout"):
         scan(tmp_path, "train")

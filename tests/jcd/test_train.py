@@ -151,7 +151,7 @@ def test_bad_input(tmp_path, tiny_config, bsrscd, capsys):
     bad.write_text(tiny_config.read_text() + "\n[extra]\nx = 1\n")
     expect_exit2(capsys, ["train", "--config", str(bad), "--out", str(tmp_path / "r2")], "unknown key(s) extra")
     expect_exit2(capsys, ["test", "--checkpoint", str(ckpt), "--data", str(tmp_path / "nodata")],
-                 "neither the BS-RSCD nor the Fastec-RS layout")
+                 "neither the BS-RSCD, the Fastec-RS nor the pairs layout")
 
 
 def test_weighted_mixture_of_layouts(tmp_path, bsrscd):

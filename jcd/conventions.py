@@ -1,0 +1,9 @@
+"""On-disk conventions jcd reads (docs/conventions.md), without importing torch."""
+from __future__ import annotations
+
+#: dataset layouts: BS-RSCD (which rssim writes), Fastec-RS, pairs; auto detects them
+LAYOUTS = ("bsrscd", "fastec", "pairs", "auto")
+#: scan directions of a rolling shutter
+DIRECTIONS = ("top_to_bottom", "bottom_to_top", "left_to_right", "right_to_left")
+#: a pairs sequence: two RS frames and the GS target of the second
+PAIR_FILES = ("rs_0.png", "rs_1.png", "gs_1.png")

@@ -1,0 +1,217 @@
+"""`jcd study CONFIG --out DIR [--resume]`: train every arm alike, score every arm everywhere.
+
+Steps, each resumable (a killed study continues where it stopped with ``--resume``):
+
+1. **Data**: generated arms run ``rssim generate`` or ``rssim synth-rowcopy`` (subprocesses:
+   jcd imports nothing from rssim) with the same seed, scenes and size, into
+   ``DIR/data/<recipe>-<hash>`` (identical commands share a folder; rssim itself resumes
+   an interrupted generation byte-identically).
+2. **Training**: ``DIR/arms/<arm>/`` is a `jcd train` run folder (its config.toml is the
+   config used): same model, steps and seed for every arm; the cosine schedule spans the
+   steps.  A finetune arm starts from its base arm's weights.  Finished arms keep
+   ``weights.pt`` (model only, half precision).
+3. **Scoring**: every arm on every test set with `jcd.evaluate.evaluate` (the published
+   protocol; two-frame windows for single-warp models) into ``DIR/scores/<arm>/<test>/``.
+4. **Report** (`jcd.study_report`): results.md, results.csv, bars.png, curves.png,
+   sheets/<test>.png.
+
+``DIR/study.toml`` is the study config as given; a second study into the same folder with
+another config is refused unless it is the same config (--resume) or --overwrite.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from .config import ConfigError, to_toml
+from .study_config import GENERATED, Arm, StudyConfig, load_study, with_data
+
+RSSIM = (sys.executable, "-m", "rssim")
+
+
+class StudyError(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class TestTarget:
+    """A test set: a generated/dataset arm's held-out split or a [[tests]] folder."""
+
+    name: str
+    root: Path
+    layout: str
+    split: str
+    readout_direction: str = "top_to_bottom"
+
+
+class Study:
+    def __init__(self, cfg: StudyConfig, out: Path, log=print):
+        self.cfg, self.out, self.log = cfg, out, log
+
+    # ---------------------------------------------------------------- data
+    def generate_command(self, arm: Arm, out: Path) -> list[str]:
+        g, s = self.cfg.generate, self.cfg.study
+        tool = "generate" if arm.kind == "rssim" else "synth-rowcopy"
+        cmd = [*RSSIM, tool, str(out), "--sequences", str(g.sequences), "--frames", str(g.frames),
+               "--size", f"{g.size[0]}x{g.size[1]}", "--spp", str(g.spp), "--seed", str(s.seed),
+               "--splits", g.splits, "--gt", "none", "--no-progress"]
+        config = arm.config or g.config
+        if config:
+            cmd += ["--config", str(Path(config).resolve())]
+        if arm.kind == "rowcopy":
+            cmd += ["--rowcopy-average", str(arm.rowcopy_average)]
+            if arm.rowcopy_fps:
+                cmd += ["--rowcopy-fps", f"{arm.rowcopy_fps:g}"]
+        return cmd
+
+    def data_folder(self, arm: Arm) -> Path:
+        """Where a generated arm's data lives: named by its recipe and its command's hash."""
+        cmd = self.generate_command(arm, Path("OUT"))
+        key = hashlib.sha256(json.dumps(cmd[len(RSSIM):]).encode()).hexdigest()[:10]
+        return self.out / "data" / f"{arm.kind}-{key}"
+
+    def ensure_data(self, arm: Arm) -> None:
+        folder = self.data_folder(arm)
+        if (folder / "manifest.json").is_file():
+            return
+        self.log(f"study: generating {arm.name} -> {folder.relative_to(self.out)}")
+        cmd = self.generate_command(arm, folder)
+        p = subprocess.run(cmd, capture_output=True, text=True)
+        if p.returncode != 0:
+            last = (p.stderr.strip().splitlines() or ["(no message)"])[-1]
+            raise StudyError(f"{' '.join(cmd[len(RSSIM) - 1:len(RSSIM) + 1])} for arm {arm.name} failed: {last}")
+
+    def sources(self, arm: Arm) -> list[tuple[str, str, float]]:
+        """(root, layout, weight) of an arm's training data."""
+        if arm.kind in GENERATED:
+            return [(str(self.data_folder(arm)), "bsrscd", 1.0)]
+        if arm.kind == "dataset":
+            return [(arm.root, arm.layout, 1.0)]
+        if arm.kind == "mixture":
+            out = []
+            for part, w in zip(arm.parts, arm.weights):
+                out += [(r, lay, w * pw) for r, lay, pw in self.sources(self.cfg.arm(part))]
+            return out
+        return self.sources(self.cfg.arm(arm.data))  # finetune
+
+    def train_split(self, arm: Arm) -> str:
+        base = self.cfg.arm(arm.data) if arm.kind == "finetune" else arm
+        return base.train_split if base.kind == "dataset" else "train"
+
+    # ---------------------------------------------------------------- training
+    def arm_folder(self, arm: Arm) -> Path:
+        return self.out / "arms" / arm.name
+
+    def train_arm(self, arm: Arm, steps: int, folder: Path, model_overrides: dict | None = None) -> Path:
+        """Train ``arm`` for ``steps`` into ``folder`` (resuming a partial run); returns weights.pt."""
+        import dataclasses
+
+        from . import checkpoint
+        from .data import RSCDWindows, scan
+        from .train import train
+
+        weights = folder / "weights.pt"
+        if weights.is_file():
+            return weights
+        t = self.cfg.training
+        window = 2 if t.model.single_warp else 3
+        windows = sum(len(RSCDWindows(scan(r, self.train_split(arm), lay), frames=window))
+                      for r, lay, _ in self.sources(arm))
+        per_epoch = max(1, windows // t.data.batch_size)
+        init = str(self.arm_folder(self.cfg.arm(arm.base)) / "weights.pt") if arm.kind == "finetune" else ""
+        cfg = with_data(t, self.sources(arm), self.train_split(arm), math.ceil(steps / per_epoch), init)
+        cfg = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, seed=self.cfg.study.seed))
+        if model_overrides:
+            cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, **model_overrides))
+        folder.mkdir(parents=True, exist_ok=True)
+        config_path = folder.parent / f"{folder.name}.toml"  # outside the run folder: train copies it in
+        config_path.write_text(to_toml(cfg))
+        ckpt = folder / "checkpoint.pt"
+        resume = ckpt.is_file()
+        if resume and checkpoint.load(ckpt).get("step", 0) >= steps:
+            pass
+        else:
+            self.log(f"study: training {folder.name} ({steps} steps{', resumed' if resume else ''})")
+            train(config_path, folder, resume=resume, max_steps=steps, progress=False, overwrite=not resume)
+        state = checkpoint.load(ckpt)
+        model = checkpoint.model_from(state, ckpt)
+        checkpoint.save_weights(weights, model)
+        return weights
+
+    # ---------------------------------------------------------------- scoring
+    def test_targets(self) -> list[TestTarget]:
+        targets = []
+        for a in self.cfg.arms:
+            if a.kind in GENERATED:
+                targets.append(TestTarget(a.name, self.data_folder(a), "bsrscd", "test"))
+            elif a.kind == "dataset":
+                targets.append(TestTarget(a.name, Path(a.root), a.layout, a.test_split))
+        targets += [TestTarget(t.name, Path(t.root), t.layout, t.split, t.readout_direction) for t in self.cfg.tests]
+        return targets
+
+    def score(self, arm_name: str, weights: Path, target: TestTarget) -> dict:
+        from .evaluate import evaluate
+
+        folder = self.out / "scores" / arm_name / target.name
+        done = folder / "summary.json"
+        if done.is_file():
+            return json.loads(done.read_text())
+        self.log(f"study: scoring {arm_name} on {target.name}")
+        summary = evaluate(weights, target.root, target.split, target.layout, folder, "cpu" if
+                           self.cfg.training.train.device == "cpu" else self.cfg.training.train.device,
+                           readout_direction=target.readout_direction)
+        done.write_text(json.dumps(summary, indent=1, sort_keys=True))
+        return summary
+
+    # ---------------------------------------------------------------- all of it
+    def run(self) -> Path:
+        from .study_report import write_report
+
+        for arm in self.cfg.arms:
+            if arm.kind in GENERATED:
+                self.ensure_data(arm)
+        weights = {}
+        for arm in self.cfg.arms:
+            weights[arm.name] = self.train_arm(arm, self.cfg.steps_of(arm), self.arm_folder(arm))
+        ablation = None
+        if self.cfg.study.identity_ablation_steps:
+            first = self.cfg.arms[0]
+            ablation = self.out / "arms" / f"{first.name}__default_init"
+            self.train_arm(first, self.cfg.study.identity_ablation_steps, ablation, {"identity_init": False})
+        scores = {(a, t.name): self.score(a, w, t) for a, w in weights.items() for t in self.test_targets()}
+        return write_report(self, scores, ablation)
+
+
+def prepare_folder(config_path: Path, out: Path, resume: bool, overwrite: bool) -> None:
+    """A study folder for this config: refuse another study's folder unless --overwrite."""
+    held = out / "study.toml"
+    text = Path(config_path).read_text()
+    if held.is_file():
+        if held.read_text() == text and resume:
+            return
+        if not overwrite:
+            what = "this study" if held.read_text() == text else "another study"
+            raise StudyError(f"{out}: holds {what}; use --resume to continue it or --overwrite to start over")
+        shutil.rmtree(out)
+    elif out.exists() and any(out.iterdir()) and not overwrite:
+        raise StudyError(f"{out}: not empty and not a study folder (use --overwrite to replace it)")
+    out.mkdir(parents=True, exist_ok=True)
+    held.write_text(text)
+
+
+def run_study(config_path: str | Path, out: str | Path, resume: bool = False, overwrite: bool = False,
+              log=print) -> Path:
+    """Validate everything, then run (or continue) the study; returns results.md."""
+    config_path, out = Path(config_path), Path(out)
+    try:
+        cfg = load_study(config_path)
+    except ConfigError as e:
+        raise StudyError(str(e))
+    prepare_folder(config_path, out, resume, overwrite)
+    return Study(cfg, out, log).run()

@@ -1,0 +1,214 @@
+"""`jcd study` (issue #12), two-frame pairs, fine-tuning init, identity start."""
+from __future__ import annotations
+
+import csv
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from PIL import Image
+
+from jcd_fixtures import TINY_CONFIG, make_bsrscd
+
+from jcd import checkpoint
+from jcd.cli import main
+from jcd.data import RSCDWindows, scan
+from jcd.model import JCD, JCDConfig
+from jcd.train import train
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def make_pairs(root: Path, seqs: int = 3, h: int = 32, w: int = 32) -> Path:
+    rng = np.random.default_rng(2)
+    for s in range(seqs):
+        d = root / f"pair{s}"
+        d.mkdir(parents=True)
+        for name in ("rs_0", "rs_1", "gs_1"):
+            Image.fromarray(rng.integers(0, 255, (h, w, 3), dtype=np.uint8)).save(d / f"{name}.png")
+    return root
+
+
+def test_single_warp_forward_on_two_frames_equals_any_third():
+    torch.manual_seed(0)
+    model = JCD(JCDConfig(width=0.25, single_warp=True, identity_init=False)).eval()
+    frames = torch.rand(1, 3, 3, 32, 32)
+    tm = torch.linspace(-0.5, 0.5, 32).view(1, 1, 32, 1).expand(1, 1, 32, 32)
+    with torch.no_grad():
+        two = model(frames[:, :2], tm)["images"][0]
+        other = model(torch.cat([frames[:, :2], torch.rand(1, 1, 3, 32, 32)], 1), tm)["images"][0]
+    assert torch.equal(two, other)
+    with pytest.raises(ValueError, match="2 or 3"):
+        model(frames[:, :1], tm)
+    with pytest.raises(ValueError, match=r"\(B, 3, 3, H, W\)"):
+        JCD(JCDConfig(width=0.25))(frames[:, :2], tm)
+
+
+def test_a_fresh_model_returns_its_input():
+    """Residual heads start at zero: the untrained model is the identity at every scale."""
+    torch.manual_seed(0)
+    frames = torch.rand(2, 3, 3, 32, 32)
+    tm = torch.zeros(2, 1, 32, 32)
+    images = JCD(JCDConfig(width=0.25))(frames, tm)["images"]
+    cur = frames[:, 1]
+    assert torch.equal(images[0], cur)
+    assert torch.allclose(images[1], torch.nn.functional.avg_pool2d(cur, 2))
+    default = JCD(JCDConfig(width=0.25, identity_init=False))(frames, tm)["images"][0]
+    assert not torch.allclose(default, cur, atol=1e-3)
+
+
+def test_pairs_layout_is_read_and_scored(tmp_path, capsys):
+    pairs = make_pairs(tmp_path / "pairs")
+    seqs = scan(pairs, "test", "auto", readout_direction="bottom_to_top")
+    assert [s.name for s in seqs] == ["pair0", "pair1", "pair2"]
+    item = RSCDWindows(seqs, frames=2)[0]
+    assert item["frames"].shape == (2, 3, 32, 32) and item["index"] == 1
+    assert item["time_map"][0, 0, 0] == pytest.approx(0.5)  # bottom_to_top: the top line is read last
+    two = tmp_path / "two.pt"
+    checkpoint.save_weights(two, JCD(JCDConfig(width=0.25, single_warp=True)))
+    assert main(["test", "--checkpoint", str(two), "--data", str(pairs), "--layout", "pairs",
+                 "--out", str(tmp_path / "e"), "--readout-direction", "bottom_to_top"]) == 0
+    out = capsys.readouterr().out
+    assert "3 frames scored (first frame of each sequence skipped)" in out
+    rows = list(csv.DictReader(open(tmp_path / "e" / "results.csv")))
+    assert len(rows) == 3 and all(r["psnr"] == r["input_psnr"] for r in rows)  # the identity model
+    three = tmp_path / "three.pt"
+    checkpoint.save_weights(three, JCD(JCDConfig(width=0.25)))
+    assert main(["test", "--checkpoint", str(three), "--data", str(pairs), "--out", str(tmp_path / "e3")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a 3-frame model needs at least 3" in err[0] and "single_warp" in err[0]
+
+
+def test_train_init_loads_weights_not_optimiser(tmp_path):
+    data = make_bsrscd(tmp_path / "d")
+    base_cfg = tmp_path / "base.toml"
+    base_cfg.write_text(TINY_CONFIG.format(root=data))
+    base = train(base_cfg, tmp_path / "base", max_steps=2, progress=False)
+    weights = tmp_path / "base.pt"
+    checkpoint.save_weights(weights, checkpoint.model_from(checkpoint.load(base)))
+    assert weights.stat().st_size < 2_000_000
+    ft_cfg = tmp_path / "ft.toml"
+    ft_cfg.write_text(TINY_CONFIG.format(root=data).replace("lr = 1e-3", "lr = 1e-12\nlr_min = 0.0")
+                      + f'init = "{weights}"\n')
+    ft = checkpoint.load(train(ft_cfg, tmp_path / "ft", max_steps=1, progress=False))
+    start = checkpoint.load(weights)["model"]
+    assert ft["step"] == 1
+    for k, v in ft["model"].items():  # lr 1e-12: still the initial weights
+        assert torch.allclose(v.float(), start[k].float(), atol=1e-3), k
+    other = tmp_path / "other.toml"
+    other.write_text(ft_cfg.read_text().replace("width = 0.25", "width = 0.5"))
+    assert main(["train", "--config", str(other), "--out", str(tmp_path / "o")]) == 2
+
+
+TINY_STUDY = """
+[study]
+seed = 3
+steps = 3
+identity_ablation_steps = 2
+
+[generate]
+sequences = 2
+frames = 3
+size = [64, 48]
+spp = 2
+splits = "train:1,test:1"
+config = "{tiny}"
+
+[model]
+width = 0.25
+single_warp = true
+
+[loss]
+perceptual_weight = 0.0
+
+[data]
+crop = [32, 32]
+batch_size = 1
+
+[train]
+lr = 1e-3
+checkpoint_every = 1
+log_every = 1
+device = "cpu"
+
+[[arms]]
+name = "rssim"
+kind = "rssim"
+
+[[arms]]
+name = "rowcopy_fastec"
+kind = "rowcopy"
+rowcopy_average = 1
+rowcopy_fps = 240
+
+[[tests]]
+name = "pairs"
+root = "{pairs}"
+layout = "pairs"
+"""
+
+
+class Killed(Exception):
+    pass
+
+
+def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
+    pairs = make_pairs(tmp_path / "pairs", h=48, w=64)
+    config = tmp_path / "study.toml"
+    config.write_text(TINY_STUDY.format(tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs))
+    out = tmp_path / "s"
+    assert main(["study", str(config), "--out", str(out)]) == 0
+    table = (out / "results.md").read_text()
+    assert "| identity (input) |" in table and "| rssim |" in table and "| rowcopy_fastec |" in table
+    assert "Off its own recipe" in table
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    assert {(r["arm"], r["test"]) for r in rows} == {(a, t) for a in ("identity", "rssim", "rowcopy_fastec")
+                                                     for t in ("rssim", "rowcopy_fastec", "pairs")}
+    for name in ("bars.png", "curves.png", "sheets/rssim.png", "sheets/pairs.png", "study.toml",
+                 "arms/rssim.toml", "arms/rssim__default_init/scalars.csv"):
+        assert (out / name).is_file(), name
+    for arm in ("rssim", "rowcopy_fastec"):
+        assert (out / "arms" / arm / "weights.pt").stat().st_size < 2_000_000
+    assert main(["test", "--checkpoint", str(out / "arms" / "rssim" / "weights.pt"), "--data", str(pairs),
+                 "--out", str(tmp_path / "e")]) == 0  # committed weights load like any checkpoint
+
+    # killed while training the second arm, then resumed: the same table
+    again = tmp_path / "again"
+    again.mkdir()
+    shutil.copytree(out / "data", again / "data")  # generation resumes (here: is already complete)
+    (again / "study.toml").write_text(config.read_text())
+
+    def kill(message):
+        if message.startswith("study: training rowcopy_fastec"):
+            raise Killed
+
+    from jcd.study import run_study
+
+    with pytest.raises(Killed):
+        run_study(config, again, resume=True, log=kill)
+    assert main(["study", str(config), "--out", str(again), "--resume"]) == 0
+    assert (again / "results.csv").read_text() == (out / "results.csv").read_text()
+    capsys.readouterr()
+    assert main(["study", str(config), "--out", str(again)]) == 2  # neither --resume nor --overwrite
+    assert "--resume" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("edit, message", [
+    (('kind = "rowcopy"', 'kind = "rowcast"'), "unknown kind 'rowcast'"),
+    (("steps = 3\n", "steps = 0\n"), "zero budget"),
+    (('layout = "pairs"', 'layout = "pairs"\nsplit = "x"'), None),
+])
+def test_bad_study_configs_are_one_line_errors(tmp_path, capsys, edit, message):
+    pairs = make_pairs(tmp_path / "pairs")
+    text = TINY_STUDY.format(tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs).replace(*edit)
+    if message is None:  # a missing test folder
+        text, message = text.replace(str(pairs), str(tmp_path / "gone")), "gone: no such folder"
+    config = tmp_path / "bad.toml"
+    config.write_text(text)
+    out = tmp_path / "s"
+    assert main(["study", str(config), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and str(config) in err[0], err
+    assert not out.exists()

@@ -6,7 +6,7 @@ for a pair it gives, per pixel, the displacement d with RS(p) ~ GS(p + d) -- wha
 check.  Per frame, the median and 95th percentile of |d| (scaled to `WIDTH` pixels wide)
 summarise it; over frames, their quantiles (`QUANTILES`) describe a dataset.  OpenCV's DIS
 flow is the default instrument: on rssim pairs with exact ground truth it recovered the
-median per-frame p95 better than scikit-image's TV-L1, in a seventh of the time
+median per-frame p95 better than scikit-image's TV-L1, in a sixteenth to a twentieth of the time
 (docs/calibration.md has the comparison; `benchmarks/calibration_instrument.py`
 re-measures it).
 

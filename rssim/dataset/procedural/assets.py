@@ -222,9 +222,15 @@ def shop_sign(rng: np.random.Generator, w: int = 512, h: int = 96) -> np.ndarray
     return np.asarray(img, dtype=np.float64) / 255.0
 
 
+def brick_wall(tint: np.ndarray) -> np.ndarray:
+    """scikit-image's brick photograph turned a quarter, tinted: the photo's courses run
+    vertically; on a wall they must run horizontally."""
+    return np.ascontiguousarray(np.rot90(photo("brick", tint=tint)))
+
+
 def brick_tile_metres() -> tuple[float, float]:
-    """Width and height (m) scikit-image's brick photograph covers: its courses repeat every
-    34 px and its bonds every 38 px (a half brick) on 512 px, so with a 0.215 x 0.065 m
-    brick and 10 mm joints the 512 px tile spans 1.5 x 1.13 m."""
-    course, half_brick = 0.065 + 0.010, (0.215 + 0.010) / 2
-    return 512 / 38 * half_brick, 512 / 34 * course
+    """Width and height (m) `brick_wall` covers: turned, the photo's courses repeat every
+    39 px and its bricks every 102 px along a course (the peaks of its mean spectra over
+    512 px), so with a 0.215 x 0.065 m brick and 10 mm joints the tile spans 1.13 x 0.98 m."""
+    course, brick = 0.065 + 0.010, 0.215 + 0.010
+    return 512 / 102 * brick, 512 / 39 * course

@@ -33,8 +33,8 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
 
 The motion defaults are calibrated to real RS/GS street pairs (docs/calibration.md,
 `rssim calibrate`): at 640x480 with the 16 ms readout, the per-frame p95 of the ground
-truth |rs_to_gs| has a median of about 16 px and a 95th percentile over frames of about
-36 px, the per-frame median displacement a median of about 6 px (48 probe sequences;
+truth |rs_to_gs| has a median of about 17 px and a 95th percentile over frames of about
+32 px, the per-frame median displacement a median of about 7 px (48 probe streets;
 tests/test_calibrate.py checks the ranges).  Real pairs measure 11-22 px (median 16) and
 3-11 px (median 8).  Each dataset's distribution: ``OUT/motion_histogram.png``.
 """

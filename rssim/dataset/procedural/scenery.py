@@ -29,6 +29,8 @@ def railings(street) -> None:
         side = rng.choice([-1, 1])
         length, z = rng.uniform(6, 24), rng.uniform(-5, 90)
         mesh = S.railing(length, rng.uniform(0.85, 1.1), rng.uniform(0.1, 0.15), rng)
+        if street.blocks_camera(side * (street.half + 0.25), z - length / 2, z + length / 2):
+            continue
         mesh.apply_translation([side * (street.half + 0.25), CURB, z])
         colour = rng.choice([[0.05, 0.05, 0.05], [0.1, 0.25, 0.12], [0.5, 0.5, 0.52]])
         _mesh_shape(street, f"railing_{i}.obj", mesh, metal("Cr", 0.35) if rng.random() < 0.3 else glossy(colour, 0.3))
@@ -41,6 +43,8 @@ def fences(street) -> None:
         side = rng.choice([-1, 1])
         length, z = rng.uniform(4, 15), rng.uniform(-5, 100)
         mesh = S.fence(length, rng.uniform(1.0, 1.8), rng)
+        if street.blocks_camera(side * (street.half + SIDEWALK - 0.1), z - length / 2, z + length / 2):
+            continue
         mesh.apply_translation([side * (street.half + SIDEWALK - 0.1), CURB, z])
         wood = rng.uniform(0.25, 0.85) * np.array([1.0, 0.85, 0.7])
         _mesh_shape(street, f"fence_{i}.obj", mesh, diffuse(wood))
@@ -54,6 +58,8 @@ def bollard_rows(street) -> None:
         step, n = rng.uniform(1.2, 2.0), int(rng.integers(4, 12))
         height, r = rng.uniform(0.7, 1.0), rng.uniform(0.04, 0.08)
         x = side * (street.half + 0.35)
+        if street.blocks_camera(x, z0, z0 + (n - 1) * step):
+            continue
         mesh = S.merge(S.rod([x, CURB, z0 + k * step], [x, CURB + height, z0 + k * step], r, 10) for k in range(n))
         _mesh_shape(street, f"bollards_{i}.obj", mesh, glossy(rng.uniform(0.05, 0.9, 3), 0.2))
 
@@ -87,6 +93,8 @@ def trees(street) -> None:
     for i in range(draw_count(rng, sc.trees)):
         x, z = rng.choice([-1, 1]) * (kerb + rng.uniform(0, 1.5)), rng.uniform(-10, 120)
         h, r = rng.uniform(3.0, 6.0), rng.uniform(1.2, 2.4)
+        if street.blocks_camera(x, z):
+            continue
         top = np.array([x, h, z])
         wood = [S.rod([x, 0, z], top, rng.uniform(0.1, 0.2), 10)]
         for _ in range(int(rng.integers(3, 7))):
@@ -104,8 +112,10 @@ def parked_cars(street) -> None:
     for i in range(draw_count(rng, sc.parked_cars)):
         side = rng.choice([-1, 1])
         body, glass, wheels, dims = S.car(rng)
-        m = pose(rot_y(0.0 if side < 0 else np.pi) @ rot_y(rng.uniform(-0.03, 0.03)),
-                 [side * (street.half - street.parking / 2), 0, rng.uniform(-5, 110)])
+        x, z = side * (street.half - street.parking / 2), rng.uniform(-5, 110)
+        m = pose(rot_y(0.0 if side < 0 else np.pi) @ rot_y(rng.uniform(-0.03, 0.03)), [x, 0, z])
+        if street.blocks_camera(x, z - dims["length"] / 2, z + dims["length"] / 2, margin=1.5):
+            continue
         for part in (body, glass, wheels):
             part.apply_transform(m)
         paint = rng.uniform(0.03, 0.9, 3)

@@ -70,6 +70,16 @@ class _Builder:
         self.assets: list[Asset] = []
         self.summary: dict = {}
 
+    def blocks_camera(self, x: float, z0: float, z1: float | None = None, margin: float = 1.0) -> bool:
+        """Whether a static object at x spanning z0..z1 (m) would stand within ``margin`` of
+        the camera's track (a walking camera would pass through it; a close one fills the
+        frame with hundreds of pixels of displacement): such objects are left out."""
+        z1 = z0 if z1 is None else z1
+        track = np.array([[m[0, 3], m[2, 3]] for m in self.cam_mats])
+        near = (np.abs(track[:, 0] - x) < margin) & (track[:, 1] > min(z0, z1) - margin) & \
+               (track[:, 1] < max(z0, z1) + margin)
+        return bool(near.any())
+
     def times(self, dt):
         n = max(2, math.ceil((self.t_hi - self.t_lo) / dt) + 1)
         return np.linspace(self.t_lo, self.t_hi, n)
@@ -127,7 +137,9 @@ class _Builder:
             name = self.texture(f"facade_{i}.png", A.facade(rng, w, rows, cols))
             facades.append((name, w, (cols * rng.uniform(2.5, 3.5), rows * STOREY)))
         brick_tint = rng.uniform(0.6, 1.0, 3) * np.array([1.0, 0.75, 0.6])
-        brick = (self.photo("brick", "brick.png", tint=brick_tint), brick_tint * 0.5, A.brick_tile_metres())
+        src = A.PHOTOS["brick"]
+        brick = (self.texture("brick.png", A.brick_wall(brick_tint), src[1], src[2]), brick_tint * 0.5,
+                 A.brick_tile_metres())
         posters = [self.photo(k, f"poster_{k}.png") for k in ("astronaut", "chelsea", "coffee", "rocket")]
         count = 0
         for side in (-1, 1):
@@ -164,6 +176,8 @@ class _Builder:
         for _ in range(draw_count(rng, sc.poles)):
             side = rng.choice([-1, 1])
             x, z, h = side * kerb, rng.uniform(-10, 120), rng.uniform(4, 8)
+            if self.blocks_camera(x, z):
+                continue
             self.shapes.append(shape("cylinder", static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.08, 0.08, h])),
                                      metal(str(rng.choice(["Al", "Cr"])), rng.uniform(0.05, 0.4))))
             self.shapes.append(shape("cube", static(pose(np.eye(3), [x - side * 0.9, h, z], [1.0, 0.08, 0.15])),
@@ -173,6 +187,8 @@ class _Builder:
         for _ in range(draw_count(rng, sc.signs)):
             side = rng.choice([-1, 1])
             x, z = side * kerb, rng.uniform(0, 100)
+            if self.blocks_camera(x, z):
+                continue
             self.shapes.append(shape("cylinder", static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.04, 0.04, 2.2])),
                                      metal("Al", 0.2)))
             face = rot_y(np.pi + rng.uniform(-0.3, 0.3))  # facing -z: towards oncoming view
@@ -185,6 +201,8 @@ class _Builder:
             colour = rng.uniform(0.05, 0.8, 3)
             mat = [diffuse(colour), glossy(colour, rng.uniform(0.05, 0.4)), metal(str(rng.choice(["Cr", "Cu", "W"])), rng.uniform(0.1, 0.5))][
                 int(rng.integers(3))]
+            if self.blocks_camera(x, z):
+                continue
             if kind < 0.5:  # bin / crate
                 s = rng.uniform(0.25, 0.6, 3)
                 self.shapes.append(shape("cube", static(pose(rot_y(rng.uniform(0, np.pi)), [x, CURB + s[1], z], s)), mat))

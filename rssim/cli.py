@@ -170,9 +170,12 @@ def build_parser() -> argparse.ArgumentParser:
                        ("synth-rowcopy", "the same dataset with the row-copy (Fastec/GOPRO) RS recipe")):
         _add_generate_flags(sub.add_parser(name, help=text), rowcopy=name == "synth-rowcopy")
 
-    v = sub.add_parser("preview", help="contact sheet PNG + GIF of a render folder or dataset sequence")
+    v = sub.add_parser("preview", help="contact sheet PNG + GIF of a render folder or dataset sequence; "
+                                       "a sheet of random sequences of a dataset")
     v.add_argument("path", type=Path)
     v.add_argument("--out", type=Path, default=None, help="folder for preview.png/.gif (default: PATH)")
+    v.add_argument("--sequences", type=int, default=16, help="dataset roots: sequences on the sheet (default 16)")
+    v.add_argument("--seed", type=int, default=0, help="dataset roots: which sequences")
 
     t = sub.add_parser("stats", help="striping index and blur/skew distributions of a dataset, per split")
     t.add_argument("out", type=Path)
@@ -252,11 +255,16 @@ def main(argv: list[str] | None = None) -> int:
                       f"shard {args.shard[0]}/{args.shard[1]} done; other sequences are incomplete: "
                       f"run the remaining shards, then rssim generate {args.out} --finalize")
         elif args.command == "preview":
-            from .dataset.preview import preview_folder
+            from .dataset.preview import dataset_sheet, preview_folder
 
             dest = args.out or args.path
-            sheet, gif = preview_folder(args.path, dest / "preview.png", dest / "preview.gif")
-            print(f"wrote {sheet}\nwrote {gif}")
+            if (args.path / "meta.json").is_file():
+                sheet, gif = preview_folder(args.path, dest / "preview.png", dest / "preview.gif")
+                print(f"wrote {sheet}\nwrote {gif}")
+            else:
+                if args.sequences < 1:
+                    raise RssimError(f"--sequences {args.sequences}: must be >= 1")
+                print(f"wrote {dataset_sheet(args.path, dest / 'preview.png', args.sequences, args.seed)}")
         elif args.command == "stats":
             import json
 

@@ -185,6 +185,16 @@ def test_preview_sheet_and_gif(datasets, tmp_path):
     assert gif.n_frames == 3 and gif.size == (2 * w, h)
 
 
+def test_preview_of_a_dataset_is_a_sheet_of_sequences(datasets, tmp_path):
+    run("preview", str(datasets / "rssim"), "--out", str(tmp_path))
+    from PIL import Image
+    sheet = np.asarray(Image.open(tmp_path / "preview.png").convert("RGB"))
+    assert sheet.shape == (32, 2 * 48, 3)  # one sequence: its rolling | global middle frame
+    s = json.loads((datasets / "rssim" / "manifest.json").read_text())["sequences"][0]
+    gs = np.asarray(Image.open(datasets / "rssim" / s["split"] / "global" / s["name"] / "00001.png").convert("RGB"))
+    assert np.array_equal(sheet[16:, 48:], gs[16:])  # below the label: the GS frame itself
+
+
 def test_preview_and_stats_bad_input(tmp_path):
     for cmd in (["preview", str(tmp_path)], ["stats", str(tmp_path)]):
         p = run(*cmd, check=False)

@@ -1,4 +1,5 @@
-"""`rssim preview PATH`: a contact sheet PNG and an animated GIF of a render or sequence.
+"""`rssim preview PATH`: a contact sheet PNG and an animated GIF of a render or sequence,
+or, for a dataset root, one sheet of random sequences (`dataset_sheet`).
 
 PATH is an `rssim render` folder (holds meta.json) or a dataset sequence's rssim folder
 (``OUT/<split>/rssim/<seq>``), whose ``rolling``/``global`` PNGs (after the camera
@@ -117,3 +118,36 @@ def write_preview(folder: Path, meta: dict, sheet: Path, gif: Path) -> tuple[Pat
         gif_frames[0].save(tmp, format="GIF", save_all=True, append_images=gif_frames[1:],
                            duration=int(1000 / fps), loop=0)
     return sheet, gif
+
+
+def dataset_sheet(root: str | Path, sheet: Path, count: int = 16, seed: int = 0, columns: int = 4) -> Path:
+    """PNG of ``count`` sequences of a dataset drawn at random (``seed``; all when it has
+    fewer), each as its middle frame's rolling | global pair, ``columns`` pairs a row,
+    labelled split/name."""
+    from PIL import Image, ImageDraw
+
+    layout = DatasetLayout(Path(root))
+    sequences = layout.complete_sequences()
+    if not sequences:
+        raise RssimError(f"{root}: no complete sequences (neither a dataset nor a render folder)")
+    rng = np.random.default_rng(seed)
+    picks = sorted(rng.choice(len(sequences), size=min(count, len(sequences)), replace=False))
+    tiles = []
+    for i in picks:
+        split, name = sequences[i]
+        frames = sorted(layout.sequence(split, layout.ROLLING, name).glob("*.png"))
+        if not frames:
+            raise RssimError(f"{layout.sequence(split, layout.ROLLING, name)}: no frames")
+        middle = frames[len(frames) // 2].name
+        pair = [_load_png(layout.sequence(split, kind, name) / middle) for kind in (layout.ROLLING, layout.GLOBAL)]
+        tile = Image.fromarray(np.concatenate(pair, 1))
+        ImageDraw.Draw(tile).text((4, 3), f"{split}/{name} RS | GS", fill=(255, 255, 0))
+        tiles.append(tile)
+    w, h = tiles[0].size
+    rows = -(-len(tiles) // columns)
+    img = Image.new("RGB", (w * min(columns, len(tiles)), h * rows), "white")
+    for k, tile in enumerate(tiles):
+        img.paste(tile, ((k % columns) * w, (k // columns) * h))
+    with atomic_path(sheet) as tmp:
+        img.save(tmp, format="PNG")
+    return sheet

@@ -88,4 +88,4 @@ class JCDLoss(nn.Module):
             parts["tv"] = parts["tv"] + total_variation(d)
         total = (self.cfg.charbonnier_weight * parts["charbonnier"]
                  + self.cfg.perceptual_weight * parts["perceptual"] + self.cfg.tv_weight * parts["tv"])
-        return total, {k: float(v) for k, v in parts.items()}
+        return total, {k: float(v.detach() if torch.is_tensor(v) else v) for k, v in parts.items()}

@@ -71,3 +71,25 @@ def test_batching_invariance():
     together = forward_warp(f, disp)
     alone = torch.cat([forward_warp(f[i:i + 1], disp[i:i + 1]) for i in range(3)])
     assert torch.allclose(together, alone, atol=1e-6)
+
+
+def test_deform_conv3x3_is_torchvisions_maths():
+    """jcd's deformable convolution equals torchvision.ops.deform_conv2d (forward and every
+    gradient), including offsets that sample outside the image."""
+    from torchvision.ops import deform_conv2d
+
+    from jcd.ops import deform_conv3x3
+
+    torch.manual_seed(0)
+    b, c, h, w, g = 2, 16, 11, 9, 8
+    x = torch.randn(b, c, h, w, dtype=torch.float64, requires_grad=True)
+    off = (torch.randn(b, 2 * g * 9, h, w, dtype=torch.float64) * 3).requires_grad_()
+    mask = torch.rand(b, g * 9, h, w, dtype=torch.float64, requires_grad=True)
+    weight = torch.randn(c, c, 3, 3, dtype=torch.float64, requires_grad=True)
+    bias = torch.randn(c, dtype=torch.float64, requires_grad=True)
+    ref = deform_conv2d(x, off, weight, bias, padding=1, mask=mask)
+    ours = deform_conv3x3(x, off, mask, weight, bias, g)
+    torch.testing.assert_close(ours, ref, rtol=1e-10, atol=1e-10)
+    params = [x, off, mask, weight, bias]
+    for a, r in zip(torch.autograd.grad(ours.square().sum(), params), torch.autograd.grad(ref.square().sum(), params)):
+        torch.testing.assert_close(a, r, rtol=1e-9, atol=1e-9)

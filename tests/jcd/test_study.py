@@ -212,3 +212,12 @@ def test_bad_study_configs_are_one_line_errors(tmp_path, capsys, edit, message):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and str(config) in err[0], err
     assert not out.exists()
+
+
+def test_study_profiles_parse():
+    from jcd.study_config import load_study
+
+    for name in ("study_cpu.toml", "study_gpu.toml"):
+        cfg = load_study(ROOT / "jcd" / "configs" / name)
+        assert {"rssim", "rowcopy_fastec", "rowcopy_gopro"} <= {a.name for a in cfg.arms}
+        assert cfg.training.model.single_warp  # scores pairs too

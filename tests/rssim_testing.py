@@ -46,3 +46,20 @@ def edge_profile_stats(img: np.ndarray, axis: int = 1) -> tuple[np.ndarray, np.n
 
 def ramp_length(var: np.ndarray) -> float:
     return float(np.sqrt(12 * np.mean(var) - 2))
+
+
+def one_line_error(capsys, argv, *words, out: Path | None = None) -> str:
+    """Run the CLI in-process: exit 2, one stderr line holding every word, ``out`` not created."""
+    from rssim.cli import main
+
+    try:
+        rc = main(argv)
+    except SystemExit as e:
+        rc = e.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1, err
+    for w in words:
+        assert w in err[0], err[0]
+    if out is not None:
+        assert not out.exists(), sorted(out.rglob("*"))
+    return err[0]

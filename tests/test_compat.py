@@ -13,7 +13,7 @@ import os
 import numpy as np
 import pytest
 
-from rssim_testing import EDGE, ROOT, edge_profile_stats
+from rssim_testing import EDGE, ROOT, edge_profile_stats, one_line_error
 
 from rssim.cli import main
 
@@ -150,14 +150,7 @@ def test_thin_lens_matches_mitsubas_thinlens(variant, tmp_path):
 
 # --------------------------------------------------------------------------- bad input
 def _error(capsys, argv, *words):
-    try:
-        rc = main(argv)
-    except SystemExit as e:
-        rc = e.code
-    err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1, err
-    for w in words:
-        assert w in err[0], err[0]
+    one_line_error(capsys, argv, *words)
 
 
 SCENE = '<scene version="3.0.0">{body}<sensor type="perspective"><film type="hdrfilm">' \

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from rssim_testing import ROOT
+from rssim_testing import ROOT, one_line_error
 
 from rssim.cli import main
 
@@ -44,20 +44,6 @@ BASE = """<scene version="3.0.0">
   </shape>
 </scene>
 """
-
-
-def one_line_error(capsys, argv, *words, out: Path | None = None) -> str:
-    try:
-        rc = main(argv)
-    except SystemExit as e:
-        rc = e.code
-    err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1, err
-    for w in words:
-        assert w in err[0], err[0]
-    if out is not None:
-        assert not out.exists(), sorted(out.rglob("*"))
-    return err[0]
 
 
 HOSTILE = [

@@ -119,3 +119,30 @@ def test_object_speed_bound_uses_visible_depth(variant, tmp_path, x, z0, expect)
         assert bound < f * 10 / (14 * np.cos(np.radians(40))) * 1.01, bound
     else:                  # corners at depth 3, 1 m off axis: |dx/dt| = f X v / z^2
         assert bound >= f * 1 * 10 / 3**2, bound
+
+
+def test_street_textures_stand_upright(variant, tmp_path):
+    """A wall built like the street's facades, signs and posters (`geometry.textured` on a
+    rectangle turned to face the street) shows its image's first row at the top, unmirrored,
+    from either side of the street."""
+    import mitsuba as mi
+    from rssim.dataset.procedural.geometry import pose, shape, static, textured
+    from rssim.description.ego_motion import rotation_y
+    from rssim.io import write_png8
+
+    (tmp_path / "assets").mkdir()
+    img = np.zeros((8, 8, 3), np.uint8)
+    img[:4, :4] = 255  # white only in the image's top-left quarter
+    write_png8(tmp_path / "assets" / "quad.png", img)
+    for side in (-1, 1):  # the facade helpers' convention: a wall at x = side*4 faces the street
+        wall = shape("rectangle", static(pose(rotation_y(-side * np.pi / 2), [side * 4, 0, 0], [1, 1, 1])),
+                     textured("quad.png"))
+        xml = (f'<scene version="3.0.0"><integrator type="direct"/><emitter type="constant"/>'
+               f'<sensor type="perspective"><float name="fov" value="20"/><transform name="to_world">'
+               f'<lookat origin="0, 0, 0" target="{side}, 0, 0" up="0, 1, 0"/></transform>'
+               f'<film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/>'
+               f'</film></sensor>{wall}</scene>')
+        (tmp_path / "s.xml").write_text(xml)
+        out = np.array(mi.render(mi.load_file(str(tmp_path / "s.xml")), spp=4))[..., 0]
+        quads = [out[:12, :12].mean(), out[:12, -12:].mean(), out[-12:, :12].mean(), out[-12:, -12:].mean()]
+        assert quads[0] > 0.5 > max(quads[1:]), (side, quads)

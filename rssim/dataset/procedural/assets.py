@@ -110,22 +110,46 @@ def pavement(rng: np.random.Generator) -> tuple[np.ndarray, float]:
 
 
 def facade(rng: np.random.Generator, wall: np.ndarray, rows: int = 4, cols: int = 4) -> np.ndarray:
-    """(512, 512) tile of rows x cols windows with frames; lit, dark and blind states."""
-    n = 512
-    img = np.ones((n, n, 3)) * wall + (_smooth(rng.random((n, n)), 2)[..., None] - 0.5) * 0.06
+    """(1024, 1024) tile of rows x cols windows (one storey a row): plaster with stains and
+    grain, a string course at each floor, windows with frame, mullion, transom, lintel and a
+    sill with its shadow; lit, dark (sky reflected towards the top) and slatted-blind glass.
+
+    The small features are the edges a real facade shows at 1-2 cm a pixel; 1024 px keeps
+    them under about 1.5 cm a texel for the widest tile (4 bays of 3.5 m)."""
+    n = 1024
+    local = np.random.default_rng(rng.integers(2 ** 63))
+    stains = (_smooth(local.random((n // 16, n // 16)), 2) - 0.5).repeat(16, 0).repeat(16, 1)
+    grain = local.random((n, n)) - 0.5
+    img = wall * (1 + 0.25 * stains[..., None] + 0.12 * grain[..., None])
     ch, cw = n // rows, n // cols
-    frame = rng.uniform(0.2, 0.9, 3)
+    hue = rng.uniform(0.2, 0.9, 3)
+    frame = 0.75 * hue.mean() + 0.25 * hue  # painted white, grey, brown: mostly unsaturated
+    course = ch // 28
+    for i in range(rows):  # string course at the floor line, its shadow under it
+        y = i * ch
+        img[y:y + course] = wall * 1.15
+        img[y + course:y + course + 3] = wall * 0.55
     for i in range(rows):
         for j in range(cols):
             y0, x0 = i * ch + ch // 5, j * cw + cw // 5
             y1, x1 = (i + 1) * ch - ch // 5, (j + 1) * cw - cw // 5
-            img[y0 - 4:y1 + 4, x0 - 4:x1 + 4] = frame
+            img[y0 - 16:y0 - 8, x0 - 10:x1 + 10] = wall * 0.8  # lintel
+            img[y1 + 8:y1 + 18, x0 - 14:x1 + 14] = np.minimum(wall * 1.3, 1)  # sill
+            img[y1 + 18:y1 + 24, x0 - 14:x1 + 14] = wall * 0.45  # its shadow
+            img[y0 - 8:y1 + 8, x0 - 8:x1 + 8] = frame
             state = rng.random()
-            glass = (np.array([0.95, 0.85, 0.55]) if state < 0.15 else
-                     np.array([0.55, 0.5, 0.45]) if state < 0.35 else
-                     np.array([0.08, 0.1, 0.14]) + rng.random() * 0.08)
+            if state < 0.15:  # lit
+                glass = np.array([0.95, 0.85, 0.55])[None, None]
+            elif state < 0.35:  # blinds: slats every 8 texels
+                slats = np.where((np.arange(y1 - y0) // 4) % 2 == 0, 0.62, 0.42)[:, None, None]
+                glass = slats * np.array([1.0, 0.92, 0.82])
+            else:  # dark glass reflecting a brighter sky near its top
+                v = np.linspace(0.06, 0.0, y1 - y0)[:, None, None]
+                glass = np.array([0.06, 0.08, 0.11]) + (state - 0.35) * 0.1 + v
             img[y0:y1, x0:x1] = glass
-            img[y0:y1, (x0 + x1) // 2 - 2:(x0 + x1) // 2 + 2] = frame  # mullion
+            xm, yt = (x0 + x1) // 2, y0 + (y1 - y0) // 3
+            img[y0:y1, xm - 4:xm + 4] = frame  # mullion
+            img[yt - 3:yt + 3, x0:x1] = frame  # transom
     return np.clip(img, 0, 1)
 
 

@@ -25,7 +25,7 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
                bollard_rows [1, 3], cross_wires [1, 4] (plus cables between poles),
                parked_cars [2, 8], shop_probability 0.5 (a lettered fascia per building)
     [lighting] sun_elevation [8, 70] deg, turbidity [2, 6], overcast_probability 0.2,
-               cloud_cover [0, 0.6] (of the sky, a cloud deck 400 m up),
+               cloud_cover [0, 0] (of the sky, a cloud deck 400 m up; opt-in),
                night_probability 0 (night: dim sky, street lamps on AC mains that flicker at
                twice mains_frequency [50, 60] Hz (one drawn), flicker_depth [0.1, 0.8],
                lamp_radiance [20, 60])
@@ -124,8 +124,11 @@ class LightingConfig:
     sun_elevation: Range = (8.0, 70.0)
     turbidity: Range = (2.0, 6.0)
     overcast_probability: float = 0.2
-    #: fraction of the sky a cloud deck 400 m up covers (0: none)
-    cloud_cover: Range = (0.0, 0.6)
+    #: fraction of the sky a cloud deck 400 m up covers (0: none).  Off by default: Mitsuba 3's
+    #: path integrator treats the deck's alpha cut-out as opaque for shadow rays, so under a
+    #: deck the sun is reached by BSDF sampling alone and a 16-spp frame had 10x the black
+    #: pixels and a third of the median brightness of the same street without it
+    cloud_cover: Range = (0.0, 0.0)
     #: night: a dim sky and the street lamps on AC mains (``flicker`` lights)
     night_probability: float = 0.0
     mains_frequency: tuple = (50.0, 60.0)  # one drawn per night sequence; lamps flicker at twice it

@@ -56,10 +56,16 @@ def diffuse(c) -> str:
     return f'<bsdf type="diffuse"><rgb name="reflectance" value="{rgb(c)}"/></bsdf>'
 
 
+def to_uv(su: float = 1.0, sv: float = 1.0) -> str:
+    """A bitmap's uv transform that repeats it su x sv times over a shape's uv square, its
+    first image row at the top: Mitsuba's bitmap puts row 0 at v = 0, and a rectangle's v
+    runs up its +y, so without the flip every poster, sign and window stood upside down."""
+    return f'<transform name="to_uv"><scale x="{su:.4g}" y="{-sv:.4g}"/></transform>'
+
+
 def textured(name: str, su: float = 1.0, sv: float = 1.0) -> str:
     return (f'<bsdf type="diffuse"><texture type="bitmap" name="reflectance">'
-            f'<string name="filename" value="assets/{name}"/>'
-            f'<transform name="to_uv"><scale x="{su:.4g}" y="{sv:.4g}"/></transform></texture></bsdf>')
+            f'<string name="filename" value="assets/{name}"/>{to_uv(su, sv)}</texture></bsdf>')
 
 
 def glossy(c, alpha: float | None = None) -> str:
@@ -86,10 +92,10 @@ def alpha_cut(colour: str, opacity: str, repeat: float = 1.0, filtered: bool = F
     """A two-sided diffuse BSDF textured with ``colour`` and cut out by ``opacity`` (grey
     PNG, 1 = solid), both repeated ``repeat`` times over the shape's uv square: leaves,
     fences, clouds.  Hard cut-outs (leaves) look the opacity up without filtering."""
-    uv = f'<transform name="to_uv"><scale x="{repeat:.4g}" y="{repeat:.4g}"/></transform>'
+    uv = to_uv(repeat, repeat)
     lookup = "" if filtered else '<string name="filter_type" value="nearest"/>'
     return (f'<bsdf type="mask"><texture type="bitmap" name="opacity">'
             f'<string name="filename" value="assets/{opacity}"/><boolean name="raw" value="true"/>'
-            f'{lookup}{uv if repeat != 1 else ""}</texture>'
+            f'{lookup}{uv}</texture>'
             f'<bsdf type="twosided"><bsdf type="diffuse"><texture type="bitmap" name="reflectance">'
-            f'<string name="filename" value="assets/{colour}"/>{uv if repeat != 1 else ""}</texture></bsdf></bsdf></bsdf>')
+            f'<string name="filename" value="assets/{colour}"/>{uv}</texture></bsdf></bsdf></bsdf>')

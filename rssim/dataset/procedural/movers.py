@@ -52,7 +52,7 @@ def ego(street):
         pan = draw(rng, eg.pan_rate) * rng.choice([-1, 1]) if mode == "panning" else 0.0
         if mode == "panning":
             common["sway"] = sway / 3
-        motion = EgoMotion(mode, pan_rate=pan, yaw=math.degrees(side * rng.uniform(0.0, 0.9)),
+        motion = EgoMotion(mode, pan_rate=pan, yaw=math.degrees(side * rng.uniform(-0.7, 0.35)),
                            tremor=draw(rng, eg.tremor), tremor_frequency=tuple(eg.tremor_frequency),
                            drift=0.05, **common)
     base = np.eye(4)

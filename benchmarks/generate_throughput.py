@@ -9,10 +9,10 @@
   worker, same sequences (goal >= 1.8).
 * ``--before CHECKOUT``: the same 1-worker run with another rssim source tree (e.g. a
   ``git worktree`` of an older commit) on ``PYTHONPATH``: seconds per pair before and
-  after, and the fine structure of the GS PNGs of both (`rssim.dataset.metrics`:
-  edge density, power-spectrum slope; medians over frames).
+  after (the fine structure itself: benchmarks/street_detail.py).
 
-Full run: the default config (640x480, 32 spp, 50 frames), 2 sequences per measurement.
+Full run: the default config (640x480, 24 spp, 50 frames), 2 sequences per measurement
+(``--sequences``, ``--frames``, ``--size``, ``--spp`` override it, e.g. 2 x 10 frames).
 ``--quick`` (under 60 s): 96x64, 4 spp, 3 frames, 4 sequences.  Each measurement is a
 fresh `rssim generate` process into an empty folder, after one warm-up sequence (drjit's
 on-disk kernel cache).  The last line is one JSON object.
@@ -41,25 +41,14 @@ def run(out: Path, workers: int, args: list[str], code: Path = ROOT) -> float:
     return time.perf_counter() - t
 
 
-def detail(out: Path) -> dict:
-    """Median edge density and spectrum slope of a dataset's GS PNGs."""
-    import numpy as np
-    from PIL import Image
-
-    sys.path.insert(0, str(ROOT))
-    from rssim.dataset.metrics import edge_density, spectrum_slope
-
-    frames = [np.asarray(Image.open(p).convert("RGB"), dtype=np.float64) for p in sorted(out.glob("*/global/*/*.png"))]
-    return {"frames": len(frames), "edge_density": round(float(np.median([edge_density(f) for f in frames])), 4),
-            "spectrum_slope": round(float(np.median([spectrum_slope(f) for f in frames])), 3)}
-
-
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--before", type=Path, default=None, metavar="CHECKOUT", help="another rssim tree to compare")
     ap.add_argument("--sequences", type=int, default=None)
     ap.add_argument("--frames", type=int, default=None)
+    ap.add_argument("--size", default=None, help="WxH (default: the config's, quick 96x64)")
+    ap.add_argument("--spp", type=int, default=None)
     a = ap.parse_args()
     if a.quick:
         n, frames, args = 4, 3, ["--size", "96x64", "--spp", "4"]
@@ -67,6 +56,8 @@ def main() -> None:
         n, frames, args = 2, 50, []
     n, frames = a.sequences or n, a.frames or frames
     args = ["--sequences", str(n), "--frames", str(frames), *args]
+    args += ["--size", a.size] if a.size else []
+    args += ["--spp", str(a.spp)] if a.spp else []
     tmp = Path(tempfile.mkdtemp(prefix="rssim-bench-"))
     try:
         # drjit caches compiled kernels on disk (~/.drjit): warm it so that neither
@@ -79,13 +70,13 @@ def main() -> None:
             run(tmp / "warm_before", 1, [*args[:1], "1", *args[2:]], a.before)
             t0 = run(tmp / "before", 1, args, a.before)
             extra = {"seconds_per_pair_before": round(t0 / (n * frames), 3),
-                     "seconds_per_pair_after": round(t1 / (n * frames), 3),
-                     "detail_before": detail(tmp / "before"), "detail_after": detail(tmp / "w1")}
+                     "seconds_per_pair_after": round(t1 / (n * frames), 3)}
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     pairs = n * frames
     result = {
         "benchmark": "generate_throughput", "quick": a.quick, "sequences": n, "frames": frames,
+        "args": args,
         "seconds_1_worker": round(t1, 2), "seconds_2_workers": round(t2, 2),
         "pairs_per_min_per_core": round(pairs / (t1 / 60), 3),
         "scaling_2_workers": round(t1 / t2, 3),

@@ -3,7 +3,11 @@
     python benchmarks/jcd_speed.py [--quick]
 
 * parameter count of the published configuration ``JCD()``;
-* training steps/s at batch 2 x 128^2 (published model; quick: width 0.5, 64^2);
+* training steps/s at batch 2 x 128^2 (published model; quick: width 0.5, 64^2), with
+  jcd's deformable convolution and, in the same run, with torchvision's
+  ``deform_conv2d`` in its place (the speed-up the rewrite bought);
+* training steps/s of the study's CPU profile (jcd/configs/study_cpu.toml: its model,
+  crop and batch; quick: 64^2);
 * inference seconds per 640x480 frame (quick: 320x240), CPU, and CUDA when available;
 * `forward_warp` throughput against a naive per-pixel Python loop (the same maths),
   measured on a map small enough for the loop, as pixels per second and their ratio.
@@ -55,10 +59,11 @@ def inputs(b, h, w, device="cpu"):
     return frames, tm.contiguous()
 
 
-def train_steps_per_s(model, size, steps):
+def train_steps_per_s(model, size, steps, batch=2):
     opt = torch.optim.Adam(model.parameters(), lr=3e-4)
-    frames, tm = inputs(2, size, size)
-    target = torch.rand(2, 3, size, size)
+    frames, tm = inputs(batch, size, size)
+    frames = frames[:, :model.frames_needed]
+    target = torch.rand(batch, 3, size, size)
 
     def step():
         opt.zero_grad()
@@ -70,6 +75,21 @@ def train_steps_per_s(model, size, steps):
     for _ in range(steps):
         step()
     return steps / (time.perf_counter() - t)
+
+
+class TorchvisionDCN:
+    """Swap jcd's deformable convolution for torchvision's while in the block."""
+
+    def __enter__(self):
+        from torchvision.ops import deform_conv2d
+
+        import jcd.model as M
+
+        self.module, self.saved = M, M.deform_conv3x3
+        M.deform_conv3x3 = lambda x, off, mask, w, b, groups: deform_conv2d(x, off, w, b, padding=1, mask=mask)
+
+    def __exit__(self, *exc):
+        self.module.deform_conv3x3 = self.saved
 
 
 def infer_seconds(model, h, w, device, repeats):
@@ -100,8 +120,22 @@ def main() -> None:
               "parameters": parameter_count(published)}
     train_model = JCD(width=0.5) if q else published
     size = 64 if q else 128
-    result["train"] = {"batch": 2, "crop": size, "width": train_model.config.width,
-                       "steps_per_s": train_steps_per_s(train_model, size, 2 if q else 5)}
+    steps = 2 if q else 5
+    ours = train_steps_per_s(train_model, size, steps)
+    with TorchvisionDCN():
+        theirs = train_steps_per_s(train_model, size, steps)
+    result["train"] = {"batch": 2, "crop": size, "width": train_model.config.width, "steps_per_s": ours,
+                       "steps_per_s_torchvision_dcn": theirs, "dcn_speedup": ours / theirs}
+    import tomllib
+
+    from jcd.model import JCDConfig
+
+    study = tomllib.loads((Path(__file__).resolve().parents[1] / "jcd" / "configs" / "study_cpu.toml").read_text())
+    crop = 64 if q else study["data"]["crop"][0]
+    study_model = JCD(JCDConfig(**study["model"]))
+    result["train_study_cpu"] = {"batch": study["data"]["batch_size"], "crop": crop, **study["model"],
+                                 "steps_per_s": train_steps_per_s(study_model, crop, 3 if q else 10,
+                                                                  study["data"]["batch_size"])}
     h, w = (240, 320) if q else (480, 640)
     result["infer"] = {"size": f"{w}x{h}", "cpu_seconds_per_frame": infer_seconds(published, h, w, "cpu", 1 if q else 3)}
     if torch.cuda.is_available():

@@ -221,3 +221,17 @@ def test_study_profiles_parse():
         cfg = load_study(ROOT / "jcd" / "configs" / name)
         assert {"rssim", "rowcopy_fastec", "rowcopy_gopro"} <= {a.name for a in cfg.arms}
         assert cfg.training.model.single_warp  # scores pairs too
+
+
+@pytest.mark.parametrize("arm", ["rssim", "rowcopy_fastec", "rowcopy_gopro"])
+def test_documented_study_weights_load_like_any_checkpoint(arm):
+    """docs/study.md's weights: half-precision model state under 2 MB, a two-frame model
+    that restores a pair."""
+    path = ROOT / "docs" / "study" / "weights" / f"{arm}.pt"
+    assert path.stat().st_size < 2e6
+    model = checkpoint.model_from(checkpoint.load(path), path).eval()
+    assert model.frames_needed == 2
+    frames, tm = torch.rand(1, 2, 3, 32, 32), torch.zeros(1, 1, 32, 32)
+    with torch.no_grad():
+        out = model(frames, tm)["images"][0]
+    assert out.shape == (1, 3, 32, 32) and torch.isfinite(out).all()

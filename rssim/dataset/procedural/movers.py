@@ -52,6 +52,8 @@ def ego(street):
         pan = draw(rng, eg.pan_rate) * rng.choice([-1, 1]) if mode == "panning" else 0.0
         if mode == "panning":
             common["sway"] = sway / 3
+        # heading -40..+20 deg from the street's axis (+: towards the camera's own facade,
+        # which at 1-3 m fills a frame with flat wall): along or across the street
         motion = EgoMotion(mode, pan_rate=pan, yaw=math.degrees(side * rng.uniform(-0.7, 0.35)),
                            tremor=draw(rng, eg.tremor), tremor_frequency=tuple(eg.tremor_frequency),
                            drift=0.05, **common)

@@ -130,9 +130,10 @@ def _build(cls, data: dict, where: str):
             if not isinstance(value, list):
                 raise ConfigError(f"{where}.sources: expected a list of tables")
             kwargs[name] = tuple(_build(SourceConfig, v, f"{where}.sources[{i}]") for i, v in enumerate(value))
-        elif isinstance(default, tuple):
-            if not isinstance(value, (list, tuple)) or len(value) != len(default):
-                raise ConfigError(f"{where}.{name}: expected a list of {len(default)}, got {value!r}")
+        elif isinstance(default, tuple):  # fixed length (crop, size) unless the default is empty
+            if not isinstance(value, (list, tuple)) or (default and len(value) != len(default)):
+                what = f"a list of {len(default)}" if default else "a list"
+                raise ConfigError(f"{where}.{name}: expected {what}, got {value!r}")
             kwargs[name] = tuple(value)
         elif isinstance(default, bool):
             if not isinstance(value, bool):

@@ -105,7 +105,6 @@ def _list(cls, value, where: str) -> tuple:
     for i, item in enumerate(value):
         if not isinstance(item, dict):
             raise ConfigError(f"{where}[{i}]: expected a table")
-        item = {k: tuple(v) if isinstance(v, list) else v for k, v in item.items()}
         out.append(_build(cls, item, f"{where}[{i}]"))
     return tuple(out)
 
@@ -182,14 +181,11 @@ def load_study(path: str | Path) -> StudyConfig:
     if unknown:
         raise ConfigError(f"{path}: unknown table(s) {', '.join(unknown)} (known: {', '.join(sorted(known))})")
     where = str(path)
-    generate = data.get("generate", {})
-    if isinstance(generate, dict) and isinstance(generate.get("size"), list):
-        generate = {**generate, "size": tuple(generate["size"])}
     training = {k: data[k] for k in ("model", "loss", "data", "train") if k in data}
     # the study points each arm's training at its own data; a placeholder passes validation
     data_table = {**training.get("data", {}), "root": training.get("data", {}).get("root", "(set per arm)")}
     cfg = StudyConfig(study=_build(StudySettings, data.get("study", {}), f"{where}: [study]"),
-                      generate=_build(GenerateSettings, generate, f"{where}: [generate]"),
+                      generate=_build(GenerateSettings, data.get("generate", {}), f"{where}: [generate]"),
                       training=_build(Config, {**training, "data": data_table}, where),
                       arms=_list(Arm, data.get("arms", []), f"{where}: arms"),
                       tests=_list(TestSet, data.get("tests", []), f"{where}: tests"))

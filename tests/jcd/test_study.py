@@ -235,3 +235,20 @@ def test_documented_study_weights_load_like_any_checkpoint(arm):
     with torch.no_grad():
         out = model(frames, tm)["images"][0]
     assert out.shape == (1, 3, 32, 32) and torch.isfinite(out).all()
+
+
+def test_mixture_and_finetune_arms_parse(tmp_path):
+    """[[arms]] lists (parts, weights) have any length; crop/size keep theirs."""
+    from jcd.study_config import load_study
+
+    config = tmp_path / "study.toml"
+    config.write_text('[generate]\nsize = [64, 48]\n[data]\ncrop = [32, 32]\n'
+                      '[[arms]]\nname = "a"\nkind = "rssim"\n[[arms]]\nname = "b"\nkind = "rowcopy"\n'
+                      '[[arms]]\nname = "mix"\nkind = "mixture"\nparts = ["a", "b"]\nweights = [1.0, 3.0]\n'
+                      '[[arms]]\nname = "ft"\nkind = "finetune"\nbase = "mix"\ndata = "b"\n')
+    cfg = load_study(config)
+    assert cfg.arm("mix").parts == ("a", "b") and cfg.arm("mix").weights == (1.0, 3.0)
+    assert cfg.generate.size == (64, 48) and cfg.arm("ft").base == "mix"
+    config.write_text(config.read_text().replace("size = [64, 48]", "size = [64, 48, 2]"))
+    with pytest.raises(Exception, match="size: expected a list of 2"):
+        load_study(config)

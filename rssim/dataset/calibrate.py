@@ -130,10 +130,11 @@ def _pairs(root: Path) -> list[Pair]:
 def _grey(path: Path) -> np.ndarray:
     from ..io import read_png
 
-    a = read_png(path).astype(np.float64)
+    raw = read_png(path)
+    a = raw.astype(np.float64) / (65535.0 if raw.dtype == np.uint16 else 255.0)  # by bit depth, not content
     if a.ndim == 3:
         a = a[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
-    return a / (65535.0 if a.max() > 255 else 255.0)
+    return a
 
 
 #: forward-backward consistency: a pixel's flow counts when the flow back from where it

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from .errors import RssimError
 from .description.gt_kinds import parse_gt_kinds
+from .description.scene import OBJECT_MOTION
 from .description.timing import DEFAULT_STREAMS, parse_streams
 
 
@@ -119,6 +120,8 @@ def _add_generate_flags(g, rowcopy: bool) -> None:
     g.add_argument("--preview", action="store_true", help="write a contact sheet and GIF per sequence")
     g.add_argument("--denoise", default=None, choices=("oidn", "none"),
                    help="Monte Carlo denoising of every image (default: the config's, oidn)")
+    g.add_argument("--object-motion", default=None, choices=OBJECT_MOTION,
+                   help="moving objects exact per ray or by time slices (default: the config's, auto)")
     g.add_argument("--variant", default=None)
     g.add_argument("--max-memory", type=_positive_float, default=None, metavar="GIB",
                    help="memory limit of all workers together (default: 80%% of the available memory)")
@@ -149,8 +152,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--streams", type=_streams, default=DEFAULT_STREAMS,
                    help="comma-separated: rs_blur,gs_sharp,rs_sharp,gs_blur,gs_sharp_first,gs_sharp_last")
     r.add_argument("--variant", default=None, help="Mitsuba variant (default: cuda, else llvm, else scalar)")
+    r.add_argument("--object-motion", default="auto", choices=OBJECT_MOTION,
+                   help="moving objects: exact (per ray, one pass), slices (Mitsuba's integrator per time "
+                        "slice) or auto (exact where the scene allows; default)")
     r.add_argument("--object-tolerance-px", type=float, default=0.25,
-                   help="bound on moving objects' image error from time slicing (px, default 0.25)")
+                   help="with slices: bound on moving objects' image error (px, default 0.25)")
     r.add_argument("-D", dest="defines", type=_define, action="append", default=[],
                    metavar="NAME=VALUE", help="override a <default> parameter of the scene")
     r.add_argument("--gt", type=_gt_kinds, default=(),
@@ -212,7 +218,8 @@ def _generate_settings(args):
         raise RssimError("--sequences N is required")
     cfg = load_config(args.config)
     r = cfg.render
-    changes = {k: v for k, v in (("frames", args.frames), ("spp", args.spp), ("denoise", args.denoise))
+    changes = {k: v for k, v in (("frames", args.frames), ("spp", args.spp), ("denoise", args.denoise),
+                                            ("object_motion", args.object_motion))
                if v is not None}
     if args.size:
         changes.update(width=args.size[0], height=args.size[1])
@@ -237,6 +244,7 @@ def main(argv: list[str] | None = None) -> int:
             settings = RenderSettings(frames=args.frames, start_frame=args.start_frame, spp=args.spp,
                                       seed=args.seed, streams=args.streams, variant=args.variant,
                                       object_tolerance_px=args.object_tolerance_px,
+                                      object_motion=args.object_motion,
                                       defines=tuple(args.defines), gt=args.gt, overwrite=args.overwrite,
                                       max_memory_gib=args.max_memory, motion=args.motion,
                                       denoise=args.denoise)

@@ -31,7 +31,7 @@ from .layout import RenderFolder
 from .memory import check_fits, render_bytes
 from .variant import select_variant
 from .description.motion_file import apply_motion, load_motion, motion_record, scene_xml_with_motion
-from .description.scene import SceneDesc, load_scene_description
+from .description.scene import OBJECT_MOTION, SceneDesc, load_scene_description
 from .description.timing import DEFAULT_STREAMS, STREAMS
 
 
@@ -52,6 +52,8 @@ class RenderSettings:
     streams: tuple[str, ...] = DEFAULT_STREAMS
     variant: str | None = None
     object_tolerance_px: float = 0.25
+    #: moving objects: "exact" per ray, "slices", or "auto" (exact where the scene allows)
+    object_motion: str = "auto"
     #: ``-D name=value`` overrides of the scene's ``<default>`` parameters.
     defines: tuple[tuple[str, str], ...] = ()
     #: ground-truth kinds (rssim.description.gt_kinds.GT_KINDS) written to ``gt/<kind>/``.
@@ -83,6 +85,8 @@ class RenderSettings:
         if self.max_memory_gib is not None and not self.max_memory_gib > 0:
             raise RssimError(f"--max-memory must be positive (GiB), got {self.max_memory_gib}")
         check_denoiser(self.denoise)
+        if self.object_motion not in OBJECT_MOTION:
+            raise RssimError(f"--object-motion must be one of {', '.join(OBJECT_MOTION)}, got {self.object_motion!r}")
 
 
 def frame_meta(desc: SceneDesc, k: int, streams) -> dict:
@@ -122,6 +126,8 @@ def _job_key(desc: SceneDesc, settings: RenderSettings, spp: int, variant: str, 
     extra = {} if motion is None else {"motion_sha256": hashlib.sha256(motion.text.encode()).hexdigest()}
     if settings.denoise != "none":
         extra["denoise"] = settings.denoise
+    if settings.object_motion != "auto":
+        extra["object_motion"] = settings.object_motion
     return {
         **extra,
         "scene_sha256": _scene_sha(desc),
@@ -150,6 +156,8 @@ class JobRecord:
     passes: dict[str, list[int]] = field(default_factory=dict)
     object_error_px: dict[str, list[float]] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    #: how moving objects were rendered (`Renderer.method`): exact, slices or still
+    method: str = "still"
 
 
 def render_scene(scene: str | Path, out: str | Path, settings: RenderSettings,
@@ -186,7 +194,8 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
     variant = select_variant(settings.variant)
     from .backend.renderer import Renderer
 
-    renderer = Renderer(desc, object_tolerance_px=settings.object_tolerance_px, aovs=settings.denoise != "none")
+    renderer = Renderer(desc, object_tolerance_px=settings.object_tolerance_px, aovs=settings.denoise != "none",
+                        object_motion=settings.object_motion)
     truth = None
     if settings.gt:
         from .backend.ground_truth import GroundTruth
@@ -205,6 +214,7 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
             if on_frame is not None:
                 on_frame(k)
         record.warnings = list(log.lines)
+        record.method = renderer.method
         meta = build_meta(desc, settings, record, folder.root)
         meta["denoise"] = denoise_record(settings.denoise)
         if motion is not None:
@@ -214,8 +224,9 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
             meta["gt"] = {"kinds": list(settings.gt),
                           "object_ids": {name: i + 1 for i, name in enumerate(truth.object_names)},
                           "channels": {k: list(GT_CHANNELS[k]) for k in settings.gt},
-                          "conventions": "docs/conventions.md ground-truth kinds; pixel centres at +0.5; "
-                                         "object points within object_tolerance_px"}
+                          "conventions": "docs/conventions.md ground-truth kinds; pixel centres at +0.5; " + (
+                              "object points exact (per-ray object motion)" if renderer.method == "exact"
+                              else "object points within object_tolerance_px")}
         if finish is not None:
             finish(folder.root, meta, renderer)
         lock.check()
@@ -294,6 +305,15 @@ def _read_json(path: Path):
         return None
 
 
+#: meta.json's pose_sampling.objects, by `Renderer.method`
+OBJECT_SAMPLING = {
+    "exact": "per ray, at the ray's own time (camera, bounce and shadow rays; one pass, object error 0)",
+    "slices": "frozen at the centre of each time slice; passes and object_error_px per stream and frame "
+              "bound the image error",
+    "still": "no moving objects",
+}
+
+
 def build_meta(desc: SceneDesc, settings: RenderSettings, record: JobRecord, out: Path) -> dict:
     """meta.json of a render job (docs/conventions.md lists what it must hold)."""
     import drjit
@@ -327,8 +347,8 @@ def build_meta(desc: SceneDesc, settings: RenderSettings, record: JobRecord, out
         },
         "pose_sampling": {
             "camera": "per ray, at the ray's own time (keyframes: lerp translation, slerp rotation)",
-            "objects": "frozen at the centre of each time slice; passes and object_error_px "
-                       "per stream and frame bound the image error",
+            "objects": OBJECT_SAMPLING[record.method],
+            "object_motion": record.method,
             "object_tolerance_px": settings.object_tolerance_px,
             "passes": record.passes,
             "object_error_px": record.object_error_px,

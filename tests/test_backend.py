@@ -50,7 +50,7 @@ def test_plugin_in_plain_mi_render_has_rs_skew(variant):
     import mitsuba as mi
     from rssim.description.scene import load_scene_description
     from rssim.description.timing import STREAMS
-    from rssim.backend.renderer import load_mitsuba_scene
+    from rssim.backend.loading import load_mitsuba_scene
 
     desc = load_scene_description(EDGE)
     scene = load_mitsuba_scene(desc)

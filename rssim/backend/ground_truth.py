@@ -1,13 +1,14 @@
 """Ground-truth fields from the renderer's own geometry and poses (docs/conventions.md kinds).
 
 One primary ray per pixel centre finds the visible surface point X at the pixel's time
-(camera exact per ray; moving objects posed by time slices, as in the renderer, so an
-object point is off by at most ``object_tolerance_px``).  The point is then carried to
+through the renderer's own intersector (camera exact per ray; moving objects exact per
+ray too, or -- when the renderer uses time slices -- posed as it poses them, so an object
+point is off by at most ``object_tolerance_px``).  The point is then carried to
 any other time: static points stay, object points follow their object's track,
 ``X(t) = M(t) M(t_hit)^-1 X``, and it is projected with the camera at that time.  Sky
 pixels (no hit) are points at infinity along the ray: they move with camera rotation
 only.  Everything here is geometry, not radiance: fields are exact up to the keyframe
-interpolation and the slice bound, and noise-free.
+interpolation (and the slice bound, with slices), and noise-free.
 """
 from __future__ import annotations
 
@@ -32,7 +33,8 @@ class Hits:
 
     point: (n, 3) float64 world position when hit; obj: (n,) int, 0 for static scenery
     and sky, else 1 + index into ``GroundTruth.object_names``; sky: (n,) bool;
-    time: (n,) float64, the time the object was posed at when hit (slice centre).
+    time: (n,) float64, the time the object was posed at when hit (the ray's own time, or
+    with slices the slice centre).
     """
 
     point: np.ndarray
@@ -50,11 +52,18 @@ class GroundTruth:
         self.r = renderer
         self.desc = renderer.desc
         self.object_names = sorted(self.desc.objects)
+        if renderer.scenes is not None:
+            moving = renderer.scenes.object_shapes()
+        else:
+            moving = {}
+            for shape in renderer.scene.shapes():
+                moving.setdefault(shape.id(), []).append(shape)
         registry = {}
-        for shape in renderer.scene.shapes():
-            if shape.id() in self.desc.objects:
-                ptr = int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])
-                registry[ptr] = 1 + self.object_names.index(shape.id())
+        for oid, shapes in moving.items():
+            if oid in self.desc.objects:
+                for shape in shapes:
+                    registry[int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])] = \
+                        1 + self.object_names.index(oid)
         self._registry = registry
         self.K = self.desc.sensor.K
         self.cx = renderer.px + 0.5  # pixel centres, full-film coordinates
@@ -67,6 +76,7 @@ class GroundTruth:
         n = len(times)
         t0, t1 = float(times.min()), float(times.max())
         slices = self.r.slices(t0, t1)
+        self.r.set_span(t0, t1)
         slot = slices.slot(times)
         point = np.zeros((n, 3))
         obj = np.zeros(n, dtype=np.int64)
@@ -89,12 +99,15 @@ class GroundTruth:
 
     def _cast(self, x, y, t):
         ray = self.r.sensor.ray_at(mi.Point2f(_jit_float(x), _jit_float(y)), _jit_float(t))
-        si = self.r.scene.ray_intersect(ray)
+        si = self.r.intersect(ray)
         valid = np.array(si.is_valid(), dtype=bool)
         far = ray.o + ray.d * SKY_DISTANCE
         pos = dr.select(si.is_valid(), si.p, far)
-        ptr = np.array(dr.reinterpret_array(mi.UInt32, si.shape), dtype=np.int64)
-        obj = np.array([self._registry.get(int(v), 0) for v in ptr]) if self._registry else np.zeros(len(ptr), int)
+        obj = np.zeros(len(valid), dtype=np.int64)
+        if self._registry:  # a hit inside an instance names the instance too
+            for ptrs in (si.shape, si.instance):
+                ptr = np.array(dr.reinterpret_array(mi.UInt32, ptrs), dtype=np.int64)
+                obj = np.maximum(obj, [self._registry.get(int(v), 0) for v in ptr])
         obj[~valid] = 0
         return np.array(pos, dtype=np.float64).T, obj, ~valid
 

@@ -1,21 +1,29 @@
-"""The rolling-shutter estimator on Mitsuba's integrators.
+"""The rolling-shutter estimator on Mitsuba.
 
 For a pixel on line i the target is the time average of radiance over the line window
 ``W_i = [s_i, s_i + T]``.  Every pixel draws S time samples stratified over its own
 window, ``t = s_i + (s + xi) / S * T`` (xi uniform, independent per pixel and sample), so
 there is no line-to-line structure in the noise.  The camera ray is generated at ``t``
-by the sensor plugin (exact camera motion).  Moving objects are posed by *time slices*:
-the frame's time span is cut into P equal slices, every sample is binned into the slice
-holding its t, and each slice is one wavefront pass with the objects at the slice centre.
-An object point is thus seen at most ``dt/2`` away from the ray's time, and P is chosen
-so that this error is at most ``object_tolerance_px`` in the image (`ObjectMotion`
-bounds the image speed).  With no moving object P = 1.  Cost grows with samples and
-passes, not with the number of lines; each pass traces only the samples in its slice.
+by the sensor plugin (exact camera motion).  Moving objects go one of two ways
+(``object_motion``):
+
+* ``exact`` (the default when objects move): rssim's path tracer
+  (`rssim.backend.path_integrator`) meets every object at each ray's own time
+  (`rssim.backend.object_scenes`).  One pass, object error 0.
+* ``slices``: Mitsuba's own integrator with objects posed by *time slices*: the frame's
+  time span is cut into P equal slices, every sample is binned into the slice holding
+  its t, and each slice is one wavefront pass with the objects at the slice centre.  An
+  object point is thus seen at most ``dt/2`` away from the ray's time, and P is chosen so
+  that this error is at most ``object_tolerance_px`` in the image (`ObjectMotion` bounds
+  the image speed).  The fallback where exact motion cannot go (a moving emitter, an
+  integrator other than ``path``, scalar variants).
+
+Without moving objects Mitsuba's integrator renders in one pass.  Cost grows with
+samples and passes, not with the number of lines.
 """
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 
 import drjit as dr
@@ -23,10 +31,13 @@ import mitsuba as mi
 import numpy as np
 
 from ..errors import RssimError, warn
-from ..description.scene import SceneDesc
+from ..description.scene import OBJECT_MOTION, SceneDesc
+from ..description.scene_split import moving_emitters
 from ..description.timing import STREAMS
-from .mesh_normals import make_normals_deterministic
+from .loading import load_mitsuba_scene
 from .object_motion import ObjectMotion, ParameterObjectMotion
+from .object_scenes import ObjectScenes
+from .path_integrator import PathIntegrator
 from .rolling_shutter import RollingShutterSensor
 
 #: accumulated per pixel: R, G, B and the valid-sample count (alpha), then with AOVs the
@@ -148,7 +159,7 @@ class Renderer:
     """Loads a SceneDesc into Mitsuba (variant already set) and renders streams."""
 
     def __init__(self, desc: SceneDesc, object_tolerance_px: float = 0.25, max_passes: int = 512,
-                 aovs: bool = False):
+                 aovs: bool = False, object_motion: str = "auto"):
         if not mi.variant().endswith("_rgb"):
             raise RssimError(f"variant {mi.variant()} is not an RGB variant")
         if not object_tolerance_px > 0:  # NaN too
@@ -156,19 +167,34 @@ class Renderer:
         self.desc = desc
         self.tolerance = object_tolerance_px
         self.max_passes = max_passes
-        self.scene = load_mitsuba_scene(desc)
+        self.aovs = aovs
+        self.channels = AOV_CHANNELS if aovs else CHANNELS
+        self.method = self._object_method(object_motion)
+        self.scenes: ObjectScenes | None = None
+        self.tracer: PathIntegrator | None = None
+        if self.method == "exact":
+            self.scenes = ObjectScenes(desc)
+            why = _optix_refuses(self.scenes) if mi.variant().startswith("cuda") else None
+            if why is not None:
+                self.method = self._fall_back(why)
+                self.scenes = None
+        # the exact path renders from the static part, which holds the sensor
+        self.scene = self.scenes.static if self.scenes is not None else load_mitsuba_scene(desc)
         sensor = self.scene.sensors()[0]
         if not isinstance(sensor, RollingShutterSensor):
             raise RssimError(f"{desc.path}: the first sensor did not load as rolling_shutter")
         sensor.set_motion(desc.sensor.camera)
         self.sensor = sensor
-        # Mitsuba's default when the scene names none: a path tracer.
-        self.integrator = self.scene.integrator() or mi.load_dict({"type": "path"})
-        self.aovs = aovs
-        self.channels = AOV_CHANNELS if aovs else CHANNELS
-        if aovs:  # Mitsuba's aov integrator wraps the scene's: same radiance, plus the features
-            self.integrator = mi.load_dict({"type": "aov", "aovs": AOVS, "img": self.integrator})
-        self.motion: ObjectMotion = ParameterObjectMotion(self.scene, desc)
+        self.motion: ObjectMotion = ObjectMotion()  # exact and still scenes: nothing to pose
+        if self.scenes is not None:
+            self.tracer = PathIntegrator(self.scenes, desc.integrator, guides=aovs)
+        else:
+            # Mitsuba's default when the scene names none: a path tracer.
+            self.integrator = self.scene.integrator() or mi.load_dict({"type": "path"})
+            if aovs:  # Mitsuba's aov integrator wraps the scene's: same radiance, plus the features
+                self.integrator = mi.load_dict({"type": "aov", "aovs": AOVS, "img": self.integrator})
+            if self.method == "slices":
+                self.motion = ParameterObjectMotion(self.scene, desc)
         self.sampler = mi.load_dict({"type": "independent"})
         film = desc.sensor.film
         (ox, oy), (cw, ch) = film.crop_offset, film.crop_size
@@ -179,6 +205,48 @@ class Renderer:
             self.px_jit, self.py_jit = _jit_float(self.px), _jit_float(self.py)
         self.pixel_line = desc.sensor.timing.line_of_pixel(xs.ravel(), ys.ravel())
         self.shape = (ch, cw)
+
+    def _object_method(self, requested: str) -> str:
+        """``exact``, ``slices`` or ``still`` (no moving object: Mitsuba's integrator, one
+        pass); a request that cannot be met falls back to slices with a warning."""
+        if requested not in OBJECT_MOTION:
+            raise RssimError(f"--object-motion must be one of {', '.join(OBJECT_MOTION)}, got {requested!r}")
+        moving = bool(self.desc.objects)
+        if requested == "slices" or (requested == "auto" and not moving):
+            return "slices" if moving else "still"
+        why = None
+        lights = moving_emitters(self.desc)
+        if not dr.is_jit_v(mi.Float):
+            why = f"variant {mi.variant()} has no JIT kernels"
+        elif self.desc.integrator.type != "path":
+            why = f"{self.desc.integrator.where} is not a path integrator"
+        elif lights:
+            why = f"shape id={lights[0]!r} is a moving emitter"
+        return "exact" if why is None else self._fall_back(why)
+
+    def _fall_back(self, why: str) -> str:
+        """The method (with a warning saying ``why``) when exact motion cannot be used."""
+        if self.desc.objects:
+            warn(f"{self.desc.path}: moving objects are rendered by time slices, not exactly: {why}")
+            return "slices"
+        warn(f"{self.desc.path}: rssim's path integrator cannot render this scene ({why}); using Mitsuba's")
+        return "still"
+
+    def set_span(self, t0: float, t1: float) -> None:
+        """The times the next rays cover (exact motion's swept bounds)."""
+        if self.scenes is not None:
+            self.scenes.set_span(t0, t1)
+
+    def intersect(self, ray: mi.Ray3f) -> mi.SurfaceInteraction3f:
+        """Nearest surfaces along rays (objects as the renderer poses them)."""
+        return self.scenes.intersect(ray) if self.scenes is not None else self.scene.ray_intersect(ray)
+
+    def _sample(self, ray: mi.Ray3f):
+        """(radiance, validity, guides: 6 Floats with AOVs, else []) of camera rays."""
+        if self.tracer is not None:
+            return self.tracer.sample(self.sampler, ray)
+        spec, valid, aovs = self.integrator.sample(self.scene, self.sampler, mi.RayDifferential3f(ray), None, True)
+        return spec, valid, aovs[4:10] if self.aovs else []
 
     def slices(self, t0: float, t1: float) -> "TimeSlices":
         """The time slices over [t0, t1] that keep moving objects within the tolerance."""
@@ -208,6 +276,7 @@ class Renderer:
                      f"whose pose is held there (e.g. frame {frame}, {stream_name}, "
                      f"{t0:.4f} to {t1:.4f} s)")
         slices = self.slices(t0, t1)
+        self.set_span(t0, t1)
         passes, err = slices.count, slices.error_px
         sidx = list(STREAMS).index(stream_name)
         if not dr.is_jit_v(mi.Float):
@@ -238,14 +307,14 @@ class Renderer:
                 self._splat(acc, sel // ns, times.ravel()[sel], rng, (seed, frame, sidx, b, j))
         return StreamResult(passes=passes, object_error_px=err, **self._pixels(acc, spp))
 
-    def _sample_rows(self, spec, valid, aovs) -> list:
+    def _sample_rows(self, spec, valid, guides) -> list:
         """Per-sample values summed per pixel: RGB, validity and, with AOVs, albedo,
         normal and squared luminance (CHANNELS / AOV_CHANNELS rows)."""
         rgb = [*dr.select(valid, spec, 0.0)]
         rows = [*rgb, mi.Float(valid)]
         if self.aovs:
             y = LUMA[0] * rgb[0] + LUMA[1] * rgb[1] + LUMA[2] * rgb[2]
-            rows += [*aovs[4:10], y * y]
+            rows += [*guides, y * y]
         return rows
 
     def _pixels(self, acc: np.ndarray, spp: int) -> dict:
@@ -284,9 +353,7 @@ class Renderer:
             t = dr.gather(mi.Float, start, pixel) + u * dr.opaque(mi.Float, exposure)
             pos = mi.Point2f(dr.gather(mi.Float, self.px_jit, pixel) + jitter.x,
                              dr.gather(mi.Float, self.py_jit, pixel) + jitter.y)
-            ray = self.sensor.ray_at(pos, t, aperture)
-            spec, valid, aovs = self.integrator.sample(self.scene, self.sampler, mi.RayDifferential3f(ray), None, True)
-            rows = self._sample_rows(spec, valid, aovs)
+            rows = self._sample_rows(*self._sample(self.sensor.ray_at(pos, t, aperture)))
             dr.eval(*rows)  # one kernel for the channels, then the per-pixel sums
             for row, value in enumerate(rows):
                 acc[row, p0:p1] += np.array(dr.block_sum(value, spp), dtype=np.float64)[:p1 - p0]
@@ -322,6 +389,7 @@ class Renderer:
         """
         if self.motion.moving:
             self.motion.pose_at(time)
+        self.set_span(time, time)
         npix = len(self.px)
         instant = int(round(time * 1e9)) & 0xFFFFFFFF  # ns: each instant its own samples
         rng = np.random.default_rng(np.random.SeedSequence([seed, instant]))
@@ -355,29 +423,16 @@ class Renderer:
         self.sampler.seed(dr.opaque(mi.UInt32, seed), n)  # opaque: no recompile per seed
         aperture = self.sampler.next_2d() if self.sensor.thin_lens else None
         ray = self.sensor.ray_at(mi.Point2f(_jit_float(x), _jit_float(y)), _jit_float(t), aperture)
-        spec, valid, aovs = self.integrator.sample(self.scene, self.sampler,
-                                                   mi.RayDifferential3f(ray), None, True)
-        rows = self._sample_rows(spec, valid, aovs)
+        rows = self._sample_rows(*self._sample(ray))
         return np.stack([np.array(r, dtype=np.float64) for r in rows])
 
 
-def load_mitsuba_scene(desc: SceneDesc) -> mi.Scene:
-    """mi.load_string on the description's XML, with Mitsuba's errors as one line."""
+def _optix_refuses(scenes: ObjectScenes) -> str | None:
+    """Trace one tiny batch through the object scenes; OptiX's reason if it fails."""
     try:
-        # Mitsuba's load-time optimisation merges meshes whose BSDFs are identical into
-        # one mesh, which would weld a moving object to static (or other moving) ones.
-        scene = mi.load_string(desc.xml, optimize=not desc.objects)
-    except Exception as e:  # Mitsuba raises RuntimeError with multi-line text
-        lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
-        msg = "; ".join(lines)
-        # A Python plugin (flicker) raised: keep its exception line, not the traceback.
-        msg = re.sub(r"Traceback \(most recent call last\):.*File [^;]*?, in [^;]*?[; ]+(?=\w+(Error|Exception))",
-                     "", msg)
-        # Mitsuba's own locations refer to the in-memory string; drop them.
-        msg = msg.replace("While loading string", "while loading").replace(
-            "Error while loading string", "error while loading")
-        raise RssimError(f"{desc.path}: Mitsuba rejected the scene: {msg}")
-    params = mi.traverse(scene)
-    if make_normals_deterministic(params):
-        params.update()
-    return scene
+        scenes.set_span(0.0, 0.0)
+        zero = dr.zeros(mi.Float, 4)
+        dr.eval(scenes.intersect(mi.Ray3f(mi.Point3f(zero, zero, zero), mi.Vector3f(zero, zero, zero + 1.0))).t)
+    except Exception as e:  # whatever OptiX or drjit raise
+        return f"tracing several scenes in one kernel failed on {mi.variant()}: {str(e).splitlines()[0]}"
+    return None

@@ -15,6 +15,7 @@ from ..description.camera import undistortion_factor
 from ..description.motion import Track
 from ..description.sensor_params import SENSOR_PARAMS, resolve_sensor, rst_table
 from ..description.timing import STREAMS, StreamSpec, line_index
+from .keyframes import JitTrack
 
 
 class RollingShutterSensor(mi.Sensor):
@@ -64,15 +65,8 @@ class RollingShutterSensor(mi.Sensor):
     def set_motion(self, track: Track) -> None:
         """Camera keyframes: evaluated per ray (lerp translation, slerp rotation)."""
         self.track = track
-        times, trans, quats = track.keyframe_parts()
-        if len(times) == 1:  # a static camera: two equal keyframes keep one code path
-            times, trans, quats = np.array([0.0, 1.0]), np.repeat(trans, 2, 0), np.repeat(quats, 2, 0)
-        self.num_keys = len(times)
-        if not dr.is_jit_v(mi.Float):  # scalar variants evaluate the Track in Python
-            return
-        self.key_times = mi.Float(times.astype(np.float32))
-        self.key_trans = [mi.Float(trans[:, a].astype(np.float32)) for a in range(3)]
-        self.key_quats = [mi.Float(quats[:, a].astype(np.float32)) for a in range(4)]  # w, x, y, z
+        if dr.is_jit_v(mi.Float):  # scalar variants evaluate the Track in Python
+            self.keys = JitTrack(track)
 
     def set_stream(self, stream: StreamSpec, frame: int) -> None:
         """Which stream and frame `sample_ray` maps its time sample into."""
@@ -98,32 +92,8 @@ class RollingShutterSensor(mi.Sensor):
         if not dr.is_jit_v(mi.Float):
             m = self.track.matrix_at(float(time))
             return mi.Matrix3f(m[:3, :3].tolist()), mi.Point3f(*m[:3, 3].tolist())
-        n = self.num_keys
-        seg = dr.binary_search(0, n - 2, lambda i: dr.gather(mi.Float, self.key_times, i + 1) < time)
-        seg = dr.minimum(seg, n - 2)
-        t0 = dr.gather(mi.Float, self.key_times, seg)
-        t1 = dr.gather(mi.Float, self.key_times, seg + 1)
-        a = dr.clip((time - t0) / (t1 - t0), 0.0, 1.0)
-        pos = [dr.lerp(dr.gather(mi.Float, c, seg), dr.gather(mi.Float, c, seg + 1), a)
-               for c in self.key_trans]
-        q0 = [dr.gather(mi.Float, c, seg) for c in self.key_quats]
-        q1 = [dr.gather(mi.Float, c, seg + 1) for c in self.key_quats]
-        # Slerp with the angle from atan2 (accurate for the small steps of real motion).
-        diff = dr.sqrt(sum(dr.square(b - c) for b, c in zip(q1, q0)))
-        summ = dr.sqrt(sum(dr.square(b + c) for b, c in zip(q1, q0)))
-        theta = 2.0 * dr.atan2(diff, summ)
-        s = dr.sin(theta)
-        small = s < 1e-6
-        w0 = dr.select(small, 1.0 - a, dr.sin((1.0 - a) * theta) / s)
-        w1 = dr.select(small, a, dr.sin(a * theta) / s)
-        w, x, y, z = [w0 * b + w1 * c for b, c in zip(q0, q1)]
-        inv = dr.rsqrt(w * w + x * x + y * y + z * z)
-        w, x, y, z = w * inv, x * inv, y * inv, z * inv
-        rot = mi.Matrix3f(
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
-        return rot, mi.Point3f(*pos)
+        rot, pos, _ = self.keys.pose(time)
+        return rot, pos
 
     @property
     def thin_lens(self) -> bool:

@@ -42,12 +42,13 @@ def _render_sequence(task: SequenceTask, settings: GenerateSettings, folder, on_
     xml = write_street(scene, folder.root)
     r = cfg.render
     render = RenderSettings(frames=r.frames, spp=r.spp, seed=task.seed, streams=STREAMS, gt=settings.gt,
-                            variant=settings.variant, max_memory_gib=settings.max_memory_gib, denoise=r.denoise)
+                            variant=settings.variant, max_memory_gib=settings.max_memory_gib, denoise=r.denoise,
+                            object_motion=r.object_motion)
     command = ["rssim", "render", "scene.xml", "--out", ".", "--frames", str(r.frames), "--spp", str(r.spp),
                "--seed", str(task.seed), "--streams", ",".join(STREAMS)]
     if settings.gt:
         command += ["--gt", ",".join(settings.gt)]
-    command += ["--denoise", r.denoise]
+    command += ["--denoise", r.denoise, "--object-motion", r.object_motion]
 
     def finish(out: Path, meta: dict, renderer) -> None:
         meta["generator"] = write_dataset_frames(task, settings, scene, renderer)

@@ -106,5 +106,42 @@ class Track:
         return (self.times.copy(), np.array([p[0] for p in self._parts]),
                 np.array([p[1] for p in self._parts]))
 
+    def keyframe_stretches(self) -> np.ndarray:
+        """(K, 3, 3) symmetric stretches S of ``M = T R S``, lerped between keyframes."""
+        return np.array([p[2] for p in self._parts])
+
+    def swept_box(self, points: np.ndarray, t0: float, t1: float, substeps: int = 8) -> tuple[np.ndarray, np.ndarray]:
+        """World AABB (lo, hi), each (3,), holding ``M(t) x`` for every x in the convex hull
+        of ``points`` (n, 3, object frame) and every t in [t0, t1].
+
+        The hull's image at a time is the hull of the mapped points (M is affine).  Between
+        sample times -- the keyframes inside [t0, t1] and ``substeps`` steps between them --
+        a point moves at most ``speed * step / 2`` from the nearer end, with the speed bound
+        of its keyframe segment: ``w |S x| + |S' x| + |T'|`` (w the slerp's constant angular
+        rate, |S x| at its larger end since S is lerped), so the box holds rotation arcs.
+        """
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        breaks = np.unique(np.clip(np.concatenate([[t0, t1], self.times]), t0, t1))
+        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        for a, b in zip(breaks[:-1], breaks[1:]) if len(breaks) > 1 else [(t0, t0)]:
+            pad = self._speed_bound(pts, (a + b) / 2) * (b - a) / substeps / 2
+            for t in np.linspace(a, b, substeps + 1):
+                m = self.matrix_at(t)
+                world = pts @ m[:3, :3].T + m[:3, 3]
+                lo, hi = np.minimum(lo, world.min(0) - pad), np.maximum(hi, world.max(0) + pad)
+        return lo, hi
+
+    def _speed_bound(self, pts: np.ndarray, t: float) -> float:
+        """Largest speed (units/s) of M(t) x over ``pts`` within the keyframe segment at t."""
+        if len(self.times) == 1 or t <= self.times[0] or t >= self.times[-1]:
+            return 0.0  # the pose is held
+        i = int(np.searchsorted(self.times, t, side="right")) - 1
+        dt = self.times[i + 1] - self.times[i]
+        (t0, q0, s0), (t1, q1, s1) = self._parts[i], self._parts[i + 1]
+        rate = 2 * np.arctan2(np.linalg.norm(q1 - q0), np.linalg.norm(q1 + q0)) / dt
+        size = np.maximum(np.linalg.norm(pts @ s0.T, axis=1), np.linalg.norm(pts @ s1.T, axis=1))
+        return float(np.max(rate * size + np.linalg.norm(pts @ (s1 - s0).T, axis=1) / dt)
+                     + np.linalg.norm(t1 - t0) / dt)
+
     def stretch_is_identity(self, atol: float = 1e-6) -> bool:
         return all(np.allclose(p[2], np.eye(3), atol=atol) for p in self._parts)

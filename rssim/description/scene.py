@@ -87,6 +87,26 @@ class SensorDesc:
         return self.optics.distortion
 
 
+#: how moving objects are rendered (`rssim.backend.renderer`): ``auto`` is exact when any
+#: object moves and the scene allows it, else Mitsuba's own integrator
+OBJECT_MOTION = ("auto", "exact", "slices")
+
+
+@dataclass(frozen=True)
+class IntegratorDesc:
+    """The scene's ``<integrator>`` (Mitsuba's default, ``path``, when it names none).
+
+    max_depth, rr_depth, hide_emitters: the ``path`` parameters, with Mitsuba's defaults
+    (-1 is unbounded).  ``where`` names the element for messages.
+    """
+
+    type: str = "path"
+    max_depth: int = -1
+    rr_depth: int = 5
+    hide_emitters: bool = False
+    where: str = "the default integrator"
+
+
 @dataclass
 class SceneDesc:
     """Everything rssim knows about a scene before any backend sees it.
@@ -101,6 +121,7 @@ class SceneDesc:
     xml: str = ""
     #: the files ``path`` includes, in reading order (not ``path`` itself)
     included: tuple[Path, ...] = ()
+    integrator: IntegratorDesc = IntegratorDesc()
 
     @property
     def has_moving_objects(self) -> bool:
@@ -264,6 +285,25 @@ def _read_objects(root: ET.Element, sensor: ET.Element, path: Path) -> dict[str,
     return objects
 
 
+def _read_integrator(root: ET.Element, path: Path) -> IntegratorDesc:
+    """The first top-level ``<integrator>``; its path parameters validated as Mitsuba does."""
+    found = [c for c in root if c.tag == "integrator"]
+    if not found:
+        return IntegratorDesc()
+    el = found[0]
+    p = param_children(el)
+    where = describe(path, el)
+    depths = {name: param_value(p, name, int, default, path) for name, default in (("max_depth", -1), ("rr_depth", 5))}
+    if depths["max_depth"] < -1:
+        raise RssimError(f"{describe(path, p['max_depth'])}: max_depth must be -1 (unbounded) or >= 0")
+    if depths["rr_depth"] <= 0:
+        raise RssimError(f"{describe(path, p['rr_depth'])}: rr_depth must be positive")
+    hide = param_value(p, "hide_emitters", str, "false", path).strip().lower()
+    if hide not in ("true", "false"):
+        raise RssimError(f"{describe(path, p['hide_emitters'])}: hide_emitters must be true or false, got {hide!r}")
+    return IntegratorDesc(el.attrib.get("type", ""), depths["max_depth"], depths["rr_depth"], hide == "true", where)
+
+
 def load_scene_description(path: str | Path, defines: dict[str, str] | None = None) -> SceneDesc:
     """Parse and validate ``path``; raise RssimError with a one-line message on bad input.
 
@@ -274,4 +314,5 @@ def load_scene_description(path: str | Path, defines: dict[str, str] | None = No
     check_finite(root, path)
     sensor, sensor_desc = _read_sensor(root, path)
     objects = _read_objects(root, sensor, path)
-    return SceneDesc(path, sensor_desc, objects, ET.tostring(root, encoding="unicode"), tuple(files[1:]))
+    return SceneDesc(path, sensor_desc, objects, ET.tostring(root, encoding="unicode"), tuple(files[1:]),
+                     _read_integrator(root, path))

@@ -6,7 +6,8 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
                gs_exposure_time 0.002, readout_time 0.016 (s), spp 24 (then denoised), max_depth 4,
                fov [60, 80] (degrees, horizontal), lens_k1 [0, 0], lens_k2 [0, 0] (radial
                lens distortion, OpenCV k1 k2, shared by both cameras; e.g. [-0.1, 0] barrel),
-               denoise "oidn" (Monte Carlo denoising, rssim.denoise; or "none")
+               denoise "oidn" (Monte Carlo denoising, rssim.denoise; or "none"),
+               object_motion "auto" (moving objects exact per ray; or "exact", "slices")
     [ego]      modes {handheld 1, walking 1, panning 1, driving 1} (weights),
                height [1.2, 1.7] m, driving_speed [8, 20] m/s, walking_speed [1, 2] m/s,
                pan_rate [150, 450] deg/s; rotation as rms angular velocity per axis
@@ -46,6 +47,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ...description.scene import OBJECT_MOTION
 from ...description.ego_motion import EGO_MODES
 from ...errors import RssimError
 
@@ -69,6 +71,8 @@ class RenderConfig:
     lens_k2: SignedRange = (0.0, 0.0)
     #: Monte Carlo denoising of every rendered image (rssim.denoise): "oidn" or "none"
     denoise: str = "oidn"
+    #: moving objects: "auto" (exact per ray), "exact" or "slices" (rssim.backend.renderer)
+    object_motion: str = "auto"
 
 
 @dataclass(frozen=True)
@@ -173,6 +177,9 @@ class GenerateConfig:
         _check_lens_ranges(self.render)
         if self.render.denoise not in ("oidn", "none"):
             raise RssimError(f"config [render] denoise must be oidn or none, got {self.render.denoise!r}")
+        if self.render.object_motion not in OBJECT_MOTION:
+            raise RssimError(f"config [render] object_motion must be one of {', '.join(OBJECT_MOTION)}, "
+                             f"got {self.render.object_motion!r}")
         modes = self.ego.modes
         unknown = set(modes) - set(EGO_MODES)
         if unknown:

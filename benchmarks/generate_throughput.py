@@ -13,8 +13,9 @@
 
 Full run: the default config (640x480, 24 spp, 50 frames), 2 sequences per measurement
 (``--sequences``, ``--frames``, ``--size``, ``--spp`` override it, e.g. 2 x 10 frames).
-``--quick`` (under 60 s): 96x64, 4 spp, 3 frames, 4 sequences.  Each measurement is a
-fresh `rssim generate` process into an empty folder, after one warm-up sequence (drjit's
+``--quick`` (under 60 s): 96x64, 4 spp, 3 frames, 4 sequences; ``--no-scaling`` skips the
+2-worker run.  Each measurement is a fresh `rssim generate` process into an empty folder,
+after a one-sequence, one-frame warm-up (drjit's
 on-disk kernel cache).  The last line is one JSON object.
 """
 from __future__ import annotations
@@ -49,6 +50,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=None)
     ap.add_argument("--size", default=None, help="WxH (default: the config's, quick 96x64)")
     ap.add_argument("--spp", type=int, default=None)
+    ap.add_argument("--no-scaling", action="store_true", help="skip the 2-worker run")
     a = ap.parse_args()
     if a.quick:
         n, frames, args = 4, 3, ["--size", "96x64", "--spp", "4"]
@@ -62,12 +64,14 @@ def main() -> None:
     try:
         # drjit caches compiled kernels on disk (~/.drjit): warm it so that neither
         # measurement pays first-time LLVM compilation the other does not.
-        run(tmp / "warm", 1, [*args[:1], "1", *args[2:]])
+        # One sequence of one frame compiles what every frame uses.
+        warm = [*args[:1], "1", args[2], "1", *args[4:]]
+        run(tmp / "warm", 1, warm)
         t1 = run(tmp / "w1", 1, args)
-        t2 = run(tmp / "w2", 2, args)
+        t2 = None if a.no_scaling else run(tmp / "w2", 2, args)
         extra = {}
         if a.before is not None:
-            run(tmp / "warm_before", 1, [*args[:1], "1", *args[2:]], a.before)
+            run(tmp / "warm_before", 1, warm, a.before)
             t0 = run(tmp / "before", 1, args, a.before)
             extra = {"seconds_per_pair_before": round(t0 / (n * frames), 3),
                      "seconds_per_pair_after": round(t1 / (n * frames), 3)}
@@ -77,9 +81,9 @@ def main() -> None:
     result = {
         "benchmark": "generate_throughput", "quick": a.quick, "sequences": n, "frames": frames,
         "args": args,
-        "seconds_1_worker": round(t1, 2), "seconds_2_workers": round(t2, 2),
+        "seconds_1_worker": round(t1, 2), "seconds_2_workers": t2 and round(t2, 2),
         "pairs_per_min_per_core": round(pairs / (t1 / 60), 3),
-        "scaling_2_workers": round(t1 / t2, 3),
+        "scaling_2_workers": t2 and round(t1 / t2, 3),
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores", **extra,
     }
     print(json.dumps(result))

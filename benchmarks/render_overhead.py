@@ -7,11 +7,15 @@ Figures (all ratios measured in one run, JIT warm-up excluded):
 * ``rs_vs_plain_time_ratio``: rssim ``rs_blur`` of the demo street with ego-motion only
   (cars held still) against ``mi.render`` through a built-in ``perspective`` sensor, same
   resolution and samples per pixel.
-* ``rs_objects_vs_plain_time_ratio``: the same with the two cars moving (time slices).
-* ``equal_error_speedup_vs_frame_averaging``: at equal RMSE against a converged rssim
-  reference, the time of the best frame-averaging baseline (N global-shutter sub-frames
-  over the frame's span at s spp each, every line averaging the sub-frames inside its
-  window) over rssim's time.  A lower bound ("reached": false) when no tried
+* ``rs_objects_vs_plain_time_ratio``: the same with the two cars moving, exact per ray
+  (rssim's path integrator, one pass); ``rs_objects_slices_vs_plain_time_ratio``: the
+  cars by time slices through Mitsuba's integrator (the method before exact motion).
+* ``equal_error_speedup_vs_frame_averaging``: with the cars moving, at equal RMSE
+  against a converged rssim reference, the time of the best frame-averaging baseline (N
+  global-shutter sub-frames over the frame's span at s spp each, rendered by the same
+  one-pass kernel, every line averaging the sub-frames inside its window) over rssim's
+  time.  rssim's spp is the smallest reaching ``TARGET_RMSE`` (where sub-frame baselines
+  have converged their own noise).  A lower bound ("reached": false) when no tried
   baseline reaches rssim's error.
 
 The last line printed is one JSON object.
@@ -32,6 +36,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 SCENE = ROOT / "scenes" / "demo_street" / "demo_street.xml"
 FRAME = 2
+#: the error level of the equal-error comparison (linear radiance RMSE)
+TARGET_RMSE = 0.02
 
 
 def best_time(fn, repeats: int) -> tuple[float, object]:
@@ -96,10 +102,12 @@ def main() -> None:
     ego = load_scene_description(SCENE, size)
     ego.objects = {}
     rs_ego, rs_obj = Renderer(ego), Renderer(desc)
+    rs_slices = Renderer(desc, object_motion="slices")
     plain = perspective_scene(desc, desc.sensor.timing.frame_time(FRAME))
     jobs = {"rs": lambda: rs_ego.render("rs_blur", FRAME, spp, 0),
             "plain": lambda: render_perspective(plain, spp),
-            "objects": lambda: rs_obj.render("rs_blur", FRAME, spp, 0)}
+            "objects": lambda: rs_obj.render("rs_blur", FRAME, spp, 0),
+            "slices": lambda: rs_slices.render("rs_blur", FRAME, spp, 0)}
     for job in jobs.values():  # JIT warm-up
         job()
     times = {k: float("inf") for k in jobs}
@@ -108,14 +116,16 @@ def main() -> None:
             t, out = best_time(job, 1)
             times[k] = min(times[k], t)
     t_ego, t_plain, t_obj = times["rs"], times["plain"], times["objects"]
-    passes = rs_obj.render("rs_blur", FRAME, 1, 0).passes
+    passes = rs_slices.render("rs_blur", FRAME, 1, 0).passes
 
     # 3. equal-error speedup vs frame averaging (moving objects, smaller image)
     ew, eh = (64, 48) if q else (320, 240)
-    spp_ref, spp_rs = (256, 4) if q else (1024, 8)
+    spp_ref = 256 if q else 1024
     small = Renderer(load_scene_description(SCENE, {"width": str(ew), "height": str(eh)}))
-    small.render("rs_blur", FRAME, spp_rs, 1)
     reference = small.render("rs_blur", FRAME, spp_ref, 12345).image
+    for spp_rs in (4, 8, 16, 32, 64):
+        if rmse(small.render("rs_blur", FRAME, spp_rs, 1).image, reference) <= TARGET_RMSE:
+            break
     t_rs, est = best_time(lambda: small.render("rs_blur", FRAME, spp_rs, 1), repeats)
     err_rs = rmse(est.image, reference)
     grid = [(n, s) for n in ((4, 8, 16) if q else (8, 16, 32, 64, 128))
@@ -141,10 +151,12 @@ def main() -> None:
                     "variant": variant},
         "size": f"{w}x{h}", "spp": spp,
         "plain_seconds": t_plain, "rs_seconds": t_ego, "rs_objects_seconds": t_obj,
-        "rs_objects_passes": passes,
+        "rs_objects_slices_seconds": times["slices"], "rs_objects_slices_passes": passes,
         "rs_vs_plain_time_ratio": t_ego / t_plain,
         "rs_objects_vs_plain_time_ratio": t_obj / t_plain,
-        "equal_error": {"size": f"{ew}x{eh}", "reference_spp": spp_ref, "rssim_spp": spp_rs,
+        "rs_objects_slices_vs_plain_time_ratio": times["slices"] / t_plain,
+        "equal_error": {"size": f"{ew}x{eh}", "target_rmse": TARGET_RMSE, "object_motion": small.method,
+                        "reference_spp": spp_ref, "rssim_spp": spp_rs,
                         "rssim_seconds": t_rs, "rssim_rmse": err_rs, "baselines": tried,
                         "matched_baseline": best, "reached": reached},
         "equal_error_speedup_vs_frame_averaging": speedup,

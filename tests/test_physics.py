@@ -67,8 +67,10 @@ def test_moving_object_static_camera(variant, tmp_path):
     assert abs(ramp_length(var) - u * T_E) < 0.3
     import json
     meta = json.loads((tmp_path / "meta.json").read_text())
-    passes = meta["pose_sampling"]["passes"]["rs_blur"][0]
-    assert passes > 1 and meta["pose_sampling"]["object_error_px"]["rs_blur"][0] <= 0.25
+    # one pass, no object error: the emissive plane is met at each ray's own time
+    assert meta["pose_sampling"]["object_motion"] == "exact"
+    assert meta["pose_sampling"]["passes"]["rs_blur"] == [1]
+    assert meta["pose_sampling"]["object_error_px"]["rs_blur"] == [0.0]
 
 
 def test_bottom_to_top_flips_skew(variant, tmp_path):

@@ -134,4 +134,5 @@ def test_annotated_example_renders_every_stream(variant, tmp_path):
     meta = json.loads((out / "meta.json").read_text())
     assert set(meta["per_frame"][0]["objects_to_world"]) == {"ball", "crate", "walker"}
     assert not meta["warnings"]
-    assert all(p > 1 for p in meta["pose_sampling"]["passes"]["rs_blur"])
+    assert meta["pose_sampling"]["object_motion"] == "exact"
+    assert meta["pose_sampling"]["passes"]["rs_blur"] == [1, 1]

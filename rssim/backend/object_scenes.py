@@ -12,7 +12,8 @@ shading frame, derivatives, wi -- is carried back to world space.  Shadow rays t
 objects the same way at their own time, so a shadow moves with its caster.
 
 Nothing is posed between passes and nothing is approximated: the object error is 0 by
-construction.  A moving emitter cannot go this way (the renderer falls back to slices).
+construction.  A moving area emitter is seen and reached by BSDF samples at the ray's
+time; emitter sampling knows only the static scene's emitters (`moving_light`).
 """
 from __future__ import annotations
 
@@ -149,6 +150,15 @@ class ObjectScenes:
                 obj.a0_rot, obj.a0_t = _opaque_matrix(a0_inv), _opaque3(a0_inv[:3, 3])
             self.objects.append(obj)
         self.set_span(0.0, 0.0)
+
+    def moving_light(self, si: mi.SurfaceInteraction3f) -> mi.Bool:
+        """True where ``si`` lies on a moving emitter (which emitter sampling never picks)."""
+        hit = mi.Bool(False)
+        for obj in self.objects:
+            for shape in obj.scene.shapes():
+                if shape.emitter() is not None:
+                    hit |= si.shape == mi.ShapePtr(shape)
+        return hit
 
     def object_shapes(self) -> dict[str, list[mi.Shape]]:
         """The shapes each moving id renders with (for ground truth's object ids)."""

@@ -5,6 +5,8 @@ estimation) combined by the power heuristic, Russian roulette from ``rr_depth``,
 up to ``max_depth`` vertices, ``hide_emitters``.  It uses Mitsuba's own BSDFs, textures
 and emitters (the static scene's); only the ray queries differ -- `ObjectScenes` meets
 every moving object at the ray's own time, camera rays, bounces and shadow rays alike.
+A moving area light is seen, and lights other surfaces through BSDF samples (MIS weight
+1 there: emitter sampling draws the static scene's emitters only).
 The whole path is one symbolic drjit loop, traced into one kernel with the camera rays.
 
 On scenes without moving objects it computes what ``path`` computes (tested against it,
@@ -45,6 +47,7 @@ class PathIntegrator:
         self.hide_emitters = options.hide_emitters
         self.guides = guides
         self.mis = mis
+        self.moving_lights = any(s.emitter() is not None for o in scenes.objects for s in o.scene.shapes())
 
     def _shadow_ray(self, si: mi.SurfaceInteraction3f, ds: mi.DirectionSample3f) -> mi.Ray3f:
         """Towards the sampled emitter point; to infinity for environment and directional
@@ -98,7 +101,10 @@ class PathIntegrator:
             bsdf = si.bsdf(ray)
             # emission reached by the previous BSDF sample (or seen by the camera)
             ds = mi.DirectionSample3f(scene, si=si, ref=si_prev)
-            weight = mis_weight(pdf_prev, scene.pdf_emitter_direction(si_prev, ds, ~delta_prev))
+            em_pdf = scene.pdf_emitter_direction(si_prev, ds, ~delta_prev)
+            if dr.hint(self.moving_lights, mode="scalar"):  # only BSDF samples reach them
+                em_pdf = dr.select(self.scenes.moving_light(si), 0.0, em_pdf)
+            weight = mis_weight(pdf_prev, em_pdf)
             seen = pdf_prev > 0
             if dr.hint(self.hide_emitters, mode="scalar"):
                 seen &= ~((depth == 0) & ~si.is_valid())

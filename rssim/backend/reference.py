@@ -16,7 +16,8 @@ from ..description.scene import SceneDesc
 def perspective_xml(desc: SceneDesc, time: float) -> str:
     """The scene's XML with its sensor replaced by ``perspective`` at the pose of ``time``.
 
-    Moving objects stay at their first keyframe (released Mitsuba cannot move them).
+    Moving objects stay at their first keyframe (released Mitsuba cannot move them), so
+    Mitsuba may merge meshes as for any still scene.
     """
     root = ET.fromstring(desc.xml)
     old = root.find("sensor")
@@ -41,7 +42,7 @@ def perspective_xml(desc: SceneDesc, time: float) -> str:
 
 
 def perspective_scene(desc: SceneDesc, time: float) -> mi.Scene:
-    return mi.load_string(perspective_xml(desc, time), optimize=not desc.objects)
+    return mi.load_string(perspective_xml(desc, time), optimize=True)
 
 
 def render_perspective(scene: mi.Scene, spp: int, seed: int = 0) -> np.ndarray:

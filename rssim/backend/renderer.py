@@ -15,8 +15,8 @@ by the sensor plugin (exact camera motion).  Moving objects go one of two ways
   its t, and each slice is one wavefront pass with the objects at the slice centre.  An
   object point is thus seen at most ``dt/2`` away from the ray's time, and P is chosen so
   that this error is at most ``object_tolerance_px`` in the image (`ObjectMotion` bounds
-  the image speed).  The fallback where exact motion cannot go (a moving emitter, an
-  integrator other than ``path``, scalar variants).
+  the image speed).  The fallback where exact motion cannot go (an integrator other
+  than ``path``, scalar variants, OptiX refusing several scenes in one kernel).
 
 Without moving objects Mitsuba's integrator renders in one pass.  Cost grows with
 samples and passes, not with the number of lines.
@@ -30,7 +30,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from ..errors import RssimError, warn
+from ..errors import RssimError, note, warn
 from ..description.scene import OBJECT_MOTION, SceneDesc
 from ..description.scene_split import moving_emitters
 from ..description.timing import STREAMS
@@ -215,14 +215,17 @@ class Renderer:
         if requested == "slices" or (requested == "auto" and not moving):
             return "slices" if moving else "still"
         why = None
-        lights = moving_emitters(self.desc)
         if not dr.is_jit_v(mi.Float):
             why = f"variant {mi.variant()} has no JIT kernels"
         elif self.desc.integrator.type != "path":
             why = f"{self.desc.integrator.where} is not a path integrator"
-        elif lights:
-            why = f"shape id={lights[0]!r} is a moving emitter"
-        return "exact" if why is None else self._fall_back(why)
+        if why is not None:
+            return self._fall_back(why)
+        lights = moving_emitters(self.desc)
+        if lights and self.desc.integrator.max_depth != 1:
+            note(f"{self.desc.path}: shape id={lights[0]!r} is a moving emitter: it lights other surfaces "
+                 f"through BSDF samples only (unbiased, noisier than emitter sampling)")
+        return "exact"
 
     def _fall_back(self, why: str) -> str:
         """The method (with a warning saying ``why``) when exact motion cannot be used."""

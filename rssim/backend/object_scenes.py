@@ -83,13 +83,14 @@ class MovingObject:
         hit, near, far = mi.BoundingBox3f(self.lo, self.hi).ray_intersect(ray)
         return active & hit & (far >= 0) & (near <= ray.maxt)
 
-    def nearer(self, ray: mi.Ray3f, best: mi.Float):
-        """(hit closer than ``best``, its world interaction) of the object at the ray's time."""
+    def nearest(self, ray: mi.Ray3f, si: mi.SurfaceInteraction3f) -> mi.SurfaceInteraction3f:
+        """``si`` or, where the object at the ray's time is nearer, the object's hit."""
         local, scale, f, c = self.local_ray(ray)
         pi = self.scene.ray_intersect_preliminary(local, coherent=False)
         t = dr.select(pi.is_valid(), pi.t / scale, dr.inf)
-        closer = t < best
-        return closer, self.to_world(pi.compute_surface_interaction(local, mi.RayFlags.All, closer), ray, t, f, c)
+        closer = t < si.t
+        mine = self.to_world(pi.compute_surface_interaction(local, mi.RayFlags.All, closer), ray, t, f, c)
+        return dr.select(closer, mine, si)
 
     def blocks(self, ray: mi.Ray3f) -> mi.Bool:
         """True where the object at the ray's time lies on its segment."""
@@ -175,32 +176,26 @@ class ObjectScenes:
             grow = 1e-4 * (1.0 + np.abs(np.concatenate([lo, hi])).max())  # float32 rays and poses
             obj.lo, obj.hi = _opaque3(lo - grow), _opaque3(hi + grow)
 
+    @dr.syntax
     def intersect(self, ray: mi.Ray3f, active=True, coherent: bool = False) -> mi.SurfaceInteraction3f:
         """The nearest surface along ``ray`` with every object at the ray's time (world space).
 
-        Each object's work runs through ``dr.switch`` on its cull mask: a SIMD packet in
-        which no ray meets the object's swept bound skips it (posing, transforming and
-        tracing cost as much as the static scene's query otherwise).
+        Each object's work sits in a symbolic ``if`` on its cull mask: the kernel skips it
+        for every SIMD packet in which no ray meets the object's swept bound.
         """
         active = mi.Bool(active)
         si = self.static.ray_intersect(ray, mi.RayFlags.All, coherent=coherent, active=active)
         for obj in self.objects:
-            closer, sk = dr.switch(mi.UInt32(obj.culled(ray, active)), [_no_hit, obj.nearer], ray, si.t)
-            si = dr.select(closer, sk, si)
+            if obj.culled(ray, active):
+                si = obj.nearest(ray, si)
         return si
 
+    @dr.syntax
     def occluded(self, ray: mi.Ray3f, active=True) -> mi.Bool:
         """True where anything, objects at the ray's time included, lies on ``ray``'s segment."""
         active = mi.Bool(active)
         hit = self.static.ray_test(ray, active)
         for obj in self.objects:
-            hit |= dr.switch(mi.UInt32(obj.culled(ray, active & ~hit)), [_no_block, obj.blocks], ray)
+            if obj.culled(ray, active & ~hit):
+                hit = hit | obj.blocks(ray)
         return hit
-
-
-def _no_hit(ray: mi.Ray3f, best: mi.Float):
-    return mi.Bool(False), dr.zeros(mi.SurfaceInteraction3f)
-
-
-def _no_block(ray: mi.Ray3f) -> mi.Bool:
-    return mi.Bool(False)

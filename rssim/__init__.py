@@ -15,4 +15,4 @@ checks the import graph):
   copy, runners, statistics, previews;
 * at the top: `rssim.cli` and `rssim.check`.
 """
-__version__ = "0.1.0"
+__version__ = "0.2.0"

@@ -81,11 +81,13 @@ def test_scalar_variant_renders_the_same_skew(variant, tmp_path):
                     "--streams", "rs_blur", "--no-progress", *args],
                    check=True, cwd=ROOT, capture_output=True)
     scalar = read_exr(out / "rs_blur" / "00001.exr")
-    llvm = render(tmp_path / "llvm", EDGE, ["rs_blur"], frame=1, spp=4, **defines)["rs_blur"]
+    llvm = render(tmp_path / "llvm", EDGE, ["rs_blur"], frame=1, spp=64, **defines)["rs_blur"]
     ps, _ = edge_profile_stats(scalar)
     pl, _ = edge_profile_stats(llvm)
     rows = np.arange(len(ps))
-    assert np.polyfit(rows, ps, 1)[0] == pytest.approx(np.polyfit(rows, pl, 1)[0], rel=0.03)
+    # at 4 spp a 16 px row's edge is noisy: the slope's standard deviation is ~2.7 % (measured
+    # over 12 seeds), so 8 % is three of them; the 64-spp wavefront render is the reference
+    assert np.polyfit(rows, ps, 1)[0] == pytest.approx(np.polyfit(rows, pl, 1)[0], rel=0.08)
     assert abs(np.mean(ps - pl)) < 0.1
 
 
@@ -112,7 +114,7 @@ def test_object_speed_bound_uses_visible_depth(variant, tmp_path, x, z0, expect)
 
     path = tmp_path / "s.xml"
     path.write_text(SIDE_CUBE.format(x=x, z0=z0, z1=z0 + 10))  # 10 m/s along the axis
-    r = Renderer(load_scene_description(path, {}))
+    r = Renderer(load_scene_description(path, {}), object_motion="slices")  # the bound sizes slices
     f = r.desc.sensor.K[0, 0]
     bound = r.motion.image_speed_bound(0.0, 0.05)
     if expect == "small":  # nearest box point 14 m away, seen within the frustum's 40 deg

@@ -43,6 +43,10 @@ def expect_error(capsys, tmp_path, argv, *words):
      ["bad.xml:", '<float name="fov">', "'wide'"]),
     ("<transform time=\"$t1\">\n        <lookat", "<transform time=\"$t1\">\n        <shear/><lookat",
      ["bad.xml:", "<shear>"]),
+    ('<integer name="max_depth" value="1"/>', '<integer name="max_depth" value="-2"/>',
+     ["bad.xml:", '<integer name="max_depth">', "max_depth must be -1"]),
+    ('<integer name="max_depth" value="1"/>', '<boolean name="hide_emitters" value="maybe"/>',
+     ["bad.xml:", '<boolean name="hide_emitters">', "true or false"]),
 ])
 def test_bad_scene_files(variant, tmp_path, capsys, old, new, words):
     scene = scene_with(tmp_path, old, new)
@@ -71,6 +75,7 @@ def test_bad_scene_values(variant, tmp_path, capsys, define, words):
     (["--variant", "bogus_rgb"], ["--variant 'bogus_rgb' is not available"]),
     (["-D", "novalue"], ["'novalue' is not NAME=VALUE"]),
     (["--object-tolerance-px", "0"], ["--object-tolerance-px must be positive"]),
+    (["--object-motion", "sometimes"], ["--object-motion", "invalid choice"]),
 ])
 def test_bad_cli_values(variant, tmp_path, capsys, argv, words):
     expect_error(capsys, tmp_path, ["render", str(EDGE), *argv], *words)

@@ -168,6 +168,7 @@ def test_bad_cli_input(tmp_path, args, needle):
     ("[objects]\nvehicle_speed = [-1, 3]\n", "negative"),
     ("[objects]\nvehicle_speed = [5, 3]\n", "low 5"),
     ("[render]\nframes = 0\n", "frames must be >= 1"),
+    ("[render]\nobject_motion = \"sometimes\"\n", "object_motion must be one of auto, exact, slices"),
     ("[camera.rs]\nread_noise = -1\n", "read_noise"),
     ("[camera.rs]\nfull_well = 0\n", "full_well"),
     ("[camera.gs]\ncfa = 'XYZW'\n", "unknown cfa"),

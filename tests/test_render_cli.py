@@ -129,10 +129,14 @@ def test_annotated_example_renders_every_stream(variant, tmp_path):
     out = tmp_path / "ex"
     rc = main(["render", str(ROOT / "scenes" / "example_annotated.xml"), "--out", str(out),
                "--spp", "2", "--frames", "2", "--no-progress", "--streams", ",".join(STREAMS),
-               "-D", "width=40", "-D", "height=30"])
+               "-D", "width=40", "-D", "height=30", "--gt", "object_id"])
     assert rc == 0
     meta = json.loads((out / "meta.json").read_text())
     assert set(meta["per_frame"][0]["objects_to_world"]) == {"ball", "crate", "walker"}
+    from rssim.io import read_gt
+    ids = read_gt(out / "gt" / "object_id" / "00000.exr", "object_id")
+    # every object is seen and named, the animated instance too (its hits name the inner shape)
+    assert set(np.unique(ids)) == {0, *meta["gt"]["object_ids"].values()}
     assert not meta["warnings"]
     assert meta["pose_sampling"]["object_motion"] == "exact"
     assert meta["pose_sampling"]["passes"]["rs_blur"] == [1, 1]

@@ -32,7 +32,28 @@ def mis_weight(a, b):
 
 
 class PathIntegrator:
-    """Samples radiance along camera rays; the options of Mitsuba's ``path``.
+    """Samples radiance along camera rays; the options of Mitsuba's ``path``, read from the
+    scene's ``<integrator type="path">`` (`rssim.description.scene.IntegratorDesc`):
+
+    .. list-table::
+       :header-rows: 1
+
+       * - Parameter
+         - Type
+         - Default
+         - Description
+       * - max_depth
+         - integer
+         - -1
+         - Longest path in vertices (-1: unbounded; 1: emitters seen directly only).
+       * - rr_depth
+         - integer
+         - 5
+         - Depth from which Russian roulette may end a path.
+       * - hide_emitters
+         - boolean
+         - false
+         - Camera rays pass through emitters and see no environment (alpha 0 there).
 
     ``guides``: also return the first hit's diffuse albedo and shading normal (what
     Mitsuba's ``aov`` integrator names ``albedo`` and ``sh_normal``), for the denoiser.

@@ -156,7 +156,12 @@ def _seed32(*parts: int) -> int:
 
 
 class Renderer:
-    """Loads a SceneDesc into Mitsuba (variant already set) and renders streams."""
+    """Loads a SceneDesc into Mitsuba (variant already set) and renders streams.
+
+    ``object_motion`` (`OBJECT_MOTION`) asks for a method; ``method`` is the one used:
+    ``exact`` (rssim's path tracer over `ObjectScenes`), ``slices`` (Mitsuba's integrator,
+    objects posed per time slice) or ``still`` (no moving object, Mitsuba's integrator).
+    """
 
     def __init__(self, desc: SceneDesc, object_tolerance_px: float = 0.25, max_passes: int = 512,
                  aovs: bool = False, object_motion: str = "auto"):
@@ -393,16 +398,10 @@ class Renderer:
         if self.motion.moving:
             self.motion.pose_at(time)
         self.set_span(time, time)
-        npix = len(self.px)
         instant = int(round(time * 1e9)) & 0xFFFFFFFF  # ns: each instant its own samples
-        rng = np.random.default_rng(np.random.SeedSequence([seed, instant]))
-        acc = np.zeros((self.channels, npix), dtype=np.float64)
-        per_block = max(1, BLOCK // npix)
-        for s0 in range(0, spp, per_block):
-            pix = np.repeat(np.arange(npix), min(per_block, spp - s0))
-            # the instant is in the sampler seed too: sub-frames of a video are independent renders
-            self._splat(acc, pix, np.full(len(pix), time), rng, (seed, instant, s0, 0x5EED))
-        return StreamResult(passes=1, object_error_px=0.0, **self._pixels(acc, spp))
+        # the one-pass kernel of a stream, every pixel's window shrunk to the instant
+        return StreamResult(passes=1, object_error_px=0.0,
+                            **self._render_one_pass(np.full(len(self.px), time), 0.0, spp, (seed, instant, 0x5EED)))
 
     def _splat(self, acc: np.ndarray, pix: np.ndarray, times: np.ndarray,
                rng: np.random.Generator, seed_parts: tuple) -> None:

@@ -126,7 +126,7 @@ def test_spinning_blade_follows_the_propeller_closed_form(variant, tmp_path):
     """Rotation about the optical axis: the blade angle advances w * t_r per line."""
     from rssim_testing import ROOT
     w = np.radians(72 / 0.2)  # rad/s
-    img = render(tmp_path, ROOT / "scenes/analytic/blade.xml", ["rs_sharp", "gs_sharp"], frame=1)
+    img = render(tmp_path, ROOT / "scenes/analytic/blade.xml", ["rs_sharp", "gs_sharp"], frame=1, spp=64)
     rows, phi = blade_angles(img["rs_sharp"], 64, 48)
     assert len(rows) > 25
     slope, icpt = np.polyfit(rows, phi, 1)

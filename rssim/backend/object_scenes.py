@@ -124,8 +124,8 @@ class ObjectScenes:
     def __init__(self, desc: SceneDesc):
         if not dr.is_jit_v(mi.Float):
             raise RssimError("exact object motion needs a JIT variant (llvm_ad_rgb or cuda_ad_rgb)")
-        # still meshes may be merged (optimize), as Mitsuba does for a still scene
-        self.static = load_mitsuba_scene(desc, static_xml(desc), optimize=True)
+        # no mesh merging: Mitsuba's merge order differs between loads (same seed, other bytes)
+        self.static = load_mitsuba_scene(desc, static_xml(desc), optimize=False)
         self.objects: list[MovingObject] = []
         for ids in object_groups(desc):
             scene = load_mitsuba_scene(desc, object_xml(desc, ids), optimize=False)
@@ -160,6 +160,16 @@ class ObjectScenes:
                 if shape.emitter() is not None:
                     hit |= si.shape == mi.ShapePtr(shape)
         return hit
+
+    def refused_by_optix(self) -> str | None:
+        """Trace one tiny batch through every scene at once; the reason if that fails."""
+        try:
+            self.set_span(0.0, 0.0)
+            zero = dr.zeros(mi.Float, 4)
+            dr.eval(self.intersect(mi.Ray3f(mi.Point3f(zero, zero, zero), mi.Vector3f(zero, zero, zero + 1.0))).t)
+        except Exception as e:  # whatever OptiX or drjit raise
+            return f"tracing several scenes in one kernel failed on {mi.variant()}: {str(e).splitlines()[0]}"
+        return None
 
     def object_shapes(self) -> dict[str, list[mi.Shape]]:
         """The shapes each moving id renders with (for ground truth's object ids)."""

@@ -10,16 +10,12 @@ by the sensor plugin (exact camera motion).  Moving objects go one of two ways
 * ``exact`` (the default when objects move): rssim's path tracer
   (`rssim.backend.path_integrator`) meets every object at each ray's own time
   (`rssim.backend.object_scenes`).  One pass, object error 0.
-* ``slices``: Mitsuba's own integrator with objects posed by *time slices*: the frame's
-  time span is cut into P equal slices, every sample is binned into the slice holding
-  its t, and each slice is one wavefront pass with the objects at the slice centre.  An
-  object point is thus seen at most ``dt/2`` away from the ray's time, and P is chosen so
-  that this error is at most ``object_tolerance_px`` in the image (`ObjectMotion` bounds
-  the image speed).  The fallback where exact motion cannot go (an integrator other
-  than ``path``, scalar variants, OptiX refusing several scenes in one kernel).
+* ``slices`` (the fallback): Mitsuba's integrator, one wavefront pass per equal time
+  slice of the frame's span, objects posed at the slice centre; P slices keep an object
+  point within ``object_tolerance_px`` of its exact image position (`ObjectMotion`
+  bounds the image speed).
 
-Without moving objects Mitsuba's integrator renders in one pass.  Cost grows with
-samples and passes, not with the number of lines.
+Without moving objects Mitsuba's integrator renders in one pass.
 """
 from __future__ import annotations
 
@@ -156,12 +152,8 @@ def _seed32(*parts: int) -> int:
 
 
 class Renderer:
-    """Loads a SceneDesc into Mitsuba (variant already set) and renders streams.
-
-    ``object_motion`` (`OBJECT_MOTION`) asks for a method; ``method`` is the one used:
-    ``exact`` (rssim's path tracer over `ObjectScenes`), ``slices`` (Mitsuba's integrator,
-    objects posed per time slice) or ``still`` (no moving object, Mitsuba's integrator).
-    """
+    """Loads a SceneDesc into Mitsuba (variant already set) and renders streams;
+    ``method`` is how objects move: ``exact``, ``slices`` or ``still`` (none moves)."""
 
     def __init__(self, desc: SceneDesc, object_tolerance_px: float = 0.25, max_passes: int = 512,
                  aovs: bool = False, object_motion: str = "auto"):
@@ -179,7 +171,7 @@ class Renderer:
         self.tracer: PathIntegrator | None = None
         if self.method == "exact":
             self.scenes = ObjectScenes(desc)
-            why = _optix_refuses(self.scenes) if mi.variant().startswith("cuda") else None
+            why = self.scenes.refused_by_optix() if mi.variant().startswith("cuda") else None
             if why is not None:
                 self.method = self._fall_back(why)
                 self.scenes = None
@@ -212,8 +204,7 @@ class Renderer:
         self.shape = (ch, cw)
 
     def _object_method(self, requested: str) -> str:
-        """``exact``, ``slices`` or ``still`` (no moving object: Mitsuba's integrator, one
-        pass); a request that cannot be met falls back to slices with a warning."""
+        """The method for ``requested``; what cannot be met falls back with a warning."""
         if requested not in OBJECT_MOTION:
             raise RssimError(f"--object-motion must be one of {', '.join(OBJECT_MOTION)}, got {requested!r}")
         moving = bool(self.desc.objects)
@@ -427,14 +418,3 @@ class Renderer:
         ray = self.sensor.ray_at(mi.Point2f(_jit_float(x), _jit_float(y)), _jit_float(t), aperture)
         rows = self._sample_rows(*self._sample(ray))
         return np.stack([np.array(r, dtype=np.float64) for r in rows])
-
-
-def _optix_refuses(scenes: ObjectScenes) -> str | None:
-    """Trace one tiny batch through the object scenes; OptiX's reason if it fails."""
-    try:
-        scenes.set_span(0.0, 0.0)
-        zero = dr.zeros(mi.Float, 4)
-        dr.eval(scenes.intersect(mi.Ray3f(mi.Point3f(zero, zero, zero), mi.Vector3f(zero, zero, zero + 1.0))).t)
-    except Exception as e:  # whatever OptiX or drjit raise
-        return f"tracing several scenes in one kernel failed on {mi.variant()}: {str(e).splitlines()[0]}"
-    return None

@@ -57,9 +57,12 @@ def test_layout_and_meta(variant, tmp_path):
 
 
 def test_same_seed_same_bytes_and_seed_matters(variant, tmp_path):
-    _, a = run(tmp_path, "a", ["-D", "plane_x1=1", "-D", "plane_x0=-1"])
-    _, b = run(tmp_path, "b", ["-D", "plane_x1=1", "-D", "plane_x0=-1"])
-    _, c = run(tmp_path, "c", ["-D", "plane_x1=1", "-D", "plane_x0=-1", "--seed", "5"])
+    # the plane moves, the camera stands: a blurred edge, whose noise the seed draws (plane
+    # and camera moving together, as once here, give an exact, noise-free still image)
+    moving = ["-D", "plane_x1=1", "-D", "plane_x0=-1", "-D", "cam_x0=0", "-D", "cam_x1=0"]
+    _, a = run(tmp_path, "a", moving)
+    _, b = run(tmp_path, "b", moving)
+    _, c = run(tmp_path, "c", [*moving, "--seed", "5"])
     fa, fb, fc = files(a), files(b), files(c)
     fa.pop("meta.json"), fb.pop("meta.json"), fc.pop("meta.json")  # command lines differ
     assert fa == fb

@@ -187,7 +187,7 @@ class ObjectScenes:
             obj.lo, obj.hi = _opaque3(lo - grow), _opaque3(hi + grow)
 
     @dr.syntax
-    def intersect(self, ray: mi.Ray3f, active=True, coherent: bool = False) -> mi.SurfaceInteraction3f:
+    def intersect(self, ray: mi.Ray3f, active=True, coherent=False) -> mi.SurfaceInteraction3f:
         """The nearest surface along ``ray`` with every object at the ray's time (world space).
 
         Each object's work sits in a symbolic ``if`` on its cull mask: the kernel skips it

@@ -80,9 +80,9 @@ class PathIntegrator:
                         dr.select(far, infinite.maxt, finite.maxt), si.time, si.wavelengths)
 
     @dr.syntax
-    def _skip_emitters(self, ray: mi.Ray3f, si: mi.SurfaceInteraction3f) -> mi.SurfaceInteraction3f:
+    def _skip_emitters(self, ray: mi.Ray3f, si: mi.SurfaceInteraction3f, active: mi.Bool) -> mi.SurfaceInteraction3f:
         """hide_emitters: camera rays pass through emitting surfaces (as Mitsuba's)."""
-        skip = si.is_valid() & (si.shape.emitter() != None)  # noqa: E711 (a drjit pointer test)
+        skip = active & si.is_valid() & (si.shape.emitter() != None)  # noqa: E711 (a drjit pointer test)
         layer = mi.UInt32(0)
         while skip & (layer < HIDDEN_LAYERS):
             nxt = self.scenes.intersect(si.spawn_ray(ray.d), skip)
@@ -99,15 +99,7 @@ class PathIntegrator:
         ctx = mi.BSDFContext()
         ray = mi.Ray3f(ray)
         active = mi.Bool(active)
-        si = self.scenes.intersect(ray, active, coherent=True)
-        if dr.hint(self.hide_emitters, mode="scalar"):
-            si = self._skip_emitters(ray, si)
-        guides = []
-        if dr.hint(self.guides, mode="scalar"):
-            hit = si.is_valid()
-            albedo = dr.select(hit, si.bsdf(ray).eval_diffuse_reflectance(si, hit), 0.0)
-            normal = dr.select(hit, si.sh_frame.n, 0.0)
-            guides = [albedo.x, albedo.y, albedo.z, normal.x, normal.y, normal.z]
+        albedo, normal = mi.Color3f(0.0), mi.Vector3f(0.0)
 
         L = mi.Spectrum(0.0)
         beta = mi.Spectrum(1.0)
@@ -119,6 +111,15 @@ class PathIntegrator:
         delta_prev = mi.Bool(True)
 
         while dr.hint(active, label="rssim path"):
+            # Camera rays and bounces share this one intersection: with a second one before
+            # the loop, drjit 1.5 emits a moving emitter's shape callable twice (LLVM error).
+            si = self.scenes.intersect(ray, active, coherent=depth == 0)
+            if dr.hint(self.hide_emitters, mode="scalar"):
+                si = self._skip_emitters(ray, si, depth == 0)
+            if dr.hint(self.guides, mode="scalar"):
+                first = (depth == 0) & si.is_valid()
+                albedo[first] = si.bsdf(ray).eval_diffuse_reflectance(si, first)
+                normal[first] = si.sh_frame.n
             bsdf = si.bsdf(ray)
             # emission reached by the previous BSDF sample (or seen by the camera)
             ds = mi.DirectionSample3f(scene, si=si, ref=si_prev)
@@ -160,5 +161,5 @@ class PathIntegrator:
             beta[rr_active] *= dr.rcp(rr_prob)
             rr_continue = sampler.next_1d() < rr_prob
             active = active_next & (~rr_active | rr_continue) & (beta_max != 0)
-            si = self.scenes.intersect(ray, active)
+        guides = [albedo.x, albedo.y, albedo.z, normal.x, normal.y, normal.z] if self.guides else []
         return L, valid, guides

@@ -31,7 +31,7 @@ from .layout import RenderFolder
 from .memory import check_fits, render_bytes
 from .variant import select_variant
 from .description.motion_file import apply_motion, load_motion, motion_record, scene_xml_with_motion
-from .description.scene import OBJECT_MOTION, SceneDesc, load_scene_description
+from .description.scene import SceneDesc, check_object_motion, load_scene_description
 from .description.timing import DEFAULT_STREAMS, STREAMS
 
 
@@ -85,8 +85,7 @@ class RenderSettings:
         if self.max_memory_gib is not None and not self.max_memory_gib > 0:
             raise RssimError(f"--max-memory must be positive (GiB), got {self.max_memory_gib}")
         check_denoiser(self.denoise)
-        if self.object_motion not in OBJECT_MOTION:
-            raise RssimError(f"--object-motion must be one of {', '.join(OBJECT_MOTION)}, got {self.object_motion!r}")
+        check_object_motion(self.object_motion)
 
 
 def frame_meta(desc: SceneDesc, k: int, streams) -> dict:

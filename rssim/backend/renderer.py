@@ -27,7 +27,7 @@ import mitsuba as mi
 import numpy as np
 
 from ..errors import RssimError, note, warn
-from ..description.scene import OBJECT_MOTION, SceneDesc
+from ..description.scene import SceneDesc, check_object_motion
 from ..description.scene_split import moving_emitters
 from ..description.timing import STREAMS
 from .loading import load_mitsuba_scene
@@ -205,8 +205,7 @@ class Renderer:
 
     def _object_method(self, requested: str) -> str:
         """The method for ``requested``; what cannot be met falls back with a warning."""
-        if requested not in OBJECT_MOTION:
-            raise RssimError(f"--object-motion must be one of {', '.join(OBJECT_MOTION)}, got {requested!r}")
+        check_object_motion(requested)
         moving = bool(self.desc.objects)
         if requested == "slices" or (requested == "auto" and not moving):
             return "slices" if moving else "still"

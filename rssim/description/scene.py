@@ -92,6 +92,13 @@ class SensorDesc:
 OBJECT_MOTION = ("auto", "exact", "slices")
 
 
+def check_object_motion(value: str, where: str = "--object-motion") -> str:
+    """``value`` if it is one of OBJECT_MOTION, else a one-line error naming ``where``."""
+    if value not in OBJECT_MOTION:
+        raise RssimError(f"{where} must be one of {', '.join(OBJECT_MOTION)}, got {value!r}")
+    return value
+
+
 @dataclass(frozen=True)
 class IntegratorDesc:
     """The scene's ``<integrator>`` (Mitsuba's default, ``path``, when it names none).

@@ -47,7 +47,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ...description.scene import OBJECT_MOTION
+from ...description.scene import check_object_motion
 from ...description.ego_motion import EGO_MODES
 from ...errors import RssimError
 
@@ -177,9 +177,7 @@ class GenerateConfig:
         _check_lens_ranges(self.render)
         if self.render.denoise not in ("oidn", "none"):
             raise RssimError(f"config [render] denoise must be oidn or none, got {self.render.denoise!r}")
-        if self.render.object_motion not in OBJECT_MOTION:
-            raise RssimError(f"config [render] object_motion must be one of {', '.join(OBJECT_MOTION)}, "
-                             f"got {self.render.object_motion!r}")
+        check_object_motion(self.render.object_motion, "config [render] object_motion")
         modes = self.ego.modes
         unknown = set(modes) - set(EGO_MODES)
         if unknown:

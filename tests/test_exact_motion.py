@@ -2,7 +2,7 @@
 
 Parity with Mitsuba's ``path`` on still scenes (and its failure without MIS), a moving
 occluder's shadow per RS line against its closed form, the swept bound, the scene split,
-and the fallbacks that keep time slices.
+the denoiser guides, a moving emitter, and the fallbacks that keep time slices.
 """
 import dataclasses
 
@@ -101,6 +101,21 @@ def test_rssim_integrator_honours_path_parameters(variant):
     assert np.all(res.image == 0) and np.allclose(res.alpha, 1 - share[..., 0], atol=1e-6)
 
 
+def test_rssim_guides_match_mitsuba_aov(variant):
+    """The denoiser's albedo and normal guides: the first hit's, as Mitsuba's aov gives them."""
+    from rssim.backend.renderer import Renderer
+
+    desc = _still(ROOT / "scenes" / "example_annotated.xml", width=48, height=36)
+    mitsuba = Renderer(desc, aovs=True)
+    theirs, again = mitsuba.render("gs_sharp", 0, 8, 1), mitsuba.render("gs_sharp", 0, 8, 3)
+    ours = Renderer(desc, aovs=True, object_motion="exact").render("gs_sharp", 0, 8, 2)
+    for name in ("albedo", "normal"):
+        a, b, noise = getattr(theirs, name), getattr(ours, name), getattr(again, name)
+        # pixels differ by where their samples land; by no more than between two seeds
+        assert np.abs(a - b).mean() < 1.3 * np.abs(a - noise).mean(), name
+        assert np.abs(a.mean((0, 1)) - b.mean((0, 1))).max() < 0.01 and np.abs(a).mean() > 0.05, name
+
+
 # ---- moving objects in one pass --------------------------------------------------------
 def test_moving_shadow_edge_sits_at_its_closed_form_per_line(variant, tmp_path):
     """Only shadow rays carry the occluder's motion: per RS line, at that line's time."""
@@ -146,3 +161,23 @@ def test_a_non_path_integrator_falls_back_to_slices_with_a_warning(variant):
         res = r.render("rs_blur", 1, 2, 0)
     assert r.method == "slices" and res.passes > 1 and np.isfinite(res.image).all()
     assert len(log.lines) == 1 and "not a path integrator" in log.lines[0] and "time slices" in log.lines[0]
+
+
+def test_a_moving_emitter_renders_with_guides_and_hidden_emitters(variant):
+    """edge_obj.xml's moving plane is an area light: seen exactly, with its guides (albedo 0,
+    normal towards the camera); hidden, it leaves nothing.  (drjit once emitted such a
+    shape's callable twice in one kernel and aborted the process.)"""
+    from rssim.backend.renderer import Renderer
+    from rssim.description.scene import load_scene_description
+
+    desc = load_scene_description(ROOT / "scenes" / "analytic" / "edge_obj.xml",
+                                  {"width": "32", "height": "24", "cam_x0": "0", "cam_x1": "0",
+                                   "plane_x0": "0.3", "plane_x1": "-0.3"})
+    r = Renderer(desc, aovs=True)
+    assert r.method == "exact"
+    res = r.render("rs_blur", 1, 2, 0)
+    assert res.image.max() == pytest.approx(1.0) and res.image.min() == 0.0  # the edge, 0 | 1
+    assert np.all(res.albedo == 0) and np.allclose(res.normal, [0, 0, -1], atol=1e-6)
+    hidden = dataclasses.replace(desc, integrator=dataclasses.replace(desc.integrator, hide_emitters=True))
+    res = Renderer(hidden, aovs=True).render("rs_blur", 1, 2, 0)
+    assert np.all(res.image == 0) and np.all(res.alpha == 0)

@@ -1,6 +1,6 @@
 """What rolling shutter costs on top of plain Mitsuba, and what it saves over frame averaging.
 
-    python benchmarks/render_overhead.py [--quick]
+    python benchmarks/render_overhead.py [--quick] [--ratios-only]
 
 Figures (all ratios measured in one run, JIT warm-up excluded):
 
@@ -78,9 +78,48 @@ def frame_averaging(renderer, stream, frame, n_sub, spp_sub, seed=11):
     return out.reshape(*renderer.shape, 3)
 
 
+def equal_error(q: bool, repeats: int) -> dict:
+    """Figure 3: rssim against the best frame-averaging baseline at TARGET_RMSE."""
+    from rssim.backend.renderer import Renderer
+    from rssim.description.scene import load_scene_description
+
+    # moving objects, a smaller image
+    ew, eh = (64, 48) if q else (320, 240)
+    spp_ref = 256 if q else 1024
+    small = Renderer(load_scene_description(SCENE, {"width": str(ew), "height": str(eh)}))
+    reference = small.render("rs_blur", FRAME, spp_ref, 12345).image
+    for spp_rs in (4, 8, 16, 32, 64):
+        if rmse(small.render("rs_blur", FRAME, spp_rs, 1).image, reference) <= TARGET_RMSE:
+            break
+    t_rs, est = best_time(lambda: small.render("rs_blur", FRAME, spp_rs, 1), repeats)
+    err_rs = rmse(est.image, reference)
+    grid = [(n, s) for n in ((4, 8, 16) if q else (8, 16, 32, 64, 128))
+            for s in ((1, 4) if q else (1, 4, 16)) if n * s <= 1024]
+    tried = []
+    small.render_instant(0.1, 1, 0)
+    for n_sub, spp_sub in grid:
+        t_b, img = best_time(lambda: frame_averaging(small, "rs_blur", FRAME, n_sub, spp_sub), 1)
+        tried.append({"sub_frames": n_sub, "spp_per_sub_frame": spp_sub, "seconds": t_b,
+                      "rmse": rmse(img, reference)})
+    ok = [t for t in tried if t["rmse"] <= err_rs]
+    if ok:
+        best = min(ok, key=lambda t: t["seconds"])
+        speedup, reached = best["seconds"] / t_rs, True
+    else:
+        best = min(tried, key=lambda t: t["rmse"])
+        speedup, reached = max(t["seconds"] for t in tried) / t_rs, False
+
+    return {"equal_error": {"size": f"{ew}x{eh}", "target_rmse": TARGET_RMSE, "object_motion": small.method,
+                            "reference_spp": spp_ref, "rssim_spp": spp_rs,
+                            "rssim_seconds": t_rs, "rssim_rmse": err_rs, "baselines": tried,
+                            "matched_baseline": best, "reached": reached},
+            "equal_error_speedup_vs_frame_averaging": speedup}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="reduced sizes, under a minute")
+    ap.add_argument("--ratios-only", action="store_true", help="figures 1-2 only (skip the equal-error grid)")
     args = ap.parse_args()
 
     from rssim.variant import select_variant
@@ -118,32 +157,6 @@ def main() -> None:
     t_ego, t_plain, t_obj = times["rs"], times["plain"], times["objects"]
     passes = rs_slices.render("rs_blur", FRAME, 1, 0).passes
 
-    # 3. equal-error speedup vs frame averaging (moving objects, smaller image)
-    ew, eh = (64, 48) if q else (320, 240)
-    spp_ref = 256 if q else 1024
-    small = Renderer(load_scene_description(SCENE, {"width": str(ew), "height": str(eh)}))
-    reference = small.render("rs_blur", FRAME, spp_ref, 12345).image
-    for spp_rs in (4, 8, 16, 32, 64):
-        if rmse(small.render("rs_blur", FRAME, spp_rs, 1).image, reference) <= TARGET_RMSE:
-            break
-    t_rs, est = best_time(lambda: small.render("rs_blur", FRAME, spp_rs, 1), repeats)
-    err_rs = rmse(est.image, reference)
-    grid = [(n, s) for n in ((4, 8, 16) if q else (8, 16, 32, 64, 128))
-            for s in ((1, 4) if q else (1, 4, 16)) if n * s <= 1024]
-    tried = []
-    small.render_instant(0.1, 1, 0)
-    for n_sub, spp_sub in grid:
-        t_b, img = best_time(lambda: frame_averaging(small, "rs_blur", FRAME, n_sub, spp_sub), 1)
-        tried.append({"sub_frames": n_sub, "spp_per_sub_frame": spp_sub, "seconds": t_b,
-                      "rmse": rmse(img, reference)})
-    ok = [t for t in tried if t["rmse"] <= err_rs]
-    if ok:
-        best = min(ok, key=lambda t: t["seconds"])
-        speedup, reached = best["seconds"] / t_rs, True
-    else:
-        best = min(tried, key=lambda t: t["rmse"])
-        speedup, reached = max(t["seconds"] for t in tried) / t_rs, False
-
     result = {
         "benchmark": "render_overhead",
         "quick": q,
@@ -155,12 +168,9 @@ def main() -> None:
         "rs_vs_plain_time_ratio": t_ego / t_plain,
         "rs_objects_vs_plain_time_ratio": t_obj / t_plain,
         "rs_objects_slices_vs_plain_time_ratio": times["slices"] / t_plain,
-        "equal_error": {"size": f"{ew}x{eh}", "target_rmse": TARGET_RMSE, "object_motion": small.method,
-                        "reference_spp": spp_ref, "rssim_spp": spp_rs,
-                        "rssim_seconds": t_rs, "rssim_rmse": err_rs, "baselines": tried,
-                        "matched_baseline": best, "reached": reached},
-        "equal_error_speedup_vs_frame_averaging": speedup,
     }
+    if not args.ratios_only:
+        result.update(equal_error(q, repeats))
     print(json.dumps(result))
 
 

@@ -1,10 +1,11 @@
 """Refusing jobs that cannot fit in memory, before they start.
 
 The figures are measured peaks (``/usr/bin/time -f %M`` of ``rssim render`` on the demo
-street with ``--gt all``, llvm_ad_rgb, two cores): about 390 MB of fixed cost (drjit,
-Mitsuba, kernels and wavefronts, bounded by the renderer's CHUNK) plus about 0.6 KB per
-film pixel (64x48: 0.39 GB, 640x480: 0.57 GB, 1280x960: 1.0 GB).  Estimates use 1 KB
-per pixel, so they err on the safe side.  A job whose estimate exceeds the limit -- 80 %
+street, one frame, 16 spp, ``--gt all``, llvm_ad_rgb, two cores; 2026-12-18, moving cars
+exact): about 0.9 GB of fixed cost (drjit, Mitsuba, the static and per-object scenes,
+kernels and wavefronts, bounded by the renderer's CHUNK) plus about 1.3 KB per film pixel
+(64x48: 0.88 GiB, 640x480: 1.34 GiB, 1280x960: 2.47 GiB).  Estimates use 1 GiB plus
+1.5 KB per pixel, so they err on the safe side.  A job whose estimate exceeds the limit -- 80 %
 of the memory this machine has available, or ``--max-memory GIB`` -- is refused with one
 line saying both numbers and how to override.
 """
@@ -15,8 +16,8 @@ import os
 from .errors import RssimError
 
 GIB = 1 << 30
-FIXED_BYTES = 512 << 20
-RENDER_BYTES_PER_PIXEL = 1024
+FIXED_BYTES = 1 << 30
+RENDER_BYTES_PER_PIXEL = 1536
 #: the camera pipeline (float64 copies of an RGB frame, CFA, demosaic) per developed frame
 DEVELOP_BYTES_PER_PIXEL = 256
 #: a row-copy sub-frame is kept clean and exposed, float32 RGB each

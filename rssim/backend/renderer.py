@@ -42,11 +42,12 @@ CHANNELS = 4
 AOV_CHANNELS = 11  # + albedo, normal and the squared luminance (the estimate's variance)
 AOVS = "al:albedo,nn:sh_normal"  # its outputs: img.RGBA, al.RGB, nn.XYZ
 LUMA = (0.2126, 0.7152, 0.0722)
-#: Most rays traced in one wavefront (bounds memory: a few hundred bytes per lane).
-CHUNK = 1 << 20
-#: A launch's fixed cost (tracing the sensor and integrator) in traced samples:
-#: about 30 ms on two cores, the time of ~2^15 path samples.
-LAUNCH_COST = 1 << 15
+#: Most rays traced in one wavefront (bounds memory: a few dozen bytes per lane; 640x480
+#: at 16 spp peaked 0.11 GiB higher than with 2^20, and ran 1.2x faster with moving objects).
+CHUNK = 1 << 22
+#: A launch's fixed cost (tracing the sensor and integrator) in traced samples: 0.1 s
+#: (Mitsuba's path) to 0.2 s (rssim's, with moving objects) on two cores, ~2^17 samples.
+LAUNCH_COST = 1 << 17
 #: Most samples binned at once (Npix x samples-per-block); float64 times, 8 B each.
 BLOCK = 1 << 23
 

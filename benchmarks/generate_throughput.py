@@ -13,10 +13,11 @@
 
 Full run: the default config (640x480, 24 spp, 50 frames), 2 sequences per measurement
 (``--sequences``, ``--frames``, ``--size``, ``--spp`` override it, e.g. 2 x 10 frames).
-``--quick`` (under 60 s): 96x64, 4 spp, 3 frames, 4 sequences; ``--no-scaling`` skips the
-2-worker run.  Each measurement is a fresh `rssim generate` process into an empty folder,
-after a one-sequence, one-frame warm-up (drjit's
-on-disk kernel cache).  The last line is one JSON object.
+``--quick``: 96x64, 4 spp, 2 frames, 2 sequences (about 90 s on a 2-core VM, over the 60-s budget: a sequence's
+set-up is ~15 s); ``--no-scaling`` skips the 2-worker run.  Each measurement is a fresh
+`rssim generate` process into an empty folder, after a warm-up that renders one frame of
+each of the same sequences (drjit's on-disk kernel cache).  The last line is one JSON
+object.
 """
 from __future__ import annotations
 
@@ -53,7 +54,7 @@ def main() -> None:
     ap.add_argument("--no-scaling", action="store_true", help="skip the 2-worker run")
     a = ap.parse_args()
     if a.quick:
-        n, frames, args = 4, 3, ["--size", "96x64", "--spp", "4"]
+        n, frames, args = 2, 2, ["--size", "96x64", "--spp", "4"]
     else:
         n, frames, args = 2, 50, []
     n, frames = a.sequences or n, a.frames or frames
@@ -63,15 +64,16 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="rssim-bench-"))
     try:
         # drjit caches compiled kernels on disk (~/.drjit): warm it so that neither
-        # measurement pays first-time LLVM compilation the other does not.
-        # One sequence of one frame compiles what every frame uses.
-        warm = [*args[:1], "1", args[2], "1", *args[4:]]
-        run(tmp / "warm", 1, warm)
+        # measurement pays first-time LLVM compilation the other does not.  Each generated
+        # sequence traces its own kernels (its objects), so the warm-up renders the same
+        # sequences, one frame each.
+        warm = [*args[:3], "1", *args[4:]]
+        run(tmp / "warm", 2, warm)
         t1 = run(tmp / "w1", 1, args)
         t2 = None if a.no_scaling else run(tmp / "w2", 2, args)
         extra = {}
         if a.before is not None:
-            run(tmp / "warm_before", 1, warm, a.before)
+            run(tmp / "warm_before", 2, warm, a.before)
             t0 = run(tmp / "before", 1, args, a.before)
             extra = {"seconds_per_pair_before": round(t0 / (n * frames), 3),
                      "seconds_per_pair_after": round(t1 / (n * frames), 3)}

@@ -93,8 +93,8 @@ def equal_error(q: bool, repeats: int) -> dict:
             break
     t_rs, est = best_time(lambda: small.render("rs_blur", FRAME, spp_rs, 1), repeats)
     err_rs = rmse(est.image, reference)
-    grid = [(n, s) for n in ((4, 8, 16) if q else (8, 16, 32, 64, 128))
-            for s in ((1, 4) if q else (1, 4, 16)) if n * s <= 1024]
+    grid = [(n, s) for n in ((4, 8) if q else (8, 16, 32, 64, 128))
+            for s in ((4,) if q else (1, 4, 16)) if n * s <= 1024]
     tried = []
     small.render_instant(0.1, 1, 0)
     for n_sub, spp_sub in grid:
@@ -149,13 +149,13 @@ def main() -> None:
             "slices": lambda: rs_slices.render("rs_blur", FRAME, spp, 0)}
     for job in jobs.values():  # JIT warm-up
         job()
-    times = {k: float("inf") for k in jobs}
+    times, outs = {k: float("inf") for k in jobs}, {}
     for _ in range(repeats):
         for k, job in jobs.items():
-            t, out = best_time(job, 1)
+            t, outs[k] = best_time(job, 1)
             times[k] = min(times[k], t)
     t_ego, t_plain, t_obj = times["rs"], times["plain"], times["objects"]
-    passes = rs_slices.render("rs_blur", FRAME, 1, 0).passes
+    passes = outs["slices"].passes
 
     result = {
         "benchmark": "render_overhead",

@@ -116,11 +116,11 @@ class PathIntegrator:
             si = self.scenes.intersect(ray, active, coherent=depth == 0)
             if dr.hint(self.hide_emitters, mode="scalar"):
                 si = self._skip_emitters(ray, si, depth == 0)
+            bsdf = si.bsdf(ray)
             if dr.hint(self.guides, mode="scalar"):
                 first = (depth == 0) & si.is_valid()
-                albedo[first] = si.bsdf(ray).eval_diffuse_reflectance(si, first)
+                albedo[first] = bsdf.eval_diffuse_reflectance(si, first)
                 normal[first] = si.sh_frame.n
-            bsdf = si.bsdf(ray)
             # emission reached by the previous BSDF sample (or seen by the camera)
             ds = mi.DirectionSample3f(scene, si=si, ref=si_prev)
             em_pdf = scene.pdf_emitter_direction(si_prev, ds, ~delta_prev)

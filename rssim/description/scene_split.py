@@ -1,9 +1,9 @@
 """A scene's XML cut into its static part and one part per moving object (no drjit).
 
 Exact object motion (`rssim.backend.object_scenes`) loads each part as its own Mitsuba
-scene.  The static part keeps everything but the moving shapes; an object's part holds its shapes and only the top-level
-definitions they refer to (``<ref id>``, transitively), so no texture is loaded twice
-unless two parts use it.
+scene.  The static part keeps everything but the moving shapes; an object's part holds
+its shapes and only the top-level definitions they refer to (``<ref id>``, transitively),
+so no texture is loaded twice unless two parts use it.
 """
 from __future__ import annotations
 

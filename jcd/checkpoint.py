@@ -1,11 +1,14 @@
 """Checkpoints: atomic writes and architecture checks.
 
-A checkpoint is a ``torch.save`` dict: {"format": "jcd-1", "model_config" (the JCDConfig
+A checkpoint is a ``torch.save`` dict: {"format": "jcd-2", "model_config" (the JCDConfig
 fields), "model" (the state dict of `jcd.model.JCD`, rssim's own parameter names),
 "optimizer", "scheduler", "step", "epoch", "batch_in_epoch", "config" (the training
 config's text)}.  No RNG state is stored: data order and crops are functions of
 (seed, epoch, item) and the model has no stochastic layers (jcd.train).  A weights file
-(`save_weights`) holds only "model_config" and "model", in half precision.
+(`save_weights`) holds only "model_config" and "model", in half precision (or float32, as
+`jcd.official` writes converted official weights).  "jcd-1" files come from rssim < 0.3, whose
+``JCD`` was another network (two flow estimators, other widths and decoder); they are
+refused with a line that says so.
 """
 from __future__ import annotations
 
@@ -19,7 +22,9 @@ import torch
 
 from .model import JCD, JCDConfig
 
-FORMAT = "jcd-1"
+FORMAT = "jcd-2"
+#: formats of earlier jcd versions, with why they cannot be loaded
+RETIRED = {"jcd-1": "written by rssim < 0.3, whose jcd.JCD was not the published network; retrain it"}
 
 
 class CheckpointError(ValueError):
@@ -53,6 +58,8 @@ def load(path: str | Path) -> dict:
                               if unsafe else f"{path}: not a readable checkpoint (UnpicklingError)")
     except Exception as e:
         raise CheckpointError(f"{path}: not a readable checkpoint ({type(e).__name__})")
+    if isinstance(state, dict) and state.get("format") in RETIRED:
+        raise CheckpointError(f"{path}: {RETIRED[state['format']]}")
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not a jcd checkpoint")
     missing = [k for k in ("model_config", "model") if not isinstance(state.get(k), dict)]
@@ -82,11 +89,11 @@ def load_weights(model: JCD, weights: dict, path: str | Path, what: str = "the J
         raise CheckpointError(f"{path}: weights do not fit {what} ({first[:160]})")
 
 
-def save_weights(path: Path, model: JCD) -> None:
-    """The model alone, in half precision (a shareable few-MB file that `load`,
+def save_weights(path: Path, model: JCD, dtype: torch.dtype = torch.float16) -> None:
+    """The model alone, in half precision by default (a shareable few-MB file that `load`,
     `model_from` and ``[train] init`` read like any checkpoint)."""
     save(path, {"model_config": model_config_dict(model),
-                "model": {k: v.detach().to(torch.float16) if v.is_floating_point() else v
+                "model": {k: v.detach().to(dtype) if v.is_floating_point() else v
                           for k, v in model.state_dict().items()}})
 
 

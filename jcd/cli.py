@@ -1,4 +1,4 @@
-"""`jcd train | test | study | infer`: bad input gives one line ``jcd: error: ...`` and exit 2."""
+"""`jcd train | test | study | infer | convert-official`: bad input gives one line ``jcd: error: ...`` and exit 2."""
 from __future__ import annotations
 
 import argparse
@@ -46,6 +46,10 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--device", default="cpu")
     i.add_argument("--readout-direction", default="top_to_bottom", choices=DIRECTIONS)
     i.add_argument("--no-progress", action="store_true")
+    c = sub.add_parser("convert-official", help="an official JCD checkpoint (model_best.pth.tar) as jcd weights")
+    c.add_argument("checkpoint", type=Path, help="the authors' checkpoint (RSCD repository)")
+    c.add_argument("--out", type=Path, required=True, help="jcd weights file to write (.pt)")
+    c.add_argument("--overwrite", action="store_true")
     return p
 
 
@@ -72,6 +76,10 @@ def main(argv: list[str] | None = None) -> int:
             from .study import run_study
 
             print(run_study(args.config, args.out, args.resume, args.overwrite).read_text(), end="")
+        elif args.command == "convert-official":
+            from .official import convert_official
+
+            print(f"wrote {convert_official(args.checkpoint, args.out, args.overwrite)}")
         else:
             from .infer import infer
 

@@ -1,7 +1,11 @@
-"""The published training loss, at every output scale:
+"""The published training loss (official ``train/loss.py``, loss string
+``10*L1_Charbonnier_loss_color|1*Perceptual|0.1*Variation``), summed over the output scales:
 
-    10 x Charbonnier(eps=1e-3) + 1 x perceptual (L1 on VGG19 features up to conv3_3)
-    + 0.1 x total variation of the displacement fields,
+    10 x Charbonnier over colour: mean over pixels of sqrt(mean_c (x - y)^2 + 1e-6)
+    + 1 x perceptual: L1 between VGG19 features[:15] (up to conv3_3, before its ReLU) of
+      the images as they are in [0, 1] -- no ImageNet normalisation, as published
+    + 0.1 x variation of each displacement field: mean of dx^2 + dy^2, forward
+      differences with the last row and column replicated (0 there)
 
 coarse targets by 2x2 average pooling.  VGG19 weights come from torchvision's local
 cache only; without them `VGGPerceptual` raises `WeightsUnavailable` and the config must
@@ -15,26 +19,31 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-IMAGENET_MEAN = (0.485, 0.456, 0.406)
-IMAGENET_STD = (0.229, 0.224, 0.225)
-VGG19_CONV3_3 = 16  # torchvision vgg19().features[:16] ends with conv3_3's ReLU
+#: torchvision vgg19().features[:15] ends with conv3_3, before its ReLU (the official layer 14)
+VGG19_CONV3_3 = 15
+CHARBONNIER_EPS = 1e-3
 
 
 class WeightsUnavailable(RuntimeError):
     pass
 
 
-def charbonnier(x: torch.Tensor, y: torch.Tensor, eps: float = 1e-3) -> torch.Tensor:
-    return torch.sqrt((x - y) ** 2 + eps * eps).mean()
+def charbonnier(x: torch.Tensor, y: torch.Tensor, eps: float = CHARBONNIER_EPS) -> torch.Tensor:
+    """Charbonnier of the colour-mean squared error: (B, 3, H, W) x 2 -> scalar."""
+    return torch.sqrt(((x - y) ** 2).mean(1) + eps * eps).mean()
 
 
-def total_variation(d: torch.Tensor) -> torch.Tensor:
-    """Mean absolute difference between neighbouring pixels of (B, C, H, W)."""
-    return (d[..., 1:, :] - d[..., :-1, :]).abs().mean() + (d[..., :, 1:] - d[..., :, :-1]).abs().mean()
+def variation(d: torch.Tensor) -> torch.Tensor:
+    """Squared variation of a (B, C, H, W) field: mean of dx^2 + dy^2 over every element,
+    forward differences against the replicated last row/column."""
+    p = F.pad(d, (0, 1, 0, 1), mode="replicate")
+    dx = p[..., :-1, :-1] - p[..., :-1, 1:]
+    dy = p[..., :-1, :-1] - p[..., 1:, :-1]
+    return (dx * dx + dy * dy).mean()
 
 
 class VGGPerceptual(nn.Module):
-    """L1 between VGG19 conv3_3 features of two (B, 3, H, W) images in [0, 1]."""
+    """L1 between VGG19 conv3_3 (pre-ReLU) features of two (B, 3, H, W) images in [0, 1]."""
 
     def __init__(self):
         super().__init__()
@@ -53,18 +62,16 @@ class VGGPerceptual(nn.Module):
         self.features = model.features[:VGG19_CONV3_3].eval()
         for p in self.features.parameters():
             p.requires_grad_(False)
-        self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1))
-        self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1))
 
     def forward(self, x, y):
-        return F.l1_loss(self.features((x - self.mean) / self.std), self.features((y - self.mean) / self.std))
+        return F.l1_loss(self.features(x), self.features(y).detach())
 
 
 @dataclass(frozen=True)
 class LossConfig:
     charbonnier_weight: float = 10.0
     perceptual_weight: float = 1.0
-    tv_weight: float = 0.1
+    variation_weight: float = 0.1
 
 
 class JCDLoss(nn.Module):
@@ -76,7 +83,7 @@ class JCDLoss(nn.Module):
         self.perceptual = VGGPerceptual() if cfg.perceptual_weight > 0 else None
 
     def forward(self, outputs: dict, target: torch.Tensor):
-        parts = {"charbonnier": 0.0, "perceptual": 0.0, "tv": 0.0}
+        parts: dict[str, torch.Tensor | float] = {"charbonnier": 0.0, "perceptual": 0.0, "variation": 0.0}
         t = target
         for i, img in enumerate(outputs["images"]):
             if i:
@@ -85,7 +92,8 @@ class JCDLoss(nn.Module):
             if self.perceptual is not None:
                 parts["perceptual"] = parts["perceptual"] + self.perceptual(img, t)
         for d in outputs["displacements"]:
-            parts["tv"] = parts["tv"] + total_variation(d)
+            parts["variation"] = parts["variation"] + variation(d)
         total = (self.cfg.charbonnier_weight * parts["charbonnier"]
-                 + self.cfg.perceptual_weight * parts["perceptual"] + self.cfg.tv_weight * parts["tv"])
+                 + self.cfg.perceptual_weight * parts["perceptual"]
+                 + self.cfg.variation_weight * parts["variation"])
         return total, {k: float(v.detach() if torch.is_tensor(v) else v) for k, v in parts.items()}

@@ -1,33 +1,51 @@
 """JCD (Zhong et al., CVPR 2021): joint rolling-shutter correction and deblurring.
 
-Structure as published (docs/jcd.md sums up the paper and its protocol): a shared encoder for
-the three RS frames, correlation-based motion estimation (current<->previous and
-current<->next) whose flow, a velocity, times the row-time map gives the displacement
-field; forward warping of the *current* frame's features by Gaussian splatting; a
-residual-dense deblurring stream on the current frame; deformable-attention fusion and a
-coarse-to-fine decoder with outputs at 1/4, 1/2 and full scale.
+``JCD()`` is the model of the authors' code (``model/JCD.py`` of the official RSCD
+repository; docs/jcd.md sums it up): a shared encoder for the three RS frames; one flow
+decoder, shared by both neighbours, whose flow (a velocity) times the row-time map gives
+the displacement field; forward warping of the *current* frame's features by Gaussian
+splatting; a residual-dense deblurring stream on the current frame; deformable-attention
+fusion and a coarse-to-fine decoder with images at 1/4, 1/2 and full scale.  Parameter
+shapes equal the official ones (`jcd.official` converts its checkpoints).
+
+rssim's deviations are named options of `JCDConfig`, off by default: ``identity_init``
+(each image is a residual on the current RS frame, with the residual heads at zero, so a
+fresh model is the identity) and ``width`` (every channel count scaled, for tiny models).
 
 Shapes: B batch, H x W the input size (multiples of 4), c = (32, 64, 128) * width.
-Each output image is predicted as a residual on the current RS frame at its scale
-(a choice the paper does not spell out), and the residual heads start at zero
-(``identity_init``), so a fresh model returns its input exactly and training starts from
-the identity's score instead of below it.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeVar
 
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
+
 from .ops import correlation, deform_conv3x3, forward_warp
+
+M = TypeVar("M", bound=nn.Module)
 
 MAX_DISP = 4
 DCN_GROUPS = 8
+#: the flow decoder's densely connected widths at 1/4 and at 1/2 scale (official FlowDecoder)
+FLOW_WIDTHS_4 = (128, 128, 96, 64, 32)
+FLOW_WIDTHS_2 = (64, 64, 48, 32, 16)
 
 
 def conv(cin: int, cout: int, k: int = 3, stride: int = 1) -> nn.Conv2d:
     return nn.Conv2d(cin, cout, k, stride, k // 2)
+
+
+def _xavier(module: M, normal: bool = False) -> M:
+    """The official code's init of its conv blocks: Xavier weights, zero biases."""
+    for m in module.modules():
+        if isinstance(m, nn.Conv2d):
+            (nn.init.xavier_normal_ if normal else nn.init.xavier_uniform_)(m.weight)
+            if m.bias is not None:
+                nn.init.zeros_(m.bias)
+    return module
 
 
 class ResBlock(nn.Module):
@@ -42,7 +60,7 @@ class ResBlock(nn.Module):
 
 
 def res_stack(n: int, count: int = 3) -> nn.Sequential:
-    return nn.Sequential(*[ResBlock(n) for _ in range(count)])
+    return _xavier(nn.Sequential(*[ResBlock(n) for _ in range(count)]), normal=True)
 
 
 class Encoder(nn.Module):
@@ -50,9 +68,9 @@ class Encoder(nn.Module):
 
     def __init__(self, c: tuple[int, int, int]):
         super().__init__()
-        self.s1 = nn.Sequential(conv(3, c[0], 7), nn.ReLU(inplace=True), res_stack(c[0]))
-        self.s2 = nn.Sequential(conv(c[0], c[1], 3, 2), nn.ReLU(inplace=True), res_stack(c[1]))
-        self.s4 = nn.Sequential(conv(c[1], c[2], 3, 2), nn.ReLU(inplace=True), res_stack(c[2]))
+        self.s1 = nn.Sequential(_xavier(conv(3, c[0], 7)), nn.ReLU(inplace=True), res_stack(c[0]))
+        self.s2 = nn.Sequential(_xavier(conv(c[0], c[1], 3, 2)), nn.ReLU(inplace=True), res_stack(c[1]))
+        self.s4 = nn.Sequential(_xavier(conv(c[1], c[2], 3, 2)), nn.ReLU(inplace=True), res_stack(c[2]))
 
     def forward(self, x):
         f1 = self.s1(x)
@@ -60,48 +78,60 @@ class Encoder(nn.Module):
         return f1, f2, self.s4(f2)
 
 
-class DenseFlowHead(nn.Module):
-    """PWC-style densely connected conv stack: (B, cin, h, w) -> flow (B, 2, h, w)."""
+class DenseStack(nn.Module):
+    """PWC-style densely connected 3x3 conv + ReLU layers, each layer's output put in
+    front of its input: (B, cin, h, w) -> (B, cin + sum(widths), h, w)."""
 
     def __init__(self, cin: int, widths: tuple[int, ...]):
         super().__init__()
         self.layers = nn.ModuleList()
         for w in widths:
-            self.layers.append(nn.Sequential(conv(cin, w), nn.LeakyReLU(0.1, inplace=True)))
+            self.layers.append(_xavier(nn.Sequential(conv(cin, w), nn.ReLU(inplace=True))))
             cin += w
-        self.out = conv(cin, 2)
+        self.channels = cin
 
     def forward(self, x):
         for layer in self.layers:
-            x = torch.cat([x, layer(x)], 1)
-        return self.out(x)
+            x = torch.cat([layer(x), x], 1)
+        return x
 
 
-class MotionEstimator(nn.Module):
-    """Velocity of the current frame relative to a neighbour at 1/4 and 1/2 scale.
+class FlowDecoder(nn.Module):
+    """Velocity between two frames from cost volumes alone, one module for both neighbours.
 
-    Inputs: current and neighbour features at 1/2 (B, c1, H/2, W/2) and 1/4
-    (B, c2, H/4, W/4).  Returns velocities (B, 2, H/4, W/4) and (B, 2, H/2, W/2), in
-    pixels of their own scale per unit of the time map.
+    forward(a2, b2, a4, b4): frame a's and b's features at 1/2 (B, c1, H/2, W/2) and 1/4
+    (B, c2, H/4, W/4); the cost volumes correlate b with a shifted.  Returns velocities
+    (B, 2, H, W), (B, 2, H/2, W/2), (B, 2, H/4, W/4) in pixels of their scale per unit of
+    the time map, except the full-scale one: as published it is the 1/2-scale field
+    upsampled (nearest) and *not* doubled, so it is half the geometric motion at full
+    scale; the network learns its warps with that field.
     """
 
-    def __init__(self, c: tuple[int, int, int], width: float):
+    def __init__(self, width: float):
         super().__init__()
         ncorr = (2 * MAX_DISP + 1) ** 2
-        # dense widths are not published; 96/64/32 puts JCD() near the reference 7.5 M count
-        widths = tuple(max(8, int(round(v * width))) for v in (96, 64, 32))
-        self.head4 = DenseFlowHead(ncorr + c[2], widths)
-        self.head2 = DenseFlowHead(ncorr + c[1] + 2, widths)
+        self.dense4 = DenseStack(ncorr, _scaled(FLOW_WIDTHS_4, width))
+        self.flow4 = conv(self.dense4.channels, 2)
+        self.upflow4 = nn.ConvTranspose2d(2, 2, 4, 2, 1)
+        self.upfeat4 = nn.ConvTranspose2d(self.dense4.channels, 2, 4, 2, 1)
+        self.dense2 = DenseStack(ncorr + 2 + 2, _scaled(FLOW_WIDTHS_2, width))
+        self.flow2 = conv(self.dense2.channels, 2)
 
-    @staticmethod
-    def _cost(a, b):
-        return F.leaky_relu(correlation(a, b, MAX_DISP), 0.1)
+    def forward(self, a2, b2, a4, b4):
+        x = self.dense4(_cost(b4, a4))
+        v4 = self.flow4(x)
+        up = self.upflow4(v4)
+        x = self.dense2(torch.cat([_cost(b2, a2), self.upfeat4(x), up], 1))
+        v2 = self.flow2(x) + 2.0 * up
+        return F.interpolate(v2, scale_factor=2, mode="nearest"), v2, v4
 
-    def forward(self, cur2, nb2, cur4, nb4):
-        v4 = self.head4(torch.cat([self._cost(cur4, nb4), cur4], 1))
-        up = 2.0 * F.interpolate(v4, scale_factor=2, mode="bilinear", align_corners=False)
-        v2 = up + self.head2(torch.cat([self._cost(cur2, nb2), cur2, up], 1))
-        return v4, v2
+
+def _cost(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    return F.leaky_relu(correlation(a, b, MAX_DISP), 0.1)
+
+
+def _scaled(widths: tuple[int, ...], width: float) -> tuple[int, ...]:
+    return tuple(max(8, int(round(v * width))) for v in widths)
 
 
 class ResidualDenseBlock(nn.Module):
@@ -138,19 +168,17 @@ class DeblurStream(nn.Module):
 
 
 class ModulatedDeformConv(nn.Module):
-    """DCNv2 3x3 (`jcd.ops.deform_conv3x3`, torchvision.ops.deform_conv2d's maths) with
-    offsets and mask from a 3x3 conv on its own input; offsets start at zero, i.e. as a
-    plain convolution."""
+    """DCNv2 3x3 (`jcd.ops.deform_conv3x3`, torchvision.ops.deform_conv2d's maths) whose
+    offsets (the first 2/3 of a 3x3 conv's channels) and mask (sigmoid of the last third)
+    come from its own input, as the official ModulatedDeformLayer."""
 
     def __init__(self, n: int, groups: int = DCN_GROUPS):
         super().__init__()
         self.groups = groups
+        self.offset_mask = conv(n, 3 * groups * 9)
         self.weight = nn.Parameter(torch.empty(n, n, 3, 3))
         self.bias = nn.Parameter(torch.zeros(n))
-        nn.init.kaiming_uniform_(self.weight, a=1)
-        self.offset_mask = conv(n, 3 * groups * 9)
-        nn.init.zeros_(self.offset_mask.weight)
-        nn.init.zeros_(self.offset_mask.bias)
+        nn.init.kaiming_uniform_(self.weight, nonlinearity="relu")  # detectron2's ModulatedDeformConv
 
     def forward(self, x):
         om = self.offset_mask(x)
@@ -161,38 +189,43 @@ class ModulatedDeformConv(nn.Module):
 class Fusion(nn.Module):
     """Deformable attention fusion: (B, s*n, h, w) -> (B, n, h, w).
 
-    Squeeze-excitation over the s streams' channels, 1x1 to n + ReLU, then a modulated
-    deformable 3x3 conv (or a plain conv with ``use_dcn=False``) + ReLU.
+    Squeeze-excitation over the s streams' channels (pool, FC s*n -> 2*s*n, ReLU, FC back,
+    sigmoid), a 1x1 "condense" to n + ReLU, then a modulated deformable 3x3 conv (a plain
+    conv with ``use_dcn=False``) + ReLU.
     """
 
     def __init__(self, n: int, streams: int, use_dcn: bool):
         super().__init__()
         m = streams * n
-        self.se = nn.Sequential(nn.AdaptiveAvgPool2d(1), nn.Conv2d(m, 2 * m, 1), nn.ReLU(inplace=True),
-                                nn.Conv2d(2 * m, m, 1), nn.Sigmoid())
-        self.squeeze = nn.Sequential(conv(m, n, 1), nn.ReLU(inplace=True))
+        self.se = nn.Sequential(nn.Linear(m, 2 * m), nn.ReLU(inplace=True), nn.Linear(2 * m, m), nn.Sigmoid())
+        self.condense = conv(m, n, 1)
         self.align = ModulatedDeformConv(n) if use_dcn else conv(n, n)
 
     def forward(self, x):
-        x = self.squeeze(x * self.se(x))
-        return F.relu(self.align(x))
+        w = self.se(x.mean((2, 3)))[..., None, None]
+        return F.relu(self.align(F.relu(self.condense(x * w))))
 
 
 @dataclass(frozen=True)
 class JCDConfig:
-    """Architecture switches.  ``JCDConfig()`` is the published configuration."""
+    """Architecture switches.  ``JCDConfig()`` is the published model.
+
+    no_middle_stream, no_dcn, single_warp: the paper's ablations (w/o ms, w/o dcn, w/o bs).
+    identity_init: rssim's option; each image is the current RS frame (average-pooled to
+    its scale) plus a residual whose head starts at zero, so a fresh model returns its
+    input (a fresh published model starts several dB below the identity).
+    """
 
     width: float = 1.0
     no_middle_stream: bool = False
     no_dcn: bool = False
     single_warp: bool = False
-    #: residual heads start at zero (a fresh model is the identity); false: PyTorch's default init
-    identity_init: bool = True
+    identity_init: bool = False
 
     def channels(self) -> tuple[int, int, int]:
         # multiples of DCN_GROUPS so that every fusion width splits into 8 groups
-        return tuple(max(DCN_GROUPS, int(round(c * self.width / DCN_GROUPS)) * DCN_GROUPS)
-                     for c in (32, 64, 128))
+        c0, c1, c2 = (max(DCN_GROUPS, int(round(c * self.width / DCN_GROUPS)) * DCN_GROUPS) for c in (32, 64, 128))
+        return c0, c1, c2
 
 
 class JCD(nn.Module):
@@ -206,7 +239,8 @@ class JCD(nn.Module):
     Returns a dict:
       "images": [(B, 3, H, W), (B, 3, H/2, W/2), (B, 3, H/4, W/4)], the GS sharp estimate
       of the current frame, finest first;
-      "displacements": list of (B, 2, h, w) fields (pixels of their scale) used for warping.
+      "displacements": (B, 2, h, w) fields used for warping (velocity x time map), per
+      neighbour finest first: [prev 1, prev 1/2, prev 1/4, next 1, next 1/2, next 1/4].
     """
 
     def __init__(self, config: JCDConfig | None = None, **switches):
@@ -216,8 +250,7 @@ class JCD(nn.Module):
         c = cfg.channels()
         self.streams = 2 if cfg.single_warp else 3
         self.encoder = Encoder(c)
-        self.motion_prev = MotionEstimator(c, cfg.width)
-        self.motion_next = None if cfg.single_warp else MotionEstimator(c, cfg.width)
+        self.flow = FlowDecoder(cfg.width)
         self.deblur = None if cfg.no_middle_stream else DeblurStream(c[2], max(8, int(round(64 * cfg.width))))
         use_dcn = not cfg.no_dcn
         self.fuse4 = Fusion(c[2], self.streams, use_dcn)
@@ -225,18 +258,16 @@ class JCD(nn.Module):
         self.fuse1 = Fusion(c[0], self.streams, use_dcn)
         self.dec4 = res_stack(c[2])
         self.out4 = conv(c[2], 3)
-        self.up42 = nn.ConvTranspose2d(c[2], c[1], 4, 2, 1)
-        self.mix2 = nn.Sequential(conv(c[1] + 3, c[1]), nn.ReLU(inplace=True))
-        self.dec2 = res_stack(c[1])
-        self.out2 = conv(c[1], 3)
-        self.up21 = nn.ConvTranspose2d(c[1], c[0], 4, 2, 1)
-        self.mix1 = nn.Sequential(conv(c[0] + 3, c[0]), nn.ReLU(inplace=True))
-        self.dec1 = res_stack(c[0])
-        self.out1 = conv(c[0], 3)
-        if cfg.identity_init:  # start at the identity
+        self.up42 = nn.Sequential(nn.Upsample(scale_factor=2, mode="bilinear"), _xavier(conv(c[2], c[1])))
+        self.dec2 = res_stack(c[1] + 3)
+        self.out2 = conv(c[1] + 3, 3)
+        self.up21 = nn.Sequential(nn.Upsample(scale_factor=2, mode="bilinear"), _xavier(conv(c[1] + 3, c[0])))
+        self.dec1 = res_stack(c[0] + 3)
+        self.out1 = conv(c[0] + 3, 3)
+        if cfg.identity_init:
             for head in (self.out4, self.out2, self.out1):
                 nn.init.zeros_(head.weight)
-                nn.init.zeros_(head.bias)
+                nn.init.zeros_(head.bias)  # type: ignore[arg-type]  # conv() always has one
 
     @property
     def frames_needed(self) -> int:
@@ -253,32 +284,29 @@ class JCD(nn.Module):
         frames = frames[:, :n]
         f1, f2, f4 = self.encoder(frames.reshape(b * n, 3, h, w))
         f1, f2, f4 = (f.reshape(b, n, *f.shape[1:]) for f in (f1, f2, f4))
-        tm2 = F.avg_pool2d(time_map, 2)
-        tm4 = F.avg_pool2d(time_map, 4)
+        # the official code resizes the map bilinearly: the same as pooling a linear ramp
+        tm2, tm4 = F.avg_pool2d(time_map, 2), F.avg_pool2d(time_map, 4)
 
         warps1, warps2, warps4, disps = [], [], [], []
-        estimators = [(self.motion_prev, 0)] + ([] if self.motion_next is None else [(self.motion_next, 2)])
-        for est, nb in estimators:
-            v4, v2 = est(f2[:, 1], f2[:, nb], f4[:, 1], f4[:, nb])
-            d4, d2 = v4 * tm4, v2 * tm2
-            d1 = 2.0 * F.interpolate(v2, scale_factor=2, mode="bilinear", align_corners=False) * time_map
-            warps4.append(forward_warp(f4[:, 1], d4))
-            warps2.append(forward_warp(f2[:, 1], d2))
+        for a, nb in [(0, 1)] + ([] if self.config.single_warp else [(1, 2)]):  # (prev, cur), (cur, next)
+            v1, v2, v4 = self.flow(f2[:, a], f2[:, nb], f4[:, a], f4[:, nb])
+            d1, d2, d4 = v1 * time_map, v2 * tm2, v4 * tm4
             warps1.append(forward_warp(f1[:, 1], d1))
+            warps2.append(forward_warp(f2[:, 1], d2))
+            warps4.append(forward_warp(f4[:, 1], d4))
             disps += [d1, d2, d4]
 
         cur = frames[:, 1]
-        cur2, cur4 = F.avg_pool2d(cur, 2), F.avg_pool2d(cur, 4)
+        base = (cur, F.avg_pool2d(cur, 2), F.avg_pool2d(cur, 4)) if self.config.identity_init else (0, 0, 0)
         middle4 = f4[:, 1] if self.deblur is None else self.deblur(f4[:, 1])
-
         x4 = self.dec4(self.fuse4(_streams(warps4, middle4)))
-        img4 = cur4 + self.out4(x4)
+        img4 = base[2] + self.out4(x4)
         x2 = self.fuse2(_streams(warps2, self.up42(x4)))
-        x2 = self.dec2(self.mix2(torch.cat([x2, _up(img4)], 1)))
-        img2 = cur2 + self.out2(x2)
+        x2 = self.dec2(torch.cat([x2, _nearest2(img4)], 1))
+        img2 = base[1] + self.out2(x2)
         x1 = self.fuse1(_streams(warps1, self.up21(x2)))
-        x1 = self.dec1(self.mix1(torch.cat([x1, _up(img2)], 1)))
-        img1 = cur + self.out1(x1)
+        x1 = self.dec1(torch.cat([x1, _nearest2(img2)], 1))
+        img1 = base[0] + self.out1(x1)
         return {"images": [img1, img2, img4], "displacements": disps}
 
 
@@ -287,8 +315,8 @@ def _streams(warps: list[torch.Tensor], middle: torch.Tensor) -> torch.Tensor:
     return torch.cat([warps[0], middle, *warps[1:]], 1)
 
 
-def _up(x: torch.Tensor) -> torch.Tensor:
-    return F.interpolate(x, scale_factor=2, mode="bilinear", align_corners=False)
+def _nearest2(x: torch.Tensor) -> torch.Tensor:
+    return F.interpolate(x, scale_factor=2, mode="nearest")
 
 
 def parameter_count(model: nn.Module) -> int:

@@ -47,16 +47,17 @@ def test_single_warp_forward_on_two_frames_equals_any_third():
 
 
 def test_a_fresh_model_returns_its_input():
-    """Residual heads start at zero: the untrained model is the identity at every scale."""
+    """identity_init: residual heads start at zero, so the untrained model is the identity at
+    every scale; the published model (the default) is not."""
     torch.manual_seed(0)
     frames = torch.rand(2, 3, 3, 32, 32)
     tm = torch.zeros(2, 1, 32, 32)
-    images = JCD(JCDConfig(width=0.25))(frames, tm)["images"]
+    images = JCD(JCDConfig(width=0.25, identity_init=True))(frames, tm)["images"]
     cur = frames[:, 1]
     assert torch.equal(images[0], cur)
     assert torch.allclose(images[1], torch.nn.functional.avg_pool2d(cur, 2))
-    default = JCD(JCDConfig(width=0.25, identity_init=False))(frames, tm)["images"][0]
-    assert not torch.allclose(default, cur, atol=1e-3)
+    published = JCD(JCDConfig(width=0.25))(frames, tm)["images"][0]
+    assert not torch.allclose(published, cur, atol=1e-3)
 
 
 def test_pairs_layout_is_read_and_scored(tmp_path, capsys):
@@ -67,7 +68,7 @@ def test_pairs_layout_is_read_and_scored(tmp_path, capsys):
     assert item["frames"].shape == (2, 3, 32, 32) and item["index"] == 1
     assert item["time_map"][0, 0, 0] == pytest.approx(0.5)  # bottom_to_top: the top line is read last
     two = tmp_path / "two.pt"
-    checkpoint.save_weights(two, JCD(JCDConfig(width=0.25, single_warp=True)))
+    checkpoint.save_weights(two, JCD(JCDConfig(width=0.25, single_warp=True, identity_init=True)))
     assert main(["test", "--checkpoint", str(two), "--data", str(pairs), "--layout", "pairs",
                  "--out", str(tmp_path / "e"), "--readout-direction", "bottom_to_top"]) == 0
     out = capsys.readouterr().out
@@ -119,6 +120,7 @@ config = "{tiny}"
 [model]
 width = 0.25
 single_warp = true
+identity_init = true
 
 [loss]
 perceptual_weight = 0.0
@@ -223,18 +225,16 @@ def test_study_profiles_parse():
         assert cfg.training.model.single_warp  # scores pairs too
 
 
-@pytest.mark.parametrize("arm", ["rssim", "rowcopy_fastec", "rowcopy_gopro"])
-def test_documented_study_weights_load_like_any_checkpoint(arm):
-    """docs/study.md's weights: half-precision model state under 2 MB, a two-frame model
-    that restores a pair."""
-    path = ROOT / "docs" / "study" / "weights" / f"{arm}.pt"
-    assert path.stat().st_size < 2e6
-    model = checkpoint.model_from(checkpoint.load(path), path).eval()
-    assert model.frames_needed == 2
-    frames, tm = torch.rand(1, 2, 3, 32, 32), torch.zeros(1, 1, 32, 32)
-    with torch.no_grad():
-        out = model(frames, tm)["images"][0]
-    assert out.shape == (1, 3, 32, 32) and torch.isfinite(out).all()
+def test_checkpoints_of_the_pre_published_architecture_are_refused(tmp_path, capsys):
+    """rssim < 0.3 built another network under the name JCD: its checkpoints get one line."""
+    old = tmp_path / "old.pt"
+    torch.save({"format": "jcd-1", "model_config": {"width": 0.25}, "model": {}}, old)
+    with pytest.raises(checkpoint.CheckpointError, match="rssim < 0.3"):
+        checkpoint.load(old)
+    assert main(["infer", "--checkpoint", str(old), "--input", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "retrain" in err[0], err
+    assert not (tmp_path / "o").exists()
 
 
 def test_mixture_and_finetune_arms_parse(tmp_path):

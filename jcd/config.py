@@ -1,7 +1,8 @@
-"""Typed training configuration, read from TOML or YAML; unknown keys are rejected.
+"""Typed training configuration, read from TOML, YAML or JSON by `strictconf` (unknown keys
+and values of the wrong type are one-line errors).
 
     [model]  width, no_middle_stream, no_dcn, single_warp, identity_init
-    [loss]   charbonnier_weight, perceptual_weight, tv_weight
+    [loss]   charbonnier_weight, perceptual_weight, variation_weight
     [data]   root, layout, split, crop, batch_size, workers
     [train]  epochs, lr, lr_min, grad_clip, seed, checkpoint_every, log_every, device,
              init (a checkpoint or weights file whose model weights start the run:
@@ -16,13 +17,11 @@ import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from strictconf import ConfigError, build, read_mapping
+
 from .conventions import LAYOUTS
 from .losses import LossConfig
 from .model import JCDConfig
-
-
-class ConfigError(ValueError):
-    pass
 
 
 def resolve_device(name: str, what: str = "--device"):
@@ -105,6 +104,7 @@ class Config:
             (self.train.epochs >= 1, "train.epochs must be >= 1"),
             (self.train.lr > 0 and 0 <= self.train.lr_min <= self.train.lr, "need 0 <= train.lr_min <= train.lr, lr > 0"),
             (self.train.grad_clip > 0, "train.grad_clip must be positive"),
+            (0 <= self.train.seed < 2**63, "train.seed must be in [0, 2^63)"),
             (self.train.checkpoint_every >= 1 and self.train.log_every >= 1, "train.*_every must be >= 1"),
             (self.train.device in ("auto", "cpu", "cuda"), "train.device must be auto, cpu or cuda"),
             (all(w >= 0 for w in dataclasses.astuple(self.loss)), "loss weights must be >= 0"),
@@ -114,67 +114,8 @@ class Config:
                 raise ConfigError(f"{where}: {message}")
 
 
-def _build(cls, data: dict, where: str):
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where}: expected a table")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {', '.join(unknown)} (known: {', '.join(fields)})")
-    kwargs = {}
-    for name, value in data.items():
-        default = getattr(cls(), name) if name in fields else None
-        if dataclasses.is_dataclass(default):
-            kwargs[name] = _build(type(default), value, f"{where}.{name}")
-        elif name == "sources":
-            if not isinstance(value, list):
-                raise ConfigError(f"{where}.sources: expected a list of tables")
-            kwargs[name] = tuple(_build(SourceConfig, v, f"{where}.sources[{i}]") for i, v in enumerate(value))
-        elif isinstance(default, tuple):  # fixed length (crop, size) unless the default is empty
-            if not isinstance(value, (list, tuple)) or (default and len(value) != len(default)):
-                what = f"a list of {len(default)}" if default else "a list"
-                raise ConfigError(f"{where}.{name}: expected {what}, got {value!r}")
-            kwargs[name] = tuple(value)
-        elif isinstance(default, bool):
-            if not isinstance(value, bool):
-                raise ConfigError(f"{where}.{name}: expected true/false, got {value!r}")
-            kwargs[name] = value
-        elif isinstance(default, (int, float)) and not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}.{name}: expected a number, got {value!r}")
-        else:
-            kwargs[name] = type(default)(value) if default is not None else value
-    return cls(**kwargs)
-
-
-def read_mapping(path: str | Path) -> dict:
-    """A TOML or YAML file's top-level table; one-line errors for unreadable files."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read ({e.strerror})")
-    try:
-        if path.suffix == ".toml":
-            import tomllib
-
-            data = tomllib.loads(text)
-        elif path.suffix in (".yaml", ".yml"):
-            import yaml
-
-            data = yaml.safe_load(text) or {}
-        else:
-            raise ConfigError(f"{path}: use a .toml or .yaml config")
-    except ConfigError:
-        raise
-    except Exception as e:
-        raise ConfigError(f"{path}: cannot parse: {' '.join(str(e).split())}")
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a table at the top level")
-    return data
-
-
 def load_config(path: str | Path) -> Config:
-    cfg = _build(Config, read_mapping(path), str(path))
+    cfg = build(Config, read_mapping(path), str(path))
     cfg.validate(str(path))
     return cfg
 

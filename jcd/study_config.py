@@ -32,7 +32,9 @@ import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .config import Config, ConfigError, _build
+from strictconf import ConfigError, build, read_mapping
+
+from .config import Config
 from .conventions import DIRECTIONS, LAYOUTS
 
 ARM_KINDS = ("rssim", "rowcopy", "dataset", "mixture", "finetune")
@@ -67,8 +69,8 @@ class Arm:
     layout: str = "auto"
     train_split: str = "train"
     test_split: str = "test"
-    parts: tuple = ()
-    weights: tuple = ()
+    parts: tuple[str, ...] = ()
+    weights: tuple[float, ...] = ()
     base: str = ""
     data: str = ""
     steps: int = 0
@@ -105,7 +107,7 @@ def _list(cls, value, where: str) -> tuple:
     for i, item in enumerate(value):
         if not isinstance(item, dict):
             raise ConfigError(f"{where}[{i}]: expected a table")
-        out.append(_build(cls, item, f"{where}[{i}]"))
+        out.append(build(cls, item, f"{where}[{i}]"))
     return tuple(out)
 
 
@@ -172,8 +174,6 @@ def validate(cfg: StudyConfig, where: str) -> None:
 
 
 def load_study(path: str | Path) -> StudyConfig:
-    from .config import read_mapping
-
     path = Path(path)
     data = dict(read_mapping(path))
     known = {"study", "generate", "model", "loss", "data", "train", "arms", "tests"}
@@ -184,11 +184,11 @@ def load_study(path: str | Path) -> StudyConfig:
     training = {k: data[k] for k in ("model", "loss", "data", "train") if k in data}
     # the study points each arm's training at its own data; a placeholder passes validation
     data_table = {**training.get("data", {}), "root": training.get("data", {}).get("root", "(set per arm)")}
-    cfg = StudyConfig(study=_build(StudySettings, data.get("study", {}), f"{where}: [study]"),
-                      generate=_build(GenerateSettings, data.get("generate", {}), f"{where}: [generate]"),
-                      training=_build(Config, {**training, "data": data_table}, where),
-                      arms=_list(Arm, data.get("arms", []), f"{where}: arms"),
-                      tests=_list(TestSet, data.get("tests", []), f"{where}: tests"))
+    cfg = StudyConfig(study=build(StudySettings, data.get("study", {}), f"{where} [study]"),
+                      generate=build(GenerateSettings, data.get("generate", {}), f"{where} [generate]"),
+                      training=build(Config, {**training, "data": data_table}, where),
+                      arms=_list(Arm, data.get("arms", []), f"{where} [[arms]]"),
+                      tests=_list(TestSet, data.get("tests", []), f"{where} [[tests]]"))
     cfg.training.validate(where)
     validate(cfg, where)
     return cfg

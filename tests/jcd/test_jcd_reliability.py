@@ -61,7 +61,7 @@ def test_bad_paths_devices_and_checkpoints(tmp_path, tiny_config, bsrscd, capsys
 def test_bad_configs_and_resume(tmp_path, tiny_config, capsys):
     bad = tmp_path / "crop.toml"
     bad.write_text(tiny_config.read_text().replace("crop = [16, 16]", "crop = 5"))
-    expect_exit2(capsys, ["train", "--config", str(bad), "--out", str(tmp_path / "r")], "data.crop", "list of 2")
+    expect_exit2(capsys, ["train", "--config", str(bad), "--out", str(tmp_path / "r")], "[data] crop", "list of 2")
     run = tmp_path / "run"
     train(tiny_config, run, max_steps=1, progress=False)
     expect_exit2(capsys, ["train", "--config", str(tiny_config), "--out", str(run)], "holds a training run",

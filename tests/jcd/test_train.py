@@ -24,7 +24,7 @@ def test_config_types_and_unknown_keys(tmp_path, tiny_config):
     assert load_config(yaml_cfg).model.width == 0.5
     bad = tmp_path / "bad.toml"
     bad.write_text(tiny_config.read_text().replace("[train]", "[train]\nlearning_rate = 1"))
-    with pytest.raises(ConfigError, match=r"train: unknown key\(s\) learning_rate"):
+    with pytest.raises(ConfigError, match=r"\[train\]: unknown key 'learning_rate'"):
         load_config(bad)
     bad.write_text(tiny_config.read_text().replace("batch_size = 2", "batch_size = 0"))
     with pytest.raises(ConfigError, match="batch_size must be >= 1"):
@@ -149,7 +149,7 @@ def test_bad_input(tmp_path, tiny_config, bsrscd, capsys):
                  "other.pt", "do not fit the JCD architecture")
     bad = tmp_path / "bad.toml"
     bad.write_text(tiny_config.read_text() + "\n[extra]\nx = 1\n")
-    expect_exit2(capsys, ["train", "--config", str(bad), "--out", str(tmp_path / "r2")], "unknown key(s) extra")
+    expect_exit2(capsys, ["train", "--config", str(bad), "--out", str(tmp_path / "r2")], "unknown key 'extra'")
     expect_exit2(capsys, ["test", "--checkpoint", str(ckpt), "--data", str(tmp_path / "nodata")],
                  "neither the BS-RSCD, the Fastec-RS nor the pairs layout")
 

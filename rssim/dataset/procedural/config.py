@@ -49,6 +49,10 @@ from pathlib import Path
 
 from ...description.scene import check_object_motion
 from ...description.ego_motion import EGO_MODES
+from ...description.timing import (DEFAULT_EXPOSURE_TIME, DEFAULT_FRAME_RATE, DEFAULT_GS_EXPOSURE_TIME,
+                                  DEFAULT_READOUT_TIME)
+from strictconf import ConfigError, build, check_finite, read_mapping
+
 from ...errors import RssimError
 
 Range = tuple[float, float]
@@ -60,10 +64,10 @@ class RenderConfig:
     frames: int = 50
     width: int = 640
     height: int = 480
-    frame_rate: float = 15.0
-    exposure_time: float = 0.016
-    gs_exposure_time: float = 0.002
-    readout_time: float = 0.016
+    frame_rate: float = DEFAULT_FRAME_RATE
+    exposure_time: float = DEFAULT_EXPOSURE_TIME
+    gs_exposure_time: float = DEFAULT_GS_EXPOSURE_TIME
+    readout_time: float = DEFAULT_READOUT_TIME
     spp: int = 24
     max_depth: int = 4
     fov: Range = (60.0, 80.0)
@@ -152,7 +156,10 @@ class GenerateConfig:
     def validate(self) -> "GenerateConfig":
         """Every rule, before anything is written: types and ranges, and the sensor rules
         of `rssim check` (exposures and readout within the frame period, fov, lens)."""
-        _check_finite(self.to_dict())
+        try:
+            check_finite(self.to_dict(), "config")
+        except ConfigError as e:
+            raise RssimError(str(e)) from None
         r = self.render
         for name in ("frames", "width", "height", "spp", "max_depth"):
             if int(getattr(r, name)) < 1:
@@ -218,18 +225,6 @@ def _check_lens_ranges(r: RenderConfig) -> None:
             check_distortion(k1, k2, K, r.width, r.height, where="config [render] lens_k1/lens_k2")
 
 
-def _check_finite(data, where: str = "config") -> None:
-    """NaN and infinity are nowhere valid (JSON and YAML can spell them)."""
-    if isinstance(data, dict):
-        for k, v in data.items():
-            _check_finite(v, f"{where} [{k}]" if where == "config" else f"{where} {k}")
-    elif isinstance(data, (list, tuple)):
-        for v in data:
-            _check_finite(v, where)
-    elif isinstance(data, float) and not math.isfinite(data):
-        raise RssimError(f"{where} must be a finite number, got {data}")
-
-
 def _check_range(section: str, name: str, v, signed: bool = False) -> None:
     ok = (isinstance(v, (tuple, list)) and len(v) == 2
           and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v))
@@ -243,31 +238,11 @@ def _check_range(section: str, name: str, v, signed: bool = False) -> None:
 
 
 def _build(cls, data: dict, where: str):
-    if not isinstance(data, dict):
-        raise RssimError(f"{where} must be a table, got {type(data).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise RssimError(f"{where}: unknown key {unknown[0]!r} (expected one of {', '.join(fields)})")
-    kwargs = {}
-    for name, value in data.items():
-        f = fields[name]
-        sub = f.default_factory if f.default_factory is not dataclasses.MISSING else None
-        if dataclasses.is_dataclass(sub):
-            kwargs[name] = _build(sub, value, f"{where} [{name}]")
-        elif f.type in ("Range", Range, "SignedRange"):
-            kwargs[name] = tuple(value) if isinstance(value, (list, tuple)) else value
-        elif f.type in ("int", int):
-            if not isinstance(value, int) or isinstance(value, bool):
-                raise RssimError(f"{where} {name} must be an integer, got {value!r}")
-            kwargs[name] = value
-        elif f.type in ("float", float):
-            if not isinstance(value, (int, float)) or isinstance(value, bool):
-                raise RssimError(f"{where} {name} must be a number, got {value!r}")
-            kwargs[name] = float(value)
-        else:
-            kwargs[name] = value
-    return cls(**kwargs)
+    """`strictconf.build`, its errors as RssimError."""
+    try:
+        return build(cls, data, where)
+    except ConfigError as e:
+        raise RssimError(str(e)) from None
 
 
 def config_from_dict(data: dict, where: str = "config") -> GenerateConfig:
@@ -284,22 +259,7 @@ def load_config(path: str | Path | None) -> GenerateConfig:
         return GenerateConfig().validate()
     path = Path(path)
     try:
-        text = path.read_text()
-    except OSError as e:
-        raise RssimError(f"{path}: cannot read config: {e.strerror}")
-    try:
-        if path.suffix == ".toml":
-            import tomllib
-            data = tomllib.loads(text)
-        elif path.suffix in (".yaml", ".yml"):
-            import yaml
-            data = yaml.safe_load(text) or {}
-        elif path.suffix == ".json":
-            data = json.loads(text)
-        else:
-            raise RssimError(f"{path}: config must be .toml, .yaml/.yml or .json")
-    except RssimError:
-        raise
-    except Exception as e:  # parser errors: one line
-        raise RssimError(f"{path}: cannot parse config: {str(e).splitlines()[0]}")
+        data = read_mapping(path)
+    except ConfigError as e:
+        raise RssimError(str(e)) from None
     return config_from_dict(data, str(path))

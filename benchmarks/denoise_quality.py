@@ -35,6 +35,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from rssim.colour import LUMA  # noqa: E402
+from rssim.io import srgb_encode  # noqa: E402
+
 BEFORE = """[render]
 denoise = "none"
 spp = 32
@@ -54,12 +57,11 @@ psf_px = [0.0, 0.0]
 
 
 def _srgb(x):
-    x = np.clip(x, 0, 1)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)
+    return srgb_encode(np.clip(x, 0, 1))
 
 
 def _luma(x):
-    return _srgb(x) @ np.array([0.2126, 0.7152, 0.0722])
+    return _srgb(x) @ np.array(LUMA)
 
 
 def detail(size: tuple[int, int], spp: int) -> dict:

@@ -33,6 +33,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from rssim.colour import LUMA  # noqa: E402
+from rssim.io import srgb_encode  # noqa: E402
+
 #: the same still, hand-held camera in both trees (every shake range of the tree's config
 #: that exists set to 0), so the figures compare scenery, not motion blur (today's
 #: calibrated pans blur even the 2 ms GS frames)
@@ -63,10 +66,9 @@ def render(scene: Path, out: Path, size: tuple[int, int], spp: int) -> np.ndarra
                     "--start-frame", "1", "--spp", str(spp), "--streams", "gs_sharp", "-D", f"width={size[0]}",
                     "-D", f"height={size[1]}", "--no-progress"], check=True, cwd=ROOT, capture_output=True)
     linear = read_exr(out / "gs_sharp" / "00001.exr")[..., :3]
-    exposure = 0.18 / max(float(np.median(linear @ np.array([0.2126, 0.7152, 0.0722]))), 1e-6)  # mid-grey
+    exposure = 0.18 / max(float(np.median(linear @ np.array(LUMA))), 1e-6)  # mid-grey
     v = np.clip(linear * exposure, 0, 1)
-    srgb = np.where(v <= 0.0031308, 12.92 * v, 1.055 * v ** (1 / 2.4) - 0.055)
-    return np.round(srgb * 255).astype(np.uint8)
+    return np.round(srgb_encode(v) * 255).astype(np.uint8)
 
 
 def main() -> None:

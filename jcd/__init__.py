@@ -14,8 +14,10 @@ The entry points live in their modules, named as the commands: `jcd.train.train`
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 
-__version__ = "0.1.0"
+#: jcd ships in the rssim distribution: its version is rssim's
+__version__ = importlib.metadata.version("rssim")
 
 _EXPORTS = {
     "JCD": "model", "JCDConfig": "model", "parameter_count": "model",

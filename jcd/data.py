@@ -210,14 +210,16 @@ class RSCDWindows(Dataset):
         seq = self.sequences[s_idx]
         paths = seq.inputs[i - 1:i - 1 + self.frames]
         frames = [load_png(p) for p in paths]
-        target = load_png(seq.targets[i])
-        for p, f in zip([*paths, seq.targets[i]], [*frames, target]):
+        target_path = seq.targets[i]
+        assert target_path is not None  # items are the frames with targets
+        target = load_png(target_path)
+        for p, f in zip([*paths, target_path], [*frames, target]):
             if f.shape != frames[1].shape:
                 raise DataError(f"{p}: size {tuple(f.shape[1:])} differs from {seq.inputs[i]} "
                                 f"{tuple(frames[1].shape[1:])}")
         x = torch.stack(frames)
         _, _, h, w = x.shape
-        tm = time_map(h, w, seq.readout_direction)
+        tm = time_map(h, w, seq.readout_direction or "top_to_bottom")
         if self.crop is not None:
             ch, cw = self.crop
             if ch > h or cw > w:

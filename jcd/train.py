@@ -62,15 +62,17 @@ class Position:
 def build_loader(cfg: Config, rank: int, world: int):
     """(dataset, sampler, loader) of the configured source or weighted mixture."""
     window = 2 if cfg.model.single_warp else 3
-    parts = [RSCDWindows(scan(src.root, cfg.data.split, src.layout), crop=tuple(cfg.data.crop),
+    parts = [RSCDWindows(scan(src.root, cfg.data.split, src.layout), crop=cfg.data.crop,
                          seed=cfg.train.seed, frames=window) for src in cfg.data.source_list()]
+    dataset: RSCDWindows | Mixture
+    sampler: DistributedSampler | WeightedDistributedSampler
     if len(parts) == 1:
         dataset = parts[0]
         sampler = DistributedSampler(dataset, num_replicas=world, rank=rank, shuffle=True,
                                      seed=cfg.train.seed, drop_last=True)
     else:
-        dataset = Mixture(parts, [src.weight for src in cfg.data.source_list()])
-        sampler = WeightedDistributedSampler(dataset.item_weights(), world, rank, cfg.train.seed)
+        mixture = Mixture(parts, [src.weight for src in cfg.data.source_list()])
+        dataset, sampler = mixture, WeightedDistributedSampler(mixture.item_weights(), world, rank, cfg.train.seed)
     loader = DataLoader(dataset, batch_size=cfg.data.batch_size, sampler=sampler,
                         num_workers=cfg.data.workers, drop_last=True)
     if len(loader) == 0:
@@ -92,8 +94,8 @@ def _start_run_folder(out: Path, config_path: Path, overwrite: bool) -> None:
         f.unlink()
     out.mkdir(parents=True, exist_ok=True)
     shutil.copy(config_path, out / f"config{config_path.suffix}")
-    with open(out / "scalars.csv", "w", newline="") as f:
-        csv.writer(f).writerow(SCALARS)
+    with open(out / "scalars.csv", "w", newline="") as table:
+        csv.writer(table).writerow(SCALARS)
 
 
 def _restore(path: Path, model, opt, sched) -> Position:

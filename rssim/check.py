@@ -17,7 +17,7 @@ def scene_facts(desc: SceneDesc, scene=None) -> dict:
     compare these with what plain Mitsuba loads from the original file)."""
     sensor, film = desc.sensor, desc.sensor.film
     o = sensor.optics
-    facts = {
+    facts: dict = {
         "sensor": {"type": sensor.source_type, "fov_x": o.fov, "K": sensor.K.tolist(),
                    "near_clip": o.near_clip, "far_clip": o.far_clip, "aperture_radius": o.aperture_radius,
                    "focus_distance": o.focus_distance, "camera_to_world_t0": sensor.camera.matrix_at(0.0).tolist()},

@@ -264,15 +264,17 @@ def main(argv: list[str] | None = None) -> int:
                       f"run the remaining shards, then rssim generate {args.out} --finalize")
         elif args.command == "preview":
             from .dataset.preview import dataset_sheet, preview_folder
+            from .layout import RenderFolder
 
             dest = args.out or args.path
             if (args.path / "meta.json").is_file():
-                sheet, gif = preview_folder(args.path, dest / "preview.png", dest / "preview.gif")
+                target = RenderFolder(dest)
+                sheet, gif = preview_folder(args.path, target.preview_sheet, target.preview_animation)
                 print(f"wrote {sheet}\nwrote {gif}")
             else:
                 if args.sequences < 1:
                     raise RssimError(f"--sequences {args.sequences}: must be >= 1")
-                print(f"wrote {dataset_sheet(args.path, dest / 'preview.png', args.sequences, args.seed)}")
+                print(f"wrote {dataset_sheet(args.path, dest / RenderFolder.PREVIEW_SHEET, args.sequences, args.seed)}")
         elif args.command == "stats":
             import json
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .colour import LUMA
 from .errors import RssimError
 
 METHODS = ("oidn", "none")
@@ -51,7 +52,7 @@ def confidence(image: np.ndarray, variance: np.ndarray, albedo: np.ndarray | Non
     A pixel on a surface (albedo > 0) whose samples all came back black has a sample
     variance of 0 but is an unlucky estimate, not an exact one: it takes the denoiser's
     value (left alone, dim streets kept such pixels as black dots)."""
-    y = np.asarray(image, dtype=np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+    y = np.asarray(image, dtype=np.float64) @ np.array(LUMA)
     floor = DARK_FLOOR * max(float(np.percentile(y, 99)), 1e-12)
     variance = np.asarray(variance, dtype=np.float64)
     r2 = variance / np.maximum(y, floor) ** 2
@@ -71,7 +72,7 @@ def denoise(image: np.ndarray, albedo: np.ndarray | None, normal: np.ndarray | N
     import pyoidn
 
     color = np.ascontiguousarray(np.nan_to_num(image, nan=0.0, posinf=0.0), dtype=np.float32)
-    aux = () if albedo is None else (np.ascontiguousarray(np.clip(albedo, 0, 1), dtype=np.float32),
+    aux = () if albedo is None or normal is None else (np.ascontiguousarray(np.clip(albedo, 0, 1), dtype=np.float32),
                                      np.ascontiguousarray(np.clip(normal, -1, 1), dtype=np.float32))
     try:
         out = np.maximum(pyoidn.denoise(color, *aux, hdr=True, quality="high"), 0.0)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .colour import LUMA
 from .errors import RssimError
 
 
@@ -56,8 +57,6 @@ def _remove(p) -> None:
         pass
 
 
-#: Rec. 709 / sRGB primaries: luminance Y of linear RGB (as Mitsuba's luminance films)
-LUMINANCE = np.array([0.212671, 0.715160, 0.072169])
 
 
 def write_exr(path: Path, image: np.ndarray, pixel_format: str = "rgb", half: bool = False,
@@ -75,7 +74,7 @@ def write_exr(path: Path, image: np.ndarray, pixel_format: str = "rgb", half: bo
     elif pixel_format == "rgba":
         layers = {"RGBA": np.concatenate([img, a[..., None]], -1)}
     else:
-        y = (img.astype(np.float64) @ LUMINANCE).astype(np.float32)
+        y = (img.astype(np.float64) @ np.array(LUMA)).astype(np.float32)
         layers = {"Y": y, "A": a} if pixel_format == "luminance_alpha" else {"Y": y}
     _write_exr_layers(path, {k: np.ascontiguousarray(v, dtype=dtype) for k, v in layers.items()})
 

@@ -38,7 +38,11 @@ class RenderFolder:
     #: image folders the dataset layer adds to a sequence's render folder (row copy's
     #: noise-free assembly), and the preview files `rssim preview` may write there
     ROWCOPY = "rs_rowcopy"
-    PREVIEWS = ("preview.png", "preview.gif")
+    PREVIEW_SHEET, PREVIEW_ANIMATION = "preview.png", "preview.gif"
+    PREVIEWS = (PREVIEW_SHEET, PREVIEW_ANIMATION)
+    #: the scene a folder holds: what ``render --motion`` writes (the scene as it moved)
+    #: and what ``generate`` writes for each sequence (with ``assets/``)
+    SCENE = "scene.xml"
 
     def owned(self, streams) -> list[Path]:
         """Everything a render job writes here (``streams``: every stream name); the
@@ -49,6 +53,18 @@ class RenderFolder:
     @property
     def meta(self) -> Path:
         return self.root / "meta.json"
+
+    @property
+    def scene(self) -> Path:
+        return self.root / self.SCENE
+
+    @property
+    def preview_sheet(self) -> Path:
+        return self.root / self.PREVIEW_SHEET
+
+    @property
+    def preview_animation(self) -> Path:
+        return self.root / self.PREVIEW_ANIMATION
 
     @property
     def job(self) -> Path:

@@ -35,8 +35,6 @@ from .description.scene import SceneDesc, check_object_motion, load_scene_descri
 from .description.timing import DEFAULT_STREAMS, STREAMS
 
 
-#: the moving scene `--motion` writes into the render folder
-WRITTEN_SCENE = "scene.xml"
 #: samples per pixel when neither --spp nor the scene's sampler says
 DEFAULT_SPP = 16
 
@@ -66,6 +64,26 @@ class RenderSettings:
     motion: Path | None = None
     #: Monte Carlo denoising of every image (rssim.denoise): "oidn" or "none"
     denoise: str = DEFAULT_DENOISE
+
+    def argv(self, scene: str, out: str) -> list[str]:
+        """The ``rssim render`` command line that renders these settings again: every
+        setting that changes the images; the variant and memory limit (facts of a machine)
+        and ``--overwrite`` are left out."""
+        argv = ["rssim", "render", scene, "--out", out, "--frames", str(self.frames)]
+        if self.start_frame:
+            argv += ["--start-frame", str(self.start_frame)]
+        if self.spp is not None:
+            argv += ["--spp", str(self.spp)]
+        argv += ["--seed", str(self.seed), "--streams", ",".join(self.streams)]
+        if self.gt:
+            argv += ["--gt", ",".join(self.gt)]
+        for name, value in self.defines:
+            argv += ["-D", f"{name}={value}"]
+        if self.motion is not None:
+            argv += ["--motion", str(self.motion)]
+        if self.object_tolerance_px != RenderSettings.object_tolerance_px:
+            argv += ["--object-tolerance-px", repr(self.object_tolerance_px)]
+        return argv + ["--denoise", self.denoise, "--object-motion", self.object_motion]
 
     def validate(self) -> None:
         if self.frames < 1:
@@ -182,7 +200,7 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
     motion = None
     if settings.motion is not None:
         motion = load_motion(settings.motion)
-        if Path(scene).resolve() == (folder.root / WRITTEN_SCENE).resolve():
+        if Path(scene).resolve() == folder.scene.resolve():
             raise RssimError(f"--out {folder.root}: would overwrite the scene itself with the moving one; "
                              f"choose another --out")
         span = desc.sensor.timing.frames_span(settings.start_frame, settings.start_frame + settings.frames - 1)
@@ -204,7 +222,7 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
     with FolderLock(folder.root) as lock:
         resuming = _claim_folder(folder, key, settings.overwrite)
         if motion is not None:  # the scene as it moved: renders the same without the motion file
-            write_text(folder.root / WRITTEN_SCENE, scene_xml_with_motion(desc))
+            write_text(folder.scene, scene_xml_with_motion(desc))
         frames = range(settings.start_frame, settings.start_frame + settings.frames)
         for k in tqdm(frames, desc="rssim render", unit="frame", disable=not progress, file=sys.stderr):
             lock.check()
@@ -217,8 +235,8 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
         meta = build_meta(desc, settings, record, folder.root)
         meta["denoise"] = denoise_record(settings.denoise)
         if motion is not None:
-            meta.update(scene=WRITTEN_SCENE, scene_sha256=hashlib.sha256(
-                (folder.root / WRITTEN_SCENE).read_bytes()).hexdigest(), motion=motion_record(motion, desc))
+            meta.update(scene=RenderFolder.SCENE, scene_sha256=hashlib.sha256(
+                folder.scene.read_bytes()).hexdigest(), motion=motion_record(motion, desc))
         if truth is not None:
             meta["gt"] = {"kinds": list(settings.gt),
                           "object_ids": {name: i + 1 for i, name in enumerate(truth.object_names)},

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from rssim_testing import ROOT
 
-PACKAGES = ("rssim", "jcd")
+PACKAGES = ("rssim", "jcd", "strictconf")
 #: modules allowed past ~400 lines, and why
 LONG_MODULES: dict[str, str] = {}
 
@@ -52,6 +52,9 @@ def test_no_import_cycle_and_jcd_stays_independent():
     # a package's __init__ importing its own submodules is not a cycle of the layers
     graph = {m: {t for t in deps if not t.startswith(m + ".")} for m, deps in graph.items()}
     assert not [m for m, deps in graph.items() if m.startswith("jcd") and any(d.startswith("rssim") for d in deps)]
+    # the shared config reader stands below both
+    assert not [m for m, deps in graph.items() if m.startswith("strictconf") and any(
+        d.startswith(("rssim", "jcd")) for d in deps)]
     state: dict[str, int] = {}
 
     def visit(m, stack):
@@ -70,7 +73,7 @@ def test_no_import_cycle_and_jcd_stays_independent():
 
 #: rssim's layers, lowest first (rssim/__init__.py): a module may import its own layer
 #: and the ones before it
-LAYERS = (("rssim", "rssim.errors", "rssim.layout"), ("rssim.description",), ("rssim.io", "rssim.denoise"),
+LAYERS = (("rssim", "rssim.errors", "rssim.layout", "rssim.colour"), ("rssim.description",), ("rssim.io", "rssim.denoise"),
           ("rssim.variant", "rssim.backend"), ("rssim.render_job",), ("rssim.dataset",),
           ("rssim.check", "rssim.cli", "rssim.__main__"))
 

@@ -21,7 +21,8 @@ import numpy as np
 from ..description.camera import pixels, to_opencv_pose
 from ..errors import RssimError
 from ..description.timing import STREAMS
-from .renderer import Renderer, _jit_float, wavefronts
+from .renderer import Renderer
+from .sampling import jit_float, wavefronts
 
 #: Sky points sit this far along their ray (metres): translation is then negligible.
 SKY_DISTANCE = 1e7
@@ -98,7 +99,7 @@ class GroundTruth:
         return Hits(point, obj, sky, when)
 
     def _cast(self, x, y, t):
-        ray = self.r.sensor.ray_at(mi.Point2f(_jit_float(x), _jit_float(y)), _jit_float(t))
+        ray = self.r.sensor.ray_at(mi.Point2f(jit_float(x), jit_float(y)), jit_float(t))
         si = self.r.intersect(ray)
         valid = np.array(si.is_valid(), dtype=bool)
         far = ray.o + ray.d * SKY_DISTANCE

@@ -45,7 +45,7 @@ class ParameterObjectMotion(ObjectMotion):
         self.kind: dict[str, str] = {}
         self.rest: dict[str, tuple] = {}
         self.corners: dict[str, np.ndarray] = {}
-        self.boxes: dict[str, tuple] = {}  # world AABB at load (lo, hi) and A0^-1, for distances
+        self.boxes: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # world AABB at load (lo, hi) and A0^-1, for distances
         for oid, track in self.tracks.items():
             a0_inv = np.linalg.inv(track.matrices[0])
             if f"{oid}.to_world" in self.params:

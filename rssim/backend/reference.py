@@ -21,6 +21,7 @@ def perspective_xml(desc: SceneDesc, time: float) -> str:
     """
     root = ET.fromstring(desc.xml)
     old = root.find("sensor")
+    assert old is not None  # a loaded description has a sensor
     m = desc.sensor.camera.matrix_at(time)
     film = desc.sensor.film
     sensor = ET.fromstring(f"""

@@ -26,14 +26,16 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from ..colour import LUMA
 from ..errors import RssimError, note, warn
 from ..description.scene import SceneDesc, check_object_motion
 from ..description.scene_split import moving_emitters
-from ..description.timing import STREAMS
+from ..description.timing import STREAMS, sample_times
 from .loading import load_mitsuba_scene
 from .object_motion import ObjectMotion, ParameterObjectMotion
 from .object_scenes import ObjectScenes
 from .path_integrator import PathIntegrator
+from .sampling import BLOCK, CHUNK, TimeSlices, jit_float, seed32, wavefronts
 from .rolling_shutter import RollingShutterSensor
 
 #: accumulated per pixel: R, G, B and the valid-sample count (alpha), then with AOVs the
@@ -41,15 +43,6 @@ from .rolling_shutter import RollingShutterSensor
 CHANNELS = 4
 AOV_CHANNELS = 11  # + albedo, normal and the squared luminance (the estimate's variance)
 AOVS = "al:albedo,nn:sh_normal"  # its outputs: img.RGBA, al.RGB, nn.XYZ
-LUMA = (0.2126, 0.7152, 0.0722)
-#: Most rays traced in one wavefront (bounds memory: a few dozen bytes per lane; 640x480
-#: at 16 spp peaked 0.11 GiB higher than with 2^20, and ran 1.2x faster with moving objects).
-CHUNK = 1 << 22
-#: A launch's fixed cost (tracing the sensor and integrator) in traced samples: 0.1 s
-#: (Mitsuba's path) to 0.2 s (rssim's, with moving objects) on two cores, ~2^17 samples.
-LAUNCH_COST = 1 << 17
-#: Most samples binned at once (Npix x samples-per-block); float64 times, 8 B each.
-BLOCK = 1 << 23
 
 
 @dataclass
@@ -74,82 +67,6 @@ class StreamResult:
     normal: np.ndarray | None = None
     #: (H_crop, W_crop) float32 with AOVs: the variance of each pixel's luminance estimate
     variance: np.ndarray | None = None
-
-
-@dataclass(frozen=True)
-class TimeSlices:
-    """``count`` equal time slices of [t0, t1]; moving objects are posed at slice centres,
-    which keeps them within ``error_px`` of their exact image position."""
-
-    t0: float
-    t1: float
-    count: int
-    error_px: float
-
-    @property
-    def width(self) -> float:
-        return (self.t1 - self.t0) / self.count if self.t1 > self.t0 else 1.0
-
-    def slot(self, times: np.ndarray) -> np.ndarray:
-        """Slice index (int64, same shape) of each time."""
-        return np.clip(((times - self.t0) / self.width).astype(np.int64), 0, self.count - 1)
-
-    def centre(self, j: int) -> float:
-        return (self.t0 + self.t1) / 2 if self.count == 1 else self.t0 + (j + 0.5) * self.width
-
-    def bounds(self, j: int) -> tuple[float, float]:
-        return self.t0 + j * self.width, self.t0 + (j + 1) * self.width
-
-
-def wavefronts(n: int, chunk: int = CHUNK) -> list[tuple[int, int, int]]:
-    """Split n samples into (start, stop, padded size) launches of power-of-two sizes.
-
-    Mitsuba's sampler writes the wavefront size into the kernel as a literal, so every
-    distinct size compiles a new kernel; sizes are therefore powers of two (at most
-    CHUNK), reused across passes, streams and frames.  The remainder below CHUNK is
-    padded to its top 1, 2 or 3 binary digits (1 to 3 launches), whichever is cheapest
-    when a launch costs as much as tracing LAUNCH_COST samples.
-    """
-    out, start = [], 0
-    while n - start >= chunk:
-        out.append((start, start + chunk, chunk))
-        start += chunk
-    rest = n - start
-    if not rest:
-        return out
-
-    def padded(bits: int) -> int:
-        quantum = 1 << max(0, rest.bit_length() - bits)
-        return -(-rest // quantum) * quantum
-
-    total = min((padded(b) for b in (1, 2, 3)),
-                key=lambda p: p * CHUNK // chunk + LAUNCH_COST * bin(p).count("1"))
-    bit = 1 << total.bit_length()
-    while total:
-        bit >>= 1
-        if total & bit:
-            stop = min(start + bit, n)
-            out.append((start, stop, bit))
-            start, total = stop, total - bit
-    return out
-
-
-def _jit_float(a: np.ndarray) -> mi.Float:
-    """mi.Float over a 64-byte-aligned float32 copy of ``a``.
-
-    drjit maps numpy memory without copying and writes the buffer's alignment into
-    the kernel, so unaligned inputs would recompile the kernel on every pass.
-    """
-    a = np.asarray(a, dtype=np.float32).ravel()
-    buf = np.empty(a.size + 16, dtype=np.float32)
-    off = (-buf.ctypes.data % 64) // 4
-    out = buf[off:off + a.size]
-    out[...] = a
-    return mi.Float(out)
-
-
-def _seed32(*parts: int) -> int:
-    return int(np.random.SeedSequence([int(p) & 0xFFFFFFFF for p in parts]).generate_state(1)[0])
 
 
 class Renderer:
@@ -200,7 +117,7 @@ class Renderer:
         self.px = xs.ravel().astype(np.float32)
         self.py = ys.ravel().astype(np.float32)
         if dr.is_jit_v(mi.Float):
-            self.px_jit, self.py_jit = _jit_float(self.px), _jit_float(self.py)
+            self.px_jit, self.py_jit = jit_float(self.px), jit_float(self.py)
         self.pixel_line = desc.sensor.timing.line_of_pixel(xs.ravel(), ys.ravel())
         self.shape = (ch, cw)
 
@@ -292,8 +209,8 @@ class Renderer:
         per_block = max(1, min(spp, BLOCK // npix))
         for b, s0 in enumerate(range(0, spp, per_block)):
             ns = min(per_block, spp - s0)
-            strata = (np.arange(s0, s0 + ns) + rng.random((npix, ns))) / spp
-            times = pix_start[:, None] + strata * exposure  # (npix, ns), seconds
+            times = sample_times(pix_start[:, None], exposure, np.arange(s0, s0 + ns), rng.random((npix, ns)),
+                                 spp)  # (npix, ns), seconds
             slot = slices.slot(times).ravel()
             order = np.argsort(slot, kind="stable")
             bounds = np.concatenate([[0], np.cumsum(np.bincount(slot, minlength=passes))])
@@ -329,7 +246,7 @@ class Renderer:
         return out
 
     def _render_one_pass(self, pix_start: np.ndarray, exposure: float, spp: int,
-                         seed_parts) -> tuple[np.ndarray, np.ndarray]:
+                         seed_parts) -> dict:
         """Single time slice: everything per sample happens inside the kernel.
 
         Samples of a pixel are contiguous, ``t = start + (s + xi) / spp * exposure``, and
@@ -338,18 +255,19 @@ class Renderer:
         """
         npix = len(self.px)
         acc = np.zeros((self.channels, npix), dtype=np.float64)
-        start = _jit_float(pix_start)
+        start = jit_float(pix_start)
         chunk = 1 << (max(1, CHUNK // spp).bit_length() - 1)  # pixels per launch, a power of 2
         for c, (p0, p1, size) in enumerate(wavefronts(npix, chunk)):
             n = size * spp
-            self.sampler.seed(dr.opaque(mi.UInt32, _seed32(*seed_parts, c)), n)
+            self.sampler.seed(dr.opaque(mi.UInt32, seed32(*seed_parts, c)), n)
             idx = dr.arange(mi.UInt32, n)
             local = idx // spp
             pixel = dr.minimum(local, dr.opaque(mi.UInt32, p1 - p0 - 1)) + dr.opaque(mi.UInt32, p0)
             jitter = self.sampler.next_2d()
-            u = (mi.Float(idx - local * spp) + self.sampler.next_1d()) / spp
+            xi = self.sampler.next_1d()
             aperture = self.sampler.next_2d() if self.sensor.thin_lens else None  # pinholes: same draws as ever
-            t = dr.gather(mi.Float, start, pixel) + u * dr.opaque(mi.Float, exposure)
+            t = sample_times(dr.gather(mi.Float, start, pixel), dr.opaque(mi.Float, exposure),
+                             mi.Float(idx - local * spp), xi, spp)
             pos = mi.Point2f(dr.gather(mi.Float, self.px_jit, pixel) + jitter.x,
                              dr.gather(mi.Float, self.py_jit, pixel) + jitter.y)
             rows = self._sample_rows(*self._sample(self.sensor.ray_at(pos, t, aperture)))
@@ -367,13 +285,13 @@ class Renderer:
         inside each slice); it exists so that machines without LLVM still render.
         """
         self.sensor.set_stream(STREAMS[stream_name], frame)
-        total = 0.0
+        total: np.ndarray | float = 0.0
         for j in range(slices.count):
             if self.motion.moving:
                 self.motion.pose_at(slices.centre(j))
             if slices.count > 1:
                 self.sensor.set_slice(*slices.bounds(j))
-            img = np.array(mi.render(self.scene, sensor=self.sensor, spp=spp, seed=_seed32(seed, frame, sidx, j)),
+            img = np.array(mi.render(self.scene, sensor=self.sensor, spp=spp, seed=seed32(seed, frame, sidx, j)),
                            dtype=np.float64)
             total = total + (img[..., :3] if img.shape[-1] >= 3 else np.repeat(img[..., :1], 3, -1))
         self.sensor.set_slice()
@@ -404,7 +322,7 @@ class Renderer:
             part = np.resize(np.arange(c0, c1), size)  # pad by repeating; extras dropped
             p = pix[part]
             rgb = self._trace(self.px[p] + jitter[0, part], self.py[p] + jitter[1, part],
-                              times[part], _seed32(*seed_parts, c))
+                              times[part], seed32(*seed_parts, c))
             n = c1 - c0
             for ch in range(acc.shape[0]):
                 acc[ch] += np.bincount(p[:n], weights=rgb[ch, :n], minlength=npix)
@@ -415,6 +333,6 @@ class Renderer:
         n = len(x)
         self.sampler.seed(dr.opaque(mi.UInt32, seed), n)  # opaque: no recompile per seed
         aperture = self.sampler.next_2d() if self.sensor.thin_lens else None
-        ray = self.sensor.ray_at(mi.Point2f(_jit_float(x), _jit_float(y)), _jit_float(t), aperture)
+        ray = self.sensor.ray_at(mi.Point2f(jit_float(x), jit_float(y)), jit_float(t), aperture)
         rows = self._sample_rows(*self._sample(ray))
         return np.stack([np.array(r, dtype=np.float64) for r in rows])

@@ -14,7 +14,7 @@ import numpy as np
 from ..description.camera import undistortion_factor
 from ..description.motion import Track
 from ..description.sensor_params import SENSOR_PARAMS, resolve_sensor, rst_table
-from ..description.timing import STREAMS, StreamSpec, line_index
+from ..description.timing import STREAMS, StreamSpec, line_index, sample_times
 from .keyframes import JitTrack
 
 
@@ -140,7 +140,8 @@ class RollingShutterSensor(mi.Sensor):
         lo = dr.maximum(centre - 0.5 * self.t_exposure, self.slice_lo)
         hi = dr.minimum(centre + 0.5 * self.t_exposure, self.slice_hi)
         width = dr.maximum(hi - lo, 0.0)
-        return self.ray_at(pixel, lo + time * width, sample3), mi.Spectrum(width / self.t_exposure)
+        # mi.render gives one uniform sample per ray: a single stratum of the clipped window
+        return self.ray_at(pixel, sample_times(lo, width, 0.0, time, 1), sample3), mi.Spectrum(width / self.t_exposure)
 
     def sample_ray_differential(self, time, sample1, sample2, sample3, active=True):
         ray, weight = self.sample_ray(time, sample1, sample2, sample3, active)

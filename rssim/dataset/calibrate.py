@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..colour import LUMA
 from ..errors import RssimError
 from ..layout import SPLITS, DatasetLayout
 
@@ -133,7 +134,7 @@ def _grey(path: Path) -> np.ndarray:
     raw = read_png(path)
     a = raw.astype(np.float64) / (65535.0 if raw.dtype == np.uint16 else 255.0)  # by bit depth, not content
     if a.ndim == 3:
-        a = a[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
+        a = a[..., :3] @ np.array(LUMA)
     return a
 
 
@@ -145,7 +146,7 @@ CONSISTENCY_PX = 1.0
 def _dis(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     import cv2
 
-    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
+    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)  # type: ignore[attr-defined]
     dis.setVariationalRefinementIterations(20)
     to8 = lambda x: np.clip(np.round(x * 255), 0, 255).astype(np.uint8)  # noqa: E731
     return dis.calc(to8(a), to8(b), None)
@@ -187,7 +188,7 @@ def frame_stats(magnitude: np.ndarray, width: int) -> dict:
 
 def summarize(frames: list[dict]) -> dict:
     """Quantiles over frames of the per-frame p50 and p95."""
-    out = {"frames": len(frames)}
+    out: dict = {"frames": len(frames)}
     for stat in ("p50", "p95"):
         values = np.array([f[stat] for f in frames])
         out[f"per_frame_{stat}"] = {f"q{q}": round(float(np.percentile(values, q)), 3) for q in QUANTILES}
@@ -343,7 +344,8 @@ def calibrate(pairs_root: Path, layout: str = "auto", rssim: Path | None = None,
     if out.exists() and not out.is_dir():
         raise RssimError(f"--out {out}: is a file")
     config = load_config(config_path)
-    sets, report = {}, {"instrument": {"flow": method, "width": WIDTH, "quantiles": list(QUANTILES)}}
+    sets: dict[str, dict] = {}
+    report: dict = {"instrument": {"flow": method, "width": WIDTH, "quantiles": list(QUANTILES)}}
     for name, root, lay in (("pairs", pairs_root, layout), ("rssim", rssim, "bsrscd")):
         if root is None:
             continue

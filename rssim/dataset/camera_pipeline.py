@@ -63,6 +63,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..colour import LUMA
+from ..description.timing import DEFAULT_EXPOSURE_TIME, DEFAULT_GS_EXPOSURE_TIME
 from ..errors import RssimError
 from ..io import srgb_encode, to_uint8
 
@@ -127,7 +129,8 @@ class CameraProfile:
         return exposure_gain / self.gain * exposure * self.transmission * self.quantum_scale
 
 
-def default_profiles(rs_exposure: float = 0.016, gs_exposure: float = 0.002) -> dict[str, CameraProfile]:
+def default_profiles(rs_exposure: float = DEFAULT_EXPOSURE_TIME,
+                     gs_exposure: float = DEFAULT_GS_EXPOSURE_TIME) -> dict[str, CameraProfile]:
     """BS-RSCD-like pair behind a 50/50 splitter, the RS camera's ND filter equalising
     intensities: ND gs_exposure / rs_exposure (1/8 for BS-RSCD's 16 ms and 2 ms)."""
     nd = min(1.0, gs_exposure / rs_exposure) if rs_exposure > 0 else 1.0
@@ -152,7 +155,7 @@ def profile_from_record(record: dict, where: str) -> CameraProfile:
     return _profile(CameraProfile(), record, where)
 
 
-def camera_profiles(section: dict, exposures: tuple[float, float] = (0.016, 0.002)
+def camera_profiles(section: dict, exposures: tuple[float, float] = (DEFAULT_EXPOSURE_TIME, DEFAULT_GS_EXPOSURE_TIME)
                     ) -> tuple[dict[str, CameraProfile], dict[str, tuple[float, float]]]:
     """The ``[camera]`` config section -> ({"rs", "gs"} profiles, random ranges), validated;
     ``exposures`` (RS t_e, GS t_gs in s) set the default ND filter (`default_profiles`)."""
@@ -176,7 +179,7 @@ def camera_profiles(section: dict, exposures: tuple[float, float] = (0.016, 0.00
 
 
 def draw_profiles(section: dict, rng: np.random.Generator,
-                  exposures: tuple[float, float] = (0.016, 0.002)) -> dict[str, CameraProfile]:
+                  exposures: tuple[float, float] = (DEFAULT_EXPOSURE_TIME, DEFAULT_GS_EXPOSURE_TIME)) -> dict[str, CameraProfile]:
     """Per-sequence profiles: the configured ones with the random ranges drawn.
 
     Gain and read noise are drawn per camera; gamma and the lens blur are shared (one
@@ -272,7 +275,7 @@ def expose(linear: np.ndarray, profile: CameraProfile, exposure: float, rng: np.
         img = np.repeat(np.repeat(img, b, 0), b, 1)
     e = np.clip(img, 0, None) * profile.electrons_per_unit(exposure, exposure_gain)
     if profile.cfa != "none":
-        mask = cfa_mask(*e.shape[:2], profile.cfa)
+        mask = cfa_mask(e.shape[0], e.shape[1], profile.cfa)
         e = np.where(mask, e, 0.0).sum(-1)  # one value per photosite
     if profile.shot_noise:
         e = rng.poisson(e).astype(np.float64)
@@ -297,6 +300,6 @@ def develop(linear: np.ndarray, profile: CameraProfile, exposure: float, rng: np
 def auto_exposure(linear: np.ndarray, target: float = 0.8, percentile: float = 99.0) -> float:
     """Scene-level exposure factor mapping the ``percentile`` luminance to ``target`` of full
     well (an iris/ND common to both cameras of the rig, as a rig operator would set)."""
-    lum = np.asarray(linear, dtype=np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+    lum = np.asarray(linear, dtype=np.float64) @ np.array(LUMA)
     level = float(np.percentile(lum, percentile))
     return target / level if level > 1e-8 else 1.0

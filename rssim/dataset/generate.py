@@ -99,7 +99,7 @@ def finalize(out: str | Path, settings: GenerateSettings) -> Path:
         raise RssimError(f"{out}: {len(missing)} of {len(tasks)} sequences are incomplete "
                          f"(first: {missing[0]}); run the remaining shards first")
     metas = [json.loads(t.render_folder().meta.read_text()) for t in tasks]
-    assets = {}
+    assets: dict = {}
     for m in metas:
         for a in m["generator"]["assets"]:
             assets.setdefault((a["source"], a["licence"]), set()).add(a["name"])

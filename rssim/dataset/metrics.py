@@ -31,9 +31,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import colour
 from .camera_pipeline import CameraProfile, develop
 
-LUMA = np.array([0.2126, 0.7152, 0.0722])
+LUMA = np.array(colour.LUMA)
 
 
 def striping_index(image: np.ndarray, reference: np.ndarray, axis: int = 0) -> float:

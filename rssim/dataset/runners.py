@@ -95,7 +95,9 @@ def _pool_init(threads, queue, parent):
 
 def _pool_task(job: Job, item):
     with WarningLog():
-        return job(item, on_frame=lambda k: _QUEUE.put(1))
+        queue = _QUEUE
+        assert queue is not None  # set by the pool's initializer
+        return job(item, on_frame=lambda k: queue.put(1))
 
 
 def _pool(job: Job, items, frames: int, progress: bool, desc: str, workers: int, threads: int | None) -> None:

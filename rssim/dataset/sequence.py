@@ -15,7 +15,7 @@ import numpy as np
 
 from ..folder_lock import FolderLock
 from ..io import read_exr, write_exr, write_png8
-from ..layout import DatasetLayout
+from ..layout import DatasetLayout, RenderFolder
 from .plan import STREAMS, GenerateSettings, SequenceTask, is_complete
 from .rowcopy import rowcopy_frame
 
@@ -44,17 +44,13 @@ def _render_sequence(task: SequenceTask, settings: GenerateSettings, folder, on_
     render = RenderSettings(frames=r.frames, spp=r.spp, seed=task.seed, streams=STREAMS, gt=settings.gt,
                             variant=settings.variant, max_memory_gib=settings.max_memory_gib, denoise=r.denoise,
                             object_motion=r.object_motion)
-    command = ["rssim", "render", "scene.xml", "--out", ".", "--frames", str(r.frames), "--spp", str(r.spp),
-               "--seed", str(task.seed), "--streams", ",".join(STREAMS)]
-    if settings.gt:
-        command += ["--gt", ",".join(settings.gt)]
-    command += ["--denoise", r.denoise, "--object-motion", r.object_motion]
+    command = render.argv(RenderFolder.SCENE, ".")
 
     def finish(out: Path, meta: dict, renderer) -> None:
         meta["generator"] = write_dataset_frames(task, settings, scene, renderer)
         if settings.preview:
             from .preview import write_preview
-            write_preview(out, meta, out / "preview.png", out / "preview.gif")
+            write_preview(out, meta, folder.preview_sheet, folder.preview_animation)
 
     render_scene(xml, folder.root, render, argv=command, progress=False, on_frame=on_frame, finish=finish)
 

@@ -108,7 +108,7 @@ def preset(mode: str, where: str = "--motion", **overrides) -> EgoMotion:
     unknown = sorted(set(overrides) - fields)
     if unknown:
         raise RssimError(f"{where}: unknown key {unknown[0]!r} (expected preset, seed or {', '.join(sorted(fields))})")
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
+    values: dict = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
     return dataclasses.replace(PRESETS[mode], **values).validate(where)
 
 

@@ -7,6 +7,7 @@ is held at the nearest keyframe.  Keyframes may be spaced arbitrarily.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,6 +36,11 @@ def compose(t: np.ndarray, q: np.ndarray, s: np.ndarray) -> np.ndarray:
     m[:3, :3] = m[:3, :3] @ s
     m[:3, 3] = t
     return m
+
+
+def keyframe_times(t0: float, t1: float, dt: float) -> np.ndarray:
+    """Evenly spaced keyframe times from t0 to t1, at most ``dt`` apart (at least 2): (K,)."""
+    return np.linspace(t0, t1, max(2, math.ceil((t1 - t0) / dt) + 1))
 
 
 @dataclass

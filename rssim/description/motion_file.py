@@ -37,7 +37,7 @@ import numpy as np
 from ..errors import RssimError
 from .ego_motion import EgoMotion, ego_poses, preset
 from .mitsuba_xml import parse_transform
-from .motion import Track
+from .motion import Track, keyframe_times
 
 KEY_DT = 1 / 240
 _TABLE_KEYS = {"camera", "objects"}
@@ -251,7 +251,7 @@ def apply_motion(desc, spec: MotionSpec, span: tuple[float, float]):
     root = ET.fromstring(desc.xml)
     sensor, objects = desc.sensor, dict(desc.objects)
     f = _File(spec.path, spec.text)
-    times = np.linspace(span[0], span[1], max(2, math.ceil((span[1] - span[0]) / KEY_DT) + 1))
+    times = keyframe_times(span[0], span[1], KEY_DT)
     if spec.camera is not None:
         base = sensor.camera.matrix_at(0.0)
         if spec.camera.ego is not None:
@@ -276,11 +276,10 @@ def apply_motion(desc, spec: MotionSpec, span: tuple[float, float]):
             track = _track(obj.keyframes, base, f"{spec.path}:{obj.line}", camera=False)
         else:
             axis = np.asarray(obj.spin[:3])
-            sub = np.linspace(span[0], span[1], max(2, math.ceil((span[1] - span[0]) / KEY_DT) + 1)
-                              if obj.spin[3] else 2)
-            mats = [_object_pose(base, _translation(np.asarray(obj.velocity) * t)
-                                 @ _rotation(np.array([*axis, obj.spin[3] * t]))) for t in sub]
-            track = Track(sub, np.array(mats), name=f"{spec.path}:{obj.line}")
+            sub = keyframe_times(span[0], span[1], KEY_DT if obj.spin[3] else math.inf)
+            poses = [_object_pose(base, _translation(np.asarray(obj.velocity) * t)
+                                  @ _rotation(np.array([*axis, obj.spin[3] * t]))) for t in sub]
+            track = Track(sub, np.array(poses), name=f"{spec.path}:{obj.line}")
         objects[obj.id] = track
         _set_static(el, track.matrices[0])
     xml = ET.tostring(root, encoding="unicode")
@@ -312,7 +311,9 @@ def scene_xml_with_motion(desc) -> str:
     """The description's scene as rssim XML with its tracks as ``<animation>`` elements:
     rendering it reproduces the motion without the motion file."""
     root = ET.fromstring(desc.xml)
-    targets = [(root.find("sensor"), desc.sensor.camera)]
+    sensor = root.find("sensor")
+    assert sensor is not None  # a loaded description has a sensor
+    targets = [(sensor, desc.sensor.camera)]
     shapes = {el.attrib.get("id"): el for el in root.iter("shape")}
     targets += [(shapes[oid], track) for oid, track in sorted(desc.objects.items()) if oid in shapes]
     for owner, track in targets:

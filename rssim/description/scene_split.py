@@ -50,7 +50,7 @@ def object_xml(desc: SceneDesc, ids) -> str:
     todo = [el for el in root if id(el) in keep]
     while todo:
         for ref in todo.pop().iter("ref"):
-            target = defs.get(ref.attrib.get("id"))
+            target = defs.get(ref.attrib.get("id", ""))
             if target is not None and id(target) not in keep:
                 keep.add(id(target))
                 todo.append(target)

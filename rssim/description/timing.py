@@ -70,6 +70,14 @@ def parse_streams(text: str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(names))
 
 
+def sample_times(start, exposure, stratum, xi, strata):
+    """A sample's time inside its window ``[start, start + exposure]``: stratum ``stratum``
+    of ``strata`` equal strata, at ``xi`` in [0, 1) within it,
+    ``t = start + (stratum + xi) / strata * exposure``.  numpy or drjit arrays alike: the
+    one formula of the renderer's one-pass and sliced paths and of the sensor plugin."""
+    return start + (stratum + xi) / strata * exposure
+
+
 def line_index(x, y, direction: str, width: int, height: int, floor=np.floor):
     """Line index of full-film coordinates (x right, y down; continuous values are floored)
     along ``direction``.  numpy arrays, or drjit ones with ``floor=dr.floor`` (the sensor

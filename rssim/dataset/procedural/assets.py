@@ -48,7 +48,7 @@ def save_mesh(path: Path, mesh: trimesh.Trimesh) -> None:
 def _smooth(a: np.ndarray, r: int) -> np.ndarray:
     out = a
     for ax in (0, 1):
-        out = sum(np.roll(out, s, axis=ax) for s in range(-r, r + 1)) / (2 * r + 1)
+        out = np.sum([np.roll(out, s, axis=ax) for s in range(-r, r + 1)], axis=0) / (2 * r + 1)
     return out
 
 
@@ -63,7 +63,7 @@ def photo(name: str, size: int = 256, tint: np.ndarray | None = None) -> np.ndar
     h, w = img.shape[:2]
     s = min(h, w)
     img = img[(h - s) // 2:(h - s) // 2 + s, (w - s) // 2:(w - s) // 2 + s, :3]
-    out = np.asarray(Image.fromarray(img.astype(np.uint8)).resize((size, size), Image.BILINEAR)) / 255.0
+    out = np.asarray(Image.fromarray(img.astype(np.uint8)).resize((size, size), Image.Resampling.BILINEAR)) / 255.0
     return out * tint if tint is not None else out
 
 

@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ...description.motion import keyframe_times
+from ...description.timing import SensorTiming
 from . import assets as A
 from . import movers, scenery
 from .config import GenerateConfig
@@ -63,8 +65,9 @@ class _Builder:
         self.lens = (draw(lens_rng, cfg.render.lens_k1), draw(lens_rng, cfg.render.lens_k2))
         r = cfg.render
         self.t_end = (r.frames - 1) / r.frame_rate
-        margin = r.readout_time / 2 + r.exposure_time / 2 + 0.05
-        self.t_lo, self.t_hi = -margin, self.t_end + margin
+        timing = SensorTiming.from_params(r.width, r.height, r.frame_rate, r.exposure_time, r.gs_exposure_time,
+                                          readout_time=r.readout_time, where="[render]")
+        self.t_lo, self.t_hi = timing.frames_span(0, r.frames - 1)
         self.t_mid = self.t_end / 2
         self.shapes: list[str] = []
         self.assets: list[Asset] = []
@@ -80,9 +83,8 @@ class _Builder:
                (track[:, 1] < max(z0, z1) + margin)
         return bool(near.any())
 
-    def times(self, dt):
-        n = max(2, math.ceil((self.t_hi - self.t_lo) / dt) + 1)
-        return np.linspace(self.t_lo, self.t_hi, n)
+    def times(self, dt: float) -> np.ndarray:
+        return keyframe_times(self.t_lo, self.t_hi, dt)
 
     def texture(self, name: str, data, source: str | None = None, licence: str | None = None) -> str:
         self.assets.append(Asset(name, data, source or "procedural", licence or A.PROCEDURAL_LICENCE))
@@ -307,6 +309,7 @@ def build_street(cfg: GenerateConfig, seed: int) -> StreetScene:
 def write_street(scene: StreetScene, folder: Path) -> Path:
     """Write assets/ and scene.xml (last) into ``folder``; returns the scene path."""
     from ...io import atomic_path
+    from ...layout import RenderFolder
 
     for a in scene.assets:
         path = folder / "assets" / a.name
@@ -314,7 +317,7 @@ def write_street(scene: StreetScene, folder: Path) -> Path:
             A.save_png(path, a.data)
         else:
             A.save_mesh(path, a.data)
-    xml_path = folder / "scene.xml"
+    xml_path = RenderFolder(folder).scene
     with atomic_path(xml_path) as tmp:
         tmp.write_text(scene.xml)
     return xml_path

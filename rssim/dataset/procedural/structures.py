@@ -26,7 +26,7 @@ def rod(a, b, radius: float, sections: int = 8) -> trimesh.Trimesh:
 
 
 def merge(parts) -> trimesh.Trimesh:
-    return trimesh.util.concatenate([p for p in parts if p is not None])
+    return trimesh.util.concatenate([p for p in parts if p is not None])  # type: ignore[return-value]
 
 
 def extrude_profile(profile_zy: np.ndarray, width: float) -> trimesh.Trimesh:
@@ -35,10 +35,10 @@ def extrude_profile(profile_zy: np.ndarray, width: float) -> trimesh.Trimesh:
     p = np.asarray(profile_zy, float)
     k = len(p)
     c = p.mean(0)
-    verts = []
+    rows = []
     for x in (-width / 2, width / 2):
-        verts += [[x, c[1], c[0]]] + [[x, y, z] for z, y in p]
-    verts = np.array(verts)
+        rows += [[x, c[1], c[0]]] + [[x, y, z] for z, y in p]
+    verts = np.array(rows)
     faces = []
     n = k + 1  # per side: centre + ring
     for i in range(k):

@@ -8,19 +8,35 @@ DEMO_SCENE  := scenes/demo_street/demo_street.xml
 DEMO_FRAMES := 4
 DEMO_SPP    := 16
 
-.PHONY: install test demo propeller bench bench-quick clean
+.PHONY: install test test-fast lint lock demo propeller bench bench-quick clean
 
 install: $(STAMP)
 
+# constraints.txt is the full lock: every installed package at its exact version
 $(STAMP): pyproject.toml constraints.txt tools/ensure_llvm.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test,jcd,ray]'
+	$(BIN)/python -m pip install -q pip==26.3.1
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test,jcd,ray,lint]'
 	$(BIN)/python tools/ensure_llvm.py
 	touch $(STAMP)
 
+# every test (what CI runs); the slowest 15 are listed at the end
 test: install
-	$(BIN)/python -m pytest -q tests
+	$(BIN)/python -m pytest -q tests --durations=15
+
+# every module's core behaviour, for working: the tests not marked slow
+test-fast: install
+	$(BIN)/python -m pytest -q tests -m "not slow" --durations=10
+
+lint: install
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
+	$(BIN)/python tools/check_lock.py
+
+# after changing dependencies: write what is installed into constraints.txt
+lock: install
+	$(BIN)/python tools/check_lock.py --write
 
 demo: install
 	$(BIN)/rssim check $(DEMO_SCENE) --diagram out/demo_timing.png

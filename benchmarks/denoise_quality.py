@@ -18,6 +18,7 @@ Full run: 320x240 for part 1 (16 x 16 spp references), 640x480 streets, 2 sequen
 frames, ground truth off.  ``--quick`` (under 60 s): 64x48, and one 96x72 sequence of 2
 frames.  The last line is one JSON object.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -75,8 +76,9 @@ def detail(size: tuple[int, int], spp: int) -> dict:
     select_variant()
     from rssim.backend.renderer import Renderer
 
-    desc = load_scene_description(ROOT / "scenes/demo_street/demo_street.xml",
-                                  {"width": str(size[0]), "height": str(size[1])})
+    desc = load_scene_description(
+        ROOT / "scenes/demo_street/demo_street.xml", {"width": str(size[0]), "height": str(size[1])}
+    )
     guided, plain = Renderer(desc, aovs=True), Renderer(desc)
     t = time.perf_counter()
     res = guided.render("rs_blur", 2, spp, 1)
@@ -88,19 +90,28 @@ def detail(size: tuple[int, int], spp: int) -> dict:
     ref = (r1 + r2) / 2
     ref_noise = np.mean((_srgb(r1) - _srgb(r2)) ** 2) / 4
     lum = _luma(ref)
-    var = uniform_filter(lum ** 2, 7) - uniform_filter(lum, 7) ** 2
+    var = uniform_filter(lum**2, 7) - uniform_filter(lum, 7) ** 2
     mask = var > np.percentile(var, 50)
     true_hf = np.var(laplace(lum)[mask]) - np.var(laplace(_luma(r1) - _luma(r2))[mask]) / 4
 
     def psnr(a):
-        return float(10 * np.log10(1 / max(np.mean((_srgb(a) - _srgb(ref)) ** 2) - ref_noise, 1e-12)))
+        return float(
+            10 * np.log10(1 / max(np.mean((_srgb(a) - _srgb(ref)) ** 2) - ref_noise, 1e-12))
+        )
 
     def hf(a):
         return float(np.var(laplace(_luma(a))[mask]) / true_hf)
 
-    return {"size": list(size), "spp": spp, "psnr_raw": round(psnr(res.image), 2), "psnr_denoised": round(psnr(clean), 2),
-            "hf_ratio_raw": round(hf(res.image), 3), "hf_ratio_denoised": round(hf(clean), 3),
-            "render_s": round(t_render, 2), "denoise_s": round(t_denoise, 3)}
+    return {
+        "size": list(size),
+        "spp": spp,
+        "psnr_raw": round(psnr(res.image), 2),
+        "psnr_denoised": round(psnr(clean), 2),
+        "hf_ratio_raw": round(hf(res.image), 3),
+        "hf_ratio_denoised": round(hf(clean), 3),
+        "render_s": round(t_render, 2),
+        "denoise_s": round(t_denoise, 3),
+    }
 
 
 def streets(tmp: Path, size: str, sequences: int, frames: int, before: bool) -> dict:
@@ -108,20 +119,40 @@ def streets(tmp: Path, size: str, sequences: int, frames: int, before: bool) -> 
     from rssim.dataset.metrics import noise_sigma
     from rssim.io import read_png
 
-    args = ["--sequences", str(sequences), "--frames", str(frames), "--size", size, "--gt", "none", "--seed", "11"]
+    args = [
+        "--sequences",
+        str(sequences),
+        "--frames",
+        str(frames),
+        "--size",
+        size,
+        "--gt",
+        "none",
+        "--seed",
+        "11",
+    ]
     if before:
         cfg = tmp / "before.toml"
         cfg.write_text(BEFORE)
         args += ["--config", str(cfg)]
     out = tmp / ("before" if before else "after")
     t = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "rssim", "generate", str(out), "--no-progress", *args],
-                   check=True, cwd=ROOT, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-m", "rssim", "generate", str(out), "--no-progress", *args],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+    )
     seconds = time.perf_counter() - t
-    sig = {k: float(np.median([noise_sigma(read_png(p)) for p in sorted(out.glob(f"*/{k}/*/*.png"))]))
-           for k in ("rolling", "global")}
-    return {"sigma_rolling": round(sig["rolling"], 2), "sigma_global": round(sig["global"], 2),
-            "seconds_per_pair": round(seconds / (sequences * frames), 2)}
+    sig = {
+        k: float(np.median([noise_sigma(read_png(p)) for p in sorted(out.glob(f"*/{k}/*/*.png"))]))
+        for k in ("rolling", "global")
+    }
+    return {
+        "sigma_rolling": round(sig["rolling"], 2),
+        "sigma_global": round(sig["global"], 2),
+        "seconds_per_pair": round(seconds / (sequences * frames), 2),
+    }
 
 
 def main() -> None:
@@ -135,13 +166,32 @@ def main() -> None:
     result = {"benchmark": "denoise_quality", "quick": a.quick, "detail": detail(size, spp)}
     with tempfile.TemporaryDirectory(prefix="rssim-bench-") as tmp:
         # the first generate pays drjit's kernel compilation: warm the cache first
-        subprocess.run([sys.executable, "-m", "rssim", "generate", str(Path(tmp) / "warm"), "--no-progress",
-                        "--sequences", "1", "--frames", "1", "--size", "64x48", "--gt", "none"],
-                       check=True, cwd=ROOT, capture_output=True)
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "rssim",
+                "generate",
+                str(Path(tmp) / "warm"),
+                "--no-progress",
+                "--sequences",
+                "1",
+                "--frames",
+                "1",
+                "--size",
+                "64x48",
+                "--gt",
+                "none",
+            ],
+            check=True,
+            cwd=ROOT,
+            capture_output=True,
+        )
         result["before"] = streets(Path(tmp), *street, before=True)
         result["after"] = streets(Path(tmp), *street, before=False)
-    result["time_ratio_after_vs_before"] = round(result["after"]["seconds_per_pair"]
-                                                 / result["before"]["seconds_per_pair"], 3)
+    result["time_ratio_after_vs_before"] = round(
+        result["after"]["seconds_per_pair"] / result["before"]["seconds_per_pair"], 3
+    )
     result["machine"] = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
     print(json.dumps(result))
 

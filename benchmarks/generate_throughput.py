@@ -19,6 +19,7 @@ Full run: the default config (640x480, 24 spp, 50 frames), 2 sequences per measu
 each of the same sequences (drjit's on-disk kernel cache).  The last line is one JSON
 object.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,15 +39,38 @@ ROOT = Path(__file__).resolve().parents[1]
 def run(out: Path, workers: int, args: list[str], code: Path = ROOT) -> float:
     t = time.perf_counter()
     env = {**os.environ, "PYTHONPATH": str(code)}
-    subprocess.run([sys.executable, "-m", "rssim", "generate", str(out), "--workers", str(workers),
-                    "--threads", "1", "--no-progress", *args], check=True, cwd=code, capture_output=True, env=env)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rssim",
+            "generate",
+            str(out),
+            "--workers",
+            str(workers),
+            "--threads",
+            "1",
+            "--no-progress",
+            *args,
+        ],
+        check=True,
+        cwd=code,
+        capture_output=True,
+        env=env,
+    )
     return time.perf_counter() - t
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--before", type=Path, default=None, metavar="CHECKOUT", help="another rssim tree to compare")
+    ap.add_argument(
+        "--before",
+        type=Path,
+        default=None,
+        metavar="CHECKOUT",
+        help="another rssim tree to compare",
+    )
     ap.add_argument("--sequences", type=int, default=None)
     ap.add_argument("--frames", type=int, default=None)
     ap.add_argument("--size", default=None, help="WxH (default: the config's, quick 96x64)")
@@ -75,18 +99,25 @@ def main() -> None:
         if a.before is not None:
             run(tmp / "warm_before", 2, warm, a.before)
             t0 = run(tmp / "before", 1, args, a.before)
-            extra = {"seconds_per_pair_before": round(t0 / (n * frames), 3),
-                     "seconds_per_pair_after": round(t1 / (n * frames), 3)}
+            extra = {
+                "seconds_per_pair_before": round(t0 / (n * frames), 3),
+                "seconds_per_pair_after": round(t1 / (n * frames), 3),
+            }
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     pairs = n * frames
     result = {
-        "benchmark": "generate_throughput", "quick": a.quick, "sequences": n, "frames": frames,
+        "benchmark": "generate_throughput",
+        "quick": a.quick,
+        "sequences": n,
+        "frames": frames,
         "args": args,
-        "seconds_1_worker": round(t1, 2), "seconds_2_workers": t2 and round(t2, 2),
+        "seconds_1_worker": round(t1, 2),
+        "seconds_2_workers": t2 and round(t2, 2),
         "pairs_per_min_per_core": round(pairs / (t1 / 60), 3),
         "scaling_2_workers": t2 and round(t1 / t2, 3),
-        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores", **extra,
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+        **extra,
     }
     print(json.dumps(result))
 

@@ -14,6 +14,7 @@
 
 The last line printed is one JSON object.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -55,14 +56,18 @@ def naive_forward_warp(f: torch.Tensor, d: torch.Tensor) -> torch.Tensor:
 
 def inputs(b, h, w, device="cpu"):
     frames = torch.rand(b, 3, 3, h, w, device=device)
-    tm = (torch.arange(h, device=device, dtype=torch.float32) / (h - 1) - 0.5).view(1, 1, h, 1).expand(b, 1, h, w)
+    tm = (
+        (torch.arange(h, device=device, dtype=torch.float32) / (h - 1) - 0.5)
+        .view(1, 1, h, 1)
+        .expand(b, 1, h, w)
+    )
     return frames, tm.contiguous()
 
 
 def train_steps_per_s(model, size, steps, batch=2):
     opt = torch.optim.Adam(model.parameters(), lr=3e-4)
     frames, tm = inputs(batch, size, size)
-    frames = frames[:, :model.frames_needed]
+    frames = frames[:, : model.frames_needed]
     target = torch.rand(batch, 3, size, size)
 
     def step():
@@ -86,7 +91,9 @@ class TorchvisionDCN:
         import jcd.model as M
 
         self.module, self.saved = M, M.deform_conv3x3
-        M.deform_conv3x3 = lambda x, off, mask, w, b, groups: deform_conv2d(x, off, w, b, padding=1, mask=mask)
+        M.deform_conv3x3 = lambda x, off, mask, w, b, groups: deform_conv2d(
+            x, off, w, b, padding=1, mask=mask
+        )
 
     def __exit__(self, *exc):
         self.module.deform_conv3x3 = self.saved
@@ -114,30 +121,53 @@ def main() -> None:
     q = args.quick
     torch.manual_seed(0)
     published = JCD()
-    result = {"benchmark": "jcd_speed", "quick": q,
-              "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
-                          "torch": torch.__version__, "threads": torch.get_num_threads()},
-              "parameters": parameter_count(published)}
+    result = {
+        "benchmark": "jcd_speed",
+        "quick": q,
+        "machine": {
+            "cpus": os.cpu_count(),
+            "processor": platform.processor() or platform.machine(),
+            "torch": torch.__version__,
+            "threads": torch.get_num_threads(),
+        },
+        "parameters": parameter_count(published),
+    }
     train_model = JCD(width=0.5) if q else published
     size = 64 if q else 128
     steps = 2 if q else 5
     ours = train_steps_per_s(train_model, size, steps)
     with TorchvisionDCN():
         theirs = train_steps_per_s(train_model, size, steps)
-    result["train"] = {"batch": 2, "crop": size, "width": train_model.config.width, "steps_per_s": ours,
-                       "steps_per_s_torchvision_dcn": theirs, "dcn_speedup": ours / theirs}
+    result["train"] = {
+        "batch": 2,
+        "crop": size,
+        "width": train_model.config.width,
+        "steps_per_s": ours,
+        "steps_per_s_torchvision_dcn": theirs,
+        "dcn_speedup": ours / theirs,
+    }
     import tomllib
 
     from jcd.model import JCDConfig
 
-    study = tomllib.loads((Path(__file__).resolve().parents[1] / "jcd" / "configs" / "study_cpu.toml").read_text())
+    study = tomllib.loads(
+        (Path(__file__).resolve().parents[1] / "jcd" / "configs" / "study_cpu.toml").read_text()
+    )
     crop = 64 if q else study["data"]["crop"][0]
     study_model = JCD(JCDConfig(**study["model"]))
-    result["train_study_cpu"] = {"batch": study["data"]["batch_size"], "crop": crop, **study["model"],
-                                 "steps_per_s": train_steps_per_s(study_model, crop, 3 if q else 10,
-                                                                  study["data"]["batch_size"])}
+    result["train_study_cpu"] = {
+        "batch": study["data"]["batch_size"],
+        "crop": crop,
+        **study["model"],
+        "steps_per_s": train_steps_per_s(
+            study_model, crop, 3 if q else 10, study["data"]["batch_size"]
+        ),
+    }
     h, w = (240, 320) if q else (480, 640)
-    result["infer"] = {"size": f"{w}x{h}", "cpu_seconds_per_frame": infer_seconds(published, h, w, "cpu", 1 if q else 3)}
+    result["infer"] = {
+        "size": f"{w}x{h}",
+        "cpu_seconds_per_frame": infer_seconds(published, h, w, "cpu", 1 if q else 3),
+    }
     if torch.cuda.is_available():
         result["infer"]["cuda_seconds_per_frame"] = infer_seconds(published, h, w, "cuda", 10)
     f = torch.rand(1, 8, 24, 24)
@@ -151,9 +181,12 @@ def main() -> None:
     forward_warp(big_f, big_d)
     t_vec = time.perf_counter() - t
     assert torch.allclose(naive, forward_warp(f, d), atol=1e-5)
-    result["forward_warp"] = {"naive_pixels_per_s": 24 * 24 / t_naive,
-                              "torch_pixels_per_s": 240 * 320 / t_vec,
-                              "speedup": (240 * 320 / t_vec) / (24 * 24 / t_naive), "channels": 8}
+    result["forward_warp"] = {
+        "naive_pixels_per_s": 24 * 24 / t_naive,
+        "torch_pixels_per_s": 240 * 320 / t_vec,
+        "speedup": (240 * 320 / t_vec) / (24 * 24 / t_naive),
+        "channels": 8,
+    }
     print(json.dumps(result))
 
 

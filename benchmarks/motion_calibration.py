@@ -13,6 +13,7 @@
 Full run: 48 streets x 2 frames at 64x48, fit on 8 seeds, checked on 16.  ``--quick``
 (under 60 s): 8 streets, fit on 3 seeds, checked on 4, at 48x36.  Last line: one JSON object.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,7 +28,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-REAL = {"p95": (11.0, 16.0, 22.0), "p50": (3.0, 8.0, 11.0)}  # issue #11: low, median, high (px at 640)
+REAL = {
+    "p95": (11.0, 16.0, 22.0),
+    "p50": (3.0, 8.0, 11.0),
+}  # issue #11: low, median, high (px at 640)
 
 
 def plot(probes: list[dict], path: Path) -> None:
@@ -42,10 +46,17 @@ def plot(probes: list[dict], path: Path) -> None:
         lo, med, hi = REAL[stat]
         ax.axvspan(lo, hi, color="tab:orange", alpha=0.2, label="real pairs: range")
         ax.axvline(med, color="tab:orange", label="real pairs: median")
-        ax.hist(values, bins=np.linspace(0, max(values) * 1.05, 30), alpha=0.7, color="tab:blue",
-                label=f"rssim defaults ({len(values)} frames)")
+        ax.hist(
+            values,
+            bins=np.linspace(0, max(values) * 1.05, 30),
+            alpha=0.7,
+            color="tab:blue",
+            label=f"rssim defaults ({len(values)} frames)",
+        )
         ax.axvline(np.median(values), color="tab:blue", ls="--", label="rssim: median")
-        ax.set_title(f"per-frame {'median' if stat == 'p50' else 'p95'} |RS->GS| at 640 px", fontsize=10)
+        ax.set_title(
+            f"per-frame {'median' if stat == 'p50' else 'p95'} |RS->GS| at 640 px", fontsize=10
+        )
         ax.set_xlabel("pixels")
         ax.legend(fontsize=7)
     fig.tight_layout()
@@ -61,7 +72,7 @@ def main() -> None:
     from rssim.dataset.calibrate import fit_motion_scale, probe_motion, scaled_config, summarize
     from rssim.dataset.procedural.config import GenerateConfig
 
-    size, n, fit_seeds, check_seeds = (((48, 36), 8, 3, 4) if args.quick else ((64, 48), 48, 8, 16))
+    size, n, fit_seeds, check_seeds = ((48, 36), 8, 3, 4) if args.quick else ((64, 48), 48, 8, 16)
     config = GenerateConfig()
     t = time.perf_counter()
     probes = probe_motion(config, list(range(n)), size, 2)
@@ -72,17 +83,36 @@ def main() -> None:
     target = 30.0
     t = time.perf_counter()
     scale, _ = fit_motion_scale(config, target, list(range(1000, 1000 + fit_seeds)), size, 2)
-    check = summarize(probe_motion(scaled_config(config, scale), list(range(2000, 2000 + check_seeds)), size, 2))
-    result = {"benchmark": "motion_calibration", "quick": args.quick, "size": list(size), "streets": n,
-              "defaults": defaults, "probe_s_per_street": round(probe_s / n, 2),
-              "fit": {"target_median_p95": target, "scale": round(scale, 4), "fit_seeds": fit_seeds,
-                      "check_seeds": check_seeds, "check_median_p95": check["per_frame_p95"]["q50"],
-                      "fit_and_check_s": round(time.perf_counter() - t, 1)},
-              "machine": f"{platform.machine()}, {platform.processor() or '?'}"}
+    check = summarize(
+        probe_motion(scaled_config(config, scale), list(range(2000, 2000 + check_seeds)), size, 2)
+    )
+    result = {
+        "benchmark": "motion_calibration",
+        "quick": args.quick,
+        "size": list(size),
+        "streets": n,
+        "defaults": defaults,
+        "probe_s_per_street": round(probe_s / n, 2),
+        "fit": {
+            "target_median_p95": target,
+            "scale": round(scale, 4),
+            "fit_seeds": fit_seeds,
+            "check_seeds": check_seeds,
+            "check_median_p95": check["per_frame_p95"]["q50"],
+            "fit_and_check_s": round(time.perf_counter() - t, 1),
+        },
+        "machine": f"{platform.machine()}, {platform.processor() or '?'}",
+    }
     d = defaults
-    print(f"defaults: median p95 {d['per_frame_p95']['q50']:.1f} px (real 16), p95 of p95 "
-          f"{d['per_frame_p95']['q95']:.1f}, median p50 {d['per_frame_p50']['q50']:.1f} (real 8)", flush=True)
-    print(f"fit to {target:g}: scale {scale:.3f}, on other seeds {check['per_frame_p95']['q50']:.1f}", flush=True)
+    print(
+        f"defaults: median p95 {d['per_frame_p95']['q50']:.1f} px (real 16), p95 of p95 "
+        f"{d['per_frame_p95']['q95']:.1f}, median p50 {d['per_frame_p50']['q50']:.1f} (real 8)",
+        flush=True,
+    )
+    print(
+        f"fit to {target:g}: scale {scale:.3f}, on other seeds {check['per_frame_p95']['q50']:.1f}",
+        flush=True,
+    )
     print(json.dumps(result))
 
 

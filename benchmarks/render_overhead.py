@@ -20,6 +20,7 @@ Figures (all ratios measured in one run, JIT warm-up excluded):
 
 The last line printed is one JSON object.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -93,14 +94,26 @@ def equal_error(q: bool, repeats: int) -> dict:
             break
     t_rs, est = best_time(lambda: small.render("rs_blur", FRAME, spp_rs, 1), repeats)
     err_rs = rmse(est.image, reference)
-    grid = [(n, s) for n in ((4, 8) if q else (8, 16, 32, 64, 128))
-            for s in ((4,) if q else (1, 4, 16)) if n * s <= 1024]
+    grid = [
+        (n, s)
+        for n in ((4, 8) if q else (8, 16, 32, 64, 128))
+        for s in ((4,) if q else (1, 4, 16))
+        if n * s <= 1024
+    ]
     tried = []
     small.render_instant(0.1, 1, 0)
     for n_sub, spp_sub in grid:
-        t_b, img = best_time(lambda: frame_averaging(small, "rs_blur", FRAME, n_sub, spp_sub), 1)
-        tried.append({"sub_frames": n_sub, "spp_per_sub_frame": spp_sub, "seconds": t_b,
-                      "rmse": rmse(img, reference)})
+        t_b, img = best_time(
+            lambda n=n_sub, s=spp_sub: frame_averaging(small, "rs_blur", FRAME, n, s), 1
+        )
+        tried.append(
+            {
+                "sub_frames": n_sub,
+                "spp_per_sub_frame": spp_sub,
+                "seconds": t_b,
+                "rmse": rmse(img, reference),
+            }
+        )
     ok = [t for t in tried if t["rmse"] <= err_rs]
     if ok:
         best = min(ok, key=lambda t: t["seconds"])
@@ -109,17 +122,29 @@ def equal_error(q: bool, repeats: int) -> dict:
         best = min(tried, key=lambda t: t["rmse"])
         speedup, reached = max(t["seconds"] for t in tried) / t_rs, False
 
-    return {"equal_error": {"size": f"{ew}x{eh}", "target_rmse": TARGET_RMSE, "object_motion": small.method,
-                            "reference_spp": spp_ref, "rssim_spp": spp_rs,
-                            "rssim_seconds": t_rs, "rssim_rmse": err_rs, "baselines": tried,
-                            "matched_baseline": best, "reached": reached},
-            "equal_error_speedup_vs_frame_averaging": speedup}
+    return {
+        "equal_error": {
+            "size": f"{ew}x{eh}",
+            "target_rmse": TARGET_RMSE,
+            "object_motion": small.method,
+            "reference_spp": spp_ref,
+            "rssim_spp": spp_rs,
+            "rssim_seconds": t_rs,
+            "rssim_rmse": err_rs,
+            "baselines": tried,
+            "matched_baseline": best,
+            "reached": reached,
+        },
+        "equal_error_speedup_vs_frame_averaging": speedup,
+    }
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="reduced sizes, under a minute")
-    ap.add_argument("--ratios-only", action="store_true", help="figures 1-2 only (skip the equal-error grid)")
+    ap.add_argument(
+        "--ratios-only", action="store_true", help="figures 1-2 only (skip the equal-error grid)"
+    )
     args = ap.parse_args()
 
     from rssim.variant import select_variant
@@ -143,10 +168,12 @@ def main() -> None:
     rs_ego, rs_obj = Renderer(ego), Renderer(desc)
     rs_slices = Renderer(desc, object_motion="slices")
     plain = perspective_scene(desc, desc.sensor.timing.frame_time(FRAME))
-    jobs = {"rs": lambda: rs_ego.render("rs_blur", FRAME, spp, 0),
-            "plain": lambda: render_perspective(plain, spp),
-            "objects": lambda: rs_obj.render("rs_blur", FRAME, spp, 0),
-            "slices": lambda: rs_slices.render("rs_blur", FRAME, spp, 0)}
+    jobs = {
+        "rs": lambda: rs_ego.render("rs_blur", FRAME, spp, 0),
+        "plain": lambda: render_perspective(plain, spp),
+        "objects": lambda: rs_obj.render("rs_blur", FRAME, spp, 0),
+        "slices": lambda: rs_slices.render("rs_blur", FRAME, spp, 0),
+    }
     for job in jobs.values():  # JIT warm-up
         job()
     times, outs = {k: float("inf") for k in jobs}, {}
@@ -160,11 +187,18 @@ def main() -> None:
     result = {
         "benchmark": "render_overhead",
         "quick": q,
-        "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
-                    "variant": variant},
-        "size": f"{w}x{h}", "spp": spp,
-        "plain_seconds": t_plain, "rs_seconds": t_ego, "rs_objects_seconds": t_obj,
-        "rs_objects_slices_seconds": times["slices"], "rs_objects_slices_passes": passes,
+        "machine": {
+            "cpus": os.cpu_count(),
+            "processor": platform.processor() or platform.machine(),
+            "variant": variant,
+        },
+        "size": f"{w}x{h}",
+        "spp": spp,
+        "plain_seconds": t_plain,
+        "rs_seconds": t_ego,
+        "rs_objects_seconds": t_obj,
+        "rs_objects_slices_seconds": times["slices"],
+        "rs_objects_slices_passes": passes,
         "rs_vs_plain_time_ratio": t_ego / t_plain,
         "rs_objects_vs_plain_time_ratio": t_obj / t_plain,
         "rs_objects_slices_vs_plain_time_ratio": times["slices"] / t_plain,

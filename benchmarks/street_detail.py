@@ -17,6 +17,7 @@ Medians over the streets.  Full run: 12 streets at 320x240, 16 spp; ``--quick`` 
 60 s without the JIT warm-up): 3 streets at 96x72, 4 spp.  ``--sheet`` writes before/after
 frames side by side.  The last line is one JSON object.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -55,16 +56,42 @@ for seed in map(int, sys.argv[2:]):
 
 def build(code: Path, out: Path, seeds: list[int]) -> None:
     env = {**os.environ, "PYTHONPATH": str(code)}
-    subprocess.run([sys.executable, "-c", BUILD, str(out), *map(str, seeds)], check=True, cwd=code, env=env)
+    subprocess.run(
+        [sys.executable, "-c", BUILD, str(out), *map(str, seeds)], check=True, cwd=code, env=env
+    )
 
 
 def render(scene: Path, out: Path, size: tuple[int, int], spp: int) -> np.ndarray:
     """sRGB 8-bit (H, W, 3) of gs_sharp frame 1, as the camera would give it without noise."""
     from rssim.io import read_exr
 
-    subprocess.run([sys.executable, "-m", "rssim", "render", str(scene), "--out", str(out), "--frames", "1",
-                    "--start-frame", "1", "--spp", str(spp), "--streams", "gs_sharp", "-D", f"width={size[0]}",
-                    "-D", f"height={size[1]}", "--no-progress"], check=True, cwd=ROOT, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rssim",
+            "render",
+            str(scene),
+            "--out",
+            str(out),
+            "--frames",
+            "1",
+            "--start-frame",
+            "1",
+            "--spp",
+            str(spp),
+            "--streams",
+            "gs_sharp",
+            "-D",
+            f"width={size[0]}",
+            "-D",
+            f"height={size[1]}",
+            "--no-progress",
+        ],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+    )
     linear = read_exr(out / "gs_sharp" / "00001.exr")[..., :3]
     exposure = 0.18 / max(float(np.median(linear @ np.array(LUMA))), 1e-6)  # mid-grey
     v = np.clip(linear * exposure, 0, 1)
@@ -85,15 +112,30 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="rssim-detail-") as tmp:
         for name, code in (("before", args.before.resolve()), ("after", ROOT)):
             build(code, Path(tmp) / name, seeds)
-            frames[name] = [render(Path(tmp) / name / str(s) / "scene.xml", Path(tmp) / name / f"r{s}", size, spp)
-                            for s in seeds]
-    result = {"benchmark": "street_detail", "quick": args.quick, "streets": n, "size": list(size), "spp": spp,
-              "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+            frames[name] = [
+                render(
+                    Path(tmp) / name / str(s) / "scene.xml", Path(tmp) / name / f"r{s}", size, spp
+                )
+                for s in seeds
+            ]
+    result = {
+        "benchmark": "street_detail",
+        "quick": args.quick,
+        "streets": n,
+        "size": list(size),
+        "spp": spp,
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+    }
     for name, imgs in frames.items():
-        result[name] = {"edge_density": round(float(np.median([edge_density(f) for f in imgs])), 4),
-                        "spectrum_slope": round(float(np.median([spectrum_slope(f) for f in imgs])), 3)}
-        print(f"{name:6s} edge density {result[name]['edge_density']:.4f}  spectrum slope "
-              f"{result[name]['spectrum_slope']:.3f}", flush=True)
+        result[name] = {
+            "edge_density": round(float(np.median([edge_density(f) for f in imgs])), 4),
+            "spectrum_slope": round(float(np.median([spectrum_slope(f) for f in imgs])), 3),
+        }
+        print(
+            f"{name:6s} edge density {result[name]['edge_density']:.4f}  spectrum slope "
+            f"{result[name]['spectrum_slope']:.3f}",
+            flush=True,
+        )
     if args.sheet:
         from PIL import Image
 

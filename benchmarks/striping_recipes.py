@@ -14,6 +14,7 @@ Full run: 2 sequences x 4 frames, 320x240, 16 spp, 960 fps sub-frames, 3% jitter
 ``--quick`` (under 60 s): 1 sequence x 2 frames, 128x96, 8 spp.  The last line is one
 JSON object.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,7 +30,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-RECIPES = {"rssim": ["generate"], "gopro": ["synth-rowcopy"], "fastec": ["synth-rowcopy", "--rowcopy-average", "1"]}
+RECIPES = {
+    "rssim": ["generate"],
+    "gopro": ["synth-rowcopy"],
+    "fastec": ["synth-rowcopy", "--rowcopy-average", "1"],
+}
 
 
 def sheet(dirs: dict[str, Path], path: Path) -> None:
@@ -54,32 +59,65 @@ def main() -> None:
     ap.add_argument("--sheet", type=Path, default=None)
     a = ap.parse_args()
     n, frames, size, spp = (1, 2, "128x96", "8") if a.quick else (2, 4, "320x240", "16")
-    common = ["--sequences", str(n), "--frames", str(frames), "--size", size, "--spp", spp, "--gt", "none",
-              "--no-progress", "--threads", "2"]
+    common = [
+        "--sequences",
+        str(n),
+        "--frames",
+        str(frames),
+        "--size",
+        size,
+        "--spp",
+        spp,
+        "--gt",
+        "none",
+        "--no-progress",
+        "--threads",
+        "2",
+    ]
     tmp = Path(tempfile.mkdtemp(prefix="rssim-stripes-"))
-    result: dict = {"benchmark": "striping_recipes", "quick": a.quick, "sequences": n, "frames": frames,
-                    "size": size, "spp": int(spp)}
+    result: dict = {
+        "benchmark": "striping_recipes",
+        "quick": a.quick,
+        "sequences": n,
+        "frames": frames,
+        "size": size,
+        "spp": int(spp),
+    }
     try:
         dirs = {}
         for name, cmd in RECIPES.items():
             out = dirs[name] = tmp / name
             t = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "rssim", cmd[0], str(out), *common, *cmd[1:]],
-                           check=True, cwd=ROOT, capture_output=True)
+            subprocess.run(
+                [sys.executable, "-m", "rssim", cmd[0], str(out), *common, *cmd[1:]],
+                check=True,
+                cwd=ROOT,
+                capture_output=True,
+            )
             seconds = time.perf_counter() - t
-            stats = json.loads(subprocess.run([sys.executable, "-m", "rssim", "stats", str(out)], check=True,
-                                              cwd=ROOT, capture_output=True, text=True).stdout)
+            stats = json.loads(
+                subprocess.run(
+                    [sys.executable, "-m", "rssim", "stats", str(out)],
+                    check=True,
+                    cwd=ROOT,
+                    capture_output=True,
+                    text=True,
+                ).stdout
+            )
             rolling = [s["striping_index_rolling"] for s in stats.values()]
             glob = [s["striping_index_global"] for s in stats.values()]
-            result[name] = {"striping_index_rolling": round(float(np.median(rolling)), 3),
-                            "striping_index_global": round(float(np.median(glob)), 3),
-                            "seconds_per_frame": round(seconds / (n * frames), 2)}
+            result[name] = {
+                "striping_index_rolling": round(float(np.median(rolling)), 3),
+                "striping_index_global": round(float(np.median(glob)), 3),
+                "seconds_per_frame": round(seconds / (n * frames), 2),
+            }
         if a.sheet:
             sheet(dirs, a.sheet)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    result["fastec_over_rssim"] = round(result["fastec"]["striping_index_rolling"]
-                                        / result["rssim"]["striping_index_rolling"], 2)
+    result["fastec_over_rssim"] = round(
+        result["fastec"]["striping_index_rolling"] / result["rssim"]["striping_index_rolling"], 2
+    )
     result["machine"] = f"{platform.processor() or platform.machine()}, {platform.python_version()}"
     print(json.dumps(result))
 

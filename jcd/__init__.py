@@ -11,6 +11,7 @@ not import torch:
 The entry points live in their modules, named as the commands: `jcd.train.train`,
 `jcd.evaluate.evaluate`, `jcd.infer.infer`; checkpoints in `jcd.checkpoint`.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -20,12 +21,22 @@ import importlib.metadata
 __version__ = importlib.metadata.version("rssim")
 
 _EXPORTS = {
-    "JCD": "model", "JCDConfig": "model", "parameter_count": "model",
-    "correlation": "ops", "forward_warp": "ops",
-    "load_config": "config", "Config": "config",
-    "JCDLoss": "losses", "LossConfig": "losses",
-    "scan": "data", "RSCDWindows": "data", "time_map": "data",
-    "psnr": "metrics", "ssim": "metrics", "LPIPS": "metrics", "to_uint8": "metrics",
+    "JCD": "model",
+    "JCDConfig": "model",
+    "parameter_count": "model",
+    "correlation": "ops",
+    "forward_warp": "ops",
+    "load_config": "config",
+    "Config": "config",
+    "JCDLoss": "losses",
+    "LossConfig": "losses",
+    "scan": "data",
+    "RSCDWindows": "data",
+    "time_map": "data",
+    "psnr": "metrics",
+    "ssim": "metrics",
+    "LPIPS": "metrics",
+    "to_uint8": "metrics",
 }
 __all__ = list(_EXPORTS)
 

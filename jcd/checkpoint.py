@@ -10,6 +10,7 @@ config's text)}.  No RNG state is stored: data order and crops are functions of
 ``JCD`` was another network (two flow estimators, other widths and decoder); they are
 refused with a line that says so.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -24,7 +25,9 @@ from .model import JCD, JCDConfig
 
 FORMAT = "jcd-2"
 #: formats of earlier jcd versions, with why they cannot be loaded
-RETIRED = {"jcd-1": "written by rssim < 0.3, whose jcd.JCD was not the published network; retrain it"}
+RETIRED = {
+    "jcd-1": "written by rssim < 0.3, whose jcd.JCD was not the published network; retrain it"
+}
 
 
 class CheckpointError(ValueError):
@@ -54,8 +57,11 @@ def load(path: str | Path) -> dict:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:
         unsafe = "GLOBAL" in str(e)  # a class or function to call: what weights_only blocks
-        raise CheckpointError(f"{path}: refused: it holds Python objects other than tensors and plain data"
-                              if unsafe else f"{path}: not a readable checkpoint (UnpicklingError)")
+        raise CheckpointError(
+            f"{path}: refused: it holds Python objects other than tensors and plain data"
+            if unsafe
+            else f"{path}: not a readable checkpoint (UnpicklingError)"
+        )
     except Exception as e:
         raise CheckpointError(f"{path}: not a readable checkpoint ({type(e).__name__})")
     if isinstance(state, dict) and state.get("format") in RETIRED:
@@ -79,7 +85,9 @@ def model_from(state: dict, path: str | Path = "checkpoint") -> JCD:
     return model
 
 
-def load_weights(model: JCD, weights: dict, path: str | Path, what: str = "the JCD architecture") -> None:
+def load_weights(
+    model: JCD, weights: dict, path: str | Path, what: str = "the JCD architecture"
+) -> None:
     """``model.load_state_dict`` with a one-line error when the shapes or names differ."""
     try:
         model.load_state_dict(weights)
@@ -92,9 +100,16 @@ def load_weights(model: JCD, weights: dict, path: str | Path, what: str = "the J
 def save_weights(path: Path, model: JCD, dtype: torch.dtype = torch.float16) -> None:
     """The model alone, in half precision by default (a shareable few-MB file that `load`,
     `model_from` and ``[train] init`` read like any checkpoint)."""
-    save(path, {"model_config": model_config_dict(model),
-                "model": {k: v.detach().to(dtype) if v.is_floating_point() else v
-                          for k, v in model.state_dict().items()}})
+    save(
+        path,
+        {
+            "model_config": model_config_dict(model),
+            "model": {
+                k: v.detach().to(dtype) if v.is_floating_point() else v
+                for k, v in model.state_dict().items()
+            },
+        },
+    )
 
 
 def model_config_dict(model: JCD) -> dict:

@@ -1,4 +1,5 @@
 """`jcd train | test | study | infer | convert-official`: bad input gives one line ``jcd: error: ...`` and exit 2."""
+
 from __future__ import annotations
 
 import argparse
@@ -32,10 +33,20 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--out", type=Path, default=Path("eval"))
     e.add_argument("--device", default="cpu")
     e.add_argument("--save-frames", action="store_true")
-    e.add_argument("--readout-direction", default="top_to_bottom", choices=DIRECTIONS,
-                   help="scan direction of sequences without meta.json (Fastec-RS, pairs)")
-    s = sub.add_parser("study", help="train arms alike on different data, score every arm on every test set")
-    s.add_argument("config", type=Path, help="study config (jcd/study_config.py; e.g. jcd/configs/study_cpu.toml)")
+    e.add_argument(
+        "--readout-direction",
+        default="top_to_bottom",
+        choices=DIRECTIONS,
+        help="scan direction of sequences without meta.json (Fastec-RS, pairs)",
+    )
+    s = sub.add_parser(
+        "study", help="train arms alike on different data, score every arm on every test set"
+    )
+    s.add_argument(
+        "config",
+        type=Path,
+        help="study config (jcd/study_config.py; e.g. jcd/configs/study_cpu.toml)",
+    )
     s.add_argument("--out", type=Path, required=True, help="study folder")
     s.add_argument("--resume", action="store_true", help="continue the study already in --out")
     s.add_argument("--overwrite", action="store_true", help="replace what --out holds")
@@ -46,7 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--device", default="cpu")
     i.add_argument("--readout-direction", default="top_to_bottom", choices=DIRECTIONS)
     i.add_argument("--no-progress", action="store_true")
-    c = sub.add_parser("convert-official", help="an official JCD checkpoint (model_best.pth.tar) as jcd weights")
+    c = sub.add_parser(
+        "convert-official", help="an official JCD checkpoint (model_best.pth.tar) as jcd weights"
+    )
     c.add_argument("checkpoint", type=Path, help="the authors' checkpoint (RSCD repository)")
     c.add_argument("--out", type=Path, required=True, help="jcd weights file to write (.pt)")
     c.add_argument("--overwrite", action="store_true")
@@ -65,12 +78,28 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "train":
             from .train import train
 
-            print(f"wrote {train(args.config, args.out, args.resume, args.max_steps, not args.no_progress, overwrite=args.overwrite)}")
+            run = train(
+                args.config,
+                args.out,
+                args.resume,
+                args.max_steps,
+                not args.no_progress,
+                overwrite=args.overwrite,
+            )
+            print(f"wrote {run}")
         elif args.command == "test":
             from .evaluate import evaluate
 
-            evaluate(args.checkpoint, args.data, args.split, args.layout, args.out, args.device, args.save_frames,
-                     args.readout_direction)
+            evaluate(
+                args.checkpoint,
+                args.data,
+                args.split,
+                args.layout,
+                args.out,
+                args.device,
+                args.save_frames,
+                args.readout_direction,
+            )
             print((args.out / "results.md").read_text(), end="")
         elif args.command == "study":
             from .study import run_study
@@ -83,8 +112,14 @@ def main(argv: list[str] | None = None) -> int:
         else:
             from .infer import infer
 
-            files = infer(args.checkpoint, args.input, args.out, args.device, args.readout_direction,
-                          not args.no_progress)
+            files = infer(
+                args.checkpoint,
+                args.input,
+                args.out,
+                args.device,
+                args.readout_direction,
+                not args.no_progress,
+            )
             print(f"wrote {len(files)} files to {args.out}")
     except (ConfigError, DataError, CheckpointError, TrainError, StudyError) as e:
         print(f"jcd: error: {' '.join(str(e).split())}", file=sys.stderr)

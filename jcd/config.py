@@ -11,6 +11,7 @@ and values of the wrong type are one-line errors).
 Defaults are the published profile (Adam 3e-4, cosine to 1e-8 over 400 epochs, batch 8,
 256x256 crops, gradient-norm clip 20, seed 39).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -39,8 +40,14 @@ def resolve_device(name: str, what: str = "--device"):
         raise ConfigError(f"{what} {name!r}: jcd runs on cpu or cuda")
     if device.type == "cuda" and not torch.cuda.is_available():
         raise ConfigError(f"{what} {name!r}: no CUDA device is usable on this machine")
-    if device.type == "cuda" and device.index is not None and device.index >= torch.cuda.device_count():
-        raise ConfigError(f"{what} {name!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
+    if (
+        device.type == "cuda"
+        and device.index is not None
+        and device.index >= torch.cuda.device_count()
+    ):
+        raise ConfigError(
+            f"{what} {name!r}: this machine has {torch.cuda.device_count()} CUDA device(s)"
+        )
     return device
 
 
@@ -93,20 +100,39 @@ class Config:
     def validate(self, where: str) -> None:
         checks = [
             (self.model.width > 0, "model.width must be positive"),
-            (all(src.layout in LAYOUTS for src in self.data.source_list()),
-             f"data layouts must be one of {', '.join(LAYOUTS)}"),
-            (all(src.weight > 0 for src in self.data.source_list()), "data.sources weights must be positive"),
-            (all(src.root for src in self.data.source_list()), "data.root (or every data.sources root) is required"),
+            (
+                all(src.layout in LAYOUTS for src in self.data.source_list()),
+                f"data layouts must be one of {', '.join(LAYOUTS)}",
+            ),
+            (
+                all(src.weight > 0 for src in self.data.source_list()),
+                "data.sources weights must be positive",
+            ),
+            (
+                all(src.root for src in self.data.source_list()),
+                "data.root (or every data.sources root) is required",
+            ),
             (self.data.batch_size >= 1, "data.batch_size must be >= 1"),
             (self.data.workers >= 0, "data.workers must be >= 0"),
-            (len(self.data.crop) == 2 and all(c > 0 and c % 4 == 0 for c in self.data.crop),
-             "data.crop must be two positive multiples of 4"),
+            (
+                len(self.data.crop) == 2 and all(c > 0 and c % 4 == 0 for c in self.data.crop),
+                "data.crop must be two positive multiples of 4",
+            ),
             (self.train.epochs >= 1, "train.epochs must be >= 1"),
-            (self.train.lr > 0 and 0 <= self.train.lr_min <= self.train.lr, "need 0 <= train.lr_min <= train.lr, lr > 0"),
+            (
+                self.train.lr > 0 and 0 <= self.train.lr_min <= self.train.lr,
+                "need 0 <= train.lr_min <= train.lr, lr > 0",
+            ),
             (self.train.grad_clip > 0, "train.grad_clip must be positive"),
             (0 <= self.train.seed < 2**63, "train.seed must be in [0, 2^63)"),
-            (self.train.checkpoint_every >= 1 and self.train.log_every >= 1, "train.*_every must be >= 1"),
-            (self.train.device in ("auto", "cpu", "cuda"), "train.device must be auto, cpu or cuda"),
+            (
+                self.train.checkpoint_every >= 1 and self.train.log_every >= 1,
+                "train.*_every must be >= 1",
+            ),
+            (
+                self.train.device in ("auto", "cpu", "cuda"),
+                "train.device must be auto, cpu or cuda",
+            ),
             (all(w >= 0 for w in dataclasses.astuple(self.loss)), "loss weights must be >= 0"),
         ]
         for ok, message in checks:
@@ -143,7 +169,8 @@ def to_toml(cfg: Config) -> str:
             else:
                 lines.append(f"{f.name} = {value(v)}")
         for src in nested:
-            lines += ["", f"[[{section.name}.sources]]"] + [f"{f.name} = {value(getattr(src, f.name))}"
-                                                            for f in dataclasses.fields(src)]
+            lines += ["", f"[[{section.name}.sources]]"] + [
+                f"{f.name} = {value(getattr(src, f.name))}" for f in dataclasses.fields(src)
+            ]
         lines.append("")
     return "\n".join(lines)

@@ -1,4 +1,5 @@
 """On-disk conventions jcd reads (docs/conventions.md), without importing torch."""
+
 from __future__ import annotations
 
 #: dataset layouts: BS-RSCD (which rssim writes), Fastec-RS, pairs; auto detects them

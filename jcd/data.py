@@ -15,6 +15,7 @@ row-time map of the reference, built on the full frame before cropping (so a cro
 each row's place in the readout).  Sequences without meta.json (Fastec-RS, pairs, real
 BS-RSCD) scan in the direction the caller gives (default top to bottom).
 """
+
 from __future__ import annotations
 
 import json
@@ -96,7 +97,9 @@ def scan_fastec(root: Path, split: str) -> list[Sequence]:
         ins = _frames(base / seq, r"(\d+)_rolling\.png")
         outs = _frames(base / seq, r"(\d+)_global_middle\.png")
         if sorted(ins) != sorted(outs):
-            raise DataError(f"{base / seq}: NNN_rolling.png and NNN_global_middle.png do not pair up")
+            raise DataError(
+                f"{base / seq}: NNN_rolling.png and NNN_global_middle.png do not pair up"
+            )
         keys = sorted(ins)
         seqs.append(Sequence(seq, [ins[k] for k in keys], [outs[k] for k in keys]))
     if not seqs:
@@ -107,13 +110,19 @@ def scan_fastec(root: Path, split: str) -> list[Sequence]:
 def scan_pairs(root: Path) -> list[Sequence]:
     """``ROOT/<seq>/rs_0.png, rs_1.png, gs_1.png``, sequences sorted by name."""
     if not root.is_dir():
-        raise DataError(f"{root}: missing folder (pairs layout: <seq>/rs_0.png, rs_1.png, gs_1.png)")
+        raise DataError(
+            f"{root}: missing folder (pairs layout: <seq>/rs_0.png, rs_1.png, gs_1.png)"
+        )
     seqs = []
     for seq in sorted(p for p in root.iterdir() if p.is_dir()):
         missing = [f for f in PAIR_FILES if not (seq / f).is_file()]
         if missing:
-            raise DataError(f"{seq}: a pairs sequence needs {', '.join(PAIR_FILES)} (missing {missing[0]})")
-        seqs.append(Sequence(seq.name, [seq / "rs_0.png", seq / "rs_1.png"], [None, seq / "gs_1.png"]))
+            raise DataError(
+                f"{seq}: a pairs sequence needs {', '.join(PAIR_FILES)} (missing {missing[0]})"
+            )
+        seqs.append(
+            Sequence(seq.name, [seq / "rs_0.png", seq / "rs_1.png"], [None, seq / "gs_1.png"])
+        )
     if not seqs:
         raise DataError(f"{root}: no sequences (pairs layout: <seq>/rs_0.png, rs_1.png, gs_1.png)")
     return seqs
@@ -129,18 +138,25 @@ def detect_layout(root: Path, split: str) -> str:
     raise DataError(f"{root / split}: neither the BS-RSCD, the Fastec-RS nor the pairs layout")
 
 
-def scan(root: str | Path, split: str, layout: str = "auto", readout_direction: str = "top_to_bottom") -> list[Sequence]:
+def scan(
+    root: str | Path, split: str, layout: str = "auto", readout_direction: str = "top_to_bottom"
+) -> list[Sequence]:
     """The sequences of ``split`` (pairs: all of them); ``readout_direction`` for those
     whose files do not record one."""
     root = Path(root)
     if layout not in LAYOUTS:
         raise DataError(f"--layout {layout!r}: choose one of {', '.join(LAYOUTS)}")
     if readout_direction not in DIRECTIONS:
-        raise DataError(f"--readout-direction {readout_direction!r}: choose one of {', '.join(DIRECTIONS)}")
+        raise DataError(
+            f"--readout-direction {readout_direction!r}: choose one of {', '.join(DIRECTIONS)}"
+        )
     if layout == "auto":
         layout = detect_layout(root, split)
-    seqs = {"bsrscd": lambda: scan_bsrscd(root, split), "fastec": lambda: scan_fastec(root, split),
-            "pairs": lambda: scan_pairs(root)}[layout]()
+    seqs = {
+        "bsrscd": lambda: scan_bsrscd(root, split),
+        "fastec": lambda: scan_fastec(root, split),
+        "pairs": lambda: scan_pairs(root),
+    }[layout]()
     for seq in seqs:
         seq.readout_direction = seq.readout_direction or readout_direction
     return seqs
@@ -164,7 +180,12 @@ def load_png(path: Path) -> torch.Tensor:
     images become three equal channels)."""
     try:
         with Image.open(path) as im:
-            if im.mode in ("I;16", "I;16B", "I;16L", "I"):  # 16-bit grey (PIL reads 16-bit RGB as 8-bit)
+            if im.mode in (
+                "I;16",
+                "I;16B",
+                "I;16L",
+                "I",
+            ):  # 16-bit grey (PIL reads 16-bit RGB as 8-bit)
                 arr = np.asarray(im, dtype=np.float32) / 65535.0
                 arr = np.repeat(arr[..., None], 3, -1)
             else:
@@ -184,18 +205,35 @@ class RSCDWindows(Dataset):
     worker and every resumed run sees the same crops.
     """
 
-    def __init__(self, sequences: list[Sequence], crop: tuple[int, int] | None = None, seed: int = 0,
-                 frames: int = 3):
+    def __init__(
+        self,
+        sequences: list[Sequence],
+        crop: tuple[int, int] | None = None,
+        seed: int = 0,
+        frames: int = 3,
+    ):
         if frames not in (2, 3):
             raise DataError(f"windows of {frames} frames: jcd uses 2 or 3")
-        self.sequences, self.crop, self.seed, self.epoch, self.frames = sequences, crop, seed, 0, frames
+        self.sequences, self.crop, self.seed, self.epoch, self.frames = (
+            sequences,
+            crop,
+            seed,
+            0,
+            frames,
+        )
         self.items = []
         for s_idx, seq in enumerate(sequences):
             if len(seq.inputs) < frames:
                 where = seq.inputs[0].parent if seq.inputs else seq.name
-                hint = " (a single_warp model scores two-frame sequences)" if len(seq.inputs) == 2 else ""
-                raise DataError(f"{where}: sequence {seq.name} has {len(seq.inputs)} frames, a {frames}-frame "
-                                f"model needs at least {frames}{hint}")
+                hint = (
+                    " (a single_warp model scores two-frame sequences)"
+                    if len(seq.inputs) == 2
+                    else ""
+                )
+                raise DataError(
+                    f"{where}: sequence {seq.name} has {len(seq.inputs)} frames, a {frames}-frame "
+                    f"model needs at least {frames}{hint}"
+                )
             last = len(seq.inputs) - (1 if frames == 3 else 0)
             self.items += [(s_idx, i) for i in range(1, last) if seq.targets[i] is not None]
 
@@ -208,15 +246,17 @@ class RSCDWindows(Dataset):
     def __getitem__(self, n: int) -> dict:
         s_idx, i = self.items[n]
         seq = self.sequences[s_idx]
-        paths = seq.inputs[i - 1:i - 1 + self.frames]
+        paths = seq.inputs[i - 1 : i - 1 + self.frames]
         frames = [load_png(p) for p in paths]
         target_path = seq.targets[i]
         assert target_path is not None  # items are the frames with targets
         target = load_png(target_path)
         for p, f in zip([*paths, target_path], [*frames, target]):
             if f.shape != frames[1].shape:
-                raise DataError(f"{p}: size {tuple(f.shape[1:])} differs from {seq.inputs[i]} "
-                                f"{tuple(frames[1].shape[1:])}")
+                raise DataError(
+                    f"{p}: size {tuple(f.shape[1:])} differs from {seq.inputs[i]} "
+                    f"{tuple(frames[1].shape[1:])}"
+                )
         x = torch.stack(frames)
         _, _, h, w = x.shape
         tm = time_map(h, w, seq.readout_direction or "top_to_bottom")
@@ -227,7 +267,7 @@ class RSCDWindows(Dataset):
             g = torch.Generator().manual_seed(hash((self.seed, self.epoch, n)) & 0x7FFFFFFF)
             y0 = int(torch.randint(0, h - ch + 1, (1,), generator=g))
             x0 = int(torch.randint(0, w - cw + 1, (1,), generator=g))
-            x, tm, target = (t[..., y0:y0 + ch, x0:x0 + cw] for t in (x, tm, target))
+            x, tm, target = (t[..., y0 : y0 + ch, x0 : x0 + cw] for t in (x, tm, target))
         return {"frames": x, "time_map": tm, "target": target, "sequence": seq.name, "index": i}
 
 
@@ -244,8 +284,12 @@ class Mixture(ConcatDataset):
 
     def item_weights(self) -> torch.Tensor:
         """(N,) sampling weight of every item: its source's weight / the source's size."""
-        return torch.cat([torch.full((len(p),), w / len(p), dtype=torch.float64)
-                          for p, w in zip(self.parts, self.weights)])
+        return torch.cat(
+            [
+                torch.full((len(p),), w / len(p), dtype=torch.float64)
+                for p, w in zip(self.parts, self.weights)
+            ]
+        )
 
 
 class WeightedDistributedSampler(Sampler):
@@ -254,7 +298,13 @@ class WeightedDistributedSampler(Sampler):
     num_replicas-th draw.  Deterministic for a given seed and epoch."""
 
     def __init__(self, weights: torch.Tensor, num_replicas: int = 1, rank: int = 0, seed: int = 0):
-        self.weights, self.num_replicas, self.rank, self.seed, self.epoch = weights, num_replicas, rank, seed, 0
+        self.weights, self.num_replicas, self.rank, self.seed, self.epoch = (
+            weights,
+            num_replicas,
+            rank,
+            seed,
+            0,
+        )
         self.per_rank = len(weights) // num_replicas
 
     def set_epoch(self, epoch: int) -> None:
@@ -262,8 +312,10 @@ class WeightedDistributedSampler(Sampler):
 
     def __iter__(self):
         g = torch.Generator().manual_seed(self.seed * 1000003 + self.epoch)
-        draws = torch.multinomial(self.weights, self.per_rank * self.num_replicas, replacement=True, generator=g)
-        return iter(draws[self.rank::self.num_replicas].tolist())
+        draws = torch.multinomial(
+            self.weights, self.per_rank * self.num_replicas, replacement=True, generator=g
+        )
+        return iter(draws[self.rank :: self.num_replicas].tolist())
 
     def __len__(self) -> int:
         return self.per_rank

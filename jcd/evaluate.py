@@ -3,11 +3,13 @@
 Full frames, a sliding 3-frame window, the first and last frame of every sequence not
 scored (single-warp models: a 2-frame window (previous, current), only the first frame
 not scored, so a pair ``rs_0, rs_1 -> gs_1`` scores its second frame; a 3-frame model
-refuses pairs: it has no next frame to use); output clamped to [0, 1], x 255, rounded to uint8; PSNR over RGB with no crop,
+refuses pairs: it has no next frame to use); output clamped to [0, 1], x 255, rounded to
+uint8; PSNR over RGB with no crop,
 scikit-image SSIM (Gaussian, sigma 1.5, no sample covariance, range 255), LPIPS-Alex when
 its weights are local.  The identity baseline (input vs ground truth) is always reported.
 Writes ``results.md`` (a table like the paper's) and ``results.csv`` (one row per frame).
 """
+
 from __future__ import annotations
 
 import csv
@@ -30,7 +32,9 @@ def pad_to_multiple(x: torch.Tensor, m: int = 4) -> tuple[torch.Tensor, tuple[in
     ph, pw = (-h) % m, (-w) % m
     if ph or pw:
         lead = x.shape[:-3]
-        x = F.pad(x.reshape(-1, *x.shape[-3:]), (0, pw, 0, ph), mode="replicate").reshape(*lead, x.shape[-3], h + ph, w + pw)
+        x = F.pad(x.reshape(-1, *x.shape[-3:]), (0, pw, 0, ph), mode="replicate").reshape(
+            *lead, x.shape[-3], h + ph, w + pw
+        )
     return x, (h, w)
 
 
@@ -40,12 +44,19 @@ def restore(model, frames: torch.Tensor, time_map: torch.Tensor) -> torch.Tensor
     (fr, size), (tm, _) = pad_to_multiple(frames), pad_to_multiple(time_map)
     with torch.no_grad():
         out = model(fr[None], tm[None])["images"][0][0]
-    return out[:, :size[0], :size[1]]
+    return out[:, : size[0], : size[1]]
 
 
-def evaluate(ckpt: str | Path, data: str | Path, split: str = "test", layout: str = "auto",
-             out: str | Path = "eval", device: str = "cpu", save_frames: bool = False,
-             readout_direction: str = "top_to_bottom") -> dict:
+def evaluate(
+    ckpt: str | Path,
+    data: str | Path,
+    split: str = "test",
+    layout: str = "auto",
+    out: str | Path = "eval",
+    device: str = "cpu",
+    save_frames: bool = False,
+    readout_direction: str = "top_to_bottom",
+) -> dict:
     """Score ``ckpt`` on ``data``; writes results.md and results.csv into ``out``.
     ``readout_direction``: for sequences whose files record none (Fastec-RS, pairs)."""
     device = resolve_device(device)
@@ -58,10 +69,23 @@ def evaluate(ckpt: str | Path, data: str | Path, split: str = "test", layout: st
     for n in range(len(dataset)):
         item = dataset[n]
         pred = restore(model, item["frames"].to(device), item["time_map"].to(device)).cpu()
-        gt, pr, inp = to_uint8(item["target"]), to_uint8(pred), to_uint8(item["frames"][1])  # [1]: current
-        rows.append({"sequence": item["sequence"], "frame": item["index"],
-                     "psnr": psnr(pr, gt), "ssim": ssim(pr, gt), "lpips": lp(pr, gt),
-                     "input_psnr": psnr(inp, gt), "input_ssim": ssim(inp, gt), "input_lpips": lp(inp, gt)})
+        gt, pr, inp = (
+            to_uint8(item["target"]),
+            to_uint8(pred),
+            to_uint8(item["frames"][1]),
+        )  # [1]: current
+        rows.append(
+            {
+                "sequence": item["sequence"],
+                "frame": item["index"],
+                "psnr": psnr(pr, gt),
+                "ssim": ssim(pr, gt),
+                "lpips": lp(pr, gt),
+                "input_psnr": psnr(inp, gt),
+                "input_ssim": ssim(inp, gt),
+                "input_lpips": lp(inp, gt),
+            }
+        )
         if save_frames:
             from PIL import Image
 
@@ -97,10 +121,14 @@ def markdown_table(s: dict, name: str) -> str:
     def fmt(v, digits):
         return "n/a" if v is None else ("inf" if math.isinf(v) else f"{v:.{digits}f}")
 
-    lines = ["| method | PSNR (dB) | SSIM | LPIPS |", "|---|---|---|---|",
-             f"| input (identity) | {fmt(s['input_psnr'], 2)} | {fmt(s['input_ssim'], 3)} | {fmt(s['input_lpips'], 3)} |",
-             f"| {name} | {fmt(s['psnr'], 2)} | {fmt(s['ssim'], 3)} | {fmt(s['lpips'], 3)} |",
-             "", f"{s['frames']} frames scored ({skipped(s.get('window', 3))} of each sequence skipped)."]
+    lines = [
+        "| method | PSNR (dB) | SSIM | LPIPS |",
+        "|---|---|---|---|",
+        f"| input (identity) | {fmt(s['input_psnr'], 2)} | {fmt(s['input_ssim'], 3)} | {fmt(s['input_lpips'], 3)} |",
+        f"| {name} | {fmt(s['psnr'], 2)} | {fmt(s['ssim'], 3)} | {fmt(s['lpips'], 3)} |",
+        "",
+        f"{s['frames']} frames scored ({skipped(s.get('window', 3))} of each sequence skipped).",
+    ]
     if s["lpips_note"]:
         lines.append(s["lpips_note"] + ".")
     return "\n".join(lines) + "\n"

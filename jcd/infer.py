@@ -4,6 +4,7 @@ Frames are padded to multiples of 4 (replicate) and cropped back.  The first and
 frame have only one neighbour: the window repeats the current frame there.  Video is
 read and written with PyAV (torchvision no longer decodes video).
 """
+
 from __future__ import annotations
 
 import re
@@ -29,21 +30,30 @@ def _natural(p: Path):
 def read_frames(src: Path) -> tuple[list[torch.Tensor], float | None]:
     """(list of (3, H, W) float tensors, frame rate or None for a folder)."""
     if src.is_dir():
-        files = sorted((p for p in src.iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg")), key=_natural)
+        files = sorted(
+            (p for p in src.iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg")),
+            key=_natural,
+        )
         if not files:
             raise DataError(f"{src}: no .png/.jpg frames")
         frames = [load_png(p) for p in files]
         return frames, None
     if src.suffix.lower() not in VIDEO_SUFFIXES:
-        raise DataError(f"{src}: not a folder of frames or a video ({', '.join(sorted(VIDEO_SUFFIXES))})")
+        raise DataError(
+            f"{src}: not a folder of frames or a video ({', '.join(sorted(VIDEO_SUFFIXES))})"
+        )
     import av
 
     try:
         with av.open(str(src)) as container:
             stream = container.streams.video[0]
             rate = float(stream.average_rate or 15)
-            frames = [torch.from_numpy(f.to_ndarray(format="rgb24").astype(np.float32) / 255).permute(2, 0, 1)
-                      for f in container.decode(stream)]
+            frames = [
+                torch.from_numpy(f.to_ndarray(format="rgb24").astype(np.float32) / 255).permute(
+                    2, 0, 1
+                )
+                for f in container.decode(stream)
+            ]
     except av.error.FFmpegError as e:
         raise DataError(f"{src}: cannot decode video ({e})")
     if not frames:
@@ -68,8 +78,14 @@ def write_video(path: Path, frames: list[np.ndarray], rate: float) -> None:
             container.mux(packet)
 
 
-def infer(ckpt: str | Path, src: str | Path, out: str | Path, device: str = "cpu",
-          direction: str = "top_to_bottom", progress: bool = True) -> list[Path]:
+def infer(
+    ckpt: str | Path,
+    src: str | Path,
+    out: str | Path,
+    device: str = "cpu",
+    direction: str = "top_to_bottom",
+    progress: bool = True,
+) -> list[Path]:
     from tqdm import tqdm
 
     device = resolve_device(device)
@@ -79,12 +95,16 @@ def infer(ckpt: str | Path, src: str | Path, out: str | Path, device: str = "cpu
     shape = frames[0].shape
     for i, f in enumerate(frames):
         if f.shape != shape:
-            raise DataError(f"{src}: frame {i} is {tuple(f.shape[1:])}, frame 0 is {tuple(shape[1:])}")
+            raise DataError(
+                f"{src}: frame {i} is {tuple(f.shape[1:])}, frame 0 is {tuple(shape[1:])}"
+            )
     out.mkdir(parents=True, exist_ok=True)
     tm = time_map(shape[1], shape[2], direction).to(device)
     written, restored = [], []
     for i in tqdm(range(len(frames)), desc="jcd infer", disable=not progress, file=sys.stderr):
-        window = torch.stack([frames[max(i - 1, 0)], frames[i], frames[min(i + 1, len(frames) - 1)]]).to(device)
+        window = torch.stack(
+            [frames[max(i - 1, 0)], frames[i], frames[min(i + 1, len(frames) - 1)]]
+        ).to(device)
         img = to_uint8(restore(model, window, tm).cpu())
         from PIL import Image
 

@@ -11,6 +11,7 @@ coarse targets by 2x2 average pooling.  VGG19 weights come from torchvision's lo
 cache only; without them `VGGPerceptual` raises `WeightsUnavailable` and the config must
 set the perceptual weight to 0 explicitly -- never a randomly initialised VGG.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -56,7 +57,8 @@ class VGGPerceptual(nn.Module):
             raise WeightsUnavailable(
                 f"VGG19 ImageNet weights are not in the torch hub cache ({torch.hub.get_dir()}) and "
                 f"cannot be downloaded here ({type(e).__name__}); set loss.perceptual_weight = 0 "
-                f"in the config to train without the perceptual term") from None
+                f"in the config to train without the perceptual term"
+            ) from None
         model = vgg19()
         model.load_state_dict(state)
         self.features = model.features[:VGG19_CONV3_3].eval()
@@ -83,7 +85,11 @@ class JCDLoss(nn.Module):
         self.perceptual = VGGPerceptual() if cfg.perceptual_weight > 0 else None
 
     def forward(self, outputs: dict, target: torch.Tensor):
-        parts: dict[str, torch.Tensor | float] = {"charbonnier": 0.0, "perceptual": 0.0, "variation": 0.0}
+        parts: dict[str, torch.Tensor | float] = {
+            "charbonnier": 0.0,
+            "perceptual": 0.0,
+            "variation": 0.0,
+        }
         t = target
         for i, img in enumerate(outputs["images"]):
             if i:
@@ -93,7 +99,9 @@ class JCDLoss(nn.Module):
                 parts["perceptual"] = parts["perceptual"] + self.perceptual(img, t)
         for d in outputs["displacements"]:
             parts["variation"] = parts["variation"] + variation(d)
-        total = (self.cfg.charbonnier_weight * parts["charbonnier"]
-                 + self.cfg.perceptual_weight * parts["perceptual"]
-                 + self.cfg.variation_weight * parts["variation"])
+        total = (
+            self.cfg.charbonnier_weight * parts["charbonnier"]
+            + self.cfg.perceptual_weight * parts["perceptual"]
+            + self.cfg.variation_weight * parts["variation"]
+        )
         return total, {k: float(v.detach() if torch.is_tensor(v) else v) for k, v in parts.items()}

@@ -8,6 +8,7 @@ Conventions (tested in tests/jcd/test_metrics.py):
 * LPIPS: the ``lpips`` package, AlexNet, inputs in [-1, 1]; unavailable (None) when its
   ImageNet backbone is not in torchvision's cache -- never a random backbone.
 """
+
 from __future__ import annotations
 
 import math
@@ -24,12 +25,21 @@ def to_uint8(img: torch.Tensor) -> np.ndarray:
 
 def psnr(a: np.ndarray, b: np.ndarray) -> float:
     mse = np.mean((a.astype(np.float64) - b.astype(np.float64)) ** 2)
-    return math.inf if mse == 0 else 10 * math.log10(255.0 ** 2 / mse)
+    return math.inf if mse == 0 else 10 * math.log10(255.0**2 / mse)
 
 
 def ssim(a: np.ndarray, b: np.ndarray) -> float:
-    return float(structural_similarity(a, b, gaussian_weights=True, sigma=1.5,
-                                       use_sample_covariance=False, data_range=255, channel_axis=-1))
+    return float(
+        structural_similarity(
+            a,
+            b,
+            gaussian_weights=True,
+            sigma=1.5,
+            use_sample_covariance=False,
+            data_range=255,
+            channel_axis=-1,
+        )
+    )
 
 
 class LPIPS:
@@ -42,7 +52,9 @@ class LPIPS:
 
             self.model = lpips.LPIPS(net="alex", verbose=False).to(device).eval()
         except Exception as e:  # the AlexNet backbone is a download
-            self.reason = f"LPIPS unavailable: AlexNet weights not in the torch cache ({type(e).__name__})"
+            self.reason = (
+                f"LPIPS unavailable: AlexNet weights not in the torch cache ({type(e).__name__})"
+            )
         self.device = device
 
     @property
@@ -52,7 +64,9 @@ class LPIPS:
     def __call__(self, a: np.ndarray, b: np.ndarray) -> float | None:
         if self.model is None:
             return None
-        ta, tb = (torch.from_numpy(x).permute(2, 0, 1)[None].float().div(127.5).sub(1).to(self.device)
-                  for x in (a, b))
+        ta, tb = (
+            torch.from_numpy(x).permute(2, 0, 1)[None].float().div(127.5).sub(1).to(self.device)
+            for x in (a, b)
+        )
         with torch.no_grad():
             return float(self.model(ta, tb))

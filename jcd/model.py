@@ -14,6 +14,7 @@ fresh model is the identity) and ``width`` (every channel count scaled, for tiny
 
 Shapes: B batch, H x W the input size (multiples of 4), c = (32, 64, 128) * width.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -69,8 +70,12 @@ class Encoder(nn.Module):
     def __init__(self, c: tuple[int, int, int]):
         super().__init__()
         self.s1 = nn.Sequential(_xavier(conv(3, c[0], 7)), nn.ReLU(inplace=True), res_stack(c[0]))
-        self.s2 = nn.Sequential(_xavier(conv(c[0], c[1], 3, 2)), nn.ReLU(inplace=True), res_stack(c[1]))
-        self.s4 = nn.Sequential(_xavier(conv(c[1], c[2], 3, 2)), nn.ReLU(inplace=True), res_stack(c[2]))
+        self.s2 = nn.Sequential(
+            _xavier(conv(c[0], c[1], 3, 2)), nn.ReLU(inplace=True), res_stack(c[1])
+        )
+        self.s4 = nn.Sequential(
+            _xavier(conv(c[1], c[2], 3, 2)), nn.ReLU(inplace=True), res_stack(c[2])
+        )
 
     def forward(self, x):
         f1 = self.s1(x)
@@ -140,7 +145,9 @@ class ResidualDenseBlock(nn.Module):
     def __init__(self, n: int, growth: int, layers: int = 3):
         super().__init__()
         self.layers = nn.ModuleList(
-            nn.Sequential(conv(n + i * growth, growth), nn.ReLU(inplace=True)) for i in range(layers))
+            nn.Sequential(conv(n + i * growth, growth), nn.ReLU(inplace=True))
+            for i in range(layers)
+        )
         self.fuse = conv(n + layers * growth, n, 1)
 
     def forward(self, x):
@@ -156,8 +163,9 @@ class DeblurStream(nn.Module):
     def __init__(self, n: int, growth: int, blocks: int = 5):
         super().__init__()
         self.blocks = nn.ModuleList(ResidualDenseBlock(n, growth) for _ in range(blocks))
-        self.fuse = nn.Sequential(conv(blocks * n, n, 1), nn.ReLU(inplace=True),
-                                  conv(n, n), nn.ReLU(inplace=True))
+        self.fuse = nn.Sequential(
+            conv(blocks * n, n, 1), nn.ReLU(inplace=True), conv(n, n), nn.ReLU(inplace=True)
+        )
 
     def forward(self, x):
         outs = []
@@ -178,12 +186,16 @@ class ModulatedDeformConv(nn.Module):
         self.offset_mask = conv(n, 3 * groups * 9)
         self.weight = nn.Parameter(torch.empty(n, n, 3, 3))
         self.bias = nn.Parameter(torch.zeros(n))
-        nn.init.kaiming_uniform_(self.weight, nonlinearity="relu")  # detectron2's ModulatedDeformConv
+        nn.init.kaiming_uniform_(
+            self.weight, nonlinearity="relu"
+        )  # detectron2's ModulatedDeformConv
 
     def forward(self, x):
         om = self.offset_mask(x)
         k = 2 * self.groups * 9
-        return deform_conv3x3(x, om[:, :k], torch.sigmoid(om[:, k:]), self.weight, self.bias, self.groups)
+        return deform_conv3x3(
+            x, om[:, :k], torch.sigmoid(om[:, k:]), self.weight, self.bias, self.groups
+        )
 
 
 class Fusion(nn.Module):
@@ -197,7 +209,9 @@ class Fusion(nn.Module):
     def __init__(self, n: int, streams: int, use_dcn: bool):
         super().__init__()
         m = streams * n
-        self.se = nn.Sequential(nn.Linear(m, 2 * m), nn.ReLU(inplace=True), nn.Linear(2 * m, m), nn.Sigmoid())
+        self.se = nn.Sequential(
+            nn.Linear(m, 2 * m), nn.ReLU(inplace=True), nn.Linear(2 * m, m), nn.Sigmoid()
+        )
         self.condense = conv(m, n, 1)
         self.align = ModulatedDeformConv(n) if use_dcn else conv(n, n)
 
@@ -224,7 +238,10 @@ class JCDConfig:
 
     def channels(self) -> tuple[int, int, int]:
         # multiples of DCN_GROUPS so that every fusion width splits into 8 groups
-        c0, c1, c2 = (max(DCN_GROUPS, int(round(c * self.width / DCN_GROUPS)) * DCN_GROUPS) for c in (32, 64, 128))
+        c0, c1, c2 = (
+            max(DCN_GROUPS, int(round(c * self.width / DCN_GROUPS)) * DCN_GROUPS)
+            for c in (32, 64, 128)
+        )
         return c0, c1, c2
 
 
@@ -251,17 +268,23 @@ class JCD(nn.Module):
         self.streams = 2 if cfg.single_warp else 3
         self.encoder = Encoder(c)
         self.flow = FlowDecoder(cfg.width)
-        self.deblur = None if cfg.no_middle_stream else DeblurStream(c[2], max(8, int(round(64 * cfg.width))))
+        self.deblur = (
+            None if cfg.no_middle_stream else DeblurStream(c[2], max(8, int(round(64 * cfg.width))))
+        )
         use_dcn = not cfg.no_dcn
         self.fuse4 = Fusion(c[2], self.streams, use_dcn)
         self.fuse2 = Fusion(c[1], self.streams, use_dcn)
         self.fuse1 = Fusion(c[0], self.streams, use_dcn)
         self.dec4 = res_stack(c[2])
         self.out4 = conv(c[2], 3)
-        self.up42 = nn.Sequential(nn.Upsample(scale_factor=2, mode="bilinear"), _xavier(conv(c[2], c[1])))
+        self.up42 = nn.Sequential(
+            nn.Upsample(scale_factor=2, mode="bilinear"), _xavier(conv(c[2], c[1]))
+        )
         self.dec2 = res_stack(c[1] + 3)
         self.out2 = conv(c[1] + 3, 3)
-        self.up21 = nn.Sequential(nn.Upsample(scale_factor=2, mode="bilinear"), _xavier(conv(c[1] + 3, c[0])))
+        self.up21 = nn.Sequential(
+            nn.Upsample(scale_factor=2, mode="bilinear"), _xavier(conv(c[1] + 3, c[0]))
+        )
         self.dec1 = res_stack(c[0] + 3)
         self.out1 = conv(c[0] + 3, 3)
         if cfg.identity_init:
@@ -277,8 +300,10 @@ class JCD(nn.Module):
     def forward(self, frames: torch.Tensor, time_map: torch.Tensor) -> dict:
         b, n, _, h, w = frames.shape
         if n not in (self.frames_needed, 3) or h % 4 or w % 4:
-            raise ValueError(f"JCD wants (B, {'2 or 3' if self.frames_needed == 2 else 3}, 3, H, W) with H, W "
-                             f"multiples of 4, got {tuple(frames.shape)}")
+            raise ValueError(
+                f"JCD wants (B, {'2 or 3' if self.frames_needed == 2 else 3}, 3, H, W) with H, W "
+                f"multiples of 4, got {tuple(frames.shape)}"
+            )
         # encode only the frames used: a single-warp model never sees the next frame
         n = self.frames_needed
         frames = frames[:, :n]
@@ -288,7 +313,9 @@ class JCD(nn.Module):
         tm2, tm4 = F.avg_pool2d(time_map, 2), F.avg_pool2d(time_map, 4)
 
         warps1, warps2, warps4, disps = [], [], [], []
-        for a, nb in [(0, 1)] + ([] if self.config.single_warp else [(1, 2)]):  # (prev, cur), (cur, next)
+        for a, nb in [(0, 1)] + (
+            [] if self.config.single_warp else [(1, 2)]
+        ):  # (prev, cur), (cur, next)
             v1, v2, v4 = self.flow(f2[:, a], f2[:, nb], f4[:, a], f4[:, nb])
             d1, d2, d4 = v1 * time_map, v2 * tm2, v4 * tm4
             warps1.append(forward_warp(f1[:, 1], d1))
@@ -297,7 +324,11 @@ class JCD(nn.Module):
             disps += [d1, d2, d4]
 
         cur = frames[:, 1]
-        base = (cur, F.avg_pool2d(cur, 2), F.avg_pool2d(cur, 4)) if self.config.identity_init else (0, 0, 0)
+        base = (
+            (cur, F.avg_pool2d(cur, 2), F.avg_pool2d(cur, 4))
+            if self.config.identity_init
+            else (0, 0, 0)
+        )
         middle4 = f4[:, 1] if self.deblur is None else self.deblur(f4[:, 1])
         x4 = self.dec4(self.fuse4(_streams(warps4, middle4)))
         img4 = base[2] + self.out4(x4)

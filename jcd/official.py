@@ -7,6 +7,7 @@ have the same parameters, one for one, under other names; `RENAMES` maps each of
 name onto jcd's.  The file is read with ``torch.load(weights_only=True)``: tensors and plain
 data only, so a checkpoint that would run code on loading is refused, never unpickled.
 """
+
 from __future__ import annotations
 
 import pickle
@@ -30,28 +31,46 @@ def _res(m: re.Match, k: int) -> str:
 
 
 #: (official name pattern, jcd name), applied to the name after "module."; the first match wins
-RENAMES: list[tuple[re.Pattern, Callable[[re.Match], str]]] = [(re.compile(p), r) for p, r in [
-    (r"^encoder\.conv([012])\.net\.0\.", lambda m: f"encoder.{_ENC[m.group(1)]}.0."),
-    (r"^encoder\.resblocks([012])\." + _RES, lambda m: f"encoder.{_ENC[m.group(1)]}.2.{_res(m, 2)}"),
-    (r"^middle_net\.RDBs\.(\d+)\.dense_layers\.(\d+)\.conv\.", lambda m: f"deblur.blocks.{m[1]}.layers.{m[2]}.0."),
-    (r"^middle_net\.RDBs\.(\d+)\.conv1x1\.", lambda m: f"deblur.blocks.{m[1]}.fuse."),
-    (r"^middle_net\.conv1x1\.", lambda m: "deblur.fuse.0."),
-    (r"^middle_net\.conv3x3\.", lambda m: "deblur.fuse.2."),
-    (r"^flow_decoder\.conv2_(\d)\.net\.0\.", lambda m: f"flow.dense4.layers.{m[1]}.0."),
-    (r"^flow_decoder\.conv1_(\d)\.net\.0\.", lambda m: f"flow.dense2.layers.{m[1]}.0."),
-    (r"^flow_decoder\.predict_flow2\.", lambda m: "flow.flow4."),
-    (r"^flow_decoder\.predict_flow1\.", lambda m: "flow.flow2."),
-    (r"^flow_decoder\.deconv2\.", lambda m: "flow.upflow4."),
-    (r"^flow_decoder\.upfeat2\.", lambda m: "flow.upfeat4."),
-    (r"^img_decoder\.fusion([012])\.attention\.F_f\.([02])\.", lambda m: f"fuse{_LEVEL[m[1]]}.se.{m[2]}."),
-    (r"^img_decoder\.fusion([012])\.attention\.condense\.", lambda m: f"fuse{_LEVEL[m[1]]}.condense."),
-    (r"^img_decoder\.fusion([012])\.deform\.deform_offset\.", lambda m: f"fuse{_LEVEL[m[1]]}.align.offset_mask."),
-    (r"^img_decoder\.fusion([012])\.deform\.deform\.", lambda m: f"fuse{_LEVEL[m[1]]}.align."),
-    (r"^img_decoder\.resblocks([012])\." + _RES, lambda m: f"dec{_LEVEL[m[1]]}.{_res(m, 2)}"),
-    (r"^img_decoder\.upconv2\.net\.0\.net\.0\.", lambda m: "up42.1."),
-    (r"^img_decoder\.upconv1\.net\.0\.net\.0\.", lambda m: "up21.1."),
-    (r"^img_decoder\.pred_img([012])\.conv0\.", lambda m: f"out{_LEVEL[m[1]]}."),
-]]
+RENAMES: list[tuple[re.Pattern, Callable[[re.Match], str]]] = [
+    (re.compile(p), r)
+    for p, r in [
+        (r"^encoder\.conv([012])\.net\.0\.", lambda m: f"encoder.{_ENC[m.group(1)]}.0."),
+        (
+            r"^encoder\.resblocks([012])\." + _RES,
+            lambda m: f"encoder.{_ENC[m.group(1)]}.2.{_res(m, 2)}",
+        ),
+        (
+            r"^middle_net\.RDBs\.(\d+)\.dense_layers\.(\d+)\.conv\.",
+            lambda m: f"deblur.blocks.{m[1]}.layers.{m[2]}.0.",
+        ),
+        (r"^middle_net\.RDBs\.(\d+)\.conv1x1\.", lambda m: f"deblur.blocks.{m[1]}.fuse."),
+        (r"^middle_net\.conv1x1\.", lambda m: "deblur.fuse.0."),
+        (r"^middle_net\.conv3x3\.", lambda m: "deblur.fuse.2."),
+        (r"^flow_decoder\.conv2_(\d)\.net\.0\.", lambda m: f"flow.dense4.layers.{m[1]}.0."),
+        (r"^flow_decoder\.conv1_(\d)\.net\.0\.", lambda m: f"flow.dense2.layers.{m[1]}.0."),
+        (r"^flow_decoder\.predict_flow2\.", lambda m: "flow.flow4."),
+        (r"^flow_decoder\.predict_flow1\.", lambda m: "flow.flow2."),
+        (r"^flow_decoder\.deconv2\.", lambda m: "flow.upflow4."),
+        (r"^flow_decoder\.upfeat2\.", lambda m: "flow.upfeat4."),
+        (
+            r"^img_decoder\.fusion([012])\.attention\.F_f\.([02])\.",
+            lambda m: f"fuse{_LEVEL[m[1]]}.se.{m[2]}.",
+        ),
+        (
+            r"^img_decoder\.fusion([012])\.attention\.condense\.",
+            lambda m: f"fuse{_LEVEL[m[1]]}.condense.",
+        ),
+        (
+            r"^img_decoder\.fusion([012])\.deform\.deform_offset\.",
+            lambda m: f"fuse{_LEVEL[m[1]]}.align.offset_mask.",
+        ),
+        (r"^img_decoder\.fusion([012])\.deform\.deform\.", lambda m: f"fuse{_LEVEL[m[1]]}.align."),
+        (r"^img_decoder\.resblocks([012])\." + _RES, lambda m: f"dec{_LEVEL[m[1]]}.{_res(m, 2)}"),
+        (r"^img_decoder\.upconv2\.net\.0\.net\.0\.", lambda m: "up42.1."),
+        (r"^img_decoder\.upconv1\.net\.0\.net\.0\.", lambda m: "up21.1."),
+        (r"^img_decoder\.pred_img([012])\.conv0\.", lambda m: f"out{_LEVEL[m[1]]}."),
+    ]
+]
 
 
 def jcd_name(official: str) -> str | None:
@@ -60,7 +79,7 @@ def jcd_name(official: str) -> str | None:
     for pattern, rename in RENAMES:
         m = pattern.match(name)
         if m:
-            return rename(m) + name[m.end():]
+            return rename(m) + name[m.end() :]
     return None
 
 
@@ -84,7 +103,9 @@ def read_official(path: str | Path) -> dict:
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError:
-        raise CheckpointError(f"{path}: refused: it holds Python objects other than tensors and plain data")
+        raise CheckpointError(
+            f"{path}: refused: it holds Python objects other than tensors and plain data"
+        )
     except Exception as e:
         raise CheckpointError(f"{path}: not a readable checkpoint ({type(e).__name__})")
     weights = state.get("state_dict", state) if isinstance(state, dict) else None
@@ -102,7 +123,8 @@ def convert_official(path: str | Path, out: str | Path, overwrite: bool = False)
     if out.exists() and not overwrite:
         raise CheckpointError(f"{out}: exists; use --overwrite to replace it")
     model = JCD(JCDConfig())
-    checkpoint.load_weights(model, convert_state(read_official(path), str(path)), path,
-                            "the published JCD")
+    checkpoint.load_weights(
+        model, convert_state(read_official(path), str(path)), path, "the published JCD"
+    )
     checkpoint.save_weights(out, model, dtype=torch.float32)
     return out

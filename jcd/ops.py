@@ -11,6 +11,7 @@
 
 Coordinates are pixel indices (x right, y down); displacements are in pixels.
 """
+
 from __future__ import annotations
 
 import torch
@@ -31,20 +32,24 @@ def correlation(f1: torch.Tensor, f2: torch.Tensor, max_disp: int = 4) -> torch.
     out = []
     for dy in range(2 * max_disp + 1):
         for dx in range(2 * max_disp + 1):
-            out.append((f1 * padded[:, :, dy:dy + h, dx:dx + w]).mean(1))
+            out.append((f1 * padded[:, :, dy : dy + h, dx : dx + w]).mean(1))
     return torch.stack(out, 1)
 
 
-def forward_warp(features: torch.Tensor, displacement: torch.Tensor, radius: int = 2) -> torch.Tensor:
+def forward_warp(
+    features: torch.Tensor, displacement: torch.Tensor, radius: int = 2
+) -> torch.Tensor:
     """Splat ``features`` forward along ``displacement``.
 
     features: (B, C, H, W).  displacement: (B, 2, H, W), (dx, dy) in pixels.
     Returns (B, C, H, W); target pixels that receive nothing are 0.
     """
     b, c, h, w = features.shape
-    ys, xs = torch.meshgrid(torch.arange(h, device=features.device, dtype=features.dtype),
-                            torch.arange(w, device=features.device, dtype=features.dtype),
-                            indexing="ij")
+    ys, xs = torch.meshgrid(
+        torch.arange(h, device=features.device, dtype=features.dtype),
+        torch.arange(w, device=features.device, dtype=features.dtype),
+        indexing="ij",
+    )
     qx = xs + displacement[:, 0]  # (B, H, W)
     qy = ys + displacement[:, 1]
     rx, ry = torch.round(qx).detach(), torch.round(qy).detach()
@@ -63,8 +68,14 @@ def forward_warp(features: torch.Tensor, displacement: torch.Tensor, radius: int
     return (num / (den + EPS)).reshape(b, c, h, w)
 
 
-def deform_conv3x3(x: torch.Tensor, offset: torch.Tensor, mask: torch.Tensor, weight: torch.Tensor,
-                   bias: torch.Tensor, groups: int) -> torch.Tensor:
+def deform_conv3x3(
+    x: torch.Tensor,
+    offset: torch.Tensor,
+    mask: torch.Tensor,
+    weight: torch.Tensor,
+    bias: torch.Tensor,
+    groups: int,
+) -> torch.Tensor:
     """Modulated deformable 3x3 convolution (DCNv2), stride 1, padding 1: the same maths as
     ``torchvision.ops.deform_conv2d`` (tested equal within float tolerance), written with
     ``grid_sample`` and one matmul because torchvision's CPU backward took 44 % of a
@@ -76,8 +87,11 @@ def deform_conv3x3(x: torch.Tensor, offset: torch.Tensor, mask: torch.Tensor, we
     """
     b, c, h, w = x.shape
     g = groups
-    ys, xs = torch.meshgrid(torch.arange(h, device=x.device, dtype=x.dtype),
-                            torch.arange(w, device=x.device, dtype=x.dtype), indexing="ij")
+    ys, xs = torch.meshgrid(
+        torch.arange(h, device=x.device, dtype=x.dtype),
+        torch.arange(w, device=x.device, dtype=x.dtype),
+        indexing="ij",
+    )
     off = offset.reshape(b, g, 9, 2, h, w)
     m = mask.reshape(b, g, 9, 1, h, w)
     taps = torch.arange(9, device=x.device)
@@ -86,10 +100,17 @@ def deform_conv3x3(x: torch.Tensor, offset: torch.Tensor, mask: torch.Tensor, we
     py = ys + ky + off[:, :, :, 0]  # (B, G, 9, H, W) sample rows
     px = xs + kx + off[:, :, :, 1]
     # grid_sample's align_corners=True maps -1..1 onto pixel centres 0..W-1
-    grid = torch.stack([2 * px / max(w - 1, 1) - 1, 2 * py / max(h - 1, 1) - 1], -1)  # (B, G, 9, H, W, 2)
+    grid = torch.stack(
+        [2 * px / max(w - 1, 1) - 1, 2 * py / max(h - 1, 1) - 1], -1
+    )  # (B, G, 9, H, W, 2)
     grid = grid.reshape(b * g, 9 * h, w, 2)
-    sampled = F.grid_sample(x.reshape(b * g, c // g, h, w), grid, mode="bilinear", padding_mode="zeros",
-                            align_corners=True)  # (B*G, C/G, 9*H, W)
+    sampled = F.grid_sample(
+        x.reshape(b * g, c // g, h, w),
+        grid,
+        mode="bilinear",
+        padding_mode="zeros",
+        align_corners=True,
+    )  # (B*G, C/G, 9*H, W)
     sampled = sampled.reshape(b, g, c // g, 9, h, w) * m.reshape(b, g, 1, 9, h, w)
     cols = sampled.reshape(b, c * 9, h * w)  # channel-major, then tap: weight's (C, 3, 3) order
     out = torch.matmul(weight.reshape(weight.shape[0], c * 9), cols)

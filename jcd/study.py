@@ -18,6 +18,7 @@ Steps, each resumable (a killed study continues where it stopped with ``--resume
 ``DIR/study.toml`` is the study config as given; a second study into the same folder with
 another config is refused unless it is the same config (--resume) or --overwrite.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -58,9 +59,26 @@ class Study:
     def generate_command(self, arm: Arm, out: Path) -> list[str]:
         g, s = self.cfg.generate, self.cfg.study
         tool = "generate" if arm.kind == "rssim" else "synth-rowcopy"
-        cmd = [*RSSIM, tool, str(out), "--sequences", str(g.sequences), "--frames", str(g.frames),
-               "--size", f"{g.size[0]}x{g.size[1]}", "--spp", str(g.spp), "--seed", str(s.seed),
-               "--splits", g.splits, "--gt", "none", "--no-progress"]
+        cmd = [
+            *RSSIM,
+            tool,
+            str(out),
+            "--sequences",
+            str(g.sequences),
+            "--frames",
+            str(g.frames),
+            "--size",
+            f"{g.size[0]}x{g.size[1]}",
+            "--spp",
+            str(g.spp),
+            "--seed",
+            str(s.seed),
+            "--splits",
+            g.splits,
+            "--gt",
+            "none",
+            "--no-progress",
+        ]
         config = arm.config or g.config
         if config:
             cmd += ["--config", str(Path(config).resolve())]
@@ -73,7 +91,7 @@ class Study:
     def data_folder(self, arm: Arm) -> Path:
         """Where a generated arm's data lives: named by its recipe and its command's hash."""
         cmd = self.generate_command(arm, Path("OUT"))
-        key = hashlib.sha256(json.dumps(cmd[len(RSSIM):]).encode()).hexdigest()[:10]
+        key = hashlib.sha256(json.dumps(cmd[len(RSSIM) :]).encode()).hexdigest()[:10]
         return self.out / "data" / f"{arm.kind}-{key}"
 
     def ensure_data(self, arm: Arm) -> None:
@@ -85,7 +103,9 @@ class Study:
         p = subprocess.run(cmd, capture_output=True, text=True)
         if p.returncode != 0:
             last = (p.stderr.strip().splitlines() or ["(no message)"])[-1]
-            raise StudyError(f"{' '.join(cmd[len(RSSIM) - 1:len(RSSIM) + 1])} for arm {arm.name} failed: {last}")
+            raise StudyError(
+                f"{' '.join(cmd[len(RSSIM) - 1 : len(RSSIM) + 1])} for arm {arm.name} failed: {last}"
+            )
 
     def sources(self, arm: Arm) -> list[tuple[str, str, float]]:
         """(root, layout, weight) of an arm's training data."""
@@ -108,7 +128,9 @@ class Study:
     def arm_folder(self, arm: Arm) -> Path:
         return self.out / "arms" / arm.name
 
-    def train_arm(self, arm: Arm, steps: int, folder: Path, model_overrides: dict | None = None) -> Path:
+    def train_arm(
+        self, arm: Arm, steps: int, folder: Path, model_overrides: dict | None = None
+    ) -> Path:
         """Train ``arm`` for ``steps`` into ``folder`` (resuming a partial run); returns weights.pt."""
         import dataclasses
 
@@ -121,24 +143,45 @@ class Study:
             return weights
         t = self.cfg.training
         window = 2 if t.model.single_warp else 3
-        windows = sum(len(RSCDWindows(scan(r, self.train_split(arm), lay), frames=window))
-                      for r, lay, _ in self.sources(arm))
+        windows = sum(
+            len(RSCDWindows(scan(r, self.train_split(arm), lay), frames=window))
+            for r, lay, _ in self.sources(arm)
+        )
         per_epoch = max(1, windows // t.data.batch_size)
-        init = str(self.arm_folder(self.cfg.arm(arm.base)) / "weights.pt") if arm.kind == "finetune" else ""
-        cfg = with_data(t, self.sources(arm), self.train_split(arm), math.ceil(steps / per_epoch), init)
-        cfg = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, seed=self.cfg.study.seed))
+        init = (
+            str(self.arm_folder(self.cfg.arm(arm.base)) / "weights.pt")
+            if arm.kind == "finetune"
+            else ""
+        )
+        cfg = with_data(
+            t, self.sources(arm), self.train_split(arm), math.ceil(steps / per_epoch), init
+        )
+        cfg = dataclasses.replace(
+            cfg, train=dataclasses.replace(cfg.train, seed=self.cfg.study.seed)
+        )
         if model_overrides:
             cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, **model_overrides))
         folder.mkdir(parents=True, exist_ok=True)
-        config_path = folder.parent / f"{folder.name}.toml"  # outside the run folder: train copies it in
+        config_path = (
+            folder.parent / f"{folder.name}.toml"
+        )  # outside the run folder: train copies it in
         config_path.write_text(to_toml(cfg))
         ckpt = folder / "checkpoint.pt"
         resume = ckpt.is_file()
         if resume and checkpoint.load(ckpt).get("step", 0) >= steps:
             pass
         else:
-            self.log(f"study: training {folder.name} ({steps} steps{', resumed' if resume else ''})")
-            train(config_path, folder, resume=resume, max_steps=steps, progress=False, overwrite=not resume)
+            self.log(
+                f"study: training {folder.name} ({steps} steps{', resumed' if resume else ''})"
+            )
+            train(
+                config_path,
+                folder,
+                resume=resume,
+                max_steps=steps,
+                progress=False,
+                overwrite=not resume,
+            )
         state = checkpoint.load(ckpt)
         model = checkpoint.model_from(state, ckpt)
         checkpoint.save_weights(weights, model)
@@ -152,7 +195,10 @@ class Study:
                 targets.append(TestTarget(a.name, self.data_folder(a), "bsrscd", "test"))
             elif a.kind == "dataset":
                 targets.append(TestTarget(a.name, Path(a.root), a.layout, a.test_split))
-        targets += [TestTarget(t.name, Path(t.root), t.layout, t.split, t.readout_direction) for t in self.cfg.tests]
+        targets += [
+            TestTarget(t.name, Path(t.root), t.layout, t.split, t.readout_direction)
+            for t in self.cfg.tests
+        ]
         return targets
 
     def score(self, arm_name: str, weights: Path, target: TestTarget) -> dict:
@@ -163,9 +209,15 @@ class Study:
         if done.is_file():
             return json.loads(done.read_text())
         self.log(f"study: scoring {arm_name} on {target.name}")
-        summary = evaluate(weights, target.root, target.split, target.layout, folder, "cpu" if
-                           self.cfg.training.train.device == "cpu" else self.cfg.training.train.device,
-                           readout_direction=target.readout_direction)
+        summary = evaluate(
+            weights,
+            target.root,
+            target.split,
+            target.layout,
+            folder,
+            "cpu" if self.cfg.training.train.device == "cpu" else self.cfg.training.train.device,
+            readout_direction=target.readout_direction,
+        )
         done.write_text(json.dumps(summary, indent=1, sort_keys=True))
         return summary
 
@@ -183,8 +235,14 @@ class Study:
         if self.cfg.study.identity_ablation_steps:
             first = self.cfg.arms[0]
             ablation = self.out / "arms" / f"{first.name}__default_init"
-            self.train_arm(first, self.cfg.study.identity_ablation_steps, ablation, {"identity_init": False})
-        scores = {(a, t.name): self.score(a, w, t) for a, w in weights.items() for t in self.test_targets()}
+            self.train_arm(
+                first, self.cfg.study.identity_ablation_steps, ablation, {"identity_init": False}
+            )
+        scores = {
+            (a, t.name): self.score(a, w, t)
+            for a, w in weights.items()
+            for t in self.test_targets()
+        }
         return write_report(self, scores, ablation)
 
 
@@ -197,7 +255,9 @@ def prepare_folder(config_path: Path, out: Path, resume: bool, overwrite: bool) 
             return
         if not overwrite:
             what = "this study" if held.read_text() == text else "another study"
-            raise StudyError(f"{out}: holds {what}; use --resume to continue it or --overwrite to start over")
+            raise StudyError(
+                f"{out}: holds {what}; use --resume to continue it or --overwrite to start over"
+            )
         shutil.rmtree(out)
     elif out.exists() and any(out.iterdir()) and not overwrite:
         raise StudyError(f"{out}: not empty and not a study folder (use --overwrite to replace it)")
@@ -205,8 +265,13 @@ def prepare_folder(config_path: Path, out: Path, resume: bool, overwrite: bool) 
     held.write_text(text)
 
 
-def run_study(config_path: str | Path, out: str | Path, resume: bool = False, overwrite: bool = False,
-              log=print) -> Path:
+def run_study(
+    config_path: str | Path,
+    out: str | Path,
+    resume: bool = False,
+    overwrite: bool = False,
+    log=print,
+) -> Path:
     """Validate everything, then run (or continue) the study; returns results.md."""
     config_path, out = Path(config_path), Path(out)
     try:

@@ -26,6 +26,7 @@ Generated arms are scored on their own held-out split ("test") and on every othe
 generated or dataset arm's; every arm on every [[tests]] set.  Identical generation
 commands share one folder.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -115,17 +116,25 @@ def validate(cfg: StudyConfig, where: str) -> None:
     """Every check before anything is generated or trained."""
     s, g = cfg.study, cfg.generate
     if s.steps < 1:
-        raise ConfigError(f"{where}: [study] steps must be >= 1 (a zero budget trains nothing), got {s.steps}")
+        raise ConfigError(
+            f"{where}: [study] steps must be >= 1 (a zero budget trains nothing), got {s.steps}"
+        )
     if s.identity_ablation_steps < 0:
         raise ConfigError(f"{where}: [study] identity_ablation_steps must be >= 0")
     if g.sequences < 1 or g.frames < 3 or g.spp < 1 or any(v < 16 for v in g.size):
-        raise ConfigError(f"{where}: [generate] needs sequences >= 1, frames >= 3, spp >= 1 and a size of at "
-                          f"least 16x16, got {g.sequences}, {g.frames}, {g.spp}, {list(g.size)}")
+        raise ConfigError(
+            f"{where}: [generate] needs sequences >= 1, frames >= 3, spp >= 1 and a size of at "
+            f"least 16x16, got {g.sequences}, {g.frames}, {g.spp}, {list(g.size)}"
+        )
     if "test" not in g.splits or "train" not in g.splits:
-        raise ConfigError(f"{where}: [generate] splits must name a train and a test split, got {g.splits!r}")
+        raise ConfigError(
+            f"{where}: [generate] splits must name a train and a test split, got {g.splits!r}"
+        )
     if any(c > v for c, v in zip(cfg.training.data.crop[::-1], g.size)):
-        raise ConfigError(f"{where}: [data] crop {list(cfg.training.data.crop)} is larger than the generated "
-                          f"frames {g.size[0]}x{g.size[1]}")
+        raise ConfigError(
+            f"{where}: [data] crop {list(cfg.training.data.crop)} is larger than the generated "
+            f"frames {g.size[0]}x{g.size[1]}"
+        )
     if not cfg.arms:
         raise ConfigError(f"{where}: no [[arms]]")
     names = []
@@ -136,10 +145,14 @@ def validate(cfg: StudyConfig, where: str) -> None:
         if a.name in names:
             raise ConfigError(f"{at}: a second arm named {a.name!r}")
         if a.kind not in ARM_KINDS:
-            raise ConfigError(f"{at}: unknown kind {a.kind!r} (choose one of {', '.join(ARM_KINDS)})")
+            raise ConfigError(
+                f"{at}: unknown kind {a.kind!r} (choose one of {', '.join(ARM_KINDS)})"
+            )
         if a.kind == "rowcopy" and (a.rowcopy_average not in (0, 1) or a.rowcopy_fps < 0):
-            raise ConfigError(f"{at}: rowcopy_average must be 1 (Fastec-RS) or 0 (GOPRO averaging) and "
-                              f"rowcopy_fps >= 0")
+            raise ConfigError(
+                f"{at}: rowcopy_average must be 1 (Fastec-RS) or 0 (GOPRO averaging) and "
+                f"rowcopy_fps >= 0"
+            )
         if a.kind in ("rssim", "rowcopy") and a.config and not Path(a.config).is_file():
             raise ConfigError(f"{at}: config {a.config}: no such file")
         if a.kind == "dataset":
@@ -149,13 +162,22 @@ def validate(cfg: StudyConfig, where: str) -> None:
                 raise ConfigError(f"{at}: root {a.root or '(empty)'}: no such folder")
         if a.kind == "mixture":
             unknown = [p for p in a.parts if p not in names]
-            if not a.parts or unknown or len(a.weights) != len(a.parts) or any(w <= 0 for w in a.weights):
-                raise ConfigError(f"{at}: parts must name earlier arms (unknown: {unknown or 'none'}) with one "
-                                  f"positive weight each")
+            if (
+                not a.parts
+                or unknown
+                or len(a.weights) != len(a.parts)
+                or any(w <= 0 for w in a.weights)
+            ):
+                raise ConfigError(
+                    f"{at}: parts must name earlier arms (unknown: {unknown or 'none'}) with one "
+                    f"positive weight each"
+                )
         if a.kind == "finetune":
             for key in ("base", "data"):
                 if getattr(a, key) not in names:
-                    raise ConfigError(f"{at}: {key} must name an earlier arm, got {getattr(a, key)!r}")
+                    raise ConfigError(
+                        f"{at}: {key} must name an earlier arm, got {getattr(a, key)!r}"
+                    )
             if cfg.arm(a.data).kind in ("mixture", "finetune"):
                 raise ConfigError(f"{at}: data must be a generated or dataset arm")
         if a.steps < 0:
@@ -168,7 +190,9 @@ def validate(cfg: StudyConfig, where: str) -> None:
         if not Path(t.root).is_dir():
             raise ConfigError(f"{at}: root {t.root or '(empty)'}: no such folder")
         if t.layout not in LAYOUTS or t.readout_direction not in DIRECTIONS:
-            raise ConfigError(f"{at}: layout {t.layout!r} / readout_direction {t.readout_direction!r} unknown")
+            raise ConfigError(
+                f"{at}: layout {t.layout!r} / readout_direction {t.readout_direction!r} unknown"
+            )
     if cfg.training.train.init:
         raise ConfigError(f"{where}: [train] init is set per arm by the study (use a finetune arm)")
 
@@ -179,25 +203,36 @@ def load_study(path: str | Path) -> StudyConfig:
     known = {"study", "generate", "model", "loss", "data", "train", "arms", "tests"}
     unknown = sorted(set(data) - known)
     if unknown:
-        raise ConfigError(f"{path}: unknown table(s) {', '.join(unknown)} (known: {', '.join(sorted(known))})")
+        raise ConfigError(
+            f"{path}: unknown table(s) {', '.join(unknown)} (known: {', '.join(sorted(known))})"
+        )
     where = str(path)
     training = {k: data[k] for k in ("model", "loss", "data", "train") if k in data}
     # the study points each arm's training at its own data; a placeholder passes validation
-    data_table = {**training.get("data", {}), "root": training.get("data", {}).get("root", "(set per arm)")}
-    cfg = StudyConfig(study=build(StudySettings, data.get("study", {}), f"{where} [study]"),
-                      generate=build(GenerateSettings, data.get("generate", {}), f"{where} [generate]"),
-                      training=build(Config, {**training, "data": data_table}, where),
-                      arms=_list(Arm, data.get("arms", []), f"{where} [[arms]]"),
-                      tests=_list(TestSet, data.get("tests", []), f"{where} [[tests]]"))
+    data_table = {
+        **training.get("data", {}),
+        "root": training.get("data", {}).get("root", "(set per arm)"),
+    }
+    cfg = StudyConfig(
+        study=build(StudySettings, data.get("study", {}), f"{where} [study]"),
+        generate=build(GenerateSettings, data.get("generate", {}), f"{where} [generate]"),
+        training=build(Config, {**training, "data": data_table}, where),
+        arms=_list(Arm, data.get("arms", []), f"{where} [[arms]]"),
+        tests=_list(TestSet, data.get("tests", []), f"{where} [[tests]]"),
+    )
     cfg.training.validate(where)
     validate(cfg, where)
     return cfg
 
 
-def with_data(cfg: Config, sources: list[tuple[str, str, float]], split: str, epochs: int, init: str = "") -> Config:
+def with_data(
+    cfg: Config, sources: list[tuple[str, str, float]], split: str, epochs: int, init: str = ""
+) -> Config:
     """The shared training config pointed at ``sources`` (root, layout, weight)."""
     from .config import SourceConfig
 
     srcs = tuple(SourceConfig(r, lay, w) for r, lay, w in sources)
     data = dataclasses.replace(cfg.data, root="", layout="auto", sources=srcs, split=split)
-    return dataclasses.replace(cfg, data=data, train=dataclasses.replace(cfg.train, epochs=epochs, init=init))
+    return dataclasses.replace(
+        cfg, data=data, train=dataclasses.replace(cfg.train, epochs=epochs, init=init)
+    )

@@ -11,6 +11,7 @@
 * ``sheets/<test>.png``: the first scored frame of each test set: input, each arm's
   output, target.
 """
+
 from __future__ import annotations
 
 import csv
@@ -37,30 +38,60 @@ def write_report(study, scores: dict, ablation: Path | None) -> Path:
         w.writerow(["arm", "test", "frames", "psnr", "ssim", "lpips"])
         for t in tests:
             s = scores[(arms[0], t.name)]
-            w.writerow(["identity", t.name, s["frames"], s["input_psnr"], s["input_ssim"], s["input_lpips"]])
+            w.writerow(
+                [
+                    "identity",
+                    t.name,
+                    s["frames"],
+                    s["input_psnr"],
+                    s["input_ssim"],
+                    s["input_lpips"],
+                ]
+            )
             for a in arms:
                 s = scores[(a, t.name)]
                 w.writerow([a, t.name, s["frames"], s["psnr"], s["ssim"], s["lpips"]])
-    lines = ["# Study results", "",
-             f"Every arm: the same model ({_model_line(study)}), {study.cfg.study.steps} steps (finetune arms: "
-             f"their own), seed {study.cfg.study.seed}.  Scored with the published protocol (jcd test).", ""]
+    lines = [
+        "# Study results",
+        "",
+        f"Every arm: the same model ({_model_line(study)}), {study.cfg.study.steps} steps (finetune arms: "
+        f"their own), seed {study.cfg.study.seed}.  Scored with the published protocol (jcd test).",
+        "",
+    ]
     for key, title, digits in METRICS:
         if all(scores[(a, t.name)][key] is None for a in arms for t in tests):
             note = scores[(arms[0], tests[0].name)].get("lpips_note", "")
             lines += [f"{title}: not available ({note}).", ""]
             continue
-        lines += [f"## {title}", "", "| arm | " + " | ".join(t.name for t in tests) + " |",
-                  "|---|" + "---|" * len(tests)]
-        lines.append("| identity (input) | " + " | ".join(_fmt(scores[(arms[0], t.name)][f"input_{key}"], digits)
-                                                    for t in tests) + " |")
+        lines += [
+            f"## {title}",
+            "",
+            "| arm | " + " | ".join(t.name for t in tests) + " |",
+            "|---|" + "---|" * len(tests),
+        ]
+        lines.append(
+            "| identity (input) | "
+            + " | ".join(_fmt(scores[(arms[0], t.name)][f"input_{key}"], digits) for t in tests)
+            + " |"
+        )
         for a in arms:
-            lines.append(f"| {a} | " + " | ".join(_fmt(scores[(a, t.name)][key], digits) for t in tests) + " |")
+            lines.append(
+                f"| {a} | "
+                + " | ".join(_fmt(scores[(a, t.name)][key], digits) for t in tests)
+                + " |"
+            )
         lines.append("")
     own = {t.name for t in tests if t.name in arms}
     if len(own) > 1:
-        lines += ["## Off its own recipe", "",
-                  "Mean PSNR drop (dB) of each arm against the arm trained on that test set's own recipe, "
-                  "over the other arms' test splits:", "", "| arm | mean drop (dB) |", "|---|---|"]
+        lines += [
+            "## Off its own recipe",
+            "",
+            "Mean PSNR drop (dB) of each arm against the arm trained on that test set's own recipe, "
+            "over the other arms' test splits:",
+            "",
+            "| arm | mean drop (dB) |",
+            "|---|---|",
+        ]
         for a in arms:
             drops = [scores[(t, t)]["psnr"] - scores[(a, t)]["psnr"] for t in own if t != a]
             lines.append(f"| {a} | {np.mean(drops):.2f} |" if drops else f"| {a} | n/a |")
@@ -76,8 +107,10 @@ def write_report(study, scores: dict, ablation: Path | None) -> Path:
 
 def _model_line(study) -> str:
     m, d = study.cfg.training.model, study.cfg.training.data
-    return (f"JCD width {m.width:g}{', single warp' if m.single_warp else ''}, {d.crop[0]}x{d.crop[1]} crops, "
-            f"batch {d.batch_size}")
+    return (
+        f"JCD width {m.width:g}{', single warp' if m.single_warp else ''}, {d.crop[0]}x{d.crop[1]} crops, "
+        f"batch {d.batch_size}"
+    )
 
 
 def _plt():
@@ -95,8 +128,12 @@ def _bars(scores, arms, tests, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(max(5, 1.6 * len(tests) * len(rows) / 3), 3.4), dpi=100)
     width = 0.8 / len(rows)
     for i, r in enumerate(rows):
-        vals = [scores[(arms[0] if r == "identity" else r, t.name)]["input_psnr" if r == "identity" else "psnr"]
-                for t in tests]
+        vals = [
+            scores[(arms[0] if r == "identity" else r, t.name)][
+                "input_psnr" if r == "identity" else "psnr"
+            ]
+            for t in tests
+        ]
         ax.bar(np.arange(len(tests)) + (i - (len(rows) - 1) / 2) * width, vals, width, label=r)
     ax.set_xticks(np.arange(len(tests)), [t.name for t in tests])
     ax.set_ylabel("PSNR (dB)")
@@ -118,8 +155,12 @@ def _curves(study, ablation: Path | None, path: Path) -> None:
     for name, folder in runs:
         rows = list(csv.DictReader(open(folder / "scalars.csv")))
         if rows:
-            ax.plot([int(r["step"]) for r in rows], [float(r["psnr"]) for r in rows], label=name,
-                    ls="--" if "default init" in name else "-")
+            ax.plot(
+                [int(r["step"]) for r in rows],
+                [float(r["psnr"]) for r in rows],
+                label=name,
+                ls="--" if "default init" in name else "-",
+            )
     ax.set_xlabel("step")
     ax.set_ylabel("training batch PSNR (dB)")
     ax.legend(fontsize=7)
@@ -138,13 +179,18 @@ def _sheets(study, tests, folder: Path) -> None:
     from .metrics import to_uint8
 
     folder.mkdir(exist_ok=True)
-    models = {a.name: checkpoint.model_from(checkpoint.load(study.arm_folder(a) / "weights.pt")).eval()
-              for a in study.cfg.arms}
+    models = {
+        a.name: checkpoint.model_from(checkpoint.load(study.arm_folder(a) / "weights.pt")).eval()
+        for a in study.cfg.arms
+    }
     window = next(iter(models.values())).frames_needed
     for t in tests:
         item = RSCDWindows(scan(t.root, t.split, t.layout, t.readout_direction), frames=window)[0]
         tiles = [("input", to_uint8(item["frames"][1]))]
-        tiles += [(name, to_uint8(restore(m, item["frames"], item["time_map"]))) for name, m in models.items()]
+        tiles += [
+            (name, to_uint8(restore(m, item["frames"], item["time_map"])))
+            for name, m in models.items()
+        ]
         tiles.append(("target", to_uint8(item["target"])))
         h, w = tiles[0][1].shape[:2]
         sheet = Image.new("RGB", (w * len(tiles), h + 14), "white")

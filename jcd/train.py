@@ -9,6 +9,7 @@ CPU and nccl on CUDA; only rank 0 logs and writes checkpoints.
 
 Run folder: config copy, ``checkpoint.pt`` (latest), ``scalars.csv``, ``curves.png``.
 """
+
 from __future__ import annotations
 
 import csv
@@ -62,34 +63,66 @@ class Position:
 def build_loader(cfg: Config, rank: int, world: int):
     """(dataset, sampler, loader) of the configured source or weighted mixture."""
     window = 2 if cfg.model.single_warp else 3
-    parts = [RSCDWindows(scan(src.root, cfg.data.split, src.layout), crop=cfg.data.crop,
-                         seed=cfg.train.seed, frames=window) for src in cfg.data.source_list()]
+    parts = [
+        RSCDWindows(
+            scan(src.root, cfg.data.split, src.layout),
+            crop=cfg.data.crop,
+            seed=cfg.train.seed,
+            frames=window,
+        )
+        for src in cfg.data.source_list()
+    ]
     dataset: RSCDWindows | Mixture
     sampler: DistributedSampler | WeightedDistributedSampler
     if len(parts) == 1:
         dataset = parts[0]
-        sampler = DistributedSampler(dataset, num_replicas=world, rank=rank, shuffle=True,
-                                     seed=cfg.train.seed, drop_last=True)
+        sampler = DistributedSampler(
+            dataset,
+            num_replicas=world,
+            rank=rank,
+            shuffle=True,
+            seed=cfg.train.seed,
+            drop_last=True,
+        )
     else:
         mixture = Mixture(parts, [src.weight for src in cfg.data.source_list()])
-        dataset, sampler = mixture, WeightedDistributedSampler(mixture.item_weights(), world, rank, cfg.train.seed)
-    loader = DataLoader(dataset, batch_size=cfg.data.batch_size, sampler=sampler,
-                        num_workers=cfg.data.workers, drop_last=True)
+        dataset, sampler = (
+            mixture,
+            WeightedDistributedSampler(mixture.item_weights(), world, rank, cfg.train.seed),
+        )
+    loader = DataLoader(
+        dataset,
+        batch_size=cfg.data.batch_size,
+        sampler=sampler,
+        num_workers=cfg.data.workers,
+        drop_last=True,
+    )
     if len(loader) == 0:
-        raise TrainError(f"{cfg.data.source_list()[0].root}: {len(dataset)} windows give no full batch of "
-                         f"{cfg.data.batch_size} per process")
+        raise TrainError(
+            f"{cfg.data.source_list()[0].root}: {len(dataset)} windows give no full batch of "
+            f"{cfg.data.batch_size} per process"
+        )
     return dataset, sampler, loader
 
 
-RUN_FILES = ("checkpoint.pt", "scalars.csv", "curves.png", "config.toml", "config.yaml", "config.yml")
+RUN_FILES = (
+    "checkpoint.pt",
+    "scalars.csv",
+    "curves.png",
+    "config.toml",
+    "config.yaml",
+    "config.yml",
+)
 
 
 def _start_run_folder(out: Path, config_path: Path, overwrite: bool) -> None:
     """A fresh run folder; one holding a run is refused unless ``overwrite`` (then cleared)."""
     held = [out / f for f in RUN_FILES if (out / f).exists()]
     if held and not overwrite:
-        raise TrainError(f"{out}: holds a training run ({held[0].name}); use --resume to continue it "
-                         f"or --overwrite to start over")
+        raise TrainError(
+            f"{out}: holds a training run ({held[0].name}); use --resume to continue it "
+            f"or --overwrite to start over"
+        )
     for f in held:
         f.unlink()
     out.mkdir(parents=True, exist_ok=True)
@@ -100,8 +133,12 @@ def _start_run_folder(out: Path, config_path: Path, overwrite: bool) -> None:
 
 def _restore(path: Path, model, opt, sched) -> Position:
     state = checkpoint.load(path)
-    checkpoint.load_weights(model, state["model"], path, "the model of this config (--resume needs the "
-                                                          "config the run was started with)")
+    checkpoint.load_weights(
+        model,
+        state["model"],
+        path,
+        "the model of this config (--resume needs the config the run was started with)",
+    )
     try:
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
@@ -111,14 +148,30 @@ def _restore(path: Path, model, opt, sched) -> Position:
 
 
 def _save(path: Path, model, opt, sched, pos: Position, config_path: Path) -> None:
-    checkpoint.save(path, {
-        "model_config": checkpoint.model_config_dict(model), "model": model.state_dict(),
-        "optimizer": opt.state_dict(), "scheduler": sched.state_dict(), "step": pos.step,
-        "epoch": pos.epoch, "batch_in_epoch": pos.batch_in_epoch, "config": config_path.read_text()})
+    checkpoint.save(
+        path,
+        {
+            "model_config": checkpoint.model_config_dict(model),
+            "model": model.state_dict(),
+            "optimizer": opt.state_dict(),
+            "scheduler": sched.state_dict(),
+            "step": pos.step,
+            "epoch": pos.epoch,
+            "batch_in_epoch": pos.batch_in_epoch,
+            "config": config_path.read_text(),
+        },
+    )
 
 
-def train(config_path: str | Path, out: str | Path, resume: bool = False,
-          max_steps: int | None = None, progress: bool = True, on_step=None, overwrite: bool = False) -> Path:
+def train(
+    config_path: str | Path,
+    out: str | Path,
+    resume: bool = False,
+    max_steps: int | None = None,
+    progress: bool = True,
+    on_step=None,
+    overwrite: bool = False,
+) -> Path:
     """Train; returns the checkpoint path (always written on return).
 
     ``max_steps`` stops early and saves; ``on_step(step)`` is called after every
@@ -138,8 +191,12 @@ def train(config_path: str | Path, out: str | Path, resume: bool = False,
     model = JCD(cfg.model)
     if cfg.train.init and not resume:
         init = Path(cfg.train.init)
-        checkpoint.load_weights(model, checkpoint.load(init)["model"], init,
-                                f"the model of {config_path} ([train] init must come from the same architecture)")
+        checkpoint.load_weights(
+            model,
+            checkpoint.load(init)["model"],
+            init,
+            f"the model of {config_path} ([train] init must come from the same architecture)",
+        )
     model = model.to(device)
     try:
         criterion = JCDLoss(cfg.loss).to(device)
@@ -147,7 +204,8 @@ def train(config_path: str | Path, out: str | Path, resume: bool = False,
         raise TrainError(str(e))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.train.lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(
-        opt, T_max=cfg.train.epochs * steps_per_epoch, eta_min=cfg.train.lr_min)
+        opt, T_max=cfg.train.epochs * steps_per_epoch, eta_min=cfg.train.lr_min
+    )
     ckpt_path = out / "checkpoint.pt"
     if resume:
         pos = _restore(ckpt_path, model, opt, sched)
@@ -163,8 +221,13 @@ def train(config_path: str | Path, out: str | Path, resume: bool = False,
 
     from tqdm import tqdm
 
-    bar = tqdm(total=cfg.train.epochs * steps_per_epoch, initial=pos.step, desc="jcd train",
-               disable=not progress or rank != 0, file=sys.stderr)
+    bar = tqdm(
+        total=cfg.train.epochs * steps_per_epoch,
+        initial=pos.step,
+        desc="jcd train",
+        disable=not progress or rank != 0,
+        file=sys.stderr,
+    )
     log = open(out / "scalars.csv", "a", newline="") if rank == 0 else None
     try:
         while pos.epoch < cfg.train.epochs:
@@ -174,11 +237,15 @@ def train(config_path: str | Path, out: str | Path, resume: bool = False,
             for b, batch in enumerate(loader):
                 if b < skip:
                     continue
-                loss, psnr = _step(net, model, criterion, opt, sched, batch, device, cfg.train.grad_clip)
+                loss, psnr = _step(
+                    net, model, criterion, opt, sched, batch, device, cfg.train.grad_clip
+                )
                 pos.step, pos.batch_in_epoch = pos.step + 1, b + 1
                 bar.update(1)
                 if log is not None and (pos.step % cfg.train.log_every == 0 or pos.step == 1):
-                    csv.writer(log).writerow([pos.step, pos.epoch, sched.get_last_lr()[0], loss, psnr])
+                    csv.writer(log).writerow(
+                        [pos.step, pos.epoch, sched.get_last_lr()[0], loss, psnr]
+                    )
                     log.flush()
                 if pos.step % cfg.train.checkpoint_every == 0:
                     save()
@@ -200,7 +267,9 @@ def train(config_path: str | Path, out: str | Path, resume: bool = False,
             dist.destroy_process_group()
 
 
-def _step(net, model, criterion, opt, sched, batch: dict, device, grad_clip: float) -> tuple[float, float]:
+def _step(
+    net, model, criterion, opt, sched, batch: dict, device, grad_clip: float
+) -> tuple[float, float]:
     """One optimiser step on ``batch``; returns (loss, PSNR of the finest output)."""
     frames, tm = batch["frames"].to(device), batch["time_map"].to(device)
     target = batch["target"].to(device)

@@ -15,4 +15,5 @@ checks the import graph):
   copy, runners, statistics, previews;
 * at the top: `rssim.cli` and `rssim.check`.
 """
+
 __version__ = "0.3.0"  # the one home of the version (pyproject.toml reads it)

@@ -1,14 +1,15 @@
 """`rssim check`: validate a scene without rendering; report and draw the timing."""
+
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
 
-from .io import atomic_path
-from .memory import check_fits, render_bytes
 from .description.scene import SceneDesc, load_scene_description
 from .description.timing import STREAMS
+from .io import atomic_path
+from .memory import check_fits, render_bytes
 
 
 def scene_facts(desc: SceneDesc, scene=None) -> dict:
@@ -18,16 +19,29 @@ def scene_facts(desc: SceneDesc, scene=None) -> dict:
     sensor, film = desc.sensor, desc.sensor.film
     o = sensor.optics
     facts: dict = {
-        "sensor": {"type": sensor.source_type, "fov_x": o.fov, "K": sensor.K.tolist(),
-                   "near_clip": o.near_clip, "far_clip": o.far_clip, "aperture_radius": o.aperture_radius,
-                   "focus_distance": o.focus_distance, "camera_to_world_t0": sensor.camera.matrix_at(0.0).tolist()},
-        "film": {"size": [film.width, film.height], "crop_offset": list(film.crop_offset),
-                 "crop_size": list(film.crop_size), "pixel_format": film.pixel_format,
-                 "component_format": film.component_format},
+        "sensor": {
+            "type": sensor.source_type,
+            "fov_x": o.fov,
+            "K": sensor.K.tolist(),
+            "near_clip": o.near_clip,
+            "far_clip": o.far_clip,
+            "aperture_radius": o.aperture_radius,
+            "focus_distance": o.focus_distance,
+            "camera_to_world_t0": sensor.camera.matrix_at(0.0).tolist(),
+        },
+        "film": {
+            "size": [film.width, film.height],
+            "crop_offset": list(film.crop_offset),
+            "crop_size": list(film.crop_size),
+            "pixel_format": film.pixel_format,
+            "component_format": film.component_format,
+        },
     }
     if scene is not None:
         facts["shapes"] = sorted(
-            [sh.id(), [float(v) for v in sh.bbox().min], [float(v) for v in sh.bbox().max]] for sh in scene.shapes())
+            [sh.id(), [float(v) for v in sh.bbox().min], [float(v) for v in sh.bbox().max]]
+            for sh in scene.shapes()
+        )
         facts["emitters"] = len(scene.emitters())
     return facts
 
@@ -38,8 +52,11 @@ def timing_report(desc: SceneDesc, facts: dict | None = None) -> str:
     film = desc.sensor.film
     o = desc.sensor.optics
     ms = 1e3
-    lens = (f"thin lens r {o.aperture_radius:g}, focus {o.focus_distance:g}" if o.aperture_radius > 0
-            else "pinhole")
+    lens = (
+        f"thin lens r {o.aperture_radius:g}, focus {o.focus_distance:g}"
+        if o.aperture_radius > 0
+        else "pinhole"
+    )
     lines = [
         f"scene            {desc.path}",
         f"camera           {desc.sensor.source_type} as rolling_shutter: fov_x {o.fov:.3f} deg, principal point "
@@ -59,8 +76,11 @@ def timing_report(desc: SceneDesc, facts: dict | None = None) -> str:
     ]
     if facts is not None and "shapes" in facts:
         ids = [i for i, _, _ in facts["shapes"] if i]
-        lines.append(f"shapes           {len(facts['shapes'])}" + (f" ({', '.join(ids)})" if ids else "")
-                     + f"; emitters {facts['emitters']}")
+        lines.append(
+            f"shapes           {len(facts['shapes'])}"
+            + (f" ({', '.join(ids)})" if ids else "")
+            + f"; emitters {facts['emitters']}"
+        )
     return "\n".join(lines)
 
 
@@ -78,16 +98,23 @@ def timing_diagram(desc: SceneDesc, path: Path, frames: int = 2) -> None:
     for k in range(frames):
         for name, colour in colours.items():
             start, end = t.windows(STREAMS[name], k)
-            ax.fill_betweenx(lines, start * 1e3, end * 1e3, color=colour,
-                             alpha=0.35 if name == "rs_blur" else 0.8,
-                             label=f"{name} ({'RS' if name == 'rs_blur' else 'GS'} camera)" if k == 0 else None,
-                             linewidth=0)
+            ax.fill_betweenx(
+                lines,
+                start * 1e3,
+                end * 1e3,
+                color=colour,
+                alpha=0.35 if name == "rs_blur" else 0.8,
+                label=f"{name} ({'RS' if name == 'rs_blur' else 'GS'} camera)" if k == 0 else None,
+                linewidth=0,
+            )
         ax.axvline(t.frame_time(k) * 1e3, color="k", lw=0.8, ls="--")
     ax.set_ylim(t.num_lines - 1, 0)
     ax.set_xlabel("time (ms); dashed: frame centres t_k = k / frame_rate")
     ax.set_ylabel(f"line ({t.readout_direction})")
-    ax.set_title(f"{Path(desc.path).name}: {t.num_lines} lines x {t.line_time * 1e6:.2f} us, "
-                 f"t_e {t.exposure_time * 1e3:g} ms, t_gs {t.gs_exposure_time * 1e3:g} ms")
+    ax.set_title(
+        f"{Path(desc.path).name}: {t.num_lines} lines x {t.line_time * 1e6:.2f} us, "
+        f"t_e {t.exposure_time * 1e3:g} ms, t_gs {t.gs_exposure_time * 1e3:g} ms"
+    )
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     with atomic_path(Path(path)) as tmp:
@@ -95,14 +122,22 @@ def timing_diagram(desc: SceneDesc, path: Path, frames: int = 2) -> None:
     plt.close(fig)
 
 
-def check_scene(scene: str | Path, diagram: str | Path | None, load_backend: bool = True,
-                variant: str | None = None, defines: dict | None = None) -> str:
+def check_scene(
+    scene: str | Path,
+    diagram: str | Path | None,
+    load_backend: bool = True,
+    variant: str | None = None,
+    defines: dict | None = None,
+) -> str:
     """Validate (description and, by default, Mitsuba loading); return the report."""
     desc = load_scene_description(scene, defines)
     facts = None
     if load_backend:
         film = desc.sensor.film
-        check_fits(render_bytes(film.width * film.height), f"{desc.path}: loading a {film.width}x{film.height} film")
+        check_fits(
+            render_bytes(film.width * film.height),
+            f"{desc.path}: loading a {film.width}x{film.height} film",
+        )
         from .variant import select_variant
 
         select_variant(variant)

@@ -1,4 +1,5 @@
 """Colour facts shared by every layer (plain numpy)."""
+
 from __future__ import annotations
 
 #: Luminance Y of linear Rec. 709 / sRGB RGB: the Y row of the RGB -> XYZ matrix, the

@@ -12,6 +12,7 @@ The colour is passed as HDR linear radiance.  The guides are passed as noisy
 (``clean_aux`` off: OIDN prefilters them), which measured best on textured streets
 (benchmarks/denoise_quality.py).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -31,8 +32,10 @@ def check_available(method: str) -> None:
         try:
             import pyoidn  # noqa: F401 (the check is the import)
         except (ImportError, OSError) as e:
-            raise RssimError(f"--denoise oidn needs Intel Open Image Denoise: pip install pyoidn "
-                             f"(or --denoise none); {type(e).__name__}: {e}")
+            raise RssimError(
+                f"--denoise oidn needs Intel Open Image Denoise: pip install pyoidn "
+                f"(or --denoise none); {type(e).__name__}: {e}"
+            )
 
 
 #: relative standard error below which a pixel's own estimate is kept (0.2 %: far below
@@ -42,7 +45,9 @@ TOLERANCE = 0.002
 DARK_FLOOR = 0.01
 
 
-def confidence(image: np.ndarray, variance: np.ndarray, albedo: np.ndarray | None = None) -> np.ndarray:
+def confidence(
+    image: np.ndarray, variance: np.ndarray, albedo: np.ndarray | None = None
+) -> np.ndarray:
     """(H, W) weight in [0, 1] of the denoised value: r^2 / (r^2 + TOLERANCE^2), r the
     pixel estimate's relative standard error.  An estimate that is already exact (a flat
     emitter, a constant sky) keeps its value bit for bit; a noisy one takes the
@@ -56,14 +61,19 @@ def confidence(image: np.ndarray, variance: np.ndarray, albedo: np.ndarray | Non
     floor = DARK_FLOOR * max(float(np.percentile(y, 99)), 1e-12)
     variance = np.asarray(variance, dtype=np.float64)
     r2 = variance / np.maximum(y, floor) ** 2
-    w = r2 / (r2 + TOLERANCE ** 2)
+    w = r2 / (r2 + TOLERANCE**2)
     if albedo is not None:
         w[(variance == 0) & (y == 0) & (np.asarray(albedo).max(-1) > 0)] = 1.0
     return w.astype(np.float32)
 
 
-def denoise(image: np.ndarray, albedo: np.ndarray | None, normal: np.ndarray | None,
-            method: str = DEFAULT_METHOD, variance: np.ndarray | None = None) -> np.ndarray:
+def denoise(
+    image: np.ndarray,
+    albedo: np.ndarray | None,
+    normal: np.ndarray | None,
+    method: str = DEFAULT_METHOD,
+    variance: np.ndarray | None = None,
+) -> np.ndarray:
     """(H, W, 3) float32 linear radiance, guides (H, W, 3) and the estimate's variance
     (H, W) -> denoised (H, W, 3) float32, blended by `confidence` where the variance is
     given."""
@@ -72,8 +82,14 @@ def denoise(image: np.ndarray, albedo: np.ndarray | None, normal: np.ndarray | N
     import pyoidn
 
     color = np.ascontiguousarray(np.nan_to_num(image, nan=0.0, posinf=0.0), dtype=np.float32)
-    aux = () if albedo is None or normal is None else (np.ascontiguousarray(np.clip(albedo, 0, 1), dtype=np.float32),
-                                     np.ascontiguousarray(np.clip(normal, -1, 1), dtype=np.float32))
+    aux = (
+        ()
+        if albedo is None or normal is None
+        else (
+            np.ascontiguousarray(np.clip(albedo, 0, 1), dtype=np.float32),
+            np.ascontiguousarray(np.clip(normal, -1, 1), dtype=np.float32),
+        )
+    )
     try:
         out = np.maximum(pyoidn.denoise(color, *aux, hdr=True, quality="high"), 0.0)
     except RuntimeError as e:
@@ -90,7 +106,11 @@ def record(method: str) -> dict:
         return {"method": "none"}
     import pyoidn
 
-    return {"method": "oidn", "library": f"Open Image Denoise {pyoidn.version.oidn_version} (pyoidn)",
-            "inputs": "colour (HDR linear) + albedo + shading normal, averaged over each pixel's own samples",
-            "quality": "high", "blend": f"per pixel by the estimate's relative standard error r: "
-                                        f"r^2 / (r^2 + {TOLERANCE}^2) of the denoised value"}
+    return {
+        "method": "oidn",
+        "library": f"Open Image Denoise {pyoidn.version.oidn_version} (pyoidn)",
+        "inputs": "colour (HDR linear) + albedo + shading normal, averaged over each pixel's own samples",
+        "quality": "high",
+        "blend": f"per pixel by the estimate's relative standard error r: "
+        f"r^2 / (r^2 + {TOLERANCE}^2) of the denoised value",
+    }

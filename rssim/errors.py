@@ -6,6 +6,7 @@ a one-line warning to stderr, once per distinct message within the innermost
 `WarningLog` (a render job opens one, so its meta.json lists exactly the warnings of
 that job).
 """
+
 from __future__ import annotations
 
 import sys
@@ -30,7 +31,7 @@ class WarningLog:
         self.lines: list[str] = []
         self.echo = echo
 
-    def __enter__(self) -> "WarningLog":
+    def __enter__(self) -> WarningLog:
         _open_logs.append(self)
         return self
 
@@ -69,5 +70,9 @@ def say(line: str) -> None:
         return
     log.lines.append(line)
     if log.echo:
-        text = f"rssim: note: {line[len(NOTE):]}" if line.startswith(NOTE) else f"rssim: warning: {line}"
+        text = (
+            f"rssim: note: {line[len(NOTE) :]}"
+            if line.startswith(NOTE)
+            else f"rssim: warning: {line}"
+        )
         print(text, file=sys.stderr)

@@ -15,6 +15,7 @@ sequence holds its folder, and the render inside it takes the same lock again). 
 whose lock was taken over (it stalled past the timeout) stops at its next frame with an
 error instead of writing beside the new holder.
 """
+
 from __future__ import annotations
 
 import json
@@ -33,7 +34,7 @@ LOCK_NAME = ".rssim-lock"
 HEARTBEAT_S = 10.0
 STALE_AFTER_S = float(os.environ.get("RSSIM_LOCK_STALE_S", "120"))
 
-_held: dict[Path, "FolderLock"] = {}
+_held: dict[Path, FolderLock] = {}
 _held_guard = threading.Lock()
 
 
@@ -65,7 +66,9 @@ def is_stale(record: dict, now: float | None = None) -> bool:
     now = time.time() if now is None else now
     if now - float(record.get("heartbeat", 0)) > STALE_AFTER_S:
         return True
-    return record.get("host") == socket.gethostname() and not process_alive(int(record.get("pid", -1)))
+    return record.get("host") == socket.gethostname() and not process_alive(
+        int(record.get("pid", -1))
+    )
 
 
 def holder(record: dict) -> str:
@@ -100,7 +103,7 @@ class FolderLock:
         self._thread: threading.Thread | None = None
 
     # ---- acquisition -------------------------------------------------------------------
-    def __enter__(self) -> "FolderLock":
+    def __enter__(self) -> FolderLock:
         key = self.folder.resolve()
         with _held_guard:
             mine = _held.get(key)
@@ -131,8 +134,13 @@ class FolderLock:
 
     def _record(self) -> dict:
         now = time.time()
-        return {"host": socket.gethostname(), "pid": os.getpid(), "token": self.token,
-                "heartbeat": now, "command": sys.argv}
+        return {
+            "host": socket.gethostname(),
+            "pid": os.getpid(),
+            "token": self.token,
+            "heartbeat": now,
+            "command": sys.argv,
+        }
 
     def _write_temp(self) -> Path:
         tmp = self.folder / f".{LOCK_NAME}.{self.token}.tmp"
@@ -153,17 +161,24 @@ class FolderLock:
                     tmp.unlink(missing_ok=True)
                 record = read_lock(self.folder)
                 if record is None:  # vanished meanwhile, or a torn write: try again
-                    if self.path.exists() and time.time() - self.path.stat().st_mtime > STALE_AFTER_S:
+                    if (
+                        self.path.exists()
+                        and time.time() - self.path.stat().st_mtime > STALE_AFTER_S
+                    ):
                         self.path.unlink(missing_ok=True)
                     time.sleep(0.05)
                     continue
                 if not is_stale(record):
-                    raise RssimError(f"{self.folder}: in use by another rssim process, {holder(record)}; "
-                                     f"wait for it, or use another output folder")
+                    raise RssimError(
+                        f"{self.folder}: in use by another rssim process, {holder(record)}; "
+                        f"wait for it, or use another output folder"
+                    )
                 self._take_over(record)
         except OSError as e:
             raise RssimError(f"{self.folder}: cannot write: {e.strerror or e}")
-        raise RssimError(f"{self.folder}: could not take its lock ({self.path}); another process keeps taking it")
+        raise RssimError(
+            f"{self.folder}: could not take its lock ({self.path}); another process keeps taking it"
+        )
 
     def _take_over(self, stale: dict) -> None:
         """Move the stale lock aside; if what moved was a fresh lock, put it back."""
@@ -199,5 +214,7 @@ class FolderLock:
     def check(self) -> None:
         """Raise when another writer has taken this folder over (call between frames)."""
         if self.lost is not None:
-            raise RssimError(f"{self.folder}: lost its lock to {holder(self.lost)} (this job stalled "
-                             f"for over {STALE_AFTER_S:.0f} s); nothing more is written")
+            raise RssimError(
+                f"{self.folder}: lost its lock to {holder(self.lost)} (this job stalled "
+                f"for over {STALE_AFTER_S:.0f} s); nothing more is written"
+            )

@@ -5,6 +5,7 @@
 * `write_gt`: a ground-truth field -> EXR with the named channels of rssim.description.gt_kinds.
 * `write_json`: sorted keys, 2-space indent, trailing newline (byte-stable).
 """
+
 from __future__ import annotations
 
 import json
@@ -34,7 +35,9 @@ def atomic_path(path: Path):
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+        fd, tmp = tempfile.mkstemp(
+            prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent
+        )
     except OSError as e:
         raise cannot_write(path, e)
     os.close(fd)
@@ -57,10 +60,13 @@ def _remove(p) -> None:
         pass
 
 
-
-
-def write_exr(path: Path, image: np.ndarray, pixel_format: str = "rgb", half: bool = False,
-              alpha: np.ndarray | None = None) -> None:
+def write_exr(
+    path: Path,
+    image: np.ndarray,
+    pixel_format: str = "rgb",
+    half: bool = False,
+    alpha: np.ndarray | None = None,
+) -> None:
     """image: (H, W, 3) float32 linear RGB -> an EXR in the film's ``pixel_format``
     (rgb, rgba, luminance, luminance_alpha; alpha (H, W), 1 when not given), float32 or
     ``half`` float16 components."""
@@ -90,7 +96,9 @@ def _write_exr_layers(path: Path, layers: dict[str, np.ndarray]) -> None:
             with OpenEXR.File(header, layers) as f:
                 f.write(str(tmp))
         except RuntimeError as e:
-            raise RssimError(f"{path}: cannot write: {str(e).splitlines()[0] if str(e) else 'OpenEXR failed'}")
+            raise RssimError(
+                f"{path}: cannot write: {str(e).splitlines()[0] if str(e) else 'OpenEXR failed'}"
+            )
 
 
 def write_exr_channels(path: Path, channels: dict[str, np.ndarray]) -> None:
@@ -139,11 +147,15 @@ def read_exr(path: Path) -> np.ndarray:
         with OpenEXR.File(str(path)) as f:
             channels = f.channels()
             if "RGB" in channels or "RGBA" in channels:
-                return np.array(channels.get("RGB", channels.get("RGBA")).pixels, dtype=np.float32)[..., :3]
+                return np.array(channels.get("RGB", channels.get("RGBA")).pixels, dtype=np.float32)[
+                    ..., :3
+                ]
             y = np.array(channels["Y"].pixels, dtype=np.float32)
             return np.repeat(y[..., None], 3, -1)
     except (RuntimeError, KeyError) as e:
-        raise RssimError(f"{path}: not a readable RGB EXR ({str(e).splitlines()[0] if str(e) else type(e).__name__})")
+        raise RssimError(
+            f"{path}: not a readable RGB EXR ({str(e).splitlines()[0] if str(e) else type(e).__name__})"
+        )
 
 
 def read_png(path: Path) -> np.ndarray:

@@ -11,6 +11,7 @@ Frame files are named by the absolute frame index, zero-padded to 5 digits; sequ
 their global index, zero-padded to 4 digits.  jcd reads the same layout from the on-disk
 contract (it imports nothing from rssim).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -47,8 +48,14 @@ class RenderFolder:
     def owned(self, streams) -> list[Path]:
         """Everything a render job writes here (``streams``: every stream name); the
         scene and its assets are inputs and are not listed."""
-        return [self.job, self.meta, self.progress_dir, self.root / "gt",
-                *(self.root / s for s in (*streams, self.ROWCOPY)), *(self.root / p for p in self.PREVIEWS)]
+        return [
+            self.job,
+            self.meta,
+            self.progress_dir,
+            self.root / "gt",
+            *(self.root / s for s in (*streams, self.ROWCOPY)),
+            *(self.root / p for p in self.PREVIEWS),
+        ]
 
     @property
     def meta(self) -> Path:
@@ -108,7 +115,12 @@ class DatasetLayout:
 
     def top_level(self) -> tuple[Path, ...]:
         """Everything a dataset owns at its root (what ``--overwrite`` clears)."""
-        return (*(self.root / s for s in SPLITS), self.manifest, self.motion_histogram, self.identity)
+        return (
+            *(self.root / s for s in SPLITS),
+            self.manifest,
+            self.motion_histogram,
+            self.identity,
+        )
 
     def sequence(self, split: str, kind: str, name: str) -> Path:
         """``<split>/<kind>/<seq>``; kind is rolling, global or rssim."""
@@ -123,12 +135,14 @@ class DatasetLayout:
 
     def complete_sequences(self) -> list[tuple[str, str]]:
         """(split, sequence name) of every sequence whose meta.json exists, sorted."""
-        return sorted((p.parent.parent.parent.name, p.parent.name)
-                      for p in self.root.glob(f"*/{self.RENDER}/*/meta.json")
-                      if p.parent.parent.parent.name in SPLITS)
+        return sorted(
+            (p.parent.parent.parent.name, p.parent.name)
+            for p in self.root.glob(f"*/{self.RENDER}/*/meta.json")
+            if p.parent.parent.parent.name in SPLITS
+        )
 
     @classmethod
-    def of_render_folder(cls, folder: Path) -> tuple["DatasetLayout", str, str] | None:
+    def of_render_folder(cls, folder: Path) -> tuple[DatasetLayout, str, str] | None:
         """(layout, split, name) when ``folder`` is a dataset sequence's render folder."""
         folder = Path(folder)
         split = folder.parent.parent.name

@@ -9,6 +9,7 @@ kernels and wavefronts, bounded by the renderer's CHUNK) plus about 1.3 KB per f
 of the memory this machine has available, or ``--max-memory GIB`` -- is refused with one
 line saying both numbers and how to override.
 """
+
 from __future__ import annotations
 
 import os
@@ -49,5 +50,7 @@ def check_fits(need: int, what: str, max_memory_gib: float | None = None) -> Non
         limit = 0.8 * available_bytes()
         source = "80% of this machine's available memory; override with --max-memory GIB"
     if need > limit:
-        raise RssimError(f"{what} needs about {need / GIB:.1f} GiB of memory, more than the limit of "
-                         f"{limit / GIB:.1f} GiB ({source})")
+        raise RssimError(
+            f"{what} needs about {need / GIB:.1f} GiB of memory, more than the limit of "
+            f"{limit / GIB:.1f} GiB ({source})"
+        )

@@ -6,6 +6,7 @@ and every setting) and ``DIR/.rssim-progress/<stream>_<k>.json`` marks a finishe
 pair: a rerun of the same job skips those, so a killed run resumes and ends
 byte-identical to an uninterrupted one.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -18,22 +19,21 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .description.camera import to_opencv_pose
-from .errors import RssimError, WarningLog, say
-from .folder_lock import FolderLock
-from .description.gt_kinds import GT_CHANNELS, GT_KINDS
-from .io import cannot_write, write_exr, write_gt, write_json, write_png, write_text
 from .denoise import DEFAULT_METHOD as DEFAULT_DENOISE
 from .denoise import check_available as check_denoiser
 from .denoise import denoise
 from .denoise import record as denoise_record
-from .layout import RenderFolder
-from .memory import check_fits, render_bytes
-from .variant import select_variant
+from .description.camera import to_opencv_pose
+from .description.gt_kinds import GT_CHANNELS, GT_KINDS
 from .description.motion_file import apply_motion, load_motion, motion_record, scene_xml_with_motion
 from .description.scene import SceneDesc, check_object_motion, load_scene_description
 from .description.timing import DEFAULT_STREAMS, STREAMS
-
+from .errors import RssimError, WarningLog, say
+from .folder_lock import FolderLock
+from .io import cannot_write, write_exr, write_gt, write_json, write_png, write_text
+from .layout import RenderFolder
+from .memory import check_fits, render_bytes
+from .variant import select_variant
 
 #: samples per pixel when neither --spp nor the scene's sampler says
 DEFAULT_SPP = 16
@@ -118,7 +118,9 @@ def frame_meta(desc: SceneDesc, k: int, streams) -> dict:
         "frame": k,
         "time": tk,
         "camera_to_world": to_opencv_pose(desc.sensor.camera.matrix_at(tk)).tolist(),
-        "objects_to_world": {oid: tr.matrix_at(tk).tolist() for oid, tr in sorted(desc.objects.items())},
+        "objects_to_world": {
+            oid: tr.matrix_at(tk).tolist() for oid, tr in sorted(desc.objects.items())
+        },
         "line_windows": windows,
     }
 
@@ -139,8 +141,14 @@ def _scene_ref(desc: SceneDesc, out: Path) -> str:
     return str(scene.relative_to(root)) if scene.is_relative_to(root) else str(scene)
 
 
-def _job_key(desc: SceneDesc, settings: RenderSettings, spp: int, variant: str, motion=None) -> dict:
-    extra = {} if motion is None else {"motion_sha256": hashlib.sha256(motion.text.encode()).hexdigest()}
+def _job_key(
+    desc: SceneDesc, settings: RenderSettings, spp: int, variant: str, motion=None
+) -> dict:
+    extra = (
+        {}
+        if motion is None
+        else {"motion_sha256": hashlib.sha256(motion.text.encode()).hexdigest()}
+    )
     if settings.denoise != "none":
         extra["denoise"] = settings.denoise
     if settings.object_motion != "auto":
@@ -177,9 +185,15 @@ class JobRecord:
     method: str = "still"
 
 
-def render_scene(scene: str | Path, out: str | Path, settings: RenderSettings,
-                 argv: list[str] | None = None, progress: bool = True,
-                 on_frame=None, finish=None) -> Path:
+def render_scene(
+    scene: str | Path,
+    out: str | Path,
+    settings: RenderSettings,
+    argv: list[str] | None = None,
+    progress: bool = True,
+    on_frame=None,
+    finish=None,
+) -> Path:
     """Render ``scene`` into ``out``; returns the meta.json path.  Python API of `rssim render`.
 
     ``on_frame(k)`` is called after frame k's files exist (progress reporting);
@@ -187,11 +201,21 @@ def render_scene(scene: str | Path, out: str | Path, settings: RenderSettings,
     which is always written last, is written.
     """
     with WarningLog() as log:
-        return _render(scene, RenderFolder(Path(out)), settings, argv, progress, log, on_frame, finish)
+        return _render(
+            scene, RenderFolder(Path(out)), settings, argv, progress, log, on_frame, finish
+        )
 
 
-def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progress: bool, log: WarningLog,
-            on_frame=None, finish=None) -> Path:
+def _render(
+    scene,
+    folder: RenderFolder,
+    settings: RenderSettings,
+    argv,
+    progress: bool,
+    log: WarningLog,
+    on_frame=None,
+    finish=None,
+) -> Path:
     from tqdm import tqdm
 
     settings.validate()
@@ -201,30 +225,46 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
     if settings.motion is not None:
         motion = load_motion(settings.motion)
         if Path(scene).resolve() == folder.scene.resolve():
-            raise RssimError(f"--out {folder.root}: would overwrite the scene itself with the moving one; "
-                             f"choose another --out")
-        span = desc.sensor.timing.frames_span(settings.start_frame, settings.start_frame + settings.frames - 1)
+            raise RssimError(
+                f"--out {folder.root}: would overwrite the scene itself with the moving one; "
+                f"choose another --out"
+            )
+        span = desc.sensor.timing.frames_span(
+            settings.start_frame, settings.start_frame + settings.frames - 1
+        )
         desc = apply_motion(desc, motion, span)
     film = desc.sensor.film
-    check_fits(render_bytes(film.width * film.height), f"{desc.path}: rendering a {film.width}x{film.height} film",
-               settings.max_memory_gib)
+    check_fits(
+        render_bytes(film.width * film.height),
+        f"{desc.path}: rendering a {film.width}x{film.height} film",
+        settings.max_memory_gib,
+    )
     variant = select_variant(settings.variant)
     from .backend.renderer import Renderer
 
-    renderer = Renderer(desc, object_tolerance_px=settings.object_tolerance_px, aovs=settings.denoise != "none",
-                        object_motion=settings.object_motion)
+    renderer = Renderer(
+        desc,
+        object_tolerance_px=settings.object_tolerance_px,
+        aovs=settings.denoise != "none",
+        object_motion=settings.object_motion,
+    )
     truth = None
     if settings.gt:
         from .backend.ground_truth import GroundTruth
+
         truth = GroundTruth(renderer)
-    record = JobRecord(spp=settings.spp or desc.sensor.spp or DEFAULT_SPP, variant=variant, argv=argv)
+    record = JobRecord(
+        spp=settings.spp or desc.sensor.spp or DEFAULT_SPP, variant=variant, argv=argv
+    )
     key = _job_key(desc, settings, record.spp, variant, motion)
     with FolderLock(folder.root) as lock:
         resuming = _claim_folder(folder, key, settings.overwrite)
         if motion is not None:  # the scene as it moved: renders the same without the motion file
             write_text(folder.scene, scene_xml_with_motion(desc))
         frames = range(settings.start_frame, settings.start_frame + settings.frames)
-        for k in tqdm(frames, desc="rssim render", unit="frame", disable=not progress, file=sys.stderr):
+        for k in tqdm(
+            frames, desc="rssim render", unit="frame", disable=not progress, file=sys.stderr
+        ):
             lock.check()
             _render_frame(folder, renderer, truth, settings, record, k, resuming)
             record.per_frame.append(frame_meta(desc, k, settings.streams))
@@ -235,15 +275,23 @@ def _render(scene, folder: RenderFolder, settings: RenderSettings, argv, progres
         meta = build_meta(desc, settings, record, folder.root)
         meta["denoise"] = denoise_record(settings.denoise)
         if motion is not None:
-            meta.update(scene=RenderFolder.SCENE, scene_sha256=hashlib.sha256(
-                folder.scene.read_bytes()).hexdigest(), motion=motion_record(motion, desc))
+            meta.update(
+                scene=RenderFolder.SCENE,
+                scene_sha256=hashlib.sha256(folder.scene.read_bytes()).hexdigest(),
+                motion=motion_record(motion, desc),
+            )
         if truth is not None:
-            meta["gt"] = {"kinds": list(settings.gt),
-                          "object_ids": {name: i + 1 for i, name in enumerate(truth.object_names)},
-                          "channels": {k: list(GT_CHANNELS[k]) for k in settings.gt},
-                          "conventions": "docs/conventions.md ground-truth kinds; pixel centres at +0.5; " + (
-                              "object points exact (per-ray object motion)" if renderer.method == "exact"
-                              else "object points within object_tolerance_px")}
+            meta["gt"] = {
+                "kinds": list(settings.gt),
+                "object_ids": {name: i + 1 for i, name in enumerate(truth.object_names)},
+                "channels": {k: list(GT_CHANNELS[k]) for k in settings.gt},
+                "conventions": "docs/conventions.md ground-truth kinds; pixel centres at +0.5; "
+                + (
+                    "object points exact (per-ray object motion)"
+                    if renderer.method == "exact"
+                    else "object points within object_tolerance_px"
+                ),
+            }
         if finish is not None:
             finish(folder.root, meta, renderer)
         lock.check()
@@ -268,8 +316,10 @@ def _claim_folder(folder: RenderFolder, key: dict, overwrite: bool) -> bool:
     owned = [p for p in folder.owned(STREAMS) if p.exists()]
     if owned and not overwrite:
         what = "another render job" if theirs is not None else "files of an rssim render"
-        raise RssimError(f"{folder.root}: holds {what} (a different scene, settings or rssim version; "
-                         f"see {owned[0].name}); use --overwrite to replace it, or another --out")
+        raise RssimError(
+            f"{folder.root}: holds {what} (a different scene, settings or rssim version; "
+            f"see {owned[0].name}); use --overwrite to replace it, or another --out"
+        )
     try:
         for p in owned:
             shutil.rmtree(p) if p.is_dir() else p.unlink()
@@ -279,15 +329,26 @@ def _claim_folder(folder: RenderFolder, key: dict, overwrite: bool) -> bool:
     return False
 
 
-def _render_frame(folder: RenderFolder, renderer, truth, settings: RenderSettings, record: JobRecord,
-                  k: int, resuming: bool) -> None:
+def _render_frame(
+    folder: RenderFolder,
+    renderer,
+    truth,
+    settings: RenderSettings,
+    record: JobRecord,
+    k: int,
+    resuming: bool,
+) -> None:
     """Every stream (and the ground truth) of frame k, skipping what a resumed job has.
     Each image's warnings are kept in its progress file and replayed, so the job's
     warnings do not depend on which run rendered which image."""
     for s in settings.streams:
         exr, png = folder.image(s, k, "exr"), folder.image(s, k, "png")
         info = folder.progress(s, k)  # written after the images
-        stats = _read_json(info) if resuming and exr.is_file() and png.is_file() and info.is_file() else None
+        stats = (
+            _read_json(info)
+            if resuming and exr.is_file() and png.is_file() and info.is_file()
+            else None
+        )
         if stats is None:
             with WarningLog(echo=False) as said:
                 res = renderer.render(s, k, record.spp, settings.seed)
@@ -295,7 +356,11 @@ def _render_frame(folder: RenderFolder, renderer, truth, settings: RenderSetting
             film = renderer.desc.sensor.film
             write_exr(exr, image, film.pixel_format, film.component_format == "float16", res.alpha)
             write_png(png, image)
-            stats = {"passes": res.passes, "object_error_px": res.object_error_px, "warnings": said.lines}
+            stats = {
+                "passes": res.passes,
+                "object_error_px": res.object_error_px,
+                "warnings": said.lines,
+            }
             write_json(info, stats)
         for line in stats.get("warnings", []):
             say(line)
@@ -326,7 +391,7 @@ def _read_json(path: Path):
 OBJECT_SAMPLING = {
     "exact": "per ray, at the ray's own time (camera, bounce and shadow rays; one pass, object error 0)",
     "slices": "frozen at the centre of each time slice; passes and object_error_px per stream and frame "
-              "bound the image error",
+    "bound the image error",
     "still": "no moving objects",
 }
 
@@ -339,8 +404,12 @@ def build_meta(desc: SceneDesc, settings: RenderSettings, record: JobRecord, out
     sensor = desc.sensor
     film = sensor.film
     return {
-        "versions": {"rssim": __version__, "mitsuba": mitsuba.__version__, "drjit": drjit.__version__,
-                     "numpy": np.__version__},
+        "versions": {
+            "rssim": __version__,
+            "mitsuba": mitsuba.__version__,
+            "drjit": drjit.__version__,
+            "numpy": np.__version__,
+        },
         "command": list(record.argv) if record.argv is not None else None,
         "scene": _scene_ref(desc, out),
         "scene_sha256": _scene_sha(desc),
@@ -351,8 +420,13 @@ def build_meta(desc: SceneDesc, settings: RenderSettings, record: JobRecord, out
         "spp": {s: record.spp for s in settings.streams},
         "frames": [settings.start_frame + i for i in range(settings.frames)],
         "timing": sensor.timing.summary(),
-        "film": {"width": film.width, "height": film.height, "crop_offset": list(film.crop_offset),
-                 "crop_size": list(film.crop_size), "pixel_filter": "box"},
+        "film": {
+            "width": film.width,
+            "height": film.height,
+            "crop_offset": list(film.crop_offset),
+            "crop_size": list(film.crop_size),
+            "pixel_filter": "box",
+        },
         "K": sensor.K.tolist(),
         "distortion": {"k1": sensor.distortion[0], "k2": sensor.distortion[1]},
         "conventions": {

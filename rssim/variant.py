@@ -6,6 +6,7 @@ LLVM is found, else ``scalar_rgb`` with a warning.  drjit's LLVM backend loads
 ... fminimum"), so when ``DRJIT_LIBLLVM_PATH`` is unset we point it at LLVM >= 16 if one
 is installed (``libllvm19`` from apt) and skip the LLVM variant when only 14/15 exist.
 """
+
 from __future__ import annotations
 
 import glob
@@ -16,8 +17,12 @@ from .errors import RssimError, warn
 
 AUTO_ORDER = ("cuda_ad_rgb", "llvm_ad_rgb")
 SUPPORTED = ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
-_LLVM_GLOBS = ("/usr/lib/*-linux-gnu/libLLVM-*.so", "/usr/lib/*-linux-gnu/libLLVM.so.*",
-               "/usr/lib/llvm-*/lib/libLLVM*.so*", "/usr/lib64/libLLVM*.so*")
+_LLVM_GLOBS = (
+    "/usr/lib/*-linux-gnu/libLLVM-*.so",
+    "/usr/lib/*-linux-gnu/libLLVM.so.*",
+    "/usr/lib/llvm-*/lib/libLLVM*.so*",
+    "/usr/lib64/libLLVM*.so*",
+)
 
 
 def find_libllvm(min_major: int = 16) -> tuple[str | None, list[int]]:
@@ -25,8 +30,9 @@ def find_libllvm(min_major: int = 16) -> tuple[str | None, list[int]]:
     found: dict[int, str] = {}
     for pattern in _LLVM_GLOBS:
         for path in glob.glob(pattern):
-            m = re.search(r"libLLVM[-.](?:so\.)?(\d+)", os.path.basename(path)) or \
-                re.search(r"llvm-(\d+)", path)
+            m = re.search(r"libLLVM[-.](?:so\.)?(\d+)", os.path.basename(path)) or re.search(
+                r"llvm-(\d+)", path
+            )
             if m:
                 found.setdefault(int(m.group(1)), path)
     good = [v for v in found if v >= min_major]
@@ -41,8 +47,10 @@ def _llvm_usable() -> bool:
         os.environ["DRJIT_LIBLLVM_PATH"] = path
         return True
     if majors:
-        warn(f"only LLVM {', '.join(map(str, majors))} found; drjit needs LLVM >= 16 "
-             f"(apt-get install libllvm19)")
+        warn(
+            f"only LLVM {', '.join(map(str, majors))} found; drjit needs LLVM >= 16 "
+            f"(apt-get install libllvm19)"
+        )
     return False
 
 
@@ -66,15 +74,19 @@ def select_variant(requested: str | None = None) -> str:
         import mitsuba as mi
 
         _require_available(requested, mi.variants())
-        raise RssimError(f"--variant {requested!r}: this process already renders with {_selected} "
-                         f"(the variant is set once per process)")
+        raise RssimError(
+            f"--variant {requested!r}: this process already renders with {_selected} "
+            f"(the variant is set once per process)"
+        )
     return _selected
 
 
 def _require_available(requested: str, available) -> None:
     if requested not in SUPPORTED or requested not in available:
-        raise RssimError(f"--variant {requested!r} is not available here "
-                         f"(choose from {', '.join(v for v in SUPPORTED if v in available)})")
+        raise RssimError(
+            f"--variant {requested!r} is not available here "
+            f"(choose from {', '.join(v for v in SUPPORTED if v in available)})"
+        )
 
 
 def _choose(requested: str | None) -> str:

@@ -13,6 +13,7 @@ into a frozen dataclass, checking every value against the field's annotation:
 Errors are `ConfigError` with one line naming the file, the table and the key.  rssim and
 jcd share this package and nothing else (jcd imports nothing from rssim).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -109,10 +110,16 @@ def _value(kind: Any, value: Any, table: str, key: str) -> Any:
     if kind is tuple or origin is tuple:
         fixed = bool(args) and args[-1] is not Ellipsis
         if not isinstance(value, (list, tuple)) or (fixed and len(value) != len(args)):
-            raise ConfigError(f"{where}: expected a list{f' of {len(args)}' if fixed else ''}, got {value!r}")
-        items = [args[0] if args and args[-1] is Ellipsis else (args[i] if args else Any)
-                 for i in range(len(value))]
-        return tuple(_value(k, v, table, f"{key}[{i}]") for i, (k, v) in enumerate(zip(items, value)))
+            raise ConfigError(
+                f"{where}: expected a list{f' of {len(args)}' if fixed else ''}, got {value!r}"
+            )
+        items = [
+            args[0] if args and args[-1] is Ellipsis else (args[i] if args else Any)
+            for i in range(len(value))
+        ]
+        return tuple(
+            _value(k, v, table, f"{key}[{i}]") for i, (k, v) in enumerate(zip(items, value))
+        )
     if kind is dict or origin is dict:
         if not isinstance(value, dict):
             raise ConfigError(f"{where}: expected a table, got {value!r}")

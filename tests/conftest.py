@@ -1,4 +1,5 @@
 """Shared fixtures.  The Mitsuba variant is set once per test session (like the CLI)."""
+
 import pytest
 
 import rssim_testing  # noqa: F401  (puts the repository on sys.path)
@@ -16,5 +17,3 @@ def variant():
     except RssimError as e:
         pytest.skip(f"llvm_ad_rgb unavailable: {e}")
     return v
-
-

@@ -1,4 +1,5 @@
 """Helpers for the rssim tests: analytic scene paths, rendering, edge estimators."""
+
 from __future__ import annotations
 
 import sys
@@ -11,16 +12,32 @@ sys.path.insert(0, str(ROOT))
 EDGE = ROOT / "scenes" / "analytic" / "edge.xml"
 
 
-def render(out: Path, scene: Path, streams, frame: int = 1, spp: int | None = None,
-           seed: int = 0, frames: int = 1, denoise: str = "oidn", **defines) -> dict:
+def render(
+    out: Path,
+    scene: Path,
+    streams,
+    frame: int = 1,
+    spp: int | None = None,
+    seed: int = 0,
+    frames: int = 1,
+    denoise: str = "oidn",
+    **defines,
+) -> dict:
     """Render via the Python API (denoised, as by default); return {stream: (H, W, 3)
     float32} of the first frame."""
     from rssim.io import read_exr
     from rssim.render_job import RenderSettings, render_scene
 
-    settings = RenderSettings(frames=frames, start_frame=frame, spp=spp, seed=seed,
-                              streams=tuple(streams), variant="llvm_ad_rgb", denoise=denoise,
-                              defines=tuple((k, str(v)) for k, v in defines.items()))
+    settings = RenderSettings(
+        frames=frames,
+        start_frame=frame,
+        spp=spp,
+        seed=seed,
+        streams=tuple(streams),
+        variant="llvm_ad_rgb",
+        denoise=denoise,
+        defines=tuple((k, str(v)) for k, v in defines.items()),
+    )
     render_scene(scene, out, settings, progress=False)
     return {s: read_exr(out / s / f"{frame:05d}.exr") for s in streams}
 

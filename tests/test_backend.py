@@ -1,5 +1,6 @@
 """The Mitsuba side: the sensor plugin's per-ray camera, the XML transform parser against
 Mitsuba's own, and the plugin inside plain ``mi.render``."""
+
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -12,13 +13,18 @@ from rssim_testing import EDGE, edge_profile_stats
 
 def test_transform_parser_matches_mitsuba(variant):
     import mitsuba as mi
+
     from rssim.description.scene import parse_transform
 
-    body = ('<translate x="1" y="-2" z="0.5"/><rotate x="0.3" y="1" z="0.2" angle="37"/>'
-            '<scale x="2" y="1" z="0.5"/><lookat origin="1, 2, 3" target="0, 1, -1" up="0, 0, 1"/>'
-            '<matrix value="1 0 0 0.5  0 1 0 0  0 0 1 -1  0 0 0 1"/>')
-    scene = mi.load_string(f'<scene version="3.0.0"><shape type="sphere" id="s">'
-                           f'<transform name="to_world">{body}</transform></shape></scene>')
+    body = (
+        '<translate x="1" y="-2" z="0.5"/><rotate x="0.3" y="1" z="0.2" angle="37"/>'
+        '<scale x="2" y="1" z="0.5"/><lookat origin="1, 2, 3" target="0, 1, -1" up="0, 0, 1"/>'
+        '<matrix value="1 0 0 0.5  0 1 0 0  0 0 1 -1  0 0 0 1"/>'
+    )
+    scene = mi.load_string(
+        f'<scene version="3.0.0"><shape type="sphere" id="s">'
+        f'<transform name="to_world">{body}</transform></shape></scene>'
+    )
     theirs = np.array(mi.traverse(scene)["s.to_world"].matrix, dtype=np.float64).reshape(4, 4)
     ours = parse_transform(ET.fromstring(f"<transform>{body}</transform>"), Path("x.xml"))
     np.testing.assert_allclose(ours, theirs, atol=1e-5)
@@ -26,13 +32,16 @@ def test_transform_parser_matches_mitsuba(variant):
 
 def test_sensor_camera_matches_track(variant):
     import mitsuba as mi
+
+    from rssim.backend.renderer import Renderer
     from rssim.description.motion import Track
     from rssim.description.scene import load_scene_description
-    from rssim.backend.renderer import Renderer
 
     r = Renderer(load_scene_description(EDGE))
-    keys = [tf.rotation_matrix(np.radians(a), [0.2, 1, 0.1]) @ tf.translation_matrix(t)
-            for a, t in ((0, [0, 0, 0]), (50, [1, 2, 3]), (65, [1, 0, 3]))]
+    keys = [
+        tf.rotation_matrix(np.radians(a), [0.2, 1, 0.1]) @ tf.translation_matrix(t)
+        for a, t in ((0, [0, 0, 0]), (50, [1, 2, 3]), (65, [1, 0, 3]))
+    ]
     track = Track([0.0, 0.1, 0.5], keys)
     r.sensor.set_motion(track)
     times = np.array([-0.1, 0.0, 0.03, 0.1, 0.2, 0.45, 0.7])
@@ -48,9 +57,10 @@ def test_sensor_camera_matches_track(variant):
 def test_plugin_in_plain_mi_render_has_rs_skew(variant):
     """Used by plain mi.render, the plugin maps each ray's time sample into its line window."""
     import mitsuba as mi
+
+    from rssim.backend.loading import load_mitsuba_scene
     from rssim.description.scene import load_scene_description
     from rssim.description.timing import STREAMS
-    from rssim.backend.loading import load_mitsuba_scene
 
     desc = load_scene_description(EDGE)
     scene = load_mitsuba_scene(desc)
@@ -69,17 +79,37 @@ def test_scalar_variant_renders_the_same_skew(variant, tmp_path):
     import subprocess
     import sys
 
-    from rssim_testing import ROOT, render
     from rssim.io import read_exr
+    from rssim_testing import ROOT, render
 
     # the plane (10 m/s) is centred in view at t_1 = 1/15 s
     defines = dict(width=16, height=48, fov=20, plane_x0=-2 / 3, plane_x1=4 / 3, cam_x0=0, cam_x1=0)
     args = [f"-D{k}={v}" for k, v in defines.items()]
     out = tmp_path / "scalar"
-    subprocess.run([sys.executable, "-m", "rssim", "render", str(EDGE), "--out", str(out),
-                    "--variant", "scalar_rgb", "--start-frame", "1", "--spp", "4",
-                    "--streams", "rs_blur", "--no-progress", *args],
-                   check=True, cwd=ROOT, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rssim",
+            "render",
+            str(EDGE),
+            "--out",
+            str(out),
+            "--variant",
+            "scalar_rgb",
+            "--start-frame",
+            "1",
+            "--spp",
+            "4",
+            "--streams",
+            "rs_blur",
+            "--no-progress",
+            *args,
+        ],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+    )
     scalar = read_exr(out / "rs_blur" / "00001.exr")
     llvm = render(tmp_path / "llvm", EDGE, ["rs_blur"], frame=1, spp=64, **defines)["rs_blur"]
     ps, _ = edge_profile_stats(scalar)
@@ -119,7 +149,7 @@ def test_object_speed_bound_uses_visible_depth(variant, tmp_path, x, z0, expect)
     bound = r.motion.image_speed_bound(0.0, 0.05)
     if expect == "small":  # nearest box point 14 m away, seen within the frustum's 40 deg
         assert bound < f * 10 / (14 * np.cos(np.radians(40))) * 1.01, bound
-    else:                  # corners at depth 3, 1 m off axis: |dx/dt| = f X v / z^2
+    else:  # corners at depth 3, 1 m off axis: |dx/dt| = f X v / z^2
         assert bound >= f * 1 * 10 / 3**2, bound
 
 
@@ -128,6 +158,7 @@ def test_street_textures_stand_upright(variant, tmp_path):
     rectangle turned to face the street) shows its image's first row at the top, unmirrored,
     from either side of the street."""
     import mitsuba as mi
+
     from rssim.dataset.procedural.geometry import pose, shape, static, textured
     from rssim.description.ego_motion import rotation_y
     from rssim.io import write_png8
@@ -137,14 +168,24 @@ def test_street_textures_stand_upright(variant, tmp_path):
     img[:4, :4] = 255  # white only in the image's top-left quarter
     write_png8(tmp_path / "assets" / "quad.png", img)
     for side in (-1, 1):  # the facade helpers' convention: a wall at x = side*4 faces the street
-        wall = shape("rectangle", static(pose(rotation_y(-side * np.pi / 2), [side * 4, 0, 0], [1, 1, 1])),
-                     textured("quad.png"))
-        xml = (f'<scene version="3.0.0"><integrator type="direct"/><emitter type="constant"/>'
-               f'<sensor type="perspective"><float name="fov" value="20"/><transform name="to_world">'
-               f'<lookat origin="0, 0, 0" target="{side}, 0, 0" up="0, 1, 0"/></transform>'
-               f'<film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/>'
-               f'</film></sensor>{wall}</scene>')
+        wall = shape(
+            "rectangle",
+            static(pose(rotation_y(-side * np.pi / 2), [side * 4, 0, 0], [1, 1, 1])),
+            textured("quad.png"),
+        )
+        xml = (
+            f'<scene version="3.0.0"><integrator type="direct"/><emitter type="constant"/>'
+            f'<sensor type="perspective"><float name="fov" value="20"/><transform name="to_world">'
+            f'<lookat origin="0, 0, 0" target="{side}, 0, 0" up="0, 1, 0"/></transform>'
+            f'<film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/>'
+            f"</film></sensor>{wall}</scene>"
+        )
         (tmp_path / "s.xml").write_text(xml)
         out = np.array(mi.render(mi.load_file(str(tmp_path / "s.xml")), spp=4))[..., 0]
-        quads = [out[:12, :12].mean(), out[:12, -12:].mean(), out[-12:, :12].mean(), out[-12:, -12:].mean()]
+        quads = [
+            out[:12, :12].mean(),
+            out[:12, -12:].mean(),
+            out[-12:, :12].mean(),
+            out[-12:, -12:].mean(),
+        ]
         assert quads[0] > 0.5 > max(quads[1:]), (side, quads)

@@ -1,9 +1,9 @@
 """Bad input: one line naming the file/element/value, exit code 2, nothing written."""
+
 import pytest
 
-from rssim_testing import EDGE
-
 from rssim.cli import main
+from rssim_testing import EDGE
 
 GOOD = EDGE.read_text()
 
@@ -31,64 +31,111 @@ def expect_error(capsys, tmp_path, argv, *words):
     return err[0]
 
 
-@pytest.mark.parametrize("old, new, words", [
-    ("<integrator", "<<integrator", ["bad.xml:", "malformed XML"]),
-    ('<shape type="rectangle" id="plane">', '<shape type="nosuch"/><shape type="rectangle" id="plane">',
-     ["bad.xml", "nosuch"]),
-    ('value="edge.png"', 'value="missing.png"', ["bad.xml:", '<texture type="bitmap"', "missing.png"]),
-    ('<float name="line_time" value="$line_time"/>',
-     '<float name="line_time" value="$line_time"/><float name="readout_time" value="0.01"/>',
-     ["bad.xml", "<sensor", "not both"]),
-    ('<float name="fov" value="$fov"/>', '<float name="fov" value="wide"/>',
-     ["bad.xml:", '<float name="fov">', "'wide'"]),
-    ("<transform time=\"$t1\">\n        <lookat", "<transform time=\"$t1\">\n        <shear/><lookat",
-     ["bad.xml:", "<shear>"]),
-    ('<integer name="max_depth" value="1"/>', '<integer name="max_depth" value="-2"/>',
-     ["bad.xml:", '<integer name="max_depth">', "max_depth must be -1"]),
-    ('<integer name="max_depth" value="1"/>', '<boolean name="hide_emitters" value="maybe"/>',
-     ["bad.xml:", '<boolean name="hide_emitters">', "true or false"]),
-])
+@pytest.mark.parametrize(
+    "old, new, words",
+    [
+        ("<integrator", "<<integrator", ["bad.xml:", "malformed XML"]),
+        (
+            '<shape type="rectangle" id="plane">',
+            '<shape type="nosuch"/><shape type="rectangle" id="plane">',
+            ["bad.xml", "nosuch"],
+        ),
+        (
+            'value="edge.png"',
+            'value="missing.png"',
+            ["bad.xml:", '<texture type="bitmap"', "missing.png"],
+        ),
+        (
+            '<float name="line_time" value="$line_time"/>',
+            '<float name="line_time" value="$line_time"/><float name="readout_time" value="0.01"/>',
+            ["bad.xml", "<sensor", "not both"],
+        ),
+        (
+            '<float name="fov" value="$fov"/>',
+            '<float name="fov" value="wide"/>',
+            ["bad.xml:", '<float name="fov">', "'wide'"],
+        ),
+        (
+            '<transform time="$t1">\n        <lookat',
+            '<transform time="$t1">\n        <shear/><lookat',
+            ["bad.xml:", "<shear>"],
+        ),
+        (
+            '<integer name="max_depth" value="1"/>',
+            '<integer name="max_depth" value="-2"/>',
+            ["bad.xml:", '<integer name="max_depth">', "max_depth must be -1"],
+        ),
+        (
+            '<integer name="max_depth" value="1"/>',
+            '<boolean name="hide_emitters" value="maybe"/>',
+            ["bad.xml:", '<boolean name="hide_emitters">', "true or false"],
+        ),
+    ],
+)
 def test_bad_scene_files(variant, tmp_path, capsys, old, new, words):
     scene = scene_with(tmp_path, old, new)
     expect_error(capsys, tmp_path, ["render", str(scene)], *words)
 
 
-@pytest.mark.parametrize("define, words", [
-    ("exposure=0", ["exposure_time must be positive", "edge.xml"]),
-    ("exposure=-0.01", ["exposure_time must be positive"]),
-    ("line_time=-0.001", ["line_time must be >= 0"]),
-    ("exposure=0.1", ["exposure_time 0.1 s is longer than the frame period"]),
-    ("line_time=0.001", ["readout of 96 lines", "longer than the frame period"]),
-    ("direction=diagonal", ["unknown readout_direction 'diagonal'"]),
-    ("t0=0.3", ["keyframe times must be strictly increasing", "<animation"]),
-    ("nosuch=1", ["declares no <default name=\"nosuch\">"]),
-])
+@pytest.mark.parametrize(
+    "define, words",
+    [
+        ("exposure=0", ["exposure_time must be positive", "edge.xml"]),
+        ("exposure=-0.01", ["exposure_time must be positive"]),
+        ("line_time=-0.001", ["line_time must be >= 0"]),
+        ("exposure=0.1", ["exposure_time 0.1 s is longer than the frame period"]),
+        ("line_time=0.001", ["readout of 96 lines", "longer than the frame period"]),
+        ("direction=diagonal", ["unknown readout_direction 'diagonal'"]),
+        ("t0=0.3", ["keyframe times must be strictly increasing", "<animation"]),
+        ("nosuch=1", ['declares no <default name="nosuch">']),
+    ],
+)
 def test_bad_scene_values(variant, tmp_path, capsys, define, words):
     expect_error(capsys, tmp_path, ["render", str(EDGE), "-D", define], *words)
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--spp", "0"], ["--spp", "'0' must be >= 1"]),
-    (["--frames", "x"], ["--frames", "'x' is not an integer"]),
-    (["--start-frame", "-1"], ["--start-frame"]),
-    (["--streams", "rs_blur,bogus"], ["unknown stream 'bogus'"]),
-    (["--variant", "bogus_rgb"], ["--variant 'bogus_rgb' is not available"]),
-    (["-D", "novalue"], ["'novalue' is not NAME=VALUE"]),
-    (["--object-tolerance-px", "0"], ["--object-tolerance-px must be positive"]),
-    (["--object-motion", "sometimes"], ["--object-motion", "invalid choice"]),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--spp", "0"], ["--spp", "'0' must be >= 1"]),
+        (["--frames", "x"], ["--frames", "'x' is not an integer"]),
+        (["--start-frame", "-1"], ["--start-frame"]),
+        (["--streams", "rs_blur,bogus"], ["unknown stream 'bogus'"]),
+        (["--variant", "bogus_rgb"], ["--variant 'bogus_rgb' is not available"]),
+        (["-D", "novalue"], ["'novalue' is not NAME=VALUE"]),
+        (["--object-tolerance-px", "0"], ["--object-tolerance-px must be positive"]),
+        (["--object-motion", "sometimes"], ["--object-motion", "invalid choice"]),
+    ],
+)
 def test_bad_cli_values(variant, tmp_path, capsys, argv, words):
     expect_error(capsys, tmp_path, ["render", str(EDGE), *argv], *words)
 
 
 def test_missing_scene_file(variant, tmp_path, capsys):
-    expect_error(capsys, tmp_path, ["render", str(tmp_path / "none.xml")], "none.xml", "cannot read")
+    expect_error(
+        capsys, tmp_path, ["render", str(tmp_path / "none.xml")], "none.xml", "cannot read"
+    )
 
 
 def test_warnings_for_filter_and_keyframe_span(variant, tmp_path, capsys):
     scene = scene_with(tmp_path, '<rfilter type="box"/>', '<rfilter type="gaussian"/>')
-    rc = main(["render", str(scene), "--out", str(tmp_path / "o"), "--spp", "1", "--no-progress",
-               "--start-frame", "0", "-D", "width=16", "-D", "height=12"])
+    rc = main(
+        [
+            "render",
+            str(scene),
+            "--out",
+            str(tmp_path / "o"),
+            "--spp",
+            "1",
+            "--no-progress",
+            "--start-frame",
+            "0",
+            "-D",
+            "width=16",
+            "-D",
+            "height=12",
+        ]
+    )
     err = capsys.readouterr().err
     assert rc == 0
     lines = [ln for ln in err.splitlines() if "warning" in ln]

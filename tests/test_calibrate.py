@@ -1,6 +1,7 @@
 """`rssim calibrate` and the calibrated motion (issue #11): the instrument recovers rssim's
 exact ground truth, the fit lands on its target, the default config moves like real RS
 street footage, bad pairs folders are one-line errors."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -12,20 +13,41 @@ import sys
 import numpy as np
 import pytest
 
-from rssim_testing import ROOT
-
 from rssim.cli import main
-from rssim.dataset.calibrate import config_toml, fit_motion_scale, probe_motion, scaled_config, summarize
+from rssim.dataset.calibrate import (
+    config_toml,
+    fit_motion_scale,
+    probe_motion,
+    scaled_config,
+    summarize,
+)
 from rssim.dataset.procedural.config import GenerateConfig, load_config
 from rssim.description.ego_motion import Oscillation
+from rssim_testing import ROOT
 
 CALIBRATE_DATA = ROOT / "tests" / "data" / "calibrate_generate.toml"
 
 
 def test_calibrate_recovers_the_ground_truth_displacement(variant, tmp_path):
     data = tmp_path / "data"
-    p = subprocess.run([sys.executable, "-m", "rssim", "generate", str(data), "--config", str(CALIBRATE_DATA),
-                        "--sequences", "2", "--gt", "rs_to_gs", "--no-progress"], capture_output=True, text=True)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rssim",
+            "generate",
+            str(data),
+            "--config",
+            str(CALIBRATE_DATA),
+            "--sequences",
+            "2",
+            "--gt",
+            "rs_to_gs",
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 0, p.stderr
     out = tmp_path / "cal"
     assert main(["calibrate", str(data), "--rssim", str(data), "--out", str(out)]) == 0
@@ -39,15 +61,26 @@ def test_calibrate_recovers_the_ground_truth_displacement(variant, tmp_path):
         # a smoke test of the pipeline on 160x120, 4-spp frames: DIS reads 0.79 of the truth
         # here on an AVX-512 Xeon (above 0.8 on the EPYC it was written on); the instrument's
         # accuracy at real sizes is benchmarks/calibration_instrument.py's figure
-        assert measured["per_frame_p95"]["q50"] == pytest.approx(truth["per_frame_p95"]["q50"], rel=0.3)
+        assert measured["per_frame_p95"]["q50"] == pytest.approx(
+            truth["per_frame_p95"]["q50"], rel=0.3
+        )
     assert report["rssim"]["blur_ground_truth"]["frames"] == 8
     assert (out / "calibration.png").stat().st_size > 10_000
 
 
 def _light(config: GenerateConfig) -> GenerateConfig:
     """Few shapes, so that probing is quick; the motion ranges are the config's."""
-    sc = dataclasses.replace(config.scenery, trees=(0, 0), railings=(0, 0), fences=(0, 0), bollard_rows=(0, 0),
-                             cross_wires=(0, 0), parked_cars=(0, 1), clutter=(0, 1), poles=(1, 2))
+    sc = dataclasses.replace(
+        config.scenery,
+        trees=(0, 0),
+        railings=(0, 0),
+        fences=(0, 0),
+        bollard_rows=(0, 0),
+        cross_wires=(0, 0),
+        parked_cars=(0, 1),
+        clutter=(0, 1),
+        poles=(1, 2),
+    )
     return dataclasses.replace(config, scenery=sc)
 
 
@@ -82,7 +115,7 @@ def test_a_fast_swing_stays_a_small_angle():
     t = np.linspace(0, 200, 400_001)
     for osc in (free, capped):
         v = np.gradient(osc(t), t)
-        assert np.sqrt(np.mean(v ** 2)) == pytest.approx(rms, rel=0.05)
+        assert np.sqrt(np.mean(v**2)) == pytest.approx(rms, rel=0.05)
     assert free.value_rms() > math.radians(20)
     assert np.sqrt(np.mean(capped(t) ** 2)) == pytest.approx(math.radians(6), rel=0.05)
 
@@ -102,7 +135,9 @@ def _pairs(root, names, sizes=((32, 24), (32, 24))):
     rng = np.random.default_rng(0)
     for name in names:
         for frame, (w, h) in zip(("rs_1", "gs_1"), sizes):
-            write_png8(root / name / f"{frame}.png", rng.integers(0, 255, (h, w, 3), dtype=np.uint8))
+            write_png8(
+                root / name / f"{frame}.png", rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
+            )
 
 
 @pytest.mark.parametrize("case", ["empty", "missing_gs", "sizes", "layout"])
@@ -132,12 +167,22 @@ def test_detail_metrics_measure_known_images():
     step = np.zeros((50, 50))
     step[:, 25:] = 100
     assert edge_density(step) == pytest.approx(2 / 48)
-    assert edge_density(step + np.random.default_rng(0).normal(0, 1.5, step.shape)) == pytest.approx(2 / 48, abs=0.01)
+    assert edge_density(
+        step + np.random.default_rng(0).normal(0, 1.5, step.shape)
+    ) == pytest.approx(2 / 48, abs=0.01)
     n = 256
     f = np.fft.fftfreq(n)
     k = np.hypot(f[:, None], f[None, :])
     k[0, 0] = 1
     for e in (0.75, 1.0, 1.25):
-        slopes = [spectrum_slope(np.real(np.fft.ifft2(np.fft.fft2(np.random.default_rng(s).standard_normal((n, n)))
-                                                         * k ** -e))) for s in range(3)]
+        slopes = [
+            spectrum_slope(
+                np.real(
+                    np.fft.ifft2(
+                        np.fft.fft2(np.random.default_rng(s).standard_normal((n, n))) * k**-e
+                    )
+                )
+            )
+            for s in range(3)
+        ]
         assert np.mean(slopes) == pytest.approx(-2 * e, abs=0.15)

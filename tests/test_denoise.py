@@ -1,14 +1,14 @@
 """Clean images (issue #15): Monte Carlo noise removed before the sensor's, camera noise
 like real footage, geometry untouched by the denoiser."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from rssim_testing import ROOT, render
-
 from rssim.cli import main
 from rssim.denoise import denoise
+from rssim_testing import ROOT, render
 
 STATIC = ROOT / "scenes" / "analytic" / "static_textured.xml"
 
@@ -20,16 +20,22 @@ def test_noise_estimator_recovers_known_noise():
     y, x = np.mgrid[:120, :160]
     smooth = 120 + 50 * np.sin(x / 25) * np.cos(y / 17)
     for sigma in (0.5, 1.0, 3.0):
-        assert noise_sigma(smooth + rng.normal(0, sigma, smooth.shape)) == pytest.approx(sigma, rel=0.05)
+        assert noise_sigma(smooth + rng.normal(0, sigma, smooth.shape)) == pytest.approx(
+            sigma, rel=0.05
+        )
     rgb = np.repeat((smooth + rng.normal(0, 2.0, smooth.shape))[..., None], 3, -1)
     assert noise_sigma(rgb) == pytest.approx(2.0, rel=0.05)
 
 
 def test_denoised_render_is_closer_to_the_high_spp_reference(variant, tmp_path):
     size = dict(width=64, height=48)
-    raw = render(tmp_path / "raw", STATIC, ["gs_sharp"], frame=0, spp=8, denoise="none", **size)["gs_sharp"]
+    raw = render(tmp_path / "raw", STATIC, ["gs_sharp"], frame=0, spp=8, denoise="none", **size)[
+        "gs_sharp"
+    ]
     clean = render(tmp_path / "dn", STATIC, ["gs_sharp"], frame=0, spp=8, **size)["gs_sharp"]
-    ref = render(tmp_path / "ref", STATIC, ["gs_sharp"], frame=0, spp=512, seed=7, denoise="none", **size)["gs_sharp"]
+    ref = render(
+        tmp_path / "ref", STATIC, ["gs_sharp"], frame=0, spp=512, seed=7, denoise="none", **size
+    )["gs_sharp"]
     rmse = lambda a: float(np.sqrt(np.mean((np.clip(a, 0, 1) - np.clip(ref, 0, 1)) ** 2)))  # noqa: E731
     assert rmse(clean) < 0.6 * rmse(raw), (rmse(clean), rmse(raw))
 
@@ -41,8 +47,26 @@ def test_denoise_none_is_the_raw_estimate(variant, tmp_path):
     from rssim.io import write_exr
 
     out = tmp_path / "o"
-    assert main(["render", str(STATIC), "--out", str(out), "--spp", "2", "--denoise", "none", "--no-progress",
-                 "-D", "width=24", "-D", "height=16"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(STATIC),
+                "--out",
+                str(out),
+                "--spp",
+                "2",
+                "--denoise",
+                "none",
+                "--no-progress",
+                "-D",
+                "width=24",
+                "-D",
+                "height=16",
+            ]
+        )
+        == 0
+    )
     desc = load_scene_description(STATIC, {"width": "24", "height": "16"})
     write_exr(tmp_path / "raw.exr", Renderer(desc).render("rs_blur", 0, 2, 0).image)
     assert (out / "rs_blur" / "00000.exr").read_bytes() == (tmp_path / "raw.exr").read_bytes()
@@ -55,7 +79,10 @@ def test_aovs_leave_the_radiance_alone(variant):
     from rssim.description.scene import load_scene_description
 
     desc = load_scene_description(STATIC, {"width": "24", "height": "16"})
-    plain, guided = Renderer(desc).render("rs_blur", 0, 4, 3), Renderer(desc, aovs=True).render("rs_blur", 0, 4, 3)
+    plain, guided = (
+        Renderer(desc).render("rs_blur", 0, 4, 3),
+        Renderer(desc, aovs=True).render("rs_blur", 0, 4, 3),
+    )
     assert np.array_equal(plain.image, guided.image)
     assert guided.albedo.shape == (16, 24, 3) and guided.normal.shape == (16, 24, 3)
     assert np.abs(np.linalg.norm(guided.normal, axis=-1) - 1).min() < 0.05
@@ -68,7 +95,9 @@ def test_missing_denoiser_is_one_line(variant, tmp_path, capsys, monkeypatch):
     out = tmp_path / "o"
     rc = main(["render", str(STATIC), "--out", str(out), "--no-progress"])
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and "pip install pyoidn" in err[0] and "--denoise none" in err[0], err
+    assert (
+        rc == 2 and len(err) == 1 and "pip install pyoidn" in err[0] and "--denoise none" in err[0]
+    ), err
     assert not out.exists()
 
 
@@ -87,7 +116,7 @@ def test_default_cameras_record_a_static_scene_alike():
     gs = develop(scene, profiles["gs"], 0.002, np.random.default_rng(2))
     clean = develop(scene, profiles["gs"].without_noise(), 0.002, np.random.default_rng(0))
     mse = np.mean((rs.astype(float) - gs.astype(float)) ** 2)
-    assert 10 * np.log10(255 ** 2 / mse) >= 35
+    assert 10 * np.log10(255**2 / mse) >= 35
     s_rs = noise_sigma(rs.astype(float) - clean + 128)
     s_gs = noise_sigma(gs.astype(float) - clean + 128)
     assert abs(20 * np.log10(s_rs / s_gs)) < 1.0
@@ -102,7 +131,7 @@ def test_blend_keeps_exact_pixels_and_fills_black_dropouts():
     img = np.full((48, 64, 3), 0.5, np.float32)
     var = np.zeros((48, 64), np.float32)
     img[:, 32:] = 0.05 + rng.normal(0, 0.02, (48, 32, 3)).astype(np.float32)  # dim and noisy
-    var[:, 32:] = 0.02 ** 2
+    var[:, 32:] = 0.02**2
     img[20, 48] = 0.0
     var[20, 48] = 0.0  # a dropout
     albedo = np.full_like(img, 0.5)

@@ -4,6 +4,7 @@ Parity with Mitsuba's ``path`` on still scenes (and its failure without MIS), a 
 occluder's shadow per RS line against its closed form, the swept bound, the scene split,
 the denoiser guides, a moving emitter, and the fallbacks that keep time slices.
 """
+
 import dataclasses
 
 import numpy as np
@@ -16,12 +17,17 @@ SHADOW = ROOT / "scenes" / "analytic" / "shadow.xml"
 
 # ---- pure description ----------------------------------------------------------------
 def test_swept_box_holds_every_pose_of_a_turning_growing_object():
-    from rssim.description.motion import Track, compose
     import trimesh.transformations as tf
 
+    from rssim.description.motion import Track, compose
+
     q = [tf.quaternion_about_axis(a, [0.3, 1, 0.2]) for a in (0.0, 1.2, 2.9)]
-    mats = [compose(np.array(t), qq, np.diag(s)) for t, qq, s in
-            zip(([0, 0, 5], [1, 0.5, 6], [3, 0, 4]), q, ([1, 1, 1], [1.5, 1, 1], [2, 1, 0.5]))]
+    mats = [
+        compose(np.array(t), qq, np.diag(s))
+        for t, qq, s in zip(
+            ([0, 0, 5], [1, 0.5, 6], [3, 0, 4]), q, ([1, 1, 1], [1.5, 1, 1], [2, 1, 0.5])
+        )
+    ]
     track = Track(np.array([0.0, 0.1, 0.3]), np.array(mats))
     corners = np.array([[x, y, z] for x in (-1, 2) for y in (-0.5, 0.5) for z in (0, 3)], float)
     lo, hi = track.swept_box(corners, 0.02, 0.25)
@@ -44,7 +50,10 @@ def test_scene_split_keeps_what_each_part_refers_to():
 
     desc = load_scene_description(ROOT / "scenes" / "demo_street" / "demo_street.xml")
     groups = object_groups(desc)
-    assert sorted(map(tuple, groups)) == [("crossing_body", "crossing_wheels"), ("oncoming_body", "oncoming_wheels")]
+    assert sorted(map(tuple, groups)) == [
+        ("crossing_body", "crossing_wheels"),
+        ("oncoming_body", "oncoming_wheels"),
+    ]
     still = static_xml(desc)
     assert "crossing_body" not in still and "<sensor" in still and "<emitter" in still
     part = object_xml(desc, groups[0])
@@ -55,6 +64,7 @@ def test_scene_split_keeps_what_each_part_refers_to():
 # ---- parity with Mitsuba's path on still scenes ---------------------------------------
 def _still(path, **defines):
     from rssim.description.scene import load_scene_description
+
     desc = load_scene_description(path, {k: str(v) for k, v in defines.items()})
     return dataclasses.replace(desc, objects={})
 
@@ -65,10 +75,13 @@ def _z(a, b):
     return d.mean(0) / (d.std(0) / np.sqrt(len(d)))
 
 
-@pytest.mark.parametrize("scene, size, spp", [
-    (ROOT / "scenes" / "demo_street" / "demo_street.xml", (64, 48), 16),
-    (ROOT / "scenes" / "example_annotated.xml", (48, 36), 16),
-])
+@pytest.mark.parametrize(
+    "scene, size, spp",
+    [
+        (ROOT / "scenes" / "demo_street" / "demo_street.xml", (64, 48), 16),
+        (ROOT / "scenes" / "example_annotated.xml", (48, 36), 16),
+    ],
+)
 def test_forced_rssim_integrator_matches_mitsuba_path(variant, scene, size, spp):
     from rssim.backend.renderer import Renderer
 
@@ -95,7 +108,9 @@ def test_rssim_integrator_honours_path_parameters(variant):
     img = Renderer(depth1, object_motion="exact").render("gs_sharp", 0, 4, 0).image
     share = img / np.array([0.5, 0.55, 0.6])  # only the constant sky, in each pixel's share
     assert np.allclose(share, share[..., :1], atol=1e-5) and share.max() == pytest.approx(1.0)
-    hidden = dataclasses.replace(depth1, integrator=dataclasses.replace(depth1.integrator, hide_emitters=True))
+    hidden = dataclasses.replace(
+        depth1, integrator=dataclasses.replace(depth1.integrator, hide_emitters=True)
+    )
     res = Renderer(hidden, object_motion="exact").render("gs_sharp", 0, 4, 0)
     # the same samples (same seed): the sky's share is now transparent (Mitsuba's alpha)
     assert np.all(res.image == 0) and np.allclose(res.alpha, 1 - share[..., 0], atol=1e-6)
@@ -113,13 +128,16 @@ def test_rssim_guides_match_mitsuba_aov(variant):
         a, b, noise = getattr(theirs, name), getattr(ours, name), getattr(again, name)
         # pixels differ by where their samples land; by no more than between two seeds
         assert np.abs(a - b).mean() < 1.3 * np.abs(a - noise).mean(), name
-        assert np.abs(a.mean((0, 1)) - b.mean((0, 1))).max() < 0.01 and np.abs(a).mean() > 0.05, name
+        assert np.abs(a.mean((0, 1)) - b.mean((0, 1))).max() < 0.01 and np.abs(a).mean() > 0.05, (
+            name
+        )
 
 
 # ---- moving objects in one pass --------------------------------------------------------
 def test_moving_shadow_edge_sits_at_its_closed_form_per_line(variant, tmp_path):
     """Only shadow rays carry the occluder's motion: per RS line, at that line's time."""
     import json
+
     from rssim.description.camera import intrinsics
 
     img = render(tmp_path, SHADOW, ["rs_sharp"], frame=1)
@@ -141,7 +159,9 @@ def test_exact_and_sliced_objects_agree(variant):
     from rssim.backend.renderer import Renderer
     from rssim.description.scene import load_scene_description
 
-    desc = load_scene_description(ROOT / "scenes" / "example_annotated.xml", {"width": "48", "height": "36"})
+    desc = load_scene_description(
+        ROOT / "scenes" / "example_annotated.xml", {"width": "48", "height": "36"}
+    )
     exact, sliced = Renderer(desc), Renderer(desc, object_motion="slices")
     assert (exact.method, sliced.method) == ("exact", "slices")
     a, b = exact.render("rs_blur", 1, 16, 1), sliced.render("rs_blur", 1, 16, 2)
@@ -154,13 +174,21 @@ def test_a_non_path_integrator_falls_back_to_slices_with_a_warning(variant):
     from rssim.description.scene import load_scene_description
     from rssim.errors import WarningLog
 
-    desc = load_scene_description(ROOT / "scenes" / "example_annotated.xml", {"width": "32", "height": "24"})
-    direct = dataclasses.replace(desc, integrator=dataclasses.replace(desc.integrator, type="direct"))
+    desc = load_scene_description(
+        ROOT / "scenes" / "example_annotated.xml", {"width": "32", "height": "24"}
+    )
+    direct = dataclasses.replace(
+        desc, integrator=dataclasses.replace(desc.integrator, type="direct")
+    )
     with WarningLog(echo=False) as log:
         r = Renderer(direct, object_motion="exact")
         res = r.render("rs_blur", 1, 2, 0)
     assert r.method == "slices" and res.passes > 1 and np.isfinite(res.image).all()
-    assert len(log.lines) == 1 and "not a path integrator" in log.lines[0] and "time slices" in log.lines[0]
+    assert (
+        len(log.lines) == 1
+        and "not a path integrator" in log.lines[0]
+        and "time slices" in log.lines[0]
+    )
 
 
 def test_a_moving_emitter_renders_with_guides_and_hidden_emitters(variant):
@@ -170,14 +198,24 @@ def test_a_moving_emitter_renders_with_guides_and_hidden_emitters(variant):
     from rssim.backend.renderer import Renderer
     from rssim.description.scene import load_scene_description
 
-    desc = load_scene_description(ROOT / "scenes" / "analytic" / "edge_obj.xml",
-                                  {"width": "32", "height": "24", "cam_x0": "0", "cam_x1": "0",
-                                   "plane_x0": "0.3", "plane_x1": "-0.3"})
+    desc = load_scene_description(
+        ROOT / "scenes" / "analytic" / "edge_obj.xml",
+        {
+            "width": "32",
+            "height": "24",
+            "cam_x0": "0",
+            "cam_x1": "0",
+            "plane_x0": "0.3",
+            "plane_x1": "-0.3",
+        },
+    )
     r = Renderer(desc, aovs=True)
     assert r.method == "exact"
     res = r.render("rs_blur", 1, 2, 0)
     assert res.image.max() == pytest.approx(1.0) and res.image.min() == 0.0  # the edge, 0 | 1
     assert np.all(res.albedo == 0) and np.allclose(res.normal, [0, 0, -1], atol=1e-6)
-    hidden = dataclasses.replace(desc, integrator=dataclasses.replace(desc.integrator, hide_emitters=True))
+    hidden = dataclasses.replace(
+        desc, integrator=dataclasses.replace(desc.integrator, hide_emitters=True)
+    )
     res = Renderer(hidden, aovs=True).render("rs_blur", 1, 2, 0)
     assert np.all(res.image == 0) and np.all(res.alpha == 0)

@@ -1,5 +1,6 @@
 """Mains flicker (``flicker`` texture): closed-form RS banding, none for a GS frame, none
 for an exposure of one flicker period; the closed form itself; bad parameters."""
+
 from __future__ import annotations
 
 import subprocess
@@ -17,8 +18,10 @@ def test_window_mean_closed_form():
     from rssim.description.flicker import flicker_factor, window_mean
 
     t = np.linspace(0.001, 0.004, 200001)
-    assert window_mean(0.001, 0.004, 100, 0.7, 30) == pytest.approx(flicker_factor(t, 100, 0.7, 30).mean(), abs=1e-5)
-    assert window_mean(0.0, 0.01, 100, 1.0) == pytest.approx(1.0)   # one period: steady
+    assert window_mean(0.001, 0.004, 100, 0.7, 30) == pytest.approx(
+        flicker_factor(t, 100, 0.7, 30).mean(), abs=1e-5
+    )
+    assert window_mean(0.0, 0.01, 100, 1.0) == pytest.approx(1.0)  # one period: steady
     assert window_mean(0.002, 0.002, 100, 0.5) == pytest.approx(flicker_factor(0.002, 100, 0.5))
 
 
@@ -45,9 +48,9 @@ def test_rs_bands_follow_closed_form(variant, exposure):
     t0, t1 = timing.windows(STREAMS["rs_blur"], 1)
     expected = window_mean(t0, t1, 100, 0.8, 40)
     assert np.abs(ratio - expected).max() < 0.03, np.abs(ratio - expected).max()
-    if exposure == 0.004:   # 4 ms: amplitude 0.8 |sinc(0.4)| = 0.61 -> strong bands
+    if exposure == 0.004:  # 4 ms: amplitude 0.8 |sinc(0.4)| = 0.61 -> strong bands
         assert expected.max() - expected.min() > 1.0
-    else:                   # one flicker period: no bands (anti-flicker exposure)
+    else:  # one flicker period: no bands (anti-flicker exposure)
         assert np.abs(expected - 1).max() < 1e-9 and np.abs(ratio - 1).max() < 0.03
 
 
@@ -62,7 +65,23 @@ def test_gs_frame_is_scaled_uniformly(variant):
 
 @pytest.mark.parametrize("define, value", [("depth", "1.5"), ("frequency", "-100")])
 def test_bad_flicker_parameters(tmp_path, define, value):
-    p = subprocess.run([sys.executable, "-m", "rssim", "render", str(SCENE), "--out", str(tmp_path / "o"),
-                        "--frames", "1", "-D", f"{define}={value}"], capture_output=True, text=True, cwd=ROOT)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rssim",
+            "render",
+            str(SCENE),
+            "--out",
+            str(tmp_path / "o"),
+            "--frames",
+            "1",
+            "-D",
+            f"{define}={value}",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert define in p.stderr and value in p.stderr and not (tmp_path / "o").exists()

@@ -1,4 +1,5 @@
 """`rssim generate`: layout, determinism over workers/shards/N/Ray, resume, bad input."""
+
 from __future__ import annotations
 
 import hashlib
@@ -20,8 +21,12 @@ RSSIM = [sys.executable, "-m", "rssim"]
 
 
 def gen(out: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
-    p = subprocess.run([*RSSIM, "generate", str(out), "--config", str(TINY), "--no-progress", *args],
-                       capture_output=True, text=True, cwd=ROOT)
+    p = subprocess.run(
+        [*RSSIM, "generate", str(out), "--config", str(TINY), "--no-progress", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     if check:
         assert p.returncode == 0, p.stderr
     return p
@@ -29,8 +34,11 @@ def gen(out: Path, *args: str, check: bool = True) -> subprocess.CompletedProces
 
 def tree(out: Path) -> dict[str, str]:
     """sha256 of every file, by path relative to OUT."""
-    return {str(p.relative_to(out)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(out.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(out)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(out.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.fixture(scope="module")
@@ -51,8 +59,14 @@ def test_layout_manifest_and_reproducible_scene(reference, tmp_path):
         assert [int(n[:-4]) for n in names] == [0, 1, 2]
         assert sorted(p.name for p in (seq / "global" / s["name"]).iterdir()) == names
         r = seq / "rssim" / s["name"]
-        for sub in ("scene.xml", "meta.json", "rs_blur/00002.exr", "gs_sharp/00000.exr",
-                    "gt/depth/00001.exr", "gt/rs_to_gs/00001.exr"):
+        for sub in (
+            "scene.xml",
+            "meta.json",
+            "rs_blur/00002.exr",
+            "gs_sharp/00000.exr",
+            "gt/depth/00001.exr",
+            "gt/rs_to_gs/00001.exr",
+        ):
             assert (r / sub).is_file(), sub
     assert (out / "motion_histogram.png").is_file()
     assert all(a["licence"] for a in manifest["assets"])
@@ -90,7 +104,11 @@ def test_growing_n_keeps_first_sequences(reference, tmp_path):
     out, files = reference
     d = tmp_path / "d"
     gen(d, "--sequences", "2", "--gt", "depth,rs_to_gs")
-    first = {k: v for k, v in tree(d).items() if "/0002" not in k and "manifest" not in k and "histogram" not in k}
+    first = {
+        k: v
+        for k, v in tree(d).items()
+        if "/0002" not in k and "manifest" not in k and "histogram" not in k
+    }
     gen(d, "--sequences", "3", "--gt", "depth,rs_to_gs")
     now = tree(d)
     assert now == files
@@ -100,10 +118,23 @@ def test_growing_n_keeps_first_sequences(reference, tmp_path):
 def test_killed_run_resumes_identical(reference, tmp_path):
     out, files = reference
     d = tmp_path / "data"
-    cmd = [*RSSIM, "generate", str(d), "--config", str(TINY), "--no-progress", "--sequences", "3",
-           "--gt", "depth,rs_to_gs", "--workers", "2"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    cmd = [
+        *RSSIM,
+        "generate",
+        str(d),
+        "--config",
+        str(TINY),
+        "--no-progress",
+        "--sequences",
+        "3",
+        "--gt",
+        "depth,rs_to_gs",
+        "--workers",
+        "2",
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     deadline = time.time() + 120
     while time.time() < deadline and not list(d.glob("*/rssim/*/.rssim-progress/rs_blur_*.json")):
         time.sleep(0.02)
@@ -118,7 +149,17 @@ def test_killed_run_resumes_identical(reference, tmp_path):
 def test_ray_local_two_workers_match_serial(reference, tmp_path):
     pytest.importorskip("ray")
     out, files = reference
-    gen(tmp_path / "d", "--sequences", "3", "--gt", "depth,rs_to_gs", "--ray", "local", "--workers", "2")
+    gen(
+        tmp_path / "d",
+        "--sequences",
+        "3",
+        "--gt",
+        "depth,rs_to_gs",
+        "--ray",
+        "local",
+        "--workers",
+        "2",
+    )
     assert tree(tmp_path / "d") == files
 
 
@@ -126,8 +167,11 @@ def test_python_api(tmp_path, variant):
     from rssim.dataset.generate import GenerateSettings, generate
     from rssim.dataset.procedural.config import load_config
 
-    manifest = generate(tmp_path / "api", GenerateSettings(sequences=1, config=load_config(TINY), gt=()),
-                        progress=False)
+    manifest = generate(
+        tmp_path / "api",
+        GenerateSettings(sequences=1, config=load_config(TINY), gt=()),
+        progress=False,
+    )
     assert json.loads(manifest.read_text())["sequences"][0]["name"] == "0000"
 
 
@@ -156,34 +200,48 @@ BAD = [
 @pytest.mark.parametrize("args,needle", BAD)
 def test_bad_cli_input(tmp_path, args, needle):
     out = tmp_path / "d"
-    p = subprocess.run([*RSSIM, "generate", str(out), "--no-progress", *args], capture_output=True, text=True,
-                       cwd=ROOT)
+    p = subprocess.run(
+        [*RSSIM, "generate", str(out), "--no-progress", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert p.returncode == 2
     assert len(p.stderr.strip().splitlines()) == 1 and needle in p.stderr, p.stderr
     assert not out.exists()
 
 
-@pytest.mark.parametrize("text,needle", [
-    ("[render]\nframez = 3\n", "unknown key 'framez'"),
-    ("[objects]\nvehicle_speed = [-1, 3]\n", "negative"),
-    ("[objects]\nvehicle_speed = [5, 3]\n", "low 5"),
-    ("[render]\nframes = 0\n", "frames must be >= 1"),
-    ("[render]\nobject_motion = \"sometimes\"\n", "object_motion must be one of auto, exact, slices"),
-    ("[camera.rs]\nread_noise = -1\n", "read_noise"),
-    ("[camera.rs]\nfull_well = 0\n", "full_well"),
-    ("[camera.gs]\ncfa = 'XYZW'\n", "unknown cfa"),
-    ("[ego]\nmodes = {flying = 1}\n", "unknown mode"),
-    ("[render]\nlens_k1 = [-0.4, 0]\n", "folds the image"),
-    ("[render]\nlens_k1 = [0.1, -0.1]\n", "low <= high"),
-    ("[lighting]\nnight_probability = 2\n", "night_probability"),
-    ("[lighting]\nflicker_depth = [0.5, 1.5]\n", "flicker_depth"),
-])
+@pytest.mark.parametrize(
+    "text,needle",
+    [
+        ("[render]\nframez = 3\n", "unknown key 'framez'"),
+        ("[objects]\nvehicle_speed = [-1, 3]\n", "negative"),
+        ("[objects]\nvehicle_speed = [5, 3]\n", "low 5"),
+        ("[render]\nframes = 0\n", "frames must be >= 1"),
+        (
+            '[render]\nobject_motion = "sometimes"\n',
+            "object_motion must be one of auto, exact, slices",
+        ),
+        ("[camera.rs]\nread_noise = -1\n", "read_noise"),
+        ("[camera.rs]\nfull_well = 0\n", "full_well"),
+        ("[camera.gs]\ncfa = 'XYZW'\n", "unknown cfa"),
+        ("[ego]\nmodes = {flying = 1}\n", "unknown mode"),
+        ("[render]\nlens_k1 = [-0.4, 0]\n", "folds the image"),
+        ("[render]\nlens_k1 = [0.1, -0.1]\n", "low <= high"),
+        ("[lighting]\nnight_probability = 2\n", "night_probability"),
+        ("[lighting]\nflicker_depth = [0.5, 1.5]\n", "flicker_depth"),
+    ],
+)
 def test_bad_config(tmp_path, text, needle):
     cfg = tmp_path / "c.toml"
     cfg.write_text(text)
     out = tmp_path / "d"
-    p = subprocess.run([*RSSIM, "generate", str(out), "--sequences", "1", "--config", str(cfg), "--no-progress"],
-                       capture_output=True, text=True, cwd=ROOT)
+    p = subprocess.run(
+        [*RSSIM, "generate", str(out), "--sequences", "1", "--config", str(cfg), "--no-progress"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert p.returncode == 2 and needle in p.stderr and str(cfg) in p.stderr, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1
     assert not out.exists()
@@ -202,15 +260,17 @@ def test_unwritable_out_and_full_disk(tmp_path, variant, monkeypatch):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     p = gen(blocker / "d", "--sequences", "1", check=False)
-    assert p.returncode == 2 and "cannot write" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert (
+        p.returncode == 2 and "cannot write" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    )
 
     # A full disk while developing the PNGs: a clear error, and the sequence is not complete.
     import errno
 
     import rssim.io
-    from rssim.errors import RssimError
     from rssim.dataset.generate import GenerateSettings, generate
     from rssim.dataset.procedural.config import load_config
+    from rssim.errors import RssimError
 
     real = rssim.io.os.replace
 
@@ -221,7 +281,11 @@ def test_unwritable_out_and_full_disk(tmp_path, variant, monkeypatch):
 
     monkeypatch.setattr(rssim.io.os, "replace", full)
     with pytest.raises(RssimError, match="No space left"):
-        generate(tmp_path / "full", GenerateSettings(sequences=1, config=load_config(TINY), gt=()), progress=False)
+        generate(
+            tmp_path / "full",
+            GenerateSettings(sequences=1, config=load_config(TINY), gt=()),
+            progress=False,
+        )
     assert not list((tmp_path / "full").glob("*/rssim/*/meta.json"))
     assert not (tmp_path / "full" / "manifest.json").exists()
 
@@ -232,17 +296,40 @@ def test_lens_drawn_per_sequence_and_preview(tmp_path, variant):
     from PIL import Image
 
     cfg = tmp_path / "lens.toml"
-    cfg.write_text(TINY.read_text().replace("[render]\n", "[render]\nlens_k1 = [-0.1, -0.05]\nlens_k2 = [0, 0.02]\n"))
+    cfg.write_text(
+        TINY.read_text().replace(
+            "[render]\n", "[render]\nlens_k1 = [-0.1, -0.05]\nlens_k2 = [0, 0.02]\n"
+        )
+    )
     out = tmp_path / "d"
-    p = subprocess.run([*RSSIM, "generate", str(out), "--sequences", "1", "--config", str(cfg), "--no-progress",
-                        "--gt", "rs_to_gs", "--preview"], capture_output=True, text=True, cwd=ROOT)
+    p = subprocess.run(
+        [
+            *RSSIM,
+            "generate",
+            str(out),
+            "--sequences",
+            "1",
+            "--config",
+            str(cfg),
+            "--no-progress",
+            "--gt",
+            "rs_to_gs",
+            "--preview",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert p.returncode == 0, p.stderr
     seq = next(out.glob("*/rssim/0000"))
     meta = json.loads((seq / "meta.json").read_text())
     ego = meta["generator"]["scene"]["ego"]
     assert -0.1 <= meta["distortion"]["k1"] <= -0.05 and 0 <= meta["distortion"]["k2"] <= 0.02
     assert meta["distortion"] == {"k1": ego["lens_k1"], "k2": ego["lens_k2"]}
-    assert Image.open(seq / "preview.png").size == (48 * 4, 18 + 3 * 32)  # rolling, global, diff, rs_to_gs
+    assert Image.open(seq / "preview.png").size == (
+        48 * 4,
+        18 + 3 * 32,
+    )  # rolling, global, diff, rs_to_gs
     assert Image.open(seq / "preview.gif").n_frames == 3
 
 
@@ -254,7 +341,9 @@ def test_night_streets_have_flickering_lamps(tmp_path):
     from rssim.dataset.procedural.street import build_street
 
     cfg = tmp_path / "night.toml"
-    cfg.write_text(TINY.read_text() + "[lighting]\nnight_probability = 1.0\nmains_frequency = [50]\n")
+    cfg.write_text(
+        TINY.read_text() + "[lighting]\nnight_probability = 1.0\nmains_frequency = [50]\n"
+    )
     scene = build_street(load_config(cfg), 7)
     light = scene.summary["lighting"]
     assert light["kind"] == "night" and light["flicker_hz"] == 100 and light["lamps"] >= 1
@@ -276,13 +365,18 @@ def test_night_street_rs_frame_bands_at_the_flicker_frequency(tmp_path, variant)
     from rssim.description.scene import load_scene_description
 
     cfg = tmp_path / "night.toml"
-    cfg.write_text(TINY.read_text().replace("[render]\n", "[render]\nreadout_time = 0.03\nexposure_time = 0.004\n")
-                   .replace("width = 48\nheight = 32", "width = 64\nheight = 64")
-                   + "[lighting]\nnight_probability = 1.0\nmains_frequency = [60]\nflicker_depth = [0.8, 0.8]\n")
+    cfg.write_text(
+        TINY.read_text()
+        .replace("[render]\n", "[render]\nreadout_time = 0.03\nexposure_time = 0.004\n")
+        .replace("width = 48\nheight = 32", "width = 64\nheight = 64")
+        + "[lighting]\nnight_probability = 1.0\nmains_frequency = [60]\nflicker_depth = [0.8, 0.8]\n"
+    )
     scene = build_street(load_config(cfg), 3)
     rows = {}
-    for name, xml in (("flicker", scene.xml),
-                      ("steady", re.sub(r'name="depth" value="[0-9.]+"', 'name="depth" value="0"', scene.xml))):
+    for name, xml in (
+        ("flicker", scene.xml),
+        ("steady", re.sub(r'name="depth" value="[0-9.]+"', 'name="depth" value="0"', scene.xml)),
+    ):
         path = write_street(dataclasses.replace(scene, xml=xml), tmp_path / name)
         r = Renderer(load_scene_description(path, {}))
         rows[name] = r.render("rs_blur", 1, 8, 5).image.sum((1, 2))

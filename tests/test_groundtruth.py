@@ -1,4 +1,5 @@
 """Ground-truth fields: closed forms, warping consistency, reprojection of depth and poses."""
+
 from __future__ import annotations
 
 import json
@@ -8,26 +9,42 @@ import sys
 import numpy as np
 import pytest
 
-from rssim_testing import EDGE, ROOT, render
+from rssim_testing import EDGE, ROOT
 
 
 def _gt(out, kind, k=1):
     from rssim.io import read_gt
+
     return read_gt(out / "gt" / kind / f"{k:05d}.exr", kind)
 
 
-def _render_gt(out, scene, kinds, streams=("rs_sharp", "gs_sharp"), frame=1, frames=1, spp=16, **defines):
+def _render_gt(
+    out, scene, kinds, streams=("rs_sharp", "gs_sharp"), frame=1, frames=1, spp=16, **defines
+):
     from rssim.render_job import RenderSettings, render_scene
 
-    settings = RenderSettings(frames=frames, start_frame=frame, spp=spp, streams=tuple(streams), variant="llvm_ad_rgb",
-                              gt=tuple(kinds), defines=tuple((k, str(v)) for k, v in defines.items()))
+    settings = RenderSettings(
+        frames=frames,
+        start_frame=frame,
+        spp=spp,
+        streams=tuple(streams),
+        variant="llvm_ad_rgb",
+        gt=tuple(kinds),
+        defines=tuple((k, str(v)) for k, v in defines.items()),
+    )
     render_scene(scene, out, settings, progress=False)
     return json.loads((out / "meta.json").read_text())
 
 
 def test_camera_translation_closed_form(tmp_path, variant):
     """rs_to_gs = u (t_k - c_i), u = f v / Z; line_time = c_i - t_k; depth = Z."""
-    meta = _render_gt(tmp_path, EDGE, ("rs_to_gs", "line_time", "depth", "object_id"), streams=("gs_sharp",), spp=1)
+    meta = _render_gt(
+        tmp_path,
+        EDGE,
+        ("rs_to_gs", "line_time", "depth", "object_id"),
+        streams=("gs_sharp",),
+        spp=1,
+    )
     f = meta["K"][0][0]
     u = f * 10.0 / 2.0  # camera 10 m/s, plane 2 m away; points move right in the image
     lt = _gt(tmp_path, "line_time")
@@ -52,6 +69,7 @@ def test_warping_gs_with_rs_to_gs_gives_rs(tmp_path, variant, motion):
         defines.update(k1=-0.15, k2=0.02)
     _render_gt(tmp_path, EDGE, ("rs_to_gs",), **defines)
     from rssim.io import read_exr
+
     rs = read_exr(tmp_path / "rs_sharp" / "00001.exr")[..., 0]
     gs = read_exr(tmp_path / "gs_sharp" / "00001.exr")[..., 0]
     d = _gt(tmp_path, "rs_to_gs")
@@ -68,13 +86,33 @@ def test_warping_gs_with_rs_to_gs_gives_rs(tmp_path, variant, motion):
 def test_flow_is_reprojection_of_depth_and_poses(tmp_path, variant):
     """Static street, moving camera: flow_fwd/bwd from gt/depth, K and meta.json poses alone."""
     cfg = tmp_path / "static.toml"
-    cfg.write_text("[render]\nframes = 3\nspp = 1\nmax_depth = 1\n"
-                   "[objects]\nvehicles = [0, 0]\npedestrians = [0, 0]\ncyclists = [0, 0]\nspinners = [0, 0]\n"
-                   "[ego]\nmodes = {driving = 1}\n")
+    cfg.write_text(
+        "[render]\nframes = 3\nspp = 1\nmax_depth = 1\n"
+        "[objects]\nvehicles = [0, 0]\npedestrians = [0, 0]\ncyclists = [0, 0]\nspinners = [0, 0]\n"
+        "[ego]\nmodes = {driving = 1}\n"
+    )
     out = tmp_path / "d"
-    subprocess.run([sys.executable, "-m", "rssim", "generate", str(out), "--sequences", "1", "--config", str(cfg),
-                    "--gt", "depth,flow_fwd,flow_bwd", "--no-progress", "--size", "64x48"],
-                   check=True, capture_output=True, cwd=ROOT)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rssim",
+            "generate",
+            str(out),
+            "--sequences",
+            "1",
+            "--config",
+            str(cfg),
+            "--gt",
+            "depth,flow_fwd,flow_bwd",
+            "--no-progress",
+            "--size",
+            "64x48",
+        ],
+        check=True,
+        capture_output=True,
+        cwd=ROOT,
+    )
     seq = next(out.glob("*/rssim/0000"))
     meta = json.loads((seq / "meta.json").read_text())
     K = np.array(meta["K"])
@@ -98,8 +136,17 @@ def test_flow_is_reprojection_of_depth_and_poses(tmp_path, variant):
 
 
 def test_object_id_marks_moving_object(tmp_path, variant):
-    meta = _render_gt(tmp_path, ROOT / "scenes" / "analytic" / "edge_obj.xml", ("object_id",),
-                      streams=("gs_sharp",), spp=1, cam_x0=0, cam_x1=0, plane_x0=0.3, plane_x1=-0.3)
+    meta = _render_gt(
+        tmp_path,
+        ROOT / "scenes" / "analytic" / "edge_obj.xml",
+        ("object_id",),
+        streams=("gs_sharp",),
+        spp=1,
+        cam_x0=0,
+        cam_x1=0,
+        plane_x0=0.3,
+        plane_x1=-0.3,
+    )
     ids = _gt(tmp_path, "object_id")
     assert ids.dtype == np.uint16
     assert set(np.unique(ids)) <= {0, *meta["gt"]["object_ids"].values()}
@@ -107,7 +154,21 @@ def test_object_id_marks_moving_object(tmp_path, variant):
 
 
 def test_gt_bad_input(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "rssim", "render", str(EDGE), "--out", str(tmp_path / "o"),
-                        "--gt", "depth,normals"], capture_output=True, text=True, cwd=ROOT)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rssim",
+            "render",
+            str(EDGE),
+            "--out",
+            str(tmp_path / "o"),
+            "--gt",
+            "depth,normals",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert p.returncode == 2 and "normals" in p.stderr and len(p.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()

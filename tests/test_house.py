@@ -1,4 +1,5 @@
 """The house rules of the code itself: layers, import graph, one home for shared facts."""
+
 from __future__ import annotations
 
 import ast
@@ -35,7 +36,7 @@ def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
-                up = package.split(".")[:len(package.split(".")) - node.level + 1]
+                up = package.split(".")[: len(package.split(".")) - node.level + 1]
                 base = ".".join(up + ([base] if base else []))
             targets = [base] + [f"{base}.{a.name}" for a in node.names]
         for t in targets:
@@ -51,17 +52,24 @@ def test_no_import_cycle_and_jcd_stays_independent():
     graph = {m: _imports(m, p, modules) for m, p in modules.items()}
     # a package's __init__ importing its own submodules is not a cycle of the layers
     graph = {m: {t for t in deps if not t.startswith(m + ".")} for m, deps in graph.items()}
-    assert not [m for m, deps in graph.items() if m.startswith("jcd") and any(d.startswith("rssim") for d in deps)]
+    assert not [
+        m
+        for m, deps in graph.items()
+        if m.startswith("jcd") and any(d.startswith("rssim") for d in deps)
+    ]
     # the shared config reader stands below both
-    assert not [m for m, deps in graph.items() if m.startswith("strictconf") and any(
-        d.startswith(("rssim", "jcd")) for d in deps)]
+    assert not [
+        m
+        for m, deps in graph.items()
+        if m.startswith("strictconf") and any(d.startswith(("rssim", "jcd")) for d in deps)
+    ]
     state: dict[str, int] = {}
 
     def visit(m, stack):
         state[m] = 1
         for d in graph[m]:
             if state.get(d) == 1:
-                raise AssertionError("import cycle: " + " -> ".join(stack[stack.index(d):] + [d]))
+                raise AssertionError("import cycle: " + " -> ".join(stack[stack.index(d) :] + [d]))
             if d not in state:
                 visit(d, stack + [d])
         state[m] = 2
@@ -73,20 +81,33 @@ def test_no_import_cycle_and_jcd_stays_independent():
 
 #: rssim's layers, lowest first (rssim/__init__.py): a module may import its own layer
 #: and the ones before it
-LAYERS = (("rssim", "rssim.errors", "rssim.layout", "rssim.colour"), ("rssim.description",), ("rssim.io", "rssim.denoise"),
-          ("rssim.variant", "rssim.backend"), ("rssim.render_job",), ("rssim.dataset",),
-          ("rssim.check", "rssim.cli", "rssim.__main__"))
+LAYERS = (
+    ("rssim", "rssim.errors", "rssim.layout", "rssim.colour"),
+    ("rssim.description",),
+    ("rssim.io", "rssim.denoise"),
+    ("rssim.variant", "rssim.backend"),
+    ("rssim.render_job",),
+    ("rssim.dataset",),
+    ("rssim.check", "rssim.cli", "rssim.cli_args", "rssim.__main__"),
+)
 
 
 def _layer(module: str) -> int:
-    best = max((p for layer in LAYERS for p in layer if module == p or module.startswith(p + ".")), key=len)
+    best = max(
+        (p for layer in LAYERS for p in layer if module == p or module.startswith(p + ".")), key=len
+    )
     return next(i for i, layer in enumerate(LAYERS) if best in layer)
 
 
 def test_layers_import_only_downwards():
     modules = _modules()
-    wrong = [(m, d) for m, p in modules.items() if m.startswith("rssim")
-             for d in _imports(m, p, modules) if d.startswith("rssim") and _layer(d) > _layer(m)]
+    wrong = [
+        (m, d)
+        for m, p in modules.items()
+        if m.startswith("rssim")
+        for d in _imports(m, p, modules)
+        if d.startswith("rssim") and _layer(d) > _layer(m)
+    ]
     assert not wrong, wrong
 
 
@@ -94,19 +115,23 @@ def test_description_layer_imports_no_renderer():
     """rssim.description (timing, camera, motion, scene XML, gt kinds, flicker) is plain
     Python + numpy: it must load and validate scenes without drjit or Mitsuba."""
     names = sorted(m for m in _modules() if m.startswith("rssim.description"))
-    code = ("import sys, importlib\n"
-            f"for m in {names!r}: importlib.import_module(m)\n"
-            "from rssim.description.scene import load_scene_description\n"
-            f"load_scene_description({str(ROOT / 'scenes' / 'demo_street' / 'demo_street.xml')!r})\n"
-            "bad = [m for m in sys.modules if m.split('.')[0] in ('drjit', 'mitsuba')]\n"
-            "assert not bad, bad\n")
+    code = (
+        "import sys, importlib\n"
+        f"for m in {names!r}: importlib.import_module(m)\n"
+        "from rssim.description.scene import load_scene_description\n"
+        f"load_scene_description({str(ROOT / 'scenes' / 'demo_street' / 'demo_street.xml')!r})\n"
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('drjit', 'mitsuba')]\n"
+        "assert not bad, bad\n"
+    )
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
 
 
 def test_modules_readable_in_one_sitting():
+    """At most 500 lines as ruff formats them (100 columns, one argument a line when a
+    call does not fit: about what 420 lines at 120 columns were)."""
     long = {m: len(p.read_text().splitlines()) for m, p in _modules().items()}
-    too_long = {m: n for m, n in long.items() if n > 420 and m not in LONG_MODULES}
+    too_long = {m: n for m, n in long.items() if n > 500 and m not in LONG_MODULES}
     assert not too_long, too_long
 
 

@@ -4,6 +4,7 @@ shutter with no line time and a tiny exposure is Mitsuba's own perspective camer
 These are properties of the Monte Carlo estimator (unbiased, noise-limited agreement),
 so they are checked on the raw estimate (``denoise="none"``); tests/test_physics.py
 checks the geometry of denoised images."""
+
 import numpy as np
 
 from rssim_testing import ROOT, render
@@ -46,8 +47,12 @@ def test_zero_line_time_tiny_exposure_is_perspective(variant, tmp_path):
     from rssim.description.scene import load_scene_description
 
     defines = dict(line_time=0, exposure=1e-7, gs_exposure=1e-7, cam_x0=-1, cam_x1=1)
-    ours = render(tmp_path / "a", STATIC, ["rs_blur"], frame=3, spp=64, denoise="none", **defines)["rs_blur"]
-    ours2 = render(tmp_path / "b", STATIC, ["rs_blur"], frame=3, spp=64, seed=7, denoise="none", **defines)["rs_blur"]
+    ours = render(tmp_path / "a", STATIC, ["rs_blur"], frame=3, spp=64, denoise="none", **defines)[
+        "rs_blur"
+    ]
+    ours2 = render(
+        tmp_path / "b", STATIC, ["rs_blur"], frame=3, spp=64, seed=7, denoise="none", **defines
+    )["rs_blur"]
     desc = load_scene_description(STATIC, {k: str(v) for k, v in defines.items()})
     ref = perspective_reference(desc, 3, 64, seed=3)
     noise = mad(ours, ours2)

@@ -1,4 +1,5 @@
 """Keyframe interpolation and the transform parser (pure description layer)."""
+
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -6,9 +7,9 @@ import numpy as np
 import pytest
 import trimesh.transformations as tf
 
-from rssim.errors import RssimError
 from rssim.description.motion import Track
 from rssim.description.scene import parse_transform
+from rssim.errors import RssimError
 
 
 def rigid(angle_deg, axis, t, scale=1.0):

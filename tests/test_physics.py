@@ -3,6 +3,7 @@
 A fronto-parallel emissive edge at depth Z seen directly; camera or plane moving at v:
 image speed u = f v / Z, RS skew u * t_r px per line, blur ramp u * t_e px.
 """
+
 import numpy as np
 import pytest
 
@@ -13,6 +14,7 @@ V, Z, T_R, T_E = 10.0, 2.0, 4e-4, 0.016  # edge.xml defaults: +-1 m over 0.2 s
 
 def focal(width=128, fov=65.2):
     from rssim.description.camera import intrinsics
+
     return intrinsics(fov, "x", width, 96)[0, 0]
 
 
@@ -58,14 +60,16 @@ def test_rs_middle_line_lines_up_with_gs(camera_pan):
 
 def test_moving_object_static_camera(variant, tmp_path):
     u = focal() * V / Z
-    img = render(tmp_path, EDGE, ["rs_blur", "gs_blur"], frame=1, cam_x0=0, cam_x1=0,
-                 plane_x0=-1, plane_x1=1)
+    img = render(
+        tmp_path, EDGE, ["rs_blur", "gs_blur"], frame=1, cam_x0=0, cam_x1=0, plane_x0=-1, plane_x1=1
+    )
     pos, var = edge_profile_stats(img["rs_blur"])
     assert fit_slope(pos)[0] == pytest.approx(-u * T_R, rel=0.01)  # object +x: moves left
     assert abs(ramp_length(var) - u * T_E) < 0.3
     _, var = edge_profile_stats(img["gs_blur"])
     assert abs(ramp_length(var) - u * T_E) < 0.3
     import json
+
     meta = json.loads((tmp_path / "meta.json").read_text())
     # one pass, no object error: the emissive plane is met at each ray's own time
     assert meta["pose_sampling"]["object_motion"] == "exact"
@@ -84,8 +88,19 @@ def test_left_to_right_skews_columns(variant, tmp_path):
     # camera moves up (+y) past a horizontal edge; lines are columns
     u = focal() * V / Z
     t_r = 3e-4  # 128 columns * 3e-4 s fits in the frame period
-    img = render(tmp_path, EDGE, ["rs_blur", "gs_sharp"], frame=1, direction="left_to_right",
-                 line_time=t_r, edge_angle=90, cam_x0=0, cam_x1=0, cam_y0=-1, cam_y1=1)
+    img = render(
+        tmp_path,
+        EDGE,
+        ["rs_blur", "gs_sharp"],
+        frame=1,
+        direction="left_to_right",
+        line_time=t_r,
+        edge_angle=90,
+        cam_x0=0,
+        cam_x1=0,
+        cam_y0=-1,
+        cam_y1=1,
+    )
     pos, var = edge_profile_stats(img["rs_blur"], axis=0)
     assert fit_slope(pos)[0] == pytest.approx(u * t_r, rel=0.01)  # scene moves down
     assert abs(ramp_length(var) - u * T_E) < 0.3
@@ -96,9 +111,18 @@ def test_left_to_right_skews_columns(variant, tmp_path):
 def test_moving_mesh_object(variant, tmp_path):
     """The same closed forms when the object moves through vertex updates (an OBJ)."""
     from rssim_testing import ROOT
+
     u = focal() * V / Z
-    img = render(tmp_path, ROOT / "scenes/analytic/edge_obj.xml", ["rs_blur"], frame=1,
-                 cam_x0=0, cam_x1=0, plane_x0=-1, plane_x1=1)
+    img = render(
+        tmp_path,
+        ROOT / "scenes/analytic/edge_obj.xml",
+        ["rs_blur"],
+        frame=1,
+        cam_x0=0,
+        cam_x1=0,
+        plane_x0=-1,
+        plane_x1=1,
+    )
     pos, var = edge_profile_stats(img["rs_blur"])
     assert fit_slope(pos)[0] == pytest.approx(-u * T_R, rel=0.01)
     assert abs(ramp_length(var) - u * T_E) < 0.3
@@ -125,8 +149,11 @@ def blade_angles(img, cx, cy, min_radius=8):
 def test_spinning_blade_follows_the_propeller_closed_form(variant, tmp_path):
     """Rotation about the optical axis: the blade angle advances w * t_r per line."""
     from rssim_testing import ROOT
+
     w = np.radians(72 / 0.2)  # rad/s
-    img = render(tmp_path, ROOT / "scenes/analytic/blade.xml", ["rs_sharp", "gs_sharp"], frame=1, spp=64)
+    img = render(
+        tmp_path, ROOT / "scenes/analytic/blade.xml", ["rs_sharp", "gs_sharp"], frame=1, spp=64
+    )
     rows, phi = blade_angles(img["rs_sharp"], 64, 48)
     assert len(rows) > 25
     slope, icpt = np.polyfit(rows, phi, 1)
@@ -141,9 +168,12 @@ def test_spinning_blade_follows_the_propeller_closed_form(variant, tmp_path):
 
 def test_film_crop_counts_lines_on_the_full_film(variant, tmp_path):
     """A crop renders the same rows as the full film: line times follow full-film rows."""
-    text = EDGE.read_text().replace('<rfilter type="box"/>', '<rfilter type="box"/>\n'
-                                    '      <integer name="crop_offset_y" value="40"/>\n'
-                                    '      <integer name="crop_height" value="32"/>')
+    text = EDGE.read_text().replace(
+        '<rfilter type="box"/>',
+        '<rfilter type="box"/>\n'
+        '      <integer name="crop_offset_y" value="40"/>\n'
+        '      <integer name="crop_height" value="32"/>',
+    )
     scene = tmp_path / "edge_crop.xml"
     scene.write_text(text)
     (tmp_path / "edge.png").write_bytes((EDGE.parent / "edge.png").read_bytes())
@@ -158,6 +188,7 @@ def test_film_crop_counts_lines_on_the_full_film(variant, tmp_path):
 def test_every_shipped_scene_checks(variant, tmp_path):
     from rssim.check import check_scene
     from rssim_testing import ROOT
+
     scenes = sorted((ROOT / "scenes").rglob("*.xml"))
     assert len(scenes) >= 7
     for s in scenes:

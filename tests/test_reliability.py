@@ -4,6 +4,7 @@ Every bad input gets one line, exit status 2 and nothing written; two processes 
 share an output folder; a killed run resumes to the same bytes; workers die with their
 parent; memory is refused from the estimate before anything is allocated.
 """
+
 from __future__ import annotations
 
 import json
@@ -16,9 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from rssim_testing import ROOT, one_line_error
-
 from rssim.cli import main
+from rssim_testing import ROOT, one_line_error
 
 RSSIM = [sys.executable, "-m", "rssim"]
 STATIC = ROOT / "scenes" / "analytic" / "static_textured.xml"
@@ -47,19 +47,41 @@ BASE = """<scene version="3.0.0">
 
 
 HOSTILE = [
-    ('<float name="fov" value="40"/>', '<float name="fov" value="nan"/>', ["not a finite number", "fov"]),
-    ('<float name="exposure_time" value="0.01"/>', '<float name="exposure_time" value="inf"/>', ["not a finite"]),
+    (
+        '<float name="fov" value="40"/>',
+        '<float name="fov" value="nan"/>',
+        ["not a finite number", "fov"],
+    ),
+    (
+        '<float name="exposure_time" value="0.01"/>',
+        '<float name="exposure_time" value="inf"/>',
+        ["not a finite"],
+    ),
     ('<transform time="1">', '<transform time="nan">', ["<transform", "not a finite"]),
     ('<translate x="1"/>', '<translate x="-inf"/>', ["<translate", "not a finite"]),
     ('<rotate y="1" angle="10"/>', '<rotate y="1" angle="NaN"/>', ["<rotate", "angle"]),
-    ('<translate x="0"/>', '<matrix value="1 0 0 0 0 1 0 0 0 0 1 nan 0 0 0 1"/>', ["<matrix", "not a finite"]),
+    (
+        '<translate x="0"/>',
+        '<matrix value="1 0 0 0 0 1 0 0 0 0 1 nan 0 0 0 1"/>',
+        ["<matrix", "not a finite"],
+    ),
     ('origin="0, 0, -3"', 'origin="0, nan, -3"', ["<lookat", "origin"]),
-    ('<float name="radius" value="0.5"/>', '<float name="radius" value="1e999"/>', ['name="radius"']),
+    (
+        '<float name="radius" value="0.5"/>',
+        '<float name="radius" value="1e999"/>',
+        ['name="radius"'],
+    ),
     ('value="0.5, 0.5, 0.5"', 'value="nan, 0.5, 0.5"', ["<rgb", "not a finite"]),
-    ('<integer name="sample_count" value="1"/>', '<integer name="sample_count" value="0"/>',
-     ["sample_count must be >= 1"]),
-    ('value="$w"/><integer name="height" value="12"/>', 'value="100000"/><integer name="height" value="100000"/>',
-     ["100000x100000 film", "GiB", "--max-memory"]),
+    (
+        '<integer name="sample_count" value="1"/>',
+        '<integer name="sample_count" value="0"/>',
+        ["sample_count must be >= 1"],
+    ),
+    (
+        'value="$w"/><integer name="height" value="12"/>',
+        'value="100000"/><integer name="height" value="100000"/>',
+        ["100000x100000 film", "GiB", "--max-memory"],
+    ),
 ]
 
 
@@ -69,16 +91,24 @@ def test_hostile_scene_fragments(variant, tmp_path, capsys, old, new, words):
     scene = tmp_path / "s.xml"
     scene.write_text(BASE.replace(old, new, 1))
     out = tmp_path / "out"
-    one_line_error(capsys, ["render", str(scene), "--out", str(out), "--no-progress"], "s.xml", *words, out=out)
+    one_line_error(
+        capsys, ["render", str(scene), "--out", str(out), "--no-progress"], "s.xml", *words, out=out
+    )
 
 
-@pytest.mark.parametrize("define, words", [("w=nan", ["<integer", "not a finite"]),
-                                           ("w=inf", ["not a finite"])])
+@pytest.mark.parametrize(
+    "define, words", [("w=nan", ["<integer", "not a finite"]), ("w=inf", ["not a finite"])]
+)
 def test_hostile_defines(variant, tmp_path, capsys, define, words):
     scene = tmp_path / "s.xml"
     scene.write_text(BASE)
     out = tmp_path / "out"
-    one_line_error(capsys, ["render", str(scene), "--out", str(out), "-D", define, "--no-progress"], *words, out=out)
+    one_line_error(
+        capsys,
+        ["render", str(scene), "--out", str(out), "-D", define, "--no-progress"],
+        *words,
+        out=out,
+    )
 
 
 def test_memory_refused_from_the_estimate(variant, tmp_path, capsys):
@@ -88,17 +118,50 @@ def test_memory_refused_from_the_estimate(variant, tmp_path, capsys):
     scene.write_text(BASE)
     out = tmp_path / "out"
     t0 = time.time()
-    one_line_error(capsys, ["render", str(scene), "--out", str(out), "-D", "w=4000", "--no-progress",
-                            "--max-memory", "0.25"], "4000x12 film", "GiB", "--max-memory 0.25", out=out)
+    one_line_error(
+        capsys,
+        [
+            "render",
+            str(scene),
+            "--out",
+            str(out),
+            "-D",
+            "w=4000",
+            "--no-progress",
+            "--max-memory",
+            "0.25",
+        ],
+        "4000x12 film",
+        "GiB",
+        "--max-memory 0.25",
+        out=out,
+    )
     assert time.time() - t0 < 5
-    one_line_error(capsys, ["generate", str(out), "--sequences", "1", "--size", "12000x12000"], "GiB", out=out)
-    one_line_error(capsys, ["synth-rowcopy", str(out), "--sequences", "1", "--config", str(TINY),
-                            "--rowcopy-fps", "1e9"], "GiB", out=out)
+    one_line_error(
+        capsys, ["generate", str(out), "--sequences", "1", "--size", "12000x12000"], "GiB", out=out
+    )
+    one_line_error(
+        capsys,
+        [
+            "synth-rowcopy",
+            str(out),
+            "--sequences",
+            "1",
+            "--config",
+            str(TINY),
+            "--rowcopy-fps",
+            "1e9",
+        ],
+        "GiB",
+        out=out,
+    )
 
 
 def test_non_utf8_out_path(variant, tmp_path, capsys):
     bad = Path(os.fsdecode(bytes(tmp_path) + b"/\xff\xfe"))
-    one_line_error(capsys, ["render", str(STATIC), "--out", str(bad), "--no-progress"], "not valid UTF-8")
+    one_line_error(
+        capsys, ["render", str(STATIC), "--out", str(bad), "--no-progress"], "not valid UTF-8"
+    )
     assert not os.path.exists(bad)
 
 
@@ -109,32 +172,72 @@ def test_full_disk_while_writing_an_exr(variant, tmp_path, capsys, monkeypatch):
     real = OpenEXR.File.write
 
     def full(self, name):
-        raise RuntimeError(f"Cannot write image file \"{name}\". No space left on device")
+        raise RuntimeError(f'Cannot write image file "{name}". No space left on device')
 
     monkeypatch.setattr(OpenEXR.File, "write", full)
     out = tmp_path / "out"
-    one_line_error(capsys, ["render", str(STATIC), "--out", str(out), "--spp", "1", "--no-progress",
-                            "-D", "width=16", "-D", "height=12"], "cannot write", "No space left")
+    one_line_error(
+        capsys,
+        [
+            "render",
+            str(STATIC),
+            "--out",
+            str(out),
+            "--spp",
+            "1",
+            "--no-progress",
+            "-D",
+            "width=16",
+            "-D",
+            "height=12",
+        ],
+        "cannot write",
+        "No space left",
+    )
     monkeypatch.setattr(OpenEXR.File, "write", real)
-    assert not list(out.rglob("*.exr")) and not list(out.rglob("*.tmp*")) and not (out / "meta.json").exists()
+    assert (
+        not list(out.rglob("*.exr"))
+        and not list(out.rglob("*.tmp*"))
+        and not (out / "meta.json").exists()
+    )
 
 
 # --------------------------------------------------------------------------- one writer per folder
 def _render_cmd(out, *extra):
-    return [*RSSIM, "render", str(STATIC), "--out", str(out), "-D", "width=96", "-D", "height=64",
-            "--no-progress", *extra]
+    return [
+        *RSSIM,
+        "render",
+        str(STATIC),
+        "--out",
+        str(out),
+        "-D",
+        "width=96",
+        "-D",
+        "height=64",
+        "--no-progress",
+        *extra,
+    ]
 
 
 def test_two_renders_never_share_a_folder(variant, tmp_path):
     out = tmp_path / "o"
-    first = subprocess.Popen(_render_cmd(out, "--spp", "4096", "--frames", "3", "--seed", "1"), cwd=ROOT,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    first = subprocess.Popen(
+        _render_cmd(out, "--spp", "4096", "--frames", "3", "--seed", "1"),
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         deadline = time.time() + 60
         while not (out / ".rssim-lock").exists() and time.time() < deadline:
             time.sleep(0.05)
-        second = subprocess.run(_render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2"), cwd=ROOT,
-                                capture_output=True, text=True)
+        second = subprocess.run(
+            _render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2"),
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
         assert first.poll() is None, "the first render finished too soon for this test"
         assert second.returncode == 2, second.stderr
         assert f"pid {first.pid}" in second.stderr and len(second.stderr.strip().splitlines()) == 1
@@ -142,22 +245,46 @@ def test_two_renders_never_share_a_folder(variant, tmp_path):
         os.killpg(first.pid, signal.SIGKILL)
         first.wait()
     # the holder is gone: its lock is stale and taken over, but its files are another job's
-    again = subprocess.run(_render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2"), cwd=ROOT,
-                           capture_output=True, text=True)
+    again = subprocess.run(
+        _render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2"),
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert again.returncode == 2 and "--overwrite" in again.stderr, again.stderr
-    ok = subprocess.run(_render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2", "--overwrite"), cwd=ROOT,
-                        capture_output=True, text=True)
+    ok = subprocess.run(
+        _render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2", "--overwrite"),
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert ok.returncode == 0, ok.stderr
-    assert json.loads((out / "meta.json").read_text())["seed"] == 2 and not (out / ".rssim-lock").exists()
+    assert (
+        json.loads((out / "meta.json").read_text())["seed"] == 2
+        and not (out / ".rssim-lock").exists()
+    )
 
 
 def test_other_job_in_a_used_folder_needs_overwrite_which_clears_it(variant, tmp_path, capsys):
     out = tmp_path / "o"
-    args = ["render", str(STATIC), "--out", str(out), "--spp", "1", "--no-progress", "-D", "width=16",
-            "-D", "height=12"]
+    args = [
+        "render",
+        str(STATIC),
+        "--out",
+        str(out),
+        "--spp",
+        "1",
+        "--no-progress",
+        "-D",
+        "width=16",
+        "-D",
+        "height=12",
+    ]
     assert main([*args, "--frames", "3"]) == 0
     capsys.readouterr()
-    one_line_error(capsys, [*args, "--frames", "1", "--seed", "2"], "holds another render job", "--overwrite")
+    one_line_error(
+        capsys, [*args, "--frames", "1", "--seed", "2"], "holds another render job", "--overwrite"
+    )
     assert (out / "rs_blur" / "00002.exr").is_file()  # refused: nothing touched
     assert main([*args, "--frames", "1", "--seed", "2", "--overwrite"]) == 0
     names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
@@ -173,7 +300,11 @@ def test_resume_is_byte_identical_including_warnings(variant, tmp_path):
     full, part = tmp_path / "full", tmp_path / "part"
     assert main(["render", str(edge), "--out", str(full), *common]) == 0
     assert main(["render", str(edge), "--out", str(part), *common]) == 0
-    for p in [part / "meta.json", *part.glob(".rssim-progress/*_00001.json"), *part.glob(".rssim-progress/*_00002.json")]:
+    for p in [
+        part / "meta.json",
+        *part.glob(".rssim-progress/*_00001.json"),
+        *part.glob(".rssim-progress/*_00002.json"),
+    ]:
         p.unlink()  # killed in frame 1: frame 0 is kept, its warning is not re-said by rendering
     assert main(["render", str(edge), "--out", str(part), *common]) == 0
     a, b = (json.loads((d / "meta.json").read_text()) for d in (full, part))
@@ -185,15 +316,25 @@ def test_resume_is_byte_identical_including_warnings(variant, tmp_path):
 
 # --------------------------------------------------------------------------- generate
 def _generate(out, *args, cfg=TINY):
-    return subprocess.run([*RSSIM, "generate", str(out), "--config", str(cfg), "--no-progress", *args],
-                          cwd=ROOT, capture_output=True, text=True)
+    return subprocess.run(
+        [*RSSIM, "generate", str(out), "--config", str(cfg), "--no-progress", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
 
 
-@pytest.mark.parametrize("text, words", [
-    ("[render]\nexposure_time = 0.1\n", ["exposure_time 0.1 s is longer than the frame period"]),
-    ("[render]\nreadout_time = 0.2\n", ["readout of 32 lines"]),
-    ("[render]\nframe_rate = inf\n", ["finite"]),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        (
+            "[render]\nexposure_time = 0.1\n",
+            ["exposure_time 0.1 s is longer than the frame period"],
+        ),
+        ("[render]\nreadout_time = 0.2\n", ["readout of 32 lines"]),
+        ("[render]\nframe_rate = inf\n", ["finite"]),
+    ],
+)
 def test_generate_validates_everything_before_writing(variant, tmp_path, text, words):
     cfg = tmp_path / "c.toml"
     cfg.write_text(TINY.read_text().replace("[render]\n", text, 1))
@@ -242,9 +383,23 @@ def _alive(pid: int) -> bool:
 
 def test_workers_exit_when_the_parent_is_killed(variant, tmp_path):
     out = tmp_path / "d"
-    parent = subprocess.Popen([*RSSIM, "generate", str(out), "--config", str(TINY), "--no-progress",
-                               "--sequences", "6", "--workers", "2"], cwd=ROOT,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    parent = subprocess.Popen(
+        [
+            *RSSIM,
+            "generate",
+            str(out),
+            "--config",
+            str(TINY),
+            "--no-progress",
+            "--sequences",
+            "6",
+            "--workers",
+            "2",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline, workers = time.time() + 60, []
     while time.time() < deadline and len(workers) < 2:
         time.sleep(0.2)
@@ -272,7 +427,9 @@ def test_stats_on_damaged_datasets(variant, tmp_path, capsys):
     meta.write_text(meta.read_text()[:100])
     one_line_error(capsys, ["stats", str(out)], "meta.json", "not a valid")
     meta.write_text(json.dumps({"frames": [0], "timing": {}}))
-    one_line_error(capsys, ["stats", str(out)], "meta.json", "not a meta.json written by rssim generate")
+    one_line_error(
+        capsys, ["stats", str(out)], "meta.json", "not a meta.json written by rssim generate"
+    )
 
 
 def test_scene_sample_count_is_the_default_spp(variant, tmp_path):
@@ -297,9 +454,25 @@ def _ray_pids(prefix: bytes = b"ray::_ray_task") -> set[int]:
 def test_ray_tasks_exit_when_the_driver_is_killed(variant, tmp_path):
     pytest.importorskip("ray")
     before, agents = _ray_pids(), _ray_pids(b"ray::")
-    driver = subprocess.Popen([*RSSIM, "generate", str(tmp_path / "d"), "--config", str(TINY), "--no-progress",
-                               "--sequences", "6", "--ray", "local", "--workers", "2"], cwd=ROOT,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    driver = subprocess.Popen(
+        [
+            *RSSIM,
+            "generate",
+            str(tmp_path / "d"),
+            "--config",
+            str(TINY),
+            "--no-progress",
+            "--sequences",
+            "6",
+            "--ray",
+            "local",
+            "--workers",
+            "2",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline, tasks = time.time() + 90, set()
     while time.time() < deadline and len(tasks) < 2:
         time.sleep(0.5)

@@ -1,15 +1,28 @@
 """`rssim render` / `rssim check` end to end: layout, meta.json, determinism, resume."""
+
 import json
 
 import numpy as np
 import pytest
 
+from rssim.cli import main
 from rssim_testing import EDGE, ROOT
 
-from rssim.cli import main
-
-ARGS = ["--frames", "2", "--start-frame", "1", "--spp", "4", "--no-progress",
-        "--variant", "llvm_ad_rgb", "-D", "width=48", "-D", "height=32"]
+ARGS = [
+    "--frames",
+    "2",
+    "--start-frame",
+    "1",
+    "--spp",
+    "4",
+    "--no-progress",
+    "--variant",
+    "llvm_ad_rgb",
+    "-D",
+    "width=48",
+    "-D",
+    "height=32",
+]
 
 
 def run(tmp, name="out", extra=(), scene=EDGE):
@@ -19,15 +32,21 @@ def run(tmp, name="out", extra=(), scene=EDGE):
 
 
 def files(out):
-    return {p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+    return {
+        p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()
+    }
 
 
 def test_layout_and_meta(variant, tmp_path):
     rc, out = run(tmp_path, extra=["--streams", "rs_blur,gs_sharp,gs_sharp_last"])
     assert rc == 0
     names = {n for n in files(out) if not n.startswith(".")}
-    expected = {f"{s}/{k:05d}.{e}" for s in ("rs_blur", "gs_sharp", "gs_sharp_last")
-                for k in (1, 2) for e in ("exr", "png")} | {"meta.json"}
+    expected = {
+        f"{s}/{k:05d}.{e}"
+        for s in ("rs_blur", "gs_sharp", "gs_sharp_last")
+        for k in (1, 2)
+        for e in ("exr", "png")
+    } | {"meta.json"}
     assert names == expected
     meta = json.loads((out / "meta.json").read_text())
     for key in ("versions", "command", "variant", "seed", "spp", "timing", "K", "per_frame"):
@@ -52,6 +71,7 @@ def test_layout_and_meta(variant, tmp_path):
         assert np.allclose(pose[:3, 2], [0, 0, 1]) and np.allclose(pose[:3, 1], [0, -1, 0])
         assert pose[0, 3] == pytest.approx(-1 + 2 * (k / 15) / 0.2)
     from rssim.io import read_exr
+
     img = read_exr(out / "rs_blur" / "00001.exr")
     assert img.shape == (32, 48, 3) and img.dtype == np.float32
 
@@ -82,8 +102,9 @@ def test_killed_run_resumes_identically(variant, tmp_path):
     rc, _ = run(tmp_path, "part")
     assert rc == 0 and stale.stat().st_mtime_ns == before  # finished work was kept
     fa, fb = files(full), files(part)
-    assert {k: v for k, v in fa.items() if k != "meta.json"} == \
-           {k: v for k, v in fb.items() if k != "meta.json"}
+    assert {k: v for k, v in fa.items() if k != "meta.json"} == {
+        k: v for k, v in fb.items() if k != "meta.json"
+    }
     ma, mb = json.loads(fa["meta.json"]), json.loads(fb["meta.json"])
     ma.pop("command"), mb.pop("command")
     assert ma == mb
@@ -91,7 +112,9 @@ def test_killed_run_resumes_identically(variant, tmp_path):
 
 def test_png_is_srgb_of_exr(variant, tmp_path):
     from PIL import Image
+
     from rssim.io import read_exr, srgb_encode
+
     _, out = run(tmp_path)
     exr = read_exr(out / "gs_sharp" / "00001.exr")
     png = np.asarray(Image.open(out / "gs_sharp" / "00001.png"))
@@ -106,6 +129,7 @@ def test_check_prints_timing_and_draws(variant, tmp_path, capsys):
     assert "frame period     66.667 ms" in out and "readout span     48.000 ms" in out
     assert "line time 500.000 us" in out
     from PIL import Image
+
     assert Image.open(diagram).size[0] > 300
 
 
@@ -119,8 +143,19 @@ def test_plain_perspective_scene_renders_static(variant, tmp_path):
       <shape type="sphere"><bsdf type="diffuse"/></shape>
       <emitter type="constant"/></scene>""")
     out = tmp_path / "o"
-    rc = main(["render", str(scene), "--out", str(out), "--spp", "4", "--no-progress",
-               "--streams", "rs_blur,gs_sharp"])
+    rc = main(
+        [
+            "render",
+            str(scene),
+            "--out",
+            str(out),
+            "--spp",
+            "4",
+            "--no-progress",
+            "--streams",
+            "rs_blur,gs_sharp",
+        ]
+    )
     assert rc == 0
     meta = json.loads((out / "meta.json").read_text())
     assert meta["timing"]["readout_time"] == pytest.approx(0.016)
@@ -129,14 +164,34 @@ def test_plain_perspective_scene_renders_static(variant, tmp_path):
 def test_annotated_example_renders_every_stream(variant, tmp_path):
     """The documented example (sensor, sphere, mesh and instance motion) stays valid."""
     from rssim.description.timing import STREAMS
+
     out = tmp_path / "ex"
-    rc = main(["render", str(ROOT / "scenes" / "example_annotated.xml"), "--out", str(out),
-               "--spp", "2", "--frames", "2", "--no-progress", "--streams", ",".join(STREAMS),
-               "-D", "width=40", "-D", "height=30", "--gt", "object_id"])
+    rc = main(
+        [
+            "render",
+            str(ROOT / "scenes" / "example_annotated.xml"),
+            "--out",
+            str(out),
+            "--spp",
+            "2",
+            "--frames",
+            "2",
+            "--no-progress",
+            "--streams",
+            ",".join(STREAMS),
+            "-D",
+            "width=40",
+            "-D",
+            "height=30",
+            "--gt",
+            "object_id",
+        ]
+    )
     assert rc == 0
     meta = json.loads((out / "meta.json").read_text())
     assert set(meta["per_frame"][0]["objects_to_world"]) == {"ball", "crate", "walker"}
     from rssim.io import read_gt
+
     ids = read_gt(out / "gt" / "object_id" / "00000.exr", "object_id")
     # every object is seen and named, the animated instance too (its hits name the inner shape)
     assert set(np.unique(ids)) == {0, *meta["gt"]["object_ids"].values()}

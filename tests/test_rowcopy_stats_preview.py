@@ -1,7 +1,7 @@
 """Row-copy baseline layout, striping index formula, `rssim stats` and `rssim preview`."""
+
 from __future__ import annotations
 
-import hashlib
 import json
 import subprocess
 import sys
@@ -15,7 +15,9 @@ TINY = ROOT / "tests" / "data" / "tiny_generate.toml"
 
 
 def run(*args, check=True):
-    p = subprocess.run([sys.executable, "-m", "rssim", *args], capture_output=True, text=True, cwd=ROOT)
+    p = subprocess.run(
+        [sys.executable, "-m", "rssim", *args], capture_output=True, text=True, cwd=ROOT
+    )
     if check:
         assert p.returncode == 0, p.stderr
     return p
@@ -27,8 +29,8 @@ def test_striping_index_formula():
     rng = np.random.default_rng(0)
     ref = rng.random((120, 160, 3))
     noisy = ref + rng.normal(0, 0.05, ref.shape)
-    assert striping_index(noisy, ref) == pytest.approx(1.0, abs=0.3)       # white noise: 1
-    stripes = noisy * (1 + 0.05 * rng.standard_normal((120, 1, 1)))        # per-line gain
+    assert striping_index(noisy, ref) == pytest.approx(1.0, abs=0.3)  # white noise: 1
+    stripes = noisy * (1 + 0.05 * rng.standard_normal((120, 1, 1)))  # per-line gain
     assert striping_index(stripes, ref) > 5
     assert striping_index(np.swapaxes(stripes, 0, 1), np.swapaxes(ref, 0, 1), axis=1) > 5
 
@@ -47,16 +49,22 @@ def photo_plane(variant, tmp_path_factory):
     import skimage.data
 
     from rssim.backend.renderer import Renderer
-    from rssim.io import write_png8
     from rssim.description.scene import load_scene_description
+    from rssim.io import write_png8
 
     photo = tmp_path_factory.mktemp("photo") / "astronaut.png"
     write_png8(photo, np.round(25.5 + 0.8 * skimage.data.astronaut()).astype(np.uint8))
 
     def make(still: bool = False):
         lt = LINE_TIME
-        defines = {"width": "128", "height": "96", "texture": str(photo), "filter": "bilinear",
-                   "exposure": str(lt), "gs_exposure": str(lt)}
+        defines = {
+            "width": "128",
+            "height": "96",
+            "texture": str(photo),
+            "filter": "bilinear",
+            "exposure": str(lt),
+            "gs_exposure": str(lt),
+        }
         if still:
             defines["cam_x1"] = "-1"
         return Renderer(load_scene_description(ROOT / "scenes" / "analytic" / "edge.xml", defines))
@@ -69,10 +77,10 @@ def test_striping_index_rowcopy_vs_rssim(photo_plane):
     within noise: 1.1 +- 0.3 per frame at this size, for both and for two independent rssim
     renders alike); Fastec-RS lines copied from sub-frames with 3% exposure jitter band
     clearly (about 60-90); without the jitter the same copy does not."""
-    from rssim.io import to_uint8
+    from rssim.dataset.camera_pipeline import default_profiles, develop, response_curve
     from rssim.dataset.metrics import noise_free_reference, striping_index
     from rssim.dataset.rowcopy import DEFAULT_GAIN_JITTER, rowcopy_frame
-    from rssim.dataset.camera_pipeline import default_profiles, develop, response_curve
+    from rssim.io import to_uint8
 
     make, lt, gain = photo_plane
     r = make()
@@ -85,18 +93,34 @@ def test_striping_index_rowcopy_vs_rssim(photo_plane):
         return striping_index(png, noise_free_reference(linear, cams[cam], lt, gains[cam]))
 
     def fastec(jitter, seed):
-        reference = noise_free_reference(r.render("rs_blur", 1, 16, seed).image, cams["rs"], lt, gain)
-        copy = rowcopy_frame(r, 1, 16, seed, cams["rs"], np.random.default_rng(seed), fps=1 / lt,
-                             gain_jitter=jitter, exposure_gain=gain, average=1)
+        reference = noise_free_reference(
+            r.render("rs_blur", 1, 16, seed).image, cams["rs"], lt, gain
+        )
+        copy = rowcopy_frame(
+            r,
+            1,
+            16,
+            seed,
+            cams["rs"],
+            np.random.default_rng(seed),
+            fps=1 / lt,
+            gain_jitter=jitter,
+            exposure_gain=gain,
+            average=1,
+        )
         assert copy.info["subframes_per_line"] == 1 and copy.info["subframes"] == 96
         return striping_index(to_uint8(response_curve(copy.sensor, cams["rs"])), reference)
 
     # medians over three seeds, as `rssim stats` takes over frames
-    index = {"rs": np.median([camera("rs", "rs_blur", s) for s in range(3)]),
-             "gs": np.median([camera("gs", "gs_sharp", s) for s in range(3)]),
-             "fastec_no_jitter": np.median([fastec(0.0, s) for s in range(3)]),
-             "fastec": fastec(DEFAULT_GAIN_JITTER, 0)}
-    assert 0.5 < index["rs"] < 2 and 0.5 < index["gs"] < 2 and abs(index["rs"] - index["gs"]) < 0.6, index
+    index = {
+        "rs": np.median([camera("rs", "rs_blur", s) for s in range(3)]),
+        "gs": np.median([camera("gs", "gs_sharp", s) for s in range(3)]),
+        "fastec_no_jitter": np.median([fastec(0.0, s) for s in range(3)]),
+        "fastec": fastec(DEFAULT_GAIN_JITTER, 0),
+    }
+    assert (
+        0.5 < index["rs"] < 2 and 0.5 < index["gs"] < 2 and abs(index["rs"] - index["gs"]) < 0.6
+    ), index
     assert 0.5 < index["fastec_no_jitter"] < 2, index
     assert index["fastec"] > 5 * max(index["rs"], index["gs"]), index
 
@@ -107,25 +131,46 @@ def test_rowcopy_static_scene_matches_rs_camera(photo_plane):
     t_e whatever its analog gain (a gain mismatch would show as x2.5 here)."""
     import dataclasses
 
-    from rssim.dataset.rowcopy import rowcopy_frame
     from rssim.dataset.camera_pipeline import default_profiles, expose
+    from rssim.dataset.rowcopy import rowcopy_frame
 
     make, lt, gain = photo_plane
     r = make(still=True)
     cam = dataclasses.replace(default_profiles()["rs"].noiseless(), gain=2.5)
     rs = expose(r.render("rs_blur", 1, 16, 0).image, cam, lt, np.random.default_rng(0), gain)
     for average, fps in ((1, 1 / lt), (4, 4 / lt)):
-        copy = rowcopy_frame(r, 1, 16, 0, cam, np.random.default_rng(0), fps=fps, gain_jitter=0.0,
-                             exposure_gain=gain, average=average)
+        copy = rowcopy_frame(
+            r,
+            1,
+            16,
+            0,
+            cam,
+            np.random.default_rng(0),
+            fps=fps,
+            gain_jitter=0.0,
+            exposure_gain=gain,
+            average=average,
+        )
         assert copy.info["subframes_per_line"] == average
         for v in (copy.sensor, expose(copy.radiance, cam, lt, np.random.default_rng(0), gain)):
-            assert v.mean() == pytest.approx(rs.mean(), rel=0.01) and np.abs(v - rs).mean() < 0.03 * rs.mean()
+            assert (
+                v.mean() == pytest.approx(rs.mean(), rel=0.01)
+                and np.abs(v - rs).mean() < 0.03 * rs.mean()
+            )
 
 
 @pytest.fixture(scope="module")
 def datasets(tmp_path_factory, variant):
     root = tmp_path_factory.mktemp("recipes")
-    common = ["--sequences", "1", "--config", str(TINY), "--no-progress", "--gt", "depth,rs_to_gs,object_id"]
+    common = [
+        "--sequences",
+        "1",
+        "--config",
+        str(TINY),
+        "--no-progress",
+        "--gt",
+        "depth,rs_to_gs,object_id",
+    ]
     run("generate", str(root / "rssim"), *common)
     run("synth-rowcopy", str(root / "rowcopy"), *common, "--rowcopy-fps", "480")
     return root
@@ -151,33 +196,45 @@ def test_rowcopy_line_times_are_quantised(variant):
     import dataclasses
 
     from rssim.backend.renderer import Renderer
+    from rssim.dataset.camera_pipeline import default_profiles
     from rssim.dataset.rowcopy import rowcopy_frame
     from rssim.description.scene import load_scene_description
-    from rssim.dataset.camera_pipeline import default_profiles
 
-    desc = load_scene_description(ROOT / "scenes" / "analytic" / "edge.xml", {"width": "64", "height": "48"})
+    desc = load_scene_description(
+        ROOT / "scenes" / "analytic" / "edge.xml", {"width": "64", "height": "48"}
+    )
     r = Renderer(desc)
     cam = default_profiles()["rs"].noiseless()
     fps = 1 / (4 * desc.sensor.timing.line_time)  # one sub-frame per 4 lines
-    copy = rowcopy_frame(r, 1, 64, 0, dataclasses.replace(cam, shot_noise=False), np.random.default_rng(0),
-                         fps=fps, gain_jitter=0.0, average=1)
+    copy = rowcopy_frame(
+        r,
+        1,
+        64,
+        0,
+        dataclasses.replace(cam, shot_noise=False),
+        np.random.default_rng(0),
+        fps=fps,
+        gain_jitter=0.0,
+        average=1,
+    )
     centre, _ = edge_profile_stats(copy.radiance)
     step = np.abs(np.diff(centre))  # the edge moves u t_r = 0.1 px per line when continuous
-    jumps = step > 0.25              # u * 4 t_r = 0.4 px at block boundaries
+    jumps = step > 0.25  # u * 4 t_r = 0.4 px at block boundaries
     assert 0.15 < jumps.mean() < 0.35 and np.median(step[~jumps]) < 0.06, step
 
 
 def test_stats_reports_per_split(datasets):
     rep = json.loads(run("stats", str(datasets / "rowcopy")).stdout)
-    (split, s), = rep.items()
+    ((split, s),) = rep.items()
     assert s["recipe"] == "rowcopy" and s["frames"] == 3
     assert s["striping_index_rolling"] > 0 and s["blur_px_p95"]["max"] >= s["blur_px_p95"]["median"]
 
 
 def test_preview_sheet_and_gif(datasets, tmp_path):
     seq = next((datasets / "rssim").glob("*/rssim/0000"))
-    p = run("preview", str(seq), "--out", str(tmp_path))
+    run("preview", str(seq), "--out", str(tmp_path))
     from PIL import Image
+
     sheet = Image.open(tmp_path / "preview.png")
     h, w = 32, 48
     assert sheet.size == (w * 6, 18 + 3 * h)  # rolling, global, diff, depth, rs_to_gs, object_id
@@ -188,14 +245,23 @@ def test_preview_sheet_and_gif(datasets, tmp_path):
 def test_preview_of_a_dataset_is_a_sheet_of_sequences(datasets, tmp_path):
     run("preview", str(datasets / "rssim"), "--out", str(tmp_path))
     from PIL import Image
+
     sheet = np.asarray(Image.open(tmp_path / "preview.png").convert("RGB"))
     assert sheet.shape == (32, 2 * 48, 3)  # one sequence: its rolling | global middle frame
     s = json.loads((datasets / "rssim" / "manifest.json").read_text())["sequences"][0]
-    gs = np.asarray(Image.open(datasets / "rssim" / s["split"] / "global" / s["name"] / "00001.png").convert("RGB"))
+    gs = np.asarray(
+        Image.open(datasets / "rssim" / s["split"] / "global" / s["name"] / "00001.png").convert(
+            "RGB"
+        )
+    )
     assert np.array_equal(sheet[16:, 48:], gs[16:])  # below the label: the GS frame itself
 
 
 def test_preview_and_stats_bad_input(tmp_path):
     for cmd in (["preview", str(tmp_path)], ["stats", str(tmp_path)]):
         p = run(*cmd, check=False)
-        assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and str(tmp_path) in p.stderr
+        assert (
+            p.returncode == 2
+            and len(p.stderr.strip().splitlines()) == 1
+            and str(tmp_path) in p.stderr
+        )

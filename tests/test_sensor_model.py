@@ -1,4 +1,5 @@
 """Camera pipeline: noise statistics follow the model; a noiseless profile is plain sRGB."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -6,30 +7,41 @@ import dataclasses
 import numpy as np
 import pytest
 
+from rssim.dataset.camera_pipeline import (
+    CameraProfile,
+    camera_profiles,
+    default_profiles,
+    develop,
+    draw_profiles,
+    expose,
+    misalign,
+)
 from rssim.errors import RssimError
 from rssim.io import srgb_encode, to_uint8
-from rssim.dataset.camera_pipeline import (CameraProfile, camera_profiles, default_profiles, develop, draw_profiles, expose,
-                                misalign)
 
 
 @pytest.mark.parametrize("binning", [1, 2])
 @pytest.mark.parametrize("level,gain,read", [(0.05, 1.0, 3.0), (0.3, 1.0, 0.0), (0.2, 4.0, 6.0)])
 def test_mean_and_variance_follow_poisson_plus_read_noise(level, gain, read, binning):
-    gs = dataclasses.replace(default_profiles()["gs"], cfa="none", gain=gain, read_noise=read, binning=binning)
+    gs = dataclasses.replace(
+        default_profiles()["gs"], cfa="none", gain=gain, read_noise=read, binning=binning
+    )
     flat = np.full((300, 300, 3), level)
     v = expose(flat, gs, 0.002, np.random.default_rng(0))
-    e = level * gs.electrons_per_unit(0.002)           # mean electrons of one photosite
-    scale = gain / gs.full_well                        # electrons -> normalised value
+    e = level * gs.electrons_per_unit(0.002)  # mean electrons of one photosite
+    scale = gain / gs.full_well  # electrons -> normalised value
     assert v.shape == flat.shape
     assert v.mean() == pytest.approx(e * scale, rel=0.01)
     # a pixel averages binning^2 independent photosites
-    assert v.var() == pytest.approx((e + read ** 2) * scale ** 2 / binning ** 2, rel=0.05)
+    assert v.var() == pytest.approx((e + read**2) * scale**2 / binning**2, rel=0.05)
 
 
 def test_rs_and_gs_defaults_record_equal_intensities():
     p = default_profiles()
     assert p["rs"].electrons_per_unit(0.016) == pytest.approx(p["gs"].electrons_per_unit(0.002))
-    assert p["gs"].electrons_per_unit(0.002) == pytest.approx(p["gs"].full_well)  # radiance 1 = full well
+    assert p["gs"].electrons_per_unit(0.002) == pytest.approx(
+        p["gs"].full_well
+    )  # radiance 1 = full well
     for t_e in (0.004, 0.033):  # the ND filter follows the exposures it equalises
         p = default_profiles(t_e, 0.002)
         assert p["rs"].electrons_per_unit(t_e) == pytest.approx(p["gs"].electrons_per_unit(0.002))
@@ -44,7 +56,9 @@ def test_noiseless_profile_is_plain_srgb():
 
 
 def test_cfa_and_demosaic_keep_a_flat_colour():
-    p = dataclasses.replace(default_profiles()["gs"], shot_noise=False, read_noise=0, response="gamma")
+    p = dataclasses.replace(
+        default_profiles()["gs"], shot_noise=False, read_noise=0, response="gamma"
+    )
     colour = np.array([0.6, 0.3, 0.1])
     out = expose(np.broadcast_to(colour, (32, 32, 3)), p, 0.002, np.random.default_rng(0))
     np.testing.assert_allclose(out[4:-4, 4:-4], np.broadcast_to(colour, (24, 24, 3)), atol=1e-6)
@@ -52,6 +66,7 @@ def test_cfa_and_demosaic_keep_a_flat_colour():
 
 def test_response_curves_are_monotone_and_span_range():
     from rssim.dataset.camera_pipeline import response_curve
+
     v = np.linspace(0, 1, 101)
     for r in ("srgb", "gamma", "filmic"):
         y = response_curve(v, dataclasses.replace(CameraProfile(), response=r))
@@ -75,15 +90,18 @@ def test_draw_profiles_deterministic_and_in_range():
     assert a["rs"].misalign_px == (0.0, 0.0)
 
 
-@pytest.mark.parametrize("section,needle", [
-    ({"rs": {"read_noise": -1}}, "read_noise"),
-    ({"gs": {"full_well": 0}}, "full_well"),
-    ({"gs": {"cfa": "RGBW"}}, "unknown cfa"),
-    ({"gs": {"misalign_px": [1.5, 0]}}, "under 1 px"),
-    ({"rs": {"colour": 1}}, "unknown key"),
-    ({"random": {"gain": [3, 1]}}, "low <= high"),
-    ({"lens": {}}, "unknown key"),
-])
+@pytest.mark.parametrize(
+    "section,needle",
+    [
+        ({"rs": {"read_noise": -1}}, "read_noise"),
+        ({"gs": {"full_well": 0}}, "full_well"),
+        ({"gs": {"cfa": "RGBW"}}, "unknown cfa"),
+        ({"gs": {"misalign_px": [1.5, 0]}}, "under 1 px"),
+        ({"rs": {"colour": 1}}, "unknown key"),
+        ({"random": {"gain": [3, 1]}}, "low <= high"),
+        ({"lens": {}}, "unknown key"),
+    ],
+)
 def test_bad_parameters(section, needle):
     with pytest.raises(RssimError, match=needle):
         camera_profiles(section)

@@ -1,4 +1,5 @@
 """strictconf: the one config reader of rssim generate and jcd train/study."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -31,27 +32,43 @@ class Top:
 
 
 def test_good_values_are_typed():
-    cfg = build(Top, {"train": {"epochs": 3, "lr": 1, "flag": True, "crop": [32, 16], "parts": ["a", "b"],
-                                "items": [{"name": "x", "weight": 2.5}], "extra": {"k": [1, 2]}}}, "c.toml")
+    cfg = build(
+        Top,
+        {
+            "train": {
+                "epochs": 3,
+                "lr": 1,
+                "flag": True,
+                "crop": [32, 16],
+                "parts": ["a", "b"],
+                "items": [{"name": "x", "weight": 2.5}],
+                "extra": {"k": [1, 2]},
+            }
+        },
+        "c.toml",
+    )
     assert cfg.train == Section(3, 1, True, (32, 16), ("a", "b"), (Item("x", 2.5),), {"k": [1, 2]})
     assert build(Top, {}, "c.toml") == Top()
 
 
-@pytest.mark.parametrize("table, words", [
-    ({"epochs": 2.7}, "c.toml [train] epochs: expected an integer, got 2.7"),
-    ({"epochs": True}, "expected an integer"),
-    ({"lr": True}, "[train] lr: expected a number, got True"),
-    ({"lr": float("inf")}, "finite"),
-    ({"lr": "3e-4"}, "expected a number"),
-    ({"flag": 1}, "expected true or false"),
-    ({"crop": [32.0, 32.0]}, "crop[0]: expected an integer"),
-    ({"crop": ["a", "b"]}, "crop[0]: expected an integer"),
-    ({"crop": [32]}, "crop: expected a list of 2"),
-    ({"parts": "ab"}, "parts: expected a list"),
-    ({"items": [{"nme": "x"}]}, "[items[0]]: unknown key 'nme' (known: name, weight)"),
-    ({"extra": {"k": float("nan")}}, "finite"),
-    ({"learning_rate": 1}, "c.toml [train]: unknown key 'learning_rate'"),
-])
+@pytest.mark.parametrize(
+    "table, words",
+    [
+        ({"epochs": 2.7}, "c.toml [train] epochs: expected an integer, got 2.7"),
+        ({"epochs": True}, "expected an integer"),
+        ({"lr": True}, "[train] lr: expected a number, got True"),
+        ({"lr": float("inf")}, "finite"),
+        ({"lr": "3e-4"}, "expected a number"),
+        ({"flag": 1}, "expected true or false"),
+        ({"crop": [32.0, 32.0]}, "crop[0]: expected an integer"),
+        ({"crop": ["a", "b"]}, "crop[0]: expected an integer"),
+        ({"crop": [32]}, "crop: expected a list of 2"),
+        ({"parts": "ab"}, "parts: expected a list"),
+        ({"items": [{"nme": "x"}]}, "[items[0]]: unknown key 'nme' (known: name, weight)"),
+        ({"extra": {"k": float("nan")}}, "finite"),
+        ({"learning_rate": 1}, "c.toml [train]: unknown key 'learning_rate'"),
+    ],
+)
 def test_bad_values_are_one_line_errors(table, words):
     with pytest.raises(ConfigError) as e:
         build(Top, {"train": table}, "c.toml")
@@ -73,7 +90,10 @@ def test_files_that_are_not_configs(tmp_path):
     broken.write_text("[train\n")
     with pytest.raises(ConfigError, match="cannot parse config"):
         read_mapping(broken)
-    for name, text in (("c.json", '{"train": {"epochs": 3}}'), ("c.yaml", "train: {epochs: 3}\n"),
-                       ("d.toml", "[train]\nepochs = 3\n")):
+    for name, text in (
+        ("c.json", '{"train": {"epochs": 3}}'),
+        ("c.yaml", "train: {epochs: 3}\n"),
+        ("d.toml", "[train]\nepochs = 3\n"),
+    ):
         (tmp_path / name).write_text(text)
         assert build(Top, read_mapping(tmp_path / name), name).train.epochs == 3

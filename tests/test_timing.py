@@ -1,14 +1,21 @@
 """The timing contract of docs/conventions.md, without any renderer."""
+
 import numpy as np
 import pytest
 
-from rssim.errors import RssimError
 from rssim.description.timing import DIRECTIONS, STREAMS, SensorTiming, parse_streams
+from rssim.errors import RssimError
 
 
 def timing(**kw):
-    base = dict(width=64, height=48, frame_rate=15.0, exposure_time=0.016,
-                gs_exposure_time=0.002, line_time=1e-4)
+    base = dict(
+        width=64,
+        height=48,
+        frame_rate=15.0,
+        exposure_time=0.016,
+        gs_exposure_time=0.002,
+        line_time=1e-4,
+    )
     base.update(kw)
     return SensorTiming.from_params(**base)
 
@@ -27,7 +34,11 @@ def test_rolling_windows_follow_formula():
 
 def test_global_streams():
     t = timing()
-    for name, centre in (("gs_sharp", 0.0), ("gs_sharp_first", -23.5e-4), ("gs_sharp_last", 23.5e-4)):
+    for name, centre in (
+        ("gs_sharp", 0.0),
+        ("gs_sharp_first", -23.5e-4),
+        ("gs_sharp_last", 23.5e-4),
+    ):
         s, e = t.windows(STREAMS[name], 3)
         assert np.allclose(s, 3 / 15 + centre - 0.001) and np.allclose(e - s, 0.002)
     s, e = t.windows(STREAMS["gs_blur"], 0)
@@ -50,15 +61,18 @@ def test_readout_time_alternative_and_default():
     assert np.isclose(timing(line_time=None).readout_time, 0.016)
 
 
-@pytest.mark.parametrize("kw, words", [
-    (dict(line_time=1e-4, readout_time=0.01), "not both"),
-    (dict(exposure_time=0.0), "exposure_time must be positive"),
-    (dict(exposure_time=-1), "exposure_time must be positive"),
-    (dict(line_time=-1e-4), "line_time must be >= 0"),
-    (dict(exposure_time=0.1), "longer than the frame period"),
-    (dict(line_time=0.01), "readout of 48 lines"),
-    (dict(readout_direction="diagonal"), "unknown readout_direction 'diagonal'"),
-])
+@pytest.mark.parametrize(
+    "kw, words",
+    [
+        (dict(line_time=1e-4, readout_time=0.01), "not both"),
+        (dict(exposure_time=0.0), "exposure_time must be positive"),
+        (dict(exposure_time=-1), "exposure_time must be positive"),
+        (dict(line_time=-1e-4), "line_time must be >= 0"),
+        (dict(exposure_time=0.1), "longer than the frame period"),
+        (dict(line_time=0.01), "readout of 48 lines"),
+        (dict(readout_direction="diagonal"), "unknown readout_direction 'diagonal'"),
+    ],
+)
 def test_bad_timing(kw, words):
     with pytest.raises(RssimError, match=words):
         timing(**kw)

@@ -4,6 +4,7 @@ Run by `make install` with the venv's python.  Debian 12's LLVM 14/15 make drjit
 ("Cannot select ... fminimum"), so the probe runs a real kernel in a subprocess.
 RSSIM_FORCE_LLVM_INSTALL=1 takes the install branch even when a usable LLVM exists.
 """
+
 from __future__ import annotations
 
 import os
@@ -14,8 +15,10 @@ import sys
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from rssim.variant import find_libllvm  # noqa: E402
 
-PROBE = ("import drjit as dr; from drjit.llvm import Float; "
-         "x = dr.minimum(Float([1, 2, 3]), 2.0) + 1; assert list(x) == [2, 3, 3]")
+PROBE = (
+    "import drjit as dr; from drjit.llvm import Float; "
+    "x = dr.minimum(Float([1, 2, 3]), 2.0) + 1; assert list(x) == [2, 3, 3]"
+)
 
 
 def probe() -> bool:
@@ -30,7 +33,9 @@ def probe() -> bool:
 def install() -> None:
     apt = shutil.which("apt-get")
     if not apt:
-        print("ensure_llvm: no apt-get; install LLVM >= 16 (e.g. libllvm19) yourself", file=sys.stderr)
+        print(
+            "ensure_llvm: no apt-get; install LLVM >= 16 (e.g. libllvm19) yourself", file=sys.stderr
+        )
         return
     sudo = [] if os.geteuid() == 0 else ["sudo", "-n"]
     env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
@@ -49,8 +54,11 @@ def main() -> int:
     if probe():
         print(f"ensure_llvm: drjit LLVM backend OK ({find_libllvm()[0]})")
         return 0
-    print("ensure_llvm: WARNING: no usable LLVM; rssim falls back to scalar_rgb "
-          "(rendering needs llvm_ad_rgb or cuda_ad_rgb)", file=sys.stderr)
+    print(
+        "ensure_llvm: WARNING: no usable LLVM; rssim falls back to scalar_rgb "
+        "(rendering needs llvm_ad_rgb or cuda_ad_rgb)",
+        file=sys.stderr,
+    )
     return 0
 
 

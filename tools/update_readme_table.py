@@ -1,7 +1,8 @@
 """Rewrite the README's rolling_shutter parameter table from its one home,
 rssim/description/sensor_params.py (tests/test_house.py checks they agree)."""
-from pathlib import Path
+
 import sys
+from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))

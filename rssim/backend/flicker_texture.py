@@ -1,4 +1,5 @@
 """The ``flicker`` Mitsuba texture plugin (import after the variant is set; `register()`)."""
+
 from __future__ import annotations
 
 import math

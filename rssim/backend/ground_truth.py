@@ -10,6 +10,7 @@ pixels (no hit) are points at infinity along the ray: they move with camera rota
 only.  Everything here is geometry, not radiance: fields are exact up to the keyframe
 interpolation (and the slice bound, with slices), and noise-free.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -19,8 +20,8 @@ import mitsuba as mi
 import numpy as np
 
 from ..description.camera import pixels, to_opencv_pose
-from ..errors import RssimError
 from ..description.timing import STREAMS
+from ..errors import RssimError
 from .renderer import Renderer
 from .sampling import jit_float, wavefronts
 
@@ -63,8 +64,9 @@ class GroundTruth:
         for oid, shapes in moving.items():
             if oid in self.desc.objects:
                 for shape in shapes:
-                    registry[int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])] = \
+                    registry[int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])] = (
                         1 + self.object_names.index(oid)
+                    )
         self._registry = registry
         self.K = self.desc.sensor.K
         self.cx = renderer.px + 0.5  # pixel centres, full-film coordinates
@@ -119,8 +121,12 @@ class GroundTruth:
         for o in np.unique(hits.obj[hits.obj > 0]):
             track = self.desc.objects[self.object_names[o - 1]]
             sel = np.flatnonzero(hits.obj == o)
-            pairs, inv = np.unique(np.stack([t[sel], hits.time[sel]], 1), axis=0, return_inverse=True)
-            mats = np.stack([track.matrix_at(a) @ np.linalg.inv(track.matrix_at(b)) for a, b in pairs])
+            pairs, inv = np.unique(
+                np.stack([t[sel], hits.time[sel]], 1), axis=0, return_inverse=True
+            )
+            mats = np.stack(
+                [track.matrix_at(a) @ np.linalg.inv(track.matrix_at(b)) for a, b in pairs]
+            )
             m = mats[inv.ravel()]
             out[sel] = np.einsum("nij,nj->ni", m[:, :3, :3], hits.point[sel]) + m[:, :3, 3]
         return out
@@ -129,7 +135,9 @@ class GroundTruth:
         """Pixel coordinates (n, 2) (OpenCV, pixel centres at +0.5) and z-depth (n,)."""
         t = np.broadcast_to(np.asarray(t, dtype=np.float64), points.shape[:1])
         uniq, inv = np.unique(t, return_inverse=True)
-        w2c = np.stack([np.linalg.inv(to_opencv_pose(self.desc.sensor.camera.matrix_at(a))) for a in uniq])
+        w2c = np.stack(
+            [np.linalg.inv(to_opencv_pose(self.desc.sensor.camera.matrix_at(a))) for a in uniq]
+        )
         m = w2c[inv.ravel()]
         p = np.einsum("nij,nj->ni", m[:, :3, :3], points) + m[:, :3, 3]
         return pixels(self.K, p, self.desc.sensor.distortion), p[:, 2]
@@ -175,7 +183,9 @@ class GroundTruth:
             out["line_time"] = (centres - tk).reshape(shape).astype(np.float32)
         return {k: out[k] for k in kinds}
 
-    def motion_lengths(self, frame: int, step: int = 8, substeps: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    def motion_lengths(
+        self, frame: int, step: int = 8, substeps: int = 4
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Blur length and RS skew (px) of every ``step``-th pixel of frame ``frame``.
 
         blur: length of the image path of the point seen at the line centre over the RS
@@ -183,13 +193,20 @@ class GroundTruth:
         """
         timing = self.desc.sensor.timing
         h, w = self.r.shape
-        keep = ((np.arange(h)[:, None] % step == step // 2) & (np.arange(w)[None] % step == step // 2)).ravel()
+        keep = (
+            (np.arange(h)[:, None] % step == step // 2) & (np.arange(w)[None] % step == step // 2)
+        ).ravel()
         centres = self.line_centres(frame)[keep]
         full = self.hits(self.line_centres(frame))  # full grid keeps wavefront sizes shared
         hits = Hits(full.point[keep], full.obj[keep], full.sky[keep], full.time[keep])
         te = timing.exposure_time
-        tracks = [self.project(self.points_at(hits, centres + (a / substeps - 0.5) * te),
-                               centres + (a / substeps - 0.5) * te)[0] for a in range(substeps + 1)]
+        tracks = [
+            self.project(
+                self.points_at(hits, centres + (a / substeps - 0.5) * te),
+                centres + (a / substeps - 0.5) * te,
+            )[0]
+            for a in range(substeps + 1)
+        ]
         blur = sum(np.linalg.norm(b - a, axis=1) for a, b in zip(tracks, tracks[1:]))
         tk = timing.frame_time(frame)
         uv, _ = self.project(self.points_at(hits, tk), tk)

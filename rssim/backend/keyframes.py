@@ -5,6 +5,7 @@ Between keyframes the translation and the stretch are lerped and the rotation sl
 (`rssim.description.motion`, whose numpy ``Track.matrix_at`` is the reference); outside
 the span the pose is held.
 """
+
 from __future__ import annotations
 
 import drjit as dr
@@ -26,7 +27,11 @@ class JitTrack:
         times, trans, quats = track.keyframe_parts()
         stretch = track.keyframe_stretches()
         if len(times) == 1:  # a static track: two equal keyframes keep one code path
-            times, trans, quats = np.array([0.0, 1.0]), np.repeat(trans, 2, 0), np.repeat(quats, 2, 0)
+            times, trans, quats = (
+                np.array([0.0, 1.0]),
+                np.repeat(trans, 2, 0),
+                np.repeat(quats, 2, 0),
+            )
             stretch = np.repeat(stretch, 2, 0)
         self.num_keys = len(times)
         self.times = mi.Float(times.astype(np.float32))
@@ -34,7 +39,9 @@ class JitTrack:
         self.quats = [mi.Float(quats[:, a].astype(np.float32)) for a in range(4)]  # w, x, y, z
         self.stretch = None
         if not track.stretch_is_identity():
-            self.stretch = [[mi.Float(stretch[:, r, c].astype(np.float32)) for c in range(3)] for r in range(3)]
+            self.stretch = [
+                [mi.Float(stretch[:, r, c].astype(np.float32)) for c in range(3)] for r in range(3)
+            ]
 
     def pose(self, time: mi.Float):
         """(R, T, S or None) at ``time`` (per lane)."""
@@ -60,9 +67,16 @@ class JitTrack:
         inv = dr.rsqrt(w * w + x * x + y * y + z * z)
         w, x, y, z = w * inv, x * inv, y * inv, z * inv
         rot = mi.Matrix3f(
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
+            1 - 2 * (y * y + z * z),
+            2 * (x * y - w * z),
+            2 * (x * z + w * y),
+            2 * (x * y + w * z),
+            1 - 2 * (x * x + z * z),
+            2 * (y * z - w * x),
+            2 * (x * z - w * y),
+            2 * (y * z + w * x),
+            1 - 2 * (x * x + y * y),
+        )
         stretch = None
         if self.stretch is not None:
             stretch = mi.Matrix3f(*[lerp(self.stretch[r][c]) for r in range(3) for c in range(3)])

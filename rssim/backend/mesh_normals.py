@@ -11,6 +11,7 @@ and, through the shading frame, in a few pixels (the 5e-7 EXR difference of issu
 and writes it back wherever it agrees with what Mitsuba computed (to 1e-4): normals that
 came from a file differ from the angle-weighted ones and are left alone.
 """
+
 from __future__ import annotations
 
 import mitsuba as mi

@@ -7,6 +7,7 @@ instances that expose it, ``<id>.vertex_positions`` (and normals) for meshes.  W
 Mitsuba release carries native animated transforms, a class whose ``moving`` is False
 (so the renderer needs a single pass) can replace it without touching the renderer.
 """
+
 from __future__ import annotations
 
 import math
@@ -16,8 +17,8 @@ import mitsuba as mi
 import numpy as np
 
 from ..description.camera import corner_radius, lens_extent, project
-from ..errors import RssimError
 from ..description.scene import SceneDesc
+from ..errors import RssimError
 
 
 class ObjectMotion:
@@ -45,14 +46,18 @@ class ParameterObjectMotion(ObjectMotion):
         self.kind: dict[str, str] = {}
         self.rest: dict[str, tuple] = {}
         self.corners: dict[str, np.ndarray] = {}
-        self.boxes: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # world AABB at load (lo, hi) and A0^-1, for distances
+        self.boxes: dict[
+            str, tuple[np.ndarray, np.ndarray, np.ndarray]
+        ] = {}  # world AABB at load (lo, hi) and A0^-1, for distances
         for oid, track in self.tracks.items():
             a0_inv = np.linalg.inv(track.matrices[0])
             if f"{oid}.to_world" in self.params:
                 self.kind[oid] = "to_world"
             elif f"{oid}.vertex_positions" in self.params:
                 self.kind[oid] = "vertices"
-                pos = np.array(self.params[f"{oid}.vertex_positions"], dtype=np.float64).reshape(-1, 3)
+                pos = np.array(self.params[f"{oid}.vertex_positions"], dtype=np.float64).reshape(
+                    -1, 3
+                )
                 pos = pos @ a0_inv[:3, :3].T + a0_inv[:3, 3]
                 nkey = f"{oid}.vertex_normals"
                 nrm = None
@@ -61,13 +66,19 @@ class ParameterObjectMotion(ObjectMotion):
                     nrm = nrm @ track.matrices[0][:3, :3]  # world -> object: A0^T n
                 self.rest[oid] = (pos, nrm)
             else:
-                raise RssimError(f"{desc.path}: shape id={oid!r} cannot be animated "
-                                 f"(it exposes neither to_world nor vertex_positions)")
+                raise RssimError(
+                    f"{desc.path}: shape id={oid!r} cannot be animated "
+                    f"(it exposes neither to_world nor vertex_positions)"
+                )
             if oid not in shapes:
-                raise RssimError(f"{desc.path}: animated shape id={oid!r} was not found after loading")
+                raise RssimError(
+                    f"{desc.path}: animated shape id={oid!r} was not found after loading"
+                )
             bb = shapes[oid].bbox()
             lo, hi = np.array(bb.min, dtype=np.float64), np.array(bb.max, dtype=np.float64)
-            c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            c = np.array(
+                [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+            )
             self.corners[oid] = c @ a0_inv[:3, :3].T + a0_inv[:3, 3]
             self.boxes[oid] = (lo, hi, a0_inv)
 
@@ -84,7 +95,8 @@ class ParameterObjectMotion(ObjectMotion):
                 pos, nrm = self.rest[oid]
                 key = f"{oid}.vertex_positions"
                 self.params[key] = type(self.params[key])(
-                    (pos @ m[:3, :3].T + m[:3, 3]).astype(np.float32).ravel())
+                    (pos @ m[:3, :3].T + m[:3, 3]).astype(np.float32).ravel()
+                )
                 if nrm is not None:
                     n = nrm @ np.linalg.inv(m[:3, :3])  # (M^-T n) as row vectors
                     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
@@ -120,8 +132,14 @@ class ParameterObjectMotion(ObjectMotion):
             mats = [track.matrix_at(t) for t in times]
             pts = [self.corners[oid] @ m[:3, :3].T + m[:3, 3] for m in mats]
             proj = [project(K, sensor.camera.matrix_at(t), p) for t, p in zip(times, pts)]
-            dist = [_box_distance(*self.boxes[oid], m, sensor.camera.matrix_at(t)[:3, 3]) for t, m in zip(times, mats)]
-            outside = [_outside((uv - K[:2, 2]) / reach + K[:2, 2], z, w, h, sensor.near_clip) for uv, z in proj]
+            dist = [
+                _box_distance(*self.boxes[oid], m, sensor.camera.matrix_at(t)[:3, 3])
+                for t, m in zip(times, mats)
+            ]
+            outside = [
+                _outside((uv - K[:2, 2]) / reach + K[:2, 2], z, w, h, sensor.near_clip)
+                for uv, z in proj
+            ]
             for a in range(steps):
                 dt = times[a + 1] - times[a]
                 if dt <= 0 or (outside[a] and outside[a + 1]):
@@ -129,18 +147,25 @@ class ParameterObjectMotion(ObjectMotion):
                 move = np.linalg.norm(pts[a + 1] - pts[a], axis=1).max()
                 # depth of the box's visible part: over its corners, or (when it straddles
                 # the camera plane) from its distance to the camera
-                z = max(min(proj[a][1].min(), proj[a + 1][1].min()), sensor.near_clip,
-                        cos_corner * min(dist[a], dist[a + 1]))
+                z = max(
+                    min(proj[a][1].min(), proj[a + 1][1].min()),
+                    sensor.near_clip,
+                    cos_corner * min(dist[a], dist[a + 1]),
+                )
                 bound = max(bound, mag * f * move / (dt * z))
         return bound
 
 
-def _box_distance(lo: np.ndarray, hi: np.ndarray, a0_inv: np.ndarray, m: np.ndarray, point: np.ndarray) -> float:
+def _box_distance(
+    lo: np.ndarray, hi: np.ndarray, a0_inv: np.ndarray, m: np.ndarray, point: np.ndarray
+) -> float:
     """Lower bound on the distance from ``point`` to the load-time AABB [lo, hi] carried
     by m A0^-1 (an affine map: the closest point in box space, times its least stretch)."""
     rel = m @ a0_inv
     q = np.linalg.solve(rel[:3, :3], point - rel[:3, 3])
-    return float(np.linalg.svd(rel[:3, :3], compute_uv=False).min() * np.linalg.norm(q - np.clip(q, lo, hi)))
+    return float(
+        np.linalg.svd(rel[:3, :3], compute_uv=False).min() * np.linalg.norm(q - np.clip(q, lo, hi))
+    )
 
 
 def _outside(uv: np.ndarray, z: np.ndarray, w: int, h: int, near: float) -> bool:
@@ -149,4 +174,6 @@ def _outside(uv: np.ndarray, z: np.ndarray, w: int, h: int, near: float) -> bool
         return True
     if np.any(z < near):
         return False  # straddles the camera plane: may cover any part of the image
-    return bool(np.all(uv[:, 0] < 0) or np.all(uv[:, 0] > w) or np.all(uv[:, 1] < 0) or np.all(uv[:, 1] > h))
+    return bool(
+        np.all(uv[:, 0] < 0) or np.all(uv[:, 0] > w) or np.all(uv[:, 1] < 0) or np.all(uv[:, 1] > h)
+    )

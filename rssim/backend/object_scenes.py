@@ -3,7 +3,8 @@
 Released Mitsuba ignores ``ray.time`` for geometry, so rssim loads the scene as a
 *static* `mi.Scene` (everything that does not move, every emitter, the sensor) and one
 small scene per moving object -- the shapes that share one keyframe track, as the parts
-of a generated car do (`rssim.description.scene_split`).  An object's scene holds its shapes as loaded, at their first keyframe
+of a generated car do (`rssim.description.scene_split`).  An object's scene holds its
+shapes as loaded, at their first keyframe
 pose A0.  A ray at time t is carried into it by ``(M(t) A0^-1)^-1`` (M lerped/slerped per
 ray, `JitTrack`), after a slab test against the object's *swept bound* (a world box holding
 the object over the whole time span of the stream's frame) has culled it; the nearest hit
@@ -15,6 +16,7 @@ Nothing is posed between passes and nothing is approximated: the object error is
 construction.  A moving area emitter is seen and reached by BSDF samples at the ray's
 time; emitter sampling knows only the static scene's emitters (`moving_light`).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -74,8 +76,13 @@ class MovingObject:
         inv = f.T if self.rigid else dr.rcp(f)
         d = inv @ ray.d
         scale = dr.norm(d)
-        local = mi.Ray3f(mi.Point3f(inv @ (mi.Vector3f(ray.o) - c)), d / scale, ray.maxt * scale, ray.time,
-                         ray.wavelengths)
+        local = mi.Ray3f(
+            mi.Point3f(inv @ (mi.Vector3f(ray.o) - c)),
+            d / scale,
+            ray.maxt * scale,
+            ray.time,
+            ray.wavelengths,
+        )
         return local, scale, f, c
 
     def culled(self, ray: mi.Ray3f, active) -> mi.Bool:
@@ -89,14 +96,18 @@ class MovingObject:
         pi = self.scene.ray_intersect_preliminary(local, coherent=False)
         t = dr.select(pi.is_valid(), pi.t / scale, dr.inf)
         closer = t < si.t
-        mine = self.to_world(pi.compute_surface_interaction(local, mi.RayFlags.All, closer), ray, t, f, c)
+        mine = self.to_world(
+            pi.compute_surface_interaction(local, mi.RayFlags.All, closer), ray, t, f, c
+        )
         return dr.select(closer, mine, si)
 
     def blocks(self, ray: mi.Ray3f) -> mi.Bool:
         """True where the object at the ray's time lies on its segment."""
         return self.scene.ray_test(self.local_ray(ray)[0])
 
-    def to_world(self, si: mi.SurfaceInteraction3f, ray: mi.Ray3f, t, f, c) -> mi.SurfaceInteraction3f:
+    def to_world(
+        self, si: mi.SurfaceInteraction3f, ray: mi.Ray3f, t, f, c
+    ) -> mi.SurfaceInteraction3f:
         """A load-pose interaction carried to world space at the ray's time."""
         nmat = f if self.rigid else dr.rcp(f).T
         out = mi.SurfaceInteraction3f(si)
@@ -132,18 +143,28 @@ class ObjectScenes:
             parts = [s for s in scene.shapes()]
             found = {s.id() for s in parts}
             if not set(ids) <= found:
-                raise RssimError(f"{desc.path}: animated shape id={sorted(set(ids) - found)[0]!r} "
-                                 f"was not found after loading")
+                raise RssimError(
+                    f"{desc.path}: animated shape id={sorted(set(ids) - found)[0]!r} "
+                    f"was not found after loading"
+                )
             track = desc.objects[ids[0]]
             lo = np.min([np.array(s.bbox().min, dtype=np.float64) for s in parts], 0)
             hi = np.max([np.array(s.bbox().max, dtype=np.float64) for s in parts], 0)
             a0 = track.matrix_at(track.times[0])
             a0_inv = np.linalg.inv(a0)
-            box = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            box = np.array(
+                [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+            )
             stretches = track.keyframe_stretches()
             rigid = bool(np.allclose(stretches, stretches[0], atol=1e-9))
-            obj = MovingObject(tuple(ids), track, scene, JitTrack(track), box @ a0_inv[:3, :3].T + a0_inv[:3, 3],
-                               rigid)
+            obj = MovingObject(
+                tuple(ids),
+                track,
+                scene,
+                JitTrack(track),
+                box @ a0_inv[:3, :3].T + a0_inv[:3, 3],
+                rigid,
+            )
             if rigid:
                 r0 = a0[:3, :3] @ np.linalg.inv(stretches[0])
                 obj.a0_rot, obj.a0_t = _opaque_matrix(r0.T), _opaque3(a0[:3, 3])
@@ -166,7 +187,11 @@ class ObjectScenes:
         try:
             self.set_span(0.0, 0.0)
             zero = dr.zeros(mi.Float, 4)
-            dr.eval(self.intersect(mi.Ray3f(mi.Point3f(zero, zero, zero), mi.Vector3f(zero, zero, zero + 1.0))).t)
+            dr.eval(
+                self.intersect(
+                    mi.Ray3f(mi.Point3f(zero, zero, zero), mi.Vector3f(zero, zero, zero + 1.0))
+                ).t
+            )
         except Exception as e:  # whatever OptiX or drjit raise
             return f"tracing several scenes in one kernel failed on {mi.variant()}: {str(e).splitlines()[0]}"
         return None

@@ -12,6 +12,7 @@ The whole path is one symbolic drjit loop, traced into one kernel with the camer
 On scenes without moving objects it computes what ``path`` computes (tested against it,
 `tests/test_exact_motion.py`), so either may render a static scene.
 """
+
 from __future__ import annotations
 
 import drjit as dr
@@ -61,14 +62,18 @@ class PathIntegrator:
     that the estimate is then wrong).
     """
 
-    def __init__(self, scenes: ObjectScenes, options: IntegratorDesc, guides: bool = False, mis: bool = True):
+    def __init__(
+        self, scenes: ObjectScenes, options: IntegratorDesc, guides: bool = False, mis: bool = True
+    ):
         self.scenes = scenes
         self.max_depth = 0xFFFFFFFF if options.max_depth < 0 else options.max_depth
         self.rr_depth = options.rr_depth
         self.hide_emitters = options.hide_emitters
         self.guides = guides
         self.mis = mis
-        self.moving_lights = any(s.emitter() is not None for o in scenes.objects for s in o.scene.shapes())
+        self.moving_lights = any(
+            s.emitter() is not None for o in scenes.objects for s in o.scene.shapes()
+        )
 
     def _shadow_ray(self, si: mi.SurfaceInteraction3f, ds: mi.DirectionSample3f) -> mi.Ray3f:
         """Towards the sampled emitter point; to infinity for environment and directional
@@ -76,11 +81,18 @@ class PathIntegrator:
         finite = si.spawn_ray_to(ds.p)
         infinite = si.spawn_ray(ds.d)
         far = mi.has_flag(ds.emitter.flags(), mi.EmitterFlags.Infinite)
-        return mi.Ray3f(dr.select(far, infinite.o, finite.o), dr.select(far, infinite.d, finite.d),
-                        dr.select(far, infinite.maxt, finite.maxt), si.time, si.wavelengths)
+        return mi.Ray3f(
+            dr.select(far, infinite.o, finite.o),
+            dr.select(far, infinite.d, finite.d),
+            dr.select(far, infinite.maxt, finite.maxt),
+            si.time,
+            si.wavelengths,
+        )
 
     @dr.syntax
-    def _skip_emitters(self, ray: mi.Ray3f, si: mi.SurfaceInteraction3f, active: mi.Bool) -> mi.SurfaceInteraction3f:
+    def _skip_emitters(
+        self, ray: mi.Ray3f, si: mi.SurfaceInteraction3f, active: mi.Bool
+    ) -> mi.SurfaceInteraction3f:
         """hide_emitters: camera rays pass through emitting surfaces (as Mitsuba's)."""
         skip = active & si.is_valid() & (si.shape.emitter() != None)  # noqa: E711 (a drjit pointer test)
         layer = mi.UInt32(0)
@@ -140,11 +152,15 @@ class PathIntegrator:
             active_em &= ds.pdf != 0.0
             active_em &= ~self.scenes.occluded(self._shadow_ray(si, ds), active_em)
             value, pdf = bsdf.eval_pdf(ctx, si, si.to_local(ds.d), active_em)
-            mis_em = dr.select(ds.delta, 1.0, mis_weight(ds.pdf, pdf)) if self.mis else mi.Float(1.0)
+            mis_em = (
+                dr.select(ds.delta, 1.0, mis_weight(ds.pdf, pdf)) if self.mis else mi.Float(1.0)
+            )
             L += dr.select(active_em, beta * mis_em * value * em_weight, 0.0)
 
             # BSDF sampling
-            bs, bsdf_weight = bsdf.sample(ctx, si, sampler.next_1d(), sampler.next_2d(), active_next)
+            bs, bsdf_weight = bsdf.sample(
+                ctx, si, sampler.next_1d(), sampler.next_2d(), active_next
+            )
             valid |= si.is_valid() & ~mi.has_flag(bs.sampled_type, mi.BSDFFlags.Null)
             ray = si.spawn_ray(si.to_world(bs.wo))
             beta *= bsdf_weight

@@ -3,6 +3,7 @@
 Used by tests (a rolling shutter with no line time and a tiny exposure must equal it)
 and by benchmarks (rssim's cost against ``mi.render`` of the same samples).
 """
+
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
@@ -32,7 +33,7 @@ def perspective_xml(desc: SceneDesc, time: float) -> str:
         <float name="principal_point_offset_y" value="{desc.sensor.optics.principal_point[1]!r}"/>
         <float name="near_clip" value="{desc.sensor.near_clip!r}"/>
         <float name="far_clip" value="{desc.sensor.far_clip!r}"/>
-        <transform name="to_world"><matrix value="{' '.join(repr(float(v)) for v in m.ravel())}"/></transform>
+        <transform name="to_world"><matrix value="{" ".join(repr(float(v)) for v in m.ravel())}"/></transform>
         <sampler type="independent"/>
         <film type="hdrfilm"><integer name="width" value="{film.width}"/>
           <integer name="height" value="{film.height}"/><rfilter type="box"/></film>

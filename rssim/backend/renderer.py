@@ -17,6 +17,7 @@ by the sensor plugin (exact camera motion).  Moving objects go one of two ways
 
 Without moving objects Mitsuba's integrator renders in one pass.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,16 +28,16 @@ import mitsuba as mi
 import numpy as np
 
 from ..colour import LUMA
-from ..errors import RssimError, note, warn
 from ..description.scene import SceneDesc, check_object_motion
 from ..description.scene_split import moving_emitters
 from ..description.timing import STREAMS, sample_times
+from ..errors import RssimError, note, warn
 from .loading import load_mitsuba_scene
 from .object_motion import ObjectMotion, ParameterObjectMotion
 from .object_scenes import ObjectScenes
 from .path_integrator import PathIntegrator
-from .sampling import BLOCK, CHUNK, TimeSlices, jit_float, seed32, wavefronts
 from .rolling_shutter import RollingShutterSensor
+from .sampling import BLOCK, CHUNK, TimeSlices, jit_float, seed32, wavefronts
 
 #: accumulated per pixel: R, G, B and the valid-sample count (alpha), then with AOVs the
 #: albedo (3) and shading normal (3) of Mitsuba's aov integrator
@@ -73,8 +74,14 @@ class Renderer:
     """Loads a SceneDesc into Mitsuba (variant already set) and renders streams;
     ``method`` is how objects move: ``exact``, ``slices`` or ``still`` (none moves)."""
 
-    def __init__(self, desc: SceneDesc, object_tolerance_px: float = 0.25, max_passes: int = 512,
-                 aovs: bool = False, object_motion: str = "auto"):
+    def __init__(
+        self,
+        desc: SceneDesc,
+        object_tolerance_px: float = 0.25,
+        max_passes: int = 512,
+        aovs: bool = False,
+        object_motion: str = "auto",
+    ):
         if not mi.variant().endswith("_rgb"):
             raise RssimError(f"variant {mi.variant()} is not an RGB variant")
         if not object_tolerance_px > 0:  # NaN too
@@ -107,13 +114,15 @@ class Renderer:
             # Mitsuba's default when the scene names none: a path tracer.
             self.integrator = self.scene.integrator() or mi.load_dict({"type": "path"})
             if aovs:  # Mitsuba's aov integrator wraps the scene's: same radiance, plus the features
-                self.integrator = mi.load_dict({"type": "aov", "aovs": AOVS, "img": self.integrator})
+                self.integrator = mi.load_dict(
+                    {"type": "aov", "aovs": AOVS, "img": self.integrator}
+                )
             if self.method == "slices":
                 self.motion = ParameterObjectMotion(self.scene, desc)
         self.sampler = mi.load_dict({"type": "independent"})
         film = desc.sensor.film
         (ox, oy), (cw, ch) = film.crop_offset, film.crop_size
-        ys, xs = np.mgrid[oy:oy + ch, ox:ox + cw]
+        ys, xs = np.mgrid[oy : oy + ch, ox : ox + cw]
         self.px = xs.ravel().astype(np.float32)
         self.py = ys.ravel().astype(np.float32)
         if dr.is_jit_v(mi.Float):
@@ -136,16 +145,22 @@ class Renderer:
             return self._fall_back(why)
         lights = moving_emitters(self.desc)
         if lights and self.desc.integrator.max_depth != 1:
-            note(f"{self.desc.path}: shape id={lights[0]!r} is a moving emitter: it lights other surfaces "
-                 f"through BSDF samples only (unbiased, noisier than emitter sampling)")
+            note(
+                f"{self.desc.path}: shape id={lights[0]!r} is a moving emitter: it lights other surfaces "
+                f"through BSDF samples only (unbiased, noisier than emitter sampling)"
+            )
         return "exact"
 
     def _fall_back(self, why: str) -> str:
         """The method (with a warning saying ``why``) when exact motion cannot be used."""
         if self.desc.objects:
-            warn(f"{self.desc.path}: moving objects are rendered by time slices, not exactly: {why}")
+            warn(
+                f"{self.desc.path}: moving objects are rendered by time slices, not exactly: {why}"
+            )
             return "slices"
-        warn(f"{self.desc.path}: rssim's path integrator cannot render this scene ({why}); using Mitsuba's")
+        warn(
+            f"{self.desc.path}: rssim's path integrator cannot render this scene ({why}); using Mitsuba's"
+        )
         return "still"
 
     def set_span(self, t0: float, t1: float) -> None:
@@ -155,16 +170,20 @@ class Renderer:
 
     def intersect(self, ray: mi.Ray3f) -> mi.SurfaceInteraction3f:
         """Nearest surfaces along rays (objects as the renderer poses them)."""
-        return self.scenes.intersect(ray) if self.scenes is not None else self.scene.ray_intersect(ray)
+        return (
+            self.scenes.intersect(ray) if self.scenes is not None else self.scene.ray_intersect(ray)
+        )
 
     def _sample(self, ray: mi.Ray3f):
         """(radiance, validity, guides: 6 Floats with AOVs, else []) of camera rays."""
         if self.tracer is not None:
             return self.tracer.sample(self.sampler, ray)
-        spec, valid, aovs = self.integrator.sample(self.scene, self.sampler, mi.RayDifferential3f(ray), None, True)
+        spec, valid, aovs = self.integrator.sample(
+            self.scene, self.sampler, mi.RayDifferential3f(ray), None, True
+        )
         return spec, valid, aovs[4:10] if self.aovs else []
 
-    def slices(self, t0: float, t1: float) -> "TimeSlices":
+    def slices(self, t0: float, t1: float) -> TimeSlices:
         """The time slices over [t0, t1] that keep moving objects within the tolerance."""
         if not self.motion.moving or t1 <= t0:
             return TimeSlices(t0, t1, 1, 0.0)
@@ -173,8 +192,10 @@ class Renderer:
             return TimeSlices(t0, t1, 1, 0.0)
         passes = max(1, math.ceil(speed * (t1 - t0) / (2 * self.tolerance)))
         if passes > self.max_passes:
-            warn(f"objects move up to {speed:.0f} px/s: {passes} time slices needed for "
-                 f"{self.tolerance} px, capped at {self.max_passes}")
+            warn(
+                f"objects move up to {speed:.0f} px/s: {passes} time slices needed for "
+                f"{self.tolerance} px, capped at {self.max_passes}"
+            )
             passes = self.max_passes
         return TimeSlices(t0, t1, passes, speed * (t1 - t0) / passes / 2)
 
@@ -188,9 +209,11 @@ class Renderer:
         t0, t1 = float(pix_start.min()), float(pix_start.max() + exposure)
         for oid, track in [("camera", self.desc.sensor.camera), *self.desc.objects.items()]:
             if not track.covers(t0, t1):
-                warn(f"{self.desc.path}: exposure windows leave the keyframe span of {oid}, "
-                     f"whose pose is held there (e.g. frame {frame}, {stream_name}, "
-                     f"{t0:.4f} to {t1:.4f} s)")
+                warn(
+                    f"{self.desc.path}: exposure windows leave the keyframe span of {oid}, "
+                    f"whose pose is held there (e.g. frame {frame}, {stream_name}, "
+                    f"{t0:.4f} to {t1:.4f} s)"
+                )
         slices = self.slices(t0, t1)
         self.set_span(t0, t1)
         passes, err = slices.count, slices.error_px
@@ -201,21 +224,25 @@ class Renderer:
         if passes == 1:
             if self.motion.moving:
                 self.motion.pose_at(slices.centre(0))
-            return StreamResult(passes=passes, object_error_px=err,
-                                **self._render_one_pass(pix_start, exposure, spp, (seed, frame, sidx)))
+            return StreamResult(
+                passes=passes,
+                object_error_px=err,
+                **self._render_one_pass(pix_start, exposure, spp, (seed, frame, sidx)),
+            )
         rng = np.random.default_rng(np.random.SeedSequence([seed, frame, sidx]))
         npix = len(pix_start)
         acc = np.zeros((self.channels, npix), dtype=np.float64)
         per_block = max(1, min(spp, BLOCK // npix))
         for b, s0 in enumerate(range(0, spp, per_block)):
             ns = min(per_block, spp - s0)
-            times = sample_times(pix_start[:, None], exposure, np.arange(s0, s0 + ns), rng.random((npix, ns)),
-                                 spp)  # (npix, ns), seconds
+            times = sample_times(
+                pix_start[:, None], exposure, np.arange(s0, s0 + ns), rng.random((npix, ns)), spp
+            )  # (npix, ns), seconds
             slot = slices.slot(times).ravel()
             order = np.argsort(slot, kind="stable")
             bounds = np.concatenate([[0], np.cumsum(np.bincount(slot, minlength=passes))])
             for j in range(passes):
-                sel = order[bounds[j]:bounds[j + 1]]
+                sel = order[bounds[j] : bounds[j + 1]]
                 if len(sel) == 0:
                     continue
                 if self.motion.moving:
@@ -241,12 +268,16 @@ class Renderer:
         if self.aovs:
             y = np.tensordot(LUMA, acc[:3] / spp, 1)
             var = np.maximum(acc[10] / spp - y * y, 0.0) / max(spp - 1, 1)  # of the pixel mean
-            out.update(albedo=image(slice(4, 7)), normal=image(slice(7, 10)),
-                       variance=var.astype(np.float32).reshape(self.shape))
+            out.update(
+                albedo=image(slice(4, 7)),
+                normal=image(slice(7, 10)),
+                variance=var.astype(np.float32).reshape(self.shape),
+            )
         return out
 
-    def _render_one_pass(self, pix_start: np.ndarray, exposure: float, spp: int,
-                         seed_parts) -> dict:
+    def _render_one_pass(
+        self, pix_start: np.ndarray, exposure: float, spp: int, seed_parts
+    ) -> dict:
         """Single time slice: everything per sample happens inside the kernel.
 
         Samples of a pixel are contiguous, ``t = start + (s + xi) / spp * exposure``, and
@@ -265,19 +296,29 @@ class Renderer:
             pixel = dr.minimum(local, dr.opaque(mi.UInt32, p1 - p0 - 1)) + dr.opaque(mi.UInt32, p0)
             jitter = self.sampler.next_2d()
             xi = self.sampler.next_1d()
-            aperture = self.sampler.next_2d() if self.sensor.thin_lens else None  # pinholes: same draws as ever
-            t = sample_times(dr.gather(mi.Float, start, pixel), dr.opaque(mi.Float, exposure),
-                             mi.Float(idx - local * spp), xi, spp)
-            pos = mi.Point2f(dr.gather(mi.Float, self.px_jit, pixel) + jitter.x,
-                             dr.gather(mi.Float, self.py_jit, pixel) + jitter.y)
+            aperture = (
+                self.sampler.next_2d() if self.sensor.thin_lens else None
+            )  # pinholes: same draws as ever
+            t = sample_times(
+                dr.gather(mi.Float, start, pixel),
+                dr.opaque(mi.Float, exposure),
+                mi.Float(idx - local * spp),
+                xi,
+                spp,
+            )
+            pos = mi.Point2f(
+                dr.gather(mi.Float, self.px_jit, pixel) + jitter.x,
+                dr.gather(mi.Float, self.py_jit, pixel) + jitter.y,
+            )
             rows = self._sample_rows(*self._sample(self.sensor.ray_at(pos, t, aperture)))
             dr.eval(*rows)  # one kernel for the channels, then the per-pixel sums
             for row, value in enumerate(rows):
-                acc[row, p0:p1] += np.array(dr.block_sum(value, spp), dtype=np.float64)[:p1 - p0]
+                acc[row, p0:p1] += np.array(dr.block_sum(value, spp), dtype=np.float64)[: p1 - p0]
         return self._pixels(acc, spp)
 
-    def _render_scalar(self, stream_name, sidx, frame, spp, seed,
-                       slices: "TimeSlices") -> tuple[np.ndarray, np.ndarray | None]:
+    def _render_scalar(
+        self, stream_name, sidx, frame, spp, seed, slices: TimeSlices
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """scalar_rgb: one plain ``mi.render`` per time slice, every pixel at ``spp``,
         the sensor weighting each ray by its window's overlap with the slice.
 
@@ -291,8 +332,12 @@ class Renderer:
                 self.motion.pose_at(slices.centre(j))
             if slices.count > 1:
                 self.sensor.set_slice(*slices.bounds(j))
-            img = np.array(mi.render(self.scene, sensor=self.sensor, spp=spp, seed=seed32(seed, frame, sidx, j)),
-                           dtype=np.float64)
+            img = np.array(
+                mi.render(
+                    self.scene, sensor=self.sensor, spp=spp, seed=seed32(seed, frame, sidx, j)
+                ),
+                dtype=np.float64,
+            )
             total = total + (img[..., :3] if img.shape[-1] >= 3 else np.repeat(img[..., :1], 3, -1))
         self.sensor.set_slice()
         return np.asarray(total, dtype=np.float32), None
@@ -309,11 +354,20 @@ class Renderer:
         self.set_span(time, time)
         instant = int(round(time * 1e9)) & 0xFFFFFFFF  # ns: each instant its own samples
         # the one-pass kernel of a stream, every pixel's window shrunk to the instant
-        return StreamResult(passes=1, object_error_px=0.0,
-                            **self._render_one_pass(np.full(len(self.px), time), 0.0, spp, (seed, instant, 0x5EED)))
+        return StreamResult(
+            passes=1,
+            object_error_px=0.0,
+            **self._render_one_pass(np.full(len(self.px), time), 0.0, spp, (seed, instant, 0x5EED)),
+        )
 
-    def _splat(self, acc: np.ndarray, pix: np.ndarray, times: np.ndarray,
-               rng: np.random.Generator, seed_parts: tuple) -> None:
+    def _splat(
+        self,
+        acc: np.ndarray,
+        pix: np.ndarray,
+        times: np.ndarray,
+        rng: np.random.Generator,
+        seed_parts: tuple,
+    ) -> None:
         """Trace one sample in each listed pixel (uniform within it) at ``times`` and add
         radiance, validity and AOVs into ``acc`` (channels, npix).  pix, times: (n,)."""
         npix = acc.shape[1]
@@ -321,8 +375,12 @@ class Renderer:
         for c, (c0, c1, size) in enumerate(wavefronts(len(pix))):
             part = np.resize(np.arange(c0, c1), size)  # pad by repeating; extras dropped
             p = pix[part]
-            rgb = self._trace(self.px[p] + jitter[0, part], self.py[p] + jitter[1, part],
-                              times[part], seed32(*seed_parts, c))
+            rgb = self._trace(
+                self.px[p] + jitter[0, part],
+                self.py[p] + jitter[1, part],
+                times[part],
+                seed32(*seed_parts, c),
+            )
             n = c1 - c0
             for ch in range(acc.shape[0]):
                 acc[ch] += np.bincount(p[:n], weights=rgb[ch, :n], minlength=npix)

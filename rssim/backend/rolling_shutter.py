@@ -3,6 +3,7 @@
 Import this module only after a variant is set (`rssim.variant.select_variant`): the
 class derives from the variant's ``mi.Sensor``.  `register()` registers it explicitly.
 """
+
 from __future__ import annotations
 
 import textwrap
@@ -19,7 +20,8 @@ from .keyframes import JitTrack
 
 
 class RollingShutterSensor(mi.Sensor):
-    __doc__ = r"""Rolling-shutter pinhole camera with per-ray time and per-ray camera motion.
+    __doc__ = (
+        r"""Rolling-shutter pinhole camera with per-ray time and per-ray camera motion.
 
     Line i (0-based, in output-image coordinates along the scan) of frame k is exposed
     over ``[c_i - T/2, c_i + T/2]`` with ``c_i = k/frame_rate + (i - (M-1)/2) * line_time``.
@@ -27,7 +29,9 @@ class RollingShutterSensor(mi.Sensor):
     evaluated at that time (keyframes set by rssim from ``<animation name="to_world">``).
     Parameters (`rssim.description.sensor_params`, their single home):
 
-""" + textwrap.indent(rst_table(), "    ") + r"""
+"""
+        + textwrap.indent(rst_table(), "    ")
+        + r"""
 
     Besides these: ``to_world`` (camera-to-world, Mitsuba axes: +z forward, +y up, +x left;
     an ``<animation name="to_world">`` in rssim scenes), ``film`` (size and crop; the pixel
@@ -38,6 +42,7 @@ class RollingShutterSensor(mi.Sensor):
     RS timing are exact; object motion needs rssim's renderer (released Mitsuba ignores
     ``ray.time`` for geometry).
     """
+    )
 
     def __init__(self, props: mi.Properties):
         # The render loop passes time = shutter_open + u * (shutter_close - shutter_open):
@@ -55,7 +60,10 @@ class RollingShutterSensor(mi.Sensor):
         self.timing, self.K = resolved.timing, resolved.K
         self.k1, self.k2 = resolved.distortion
         self.near_clip, self.far_clip = resolved.near_clip, resolved.far_clip
-        self.aperture_radius, self.focus_distance = resolved.aperture_radius, resolved.focus_distance
+        self.aperture_radius, self.focus_distance = (
+            resolved.aperture_radius,
+            resolved.focus_distance,
+        )
         self.m_needs_sample_3 = self.thin_lens  # mi.render then draws aperture samples
         m = np.array(self.world_transform().matrix, dtype=np.float64).reshape(4, 4)
         self.set_motion(Track.static(m))
@@ -100,7 +108,9 @@ class RollingShutterSensor(mi.Sensor):
         """True when rays start on an aperture disk (depth of field), not at a pinhole."""
         return self.aperture_radius > 0.0
 
-    def ray_at(self, pixel: mi.Point2f, time: mi.Float, aperture: mi.Point2f | None = None) -> mi.Ray3f:
+    def ray_at(
+        self, pixel: mi.Point2f, time: mi.Float, aperture: mi.Point2f | None = None
+    ) -> mi.Ray3f:
         """Primary ray through full-film pixel coordinates ``pixel`` at absolute ``time``.
 
         With a thin lens, ``aperture`` (a uniform sample of [0, 1)^2; None: the lens
@@ -129,19 +139,24 @@ class RollingShutterSensor(mi.Sensor):
         return mi.Ray3f(origin + d * near_t, d, far_t - near_t, time, mi.Color0f())
 
     def line_index(self, pixel: mi.Point2f) -> mi.Float:
-        return line_index(pixel.x, pixel.y, self.timing.readout_direction, self.width, self.height,
-                          floor=dr.floor)
+        return line_index(
+            pixel.x, pixel.y, self.timing.readout_direction, self.width, self.height, floor=dr.floor
+        )
 
     # ---- mi.Sensor interface -------------------------------------------------------
     def sample_ray(self, time, sample1, sample2, sample3, active=True):
-        pixel = mi.Point2f(self.crop_offset[0] + sample2.x * self.crop_size[0],
-                           self.crop_offset[1] + sample2.y * self.crop_size[1])
+        pixel = mi.Point2f(
+            self.crop_offset[0] + sample2.x * self.crop_size[0],
+            self.crop_offset[1] + sample2.y * self.crop_size[1],
+        )
         centre = self.t_line0 + self.line_index(pixel) * self.t_step
         lo = dr.maximum(centre - 0.5 * self.t_exposure, self.slice_lo)
         hi = dr.minimum(centre + 0.5 * self.t_exposure, self.slice_hi)
         width = dr.maximum(hi - lo, 0.0)
         # mi.render gives one uniform sample per ray: a single stratum of the clipped window
-        return self.ray_at(pixel, sample_times(lo, width, 0.0, time, 1), sample3), mi.Spectrum(width / self.t_exposure)
+        return self.ray_at(pixel, sample_times(lo, width, 0.0, time, 1), sample3), mi.Spectrum(
+            width / self.t_exposure
+        )
 
     def sample_ray_differential(self, time, sample1, sample2, sample3, active=True):
         ray, weight = self.sample_ray(time, sample1, sample2, sample3, active)
@@ -149,8 +164,10 @@ class RollingShutterSensor(mi.Sensor):
 
     def to_string(self):
         t = self.timing
-        return (f"RollingShutterSensor[{self.width}x{self.height}, {t.readout_direction}, "
-                f"line_time={t.line_time:g}, exposure={t.exposure_time:g}]")
+        return (
+            f"RollingShutterSensor[{self.width}x{self.height}, {t.readout_direction}, "
+            f"line_time={t.line_time:g}, exposure={t.exposure_time:g}]"
+        )
 
 
 def _param(value: float):

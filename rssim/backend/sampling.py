@@ -3,6 +3,7 @@ slices of a frame's span, power-of-two wavefronts, per-launch seeds and the alig
 buffers that keep drjit's kernel cache warm.  The time of each sample is
 `rssim.description.timing.sample_times`; the estimator that uses all this is
 `rssim.backend.renderer`."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -66,8 +67,10 @@ def wavefronts(n: int, chunk: int = CHUNK) -> list[tuple[int, int, int]]:
         quantum = 1 << max(0, rest.bit_length() - bits)
         return -(-rest // quantum) * quantum
 
-    total = min((padded(b) for b in (1, 2, 3)),
-                key=lambda p: p * CHUNK // chunk + LAUNCH_COST * bin(p).count("1"))
+    total = min(
+        (padded(b) for b in (1, 2, 3)),
+        key=lambda p: p * CHUNK // chunk + LAUNCH_COST * bin(p).count("1"),
+    )
     bit = 1 << total.bit_length()
     while total:
         bit >>= 1
@@ -87,7 +90,7 @@ def jit_float(a: np.ndarray) -> mi.Float:
     a = np.asarray(a, dtype=np.float32).ravel()
     buf = np.empty(a.size + 16, dtype=np.float32)
     off = (-buf.ctypes.data % 64) // 4
-    out = buf[off:off + a.size]
+    out = buf[off : off + a.size]
     out[...] = a
     return mi.Float(out)
 

@@ -20,6 +20,7 @@ beside it (and blur from ``generator.motion_stats``).
 config's ground-truth motion on small sequences (geometry only, no path tracing) and
 scales every speed-like range so that the median per-frame p95 lands on the target.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -38,9 +39,19 @@ QUANTILES = (5, 25, 50, 75, 95)
 FLOW_METHODS = ("dis", "tvl1")
 LAYOUTS = ("bsrscd", "fastec", "pairs", "auto")
 #: the generator ranges a motion scale multiplies (everything that sets an image speed)
-SPEED_FIELDS = {"ego": ("driving_speed", "walking_speed", "pan_rate", "sway", "suspension", "tremor", "vibration",
-                        "bob"),
-                "objects": ("vehicle_speed", "pedestrian_speed", "cyclist_speed", "turn_rate", "spin_rate")}
+SPEED_FIELDS = {
+    "ego": (
+        "driving_speed",
+        "walking_speed",
+        "pan_rate",
+        "sway",
+        "suspension",
+        "tremor",
+        "vibration",
+        "bob",
+    ),
+    "objects": ("vehicle_speed", "pedestrian_speed", "cyclist_speed", "turn_rate", "spin_rate"),
+}
 
 
 @dataclass(frozen=True)
@@ -99,7 +110,9 @@ def _bsrscd(root: Path) -> list[Pair]:
             rs = _frames(rolling / seq, ".png")
             gs = _frames(layout.sequence(split, layout.GLOBAL, seq), ".png")
             if sorted(rs) != sorted(gs):
-                raise RssimError(f"{rolling / seq}: its frames do not match {layout.sequence(split, layout.GLOBAL, seq)}")
+                raise RssimError(
+                    f"{rolling / seq}: its frames do not match {layout.sequence(split, layout.GLOBAL, seq)}"
+                )
             gt_dir = layout.render_folder(split, seq)
             for k in sorted(rs):
                 gt = gt_dir.gt("rs_to_gs", k)
@@ -132,7 +145,9 @@ def _grey(path: Path) -> np.ndarray:
     from ..io import read_png
 
     raw = read_png(path)
-    a = raw.astype(np.float64) / (65535.0 if raw.dtype == np.uint16 else 255.0)  # by bit depth, not content
+    a = raw.astype(np.float64) / (
+        65535.0 if raw.dtype == np.uint16 else 255.0
+    )  # by bit depth, not content
     if a.ndim == 3:
         a = a[..., :3] @ np.array(LUMA)
     return a
@@ -172,8 +187,14 @@ def flow(rs: np.ndarray, gs: np.ndarray, method: str = "dis") -> tuple[np.ndarra
     fwd, bwd = estimate(rs, gs), estimate(gs, rs)
     h, w = rs.shape
     yy, xx = np.mgrid[:h, :w].astype(np.float32)
-    back = cv2.remap(bwd, xx + fwd[..., 0], yy + fwd[..., 1], cv2.INTER_LINEAR,
-                     borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+    back = cv2.remap(
+        bwd,
+        xx + fwd[..., 0],
+        yy + fwd[..., 1],
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=np.nan,
+    )
     length = np.hypot(fwd[..., 0], fwd[..., 1])
     error = np.hypot(*(fwd + back).transpose(2, 0, 1))
     valid = error < CONSISTENCY_PX * w / 160 + 0.05 * length  # NaN (left the frame) fails
@@ -191,7 +212,9 @@ def summarize(frames: list[dict]) -> dict:
     out: dict = {"frames": len(frames)}
     for stat in ("p50", "p95"):
         values = np.array([f[stat] for f in frames])
-        out[f"per_frame_{stat}"] = {f"q{q}": round(float(np.percentile(values, q)), 3) for q in QUANTILES}
+        out[f"per_frame_{stat}"] = {
+            f"q{q}": round(float(np.percentile(values, q)), 3) for q in QUANTILES
+        }
     return out
 
 
@@ -203,21 +226,28 @@ def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
     for pair in pairs:
         rs, gs = _grey(pair.rs), _grey(pair.gs)
         if rs.shape != gs.shape:
-            raise RssimError(f"{pair.rs}: {rs.shape[1]}x{rs.shape[0]}, but its GS frame {pair.gs} is "
-                             f"{gs.shape[1]}x{gs.shape[0]}")
+            raise RssimError(
+                f"{pair.rs}: {rs.shape[1]}x{rs.shape[0]}, but its GS frame {pair.gs} is "
+                f"{gs.shape[1]}x{gs.shape[0]}"
+            )
         d, valid = flow(rs, gs, method)
         magnitude = np.where(valid, np.hypot(d[..., 0], d[..., 1]), np.nan)
         if valid.mean() < 0.05:
-            raise RssimError(f"{pair.rs}: the flow to {pair.gs.name} is consistent on {valid.mean():.0%} of "
-                             f"the pixels: not a pair of the same view?")
+            raise RssimError(
+                f"{pair.rs}: the flow to {pair.gs.name} is consistent on {valid.mean():.0%} of "
+                f"the pixels: not a pair of the same view?"
+            )
         measured.append(frame_stats(magnitude, rs.shape[1]))
         if pair.gt is not None:
             g = read_gt(pair.gt, "rs_to_gs")
             truth.append(frame_stats(np.hypot(g[..., 0], g[..., 1]), rs.shape[1]))
         if progress is not None:
             progress(1)
-    result = {"instrument": {"flow": method, "width": WIDTH}, "measured": summarize(measured),
-              "per_frame_measured": measured}
+    result = {
+        "instrument": {"flow": method, "width": WIDTH},
+        "measured": summarize(measured),
+        "per_frame_measured": measured,
+    }
     if truth:
         result.update(ground_truth=summarize(truth), per_frame_ground_truth=truth)
     return result
@@ -228,12 +258,16 @@ def blur_stats(root: Path) -> dict | None:
     values = _blur_values(root)
     if not values:
         return None
-    return {"frames": len(values), "per_frame_p95": {f"q{q}": round(float(np.percentile(values, q)), 3)
-                                                     for q in QUANTILES}}
+    return {
+        "frames": len(values),
+        "per_frame_p95": {f"q{q}": round(float(np.percentile(values, q)), 3) for q in QUANTILES},
+    }
 
 
 # --------------------------------------------------------------------------- fitting the generator
-def probe_motion(config, seeds: list[int], size: tuple[int, int] = (160, 120), frames: int = 3) -> list[dict]:
+def probe_motion(
+    config, seeds: list[int], size: tuple[int, int] = (160, 120), frames: int = 3
+) -> list[dict]:
     """Ground-truth per-frame stats of |rs_to_gs| (scaled to `WIDTH`) of streets built from
     ``config`` with ``seeds``: geometry only (ray casts), no path tracing."""
     import tempfile
@@ -264,13 +298,15 @@ def scaled_config(config, scale: float):
     sections = {}
     for section, fields in SPEED_FIELDS.items():
         current = getattr(config, section)
-        sections[section] = dataclasses.replace(current, **{
-            f: tuple(round(v * scale, 4) for v in getattr(current, f)) for f in fields})
+        sections[section] = dataclasses.replace(
+            current, **{f: tuple(round(v * scale, 4) for v in getattr(current, f)) for f in fields}
+        )
     return dataclasses.replace(config, **sections)
 
 
-def fit_motion_scale(config, target_p95: float, seeds: list[int], size=(160, 120), frames: int = 3,
-                     rounds: int = 3) -> tuple[float, list[dict]]:
+def fit_motion_scale(
+    config, target_p95: float, seeds: list[int], size=(160, 120), frames: int = 3, rounds: int = 3
+) -> tuple[float, list[dict]]:
     """The scale of `scaled_config` whose probes' median per-frame p95 |rs_to_gs| is
     ``target_p95`` (px at `WIDTH`) within 5 %, and the probes measured at that scale.
     Image speeds grow about linearly with every speed, so each round multiplies the scale
@@ -311,13 +347,19 @@ def histogram(sets: dict[str, dict], path: Path) -> None:
 
     from ..io import atomic_path
 
-    panels = [("p50", "per-frame median |RS->GS| (px @ 640)"), ("p95", "per-frame p95 |RS->GS| (px @ 640)")]
+    panels = [
+        ("p50", "per-frame median |RS->GS| (px @ 640)"),
+        ("p95", "per-frame p95 |RS->GS| (px @ 640)"),
+    ]
     if any("blur" in s for s in sets.values()):
         panels.append(("blur", "per-frame p95 blur (px @ 640, ground truth)"))
     fig, axes = plt.subplots(1, len(panels), figsize=(4.3 * len(panels), 3.4))
     for ax, (stat, title) in zip(np.atleast_1d(axes), panels):
-        series = {name: s["blur"] if stat == "blur" else [f[stat] for f in s["frames"]]
-                  for name, s in sets.items() if stat != "blur" or "blur" in s}
+        series = {
+            name: s["blur"] if stat == "blur" else [f[stat] for f in s["frames"]]
+            for name, s in sets.items()
+            if stat != "blur" or "blur" in s
+        }
         hi = max([max(v) for v in series.values() if len(v)] + [1.0])
         bins = np.linspace(0, hi * 1.05, 30)
         for name, values in series.items():
@@ -331,8 +373,15 @@ def histogram(sets: dict[str, dict], path: Path) -> None:
     plt.close(fig)
 
 
-def calibrate(pairs_root: Path, layout: str = "auto", rssim: Path | None = None, method: str = "dis",
-              fit: bool = False, config_path: Path | None = None, out: Path = Path("calibration")) -> list[Path]:
+def calibrate(
+    pairs_root: Path,
+    layout: str = "auto",
+    rssim: Path | None = None,
+    method: str = "dis",
+    fit: bool = False,
+    config_path: Path | None = None,
+    out: Path = Path("calibration"),
+) -> list[Path]:
     """`rssim calibrate`: figures of the pairs (and of an rssim dataset, with the same
     instrument and its ground truth); with ``fit`` a config whose motion reproduces the
     pairs.  Everything is validated and measured before the first file is written."""
@@ -364,9 +413,13 @@ def calibrate(pairs_root: Path, layout: str = "auto", rssim: Path | None = None,
         target = report["pairs"]["measured"]["per_frame_p95"]["q50"]
         scale, probes = fit_motion_scale(config, target, seeds=list(range(16)))
         fitted = scaled_config(config, scale)
-        report["fit"] = {"target_median_p95": target, "scale": round(scale, 4), "probes": summarize(probes),
-                         "note": "every speed-like range of [ego] and [objects] times scale; probes: 16 "
-                                 "sequences x 3 frames at 160x120, ground truth"}
+        report["fit"] = {
+            "target_median_p95": target,
+            "scale": round(scale, 4),
+            "probes": summarize(probes),
+            "note": "every speed-like range of [ego] and [objects] times scale; probes: 16 "
+            "sequences x 3 frames at 160x120, ground truth",
+        }
         sets["fitted config (ground truth)"] = {"frames": probes}
         toml = config_toml(fitted)
     written = [out / "calibration.json", out / "calibration.png"]
@@ -384,5 +437,8 @@ def _blur_values(root: Path) -> list[float]:
     for split, name in layout.complete_sequences():
         meta = json.loads(layout.render_folder(split, name).meta.read_text())
         width = meta["film"]["crop_size"][0]
-        values += [f["blur_px"]["p95"] * WIDTH / width for f in meta.get("generator", {}).get("motion_stats", [])]
+        values += [
+            f["blur_px"]["p95"] * WIDTH / width
+            for f in meta.get("generator", {}).get("motion_stats", [])
+        ]
     return values

@@ -55,6 +55,7 @@ that soft: without it, rendered edges and textures alone measured 2 grey levels 
 noise estimator, twice real footage's total.  ``noiseless()`` of a default profile (no noise, no CFA,
 sRGB) reproduces plain sRGB encoding.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -91,18 +92,26 @@ class CameraProfile:
     psf_px: float = 0.0
     binning: int = 2
 
-    def noiseless(self) -> "CameraProfile":
+    def noiseless(self) -> CameraProfile:
         """The same camera without noise, CFA, lens blur or misalignment and with the sRGB curve: for
         the default profiles (radiance 1 fills the full well) this is plain sRGB encoding."""
-        return dataclasses.replace(self, read_noise=0.0, shot_noise=False, cfa="none", response="srgb",
-                                   misalign_px=(0.0, 0.0), misalign_deg=0.0, psf_px=0.0)
+        return dataclasses.replace(
+            self,
+            read_noise=0.0,
+            shot_noise=False,
+            cfa="none",
+            response="srgb",
+            misalign_px=(0.0, 0.0),
+            misalign_deg=0.0,
+            psf_px=0.0,
+        )
 
-    def without_noise(self) -> "CameraProfile":
+    def without_noise(self) -> CameraProfile:
         """The same camera without shot and read noise (CFA, demosaic, response curve and
         misalignment kept): what it would deliver of the same scene with no noise at all."""
         return dataclasses.replace(self, read_noise=0.0, shot_noise=False)
 
-    def validate(self, where: str = "camera") -> "CameraProfile":
+    def validate(self, where: str = "camera") -> CameraProfile:
         for name in ("full_well", "quantum_scale", "transmission", "gain", "gamma"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v > 0 and math.isfinite(v)):
@@ -110,18 +119,30 @@ class CameraProfile:
         if not (isinstance(self.read_noise, (int, float)) and self.read_noise >= 0):
             raise RssimError(f"{where}: read_noise must be >= 0, got {self.read_noise!r}")
         if self.cfa not in CFA_PATTERNS:
-            raise RssimError(f"{where}: unknown cfa {self.cfa!r} (expected {', '.join(CFA_PATTERNS)})")
+            raise RssimError(
+                f"{where}: unknown cfa {self.cfa!r} (expected {', '.join(CFA_PATTERNS)})"
+            )
         if self.demosaic not in DEMOSAIC:
-            raise RssimError(f"{where}: unknown demosaic {self.demosaic!r} (expected {', '.join(DEMOSAIC)})")
+            raise RssimError(
+                f"{where}: unknown demosaic {self.demosaic!r} (expected {', '.join(DEMOSAIC)})"
+            )
         if self.response not in RESPONSES:
-            raise RssimError(f"{where}: unknown response {self.response!r} (expected {', '.join(RESPONSES)})")
+            raise RssimError(
+                f"{where}: unknown response {self.response!r} (expected {', '.join(RESPONSES)})"
+            )
         if not (isinstance(self.binning, int) and 1 <= self.binning <= 4):
             raise RssimError(f"{where}: binning must be an integer in [1, 4], got {self.binning!r}")
         if not (isinstance(self.psf_px, (int, float)) and 0 <= self.psf_px <= 5):
             raise RssimError(f"{where}: psf_px must be in [0, 5] px, got {self.psf_px!r}")
-        if len(self.misalign_px) != 2 or math.hypot(*self.misalign_px) >= 1 or abs(self.misalign_deg) > 1:
-            raise RssimError(f"{where}: misalignment must stay under 1 px (misalign_px {list(self.misalign_px)}, "
-                             f"misalign_deg {self.misalign_deg})")
+        if (
+            len(self.misalign_px) != 2
+            or math.hypot(*self.misalign_px) >= 1
+            or abs(self.misalign_deg) > 1
+        ):
+            raise RssimError(
+                f"{where}: misalignment must stay under 1 px (misalign_px {list(self.misalign_px)}, "
+                f"misalign_deg {self.misalign_deg})"
+            )
         return self
 
     def electrons_per_unit(self, exposure: float, exposure_gain: float = 1.0) -> float:
@@ -129,8 +150,9 @@ class CameraProfile:
         return exposure_gain / self.gain * exposure * self.transmission * self.quantum_scale
 
 
-def default_profiles(rs_exposure: float = DEFAULT_EXPOSURE_TIME,
-                     gs_exposure: float = DEFAULT_GS_EXPOSURE_TIME) -> dict[str, CameraProfile]:
+def default_profiles(
+    rs_exposure: float = DEFAULT_EXPOSURE_TIME, gs_exposure: float = DEFAULT_GS_EXPOSURE_TIME
+) -> dict[str, CameraProfile]:
     """BS-RSCD-like pair behind a 50/50 splitter, the RS camera's ND filter equalising
     intensities: ND gs_exposure / rs_exposure (1/8 for BS-RSCD's 16 ms and 2 ms)."""
     nd = min(1.0, gs_exposure / rs_exposure) if rs_exposure > 0 else 1.0
@@ -143,7 +165,9 @@ def _profile(base: CameraProfile, overrides: dict, where: str) -> CameraProfile:
     names = {f.name for f in dataclasses.fields(CameraProfile)}
     for k in overrides:
         if k not in names:
-            raise RssimError(f"{where}: unknown key {k!r} (expected one of {', '.join(sorted(names))})")
+            raise RssimError(
+                f"{where}: unknown key {k!r} (expected one of {', '.join(sorted(names))})"
+            )
     values = dict(overrides)
     if "misalign_px" in values:
         values["misalign_px"] = tuple(values["misalign_px"])
@@ -155,31 +179,50 @@ def profile_from_record(record: dict, where: str) -> CameraProfile:
     return _profile(CameraProfile(), record, where)
 
 
-def camera_profiles(section: dict, exposures: tuple[float, float] = (DEFAULT_EXPOSURE_TIME, DEFAULT_GS_EXPOSURE_TIME)
-                    ) -> tuple[dict[str, CameraProfile], dict[str, tuple[float, float]]]:
+def camera_profiles(
+    section: dict,
+    exposures: tuple[float, float] = (DEFAULT_EXPOSURE_TIME, DEFAULT_GS_EXPOSURE_TIME),
+) -> tuple[dict[str, CameraProfile], dict[str, tuple[float, float]]]:
     """The ``[camera]`` config section -> ({"rs", "gs"} profiles, random ranges), validated;
     ``exposures`` (RS t_e, GS t_gs in s) set the default ND filter (`default_profiles`)."""
     section = dict(section or {})
     unknown = set(section) - {"rs", "gs", "random"}
     if unknown:
-        raise RssimError(f"config [camera]: unknown key {sorted(unknown)[0]!r} (expected rs, gs, random)")
+        raise RssimError(
+            f"config [camera]: unknown key {sorted(unknown)[0]!r} (expected rs, gs, random)"
+        )
     base = default_profiles(*exposures)
-    profiles = {c: _profile(base[c], section.get(c, {}), f"config [camera.{c}]") for c in ("rs", "gs")}
-    ranges = {"gain": (1.0, 1.8), "read_noise": (2.0, 6.0), "gamma": (2.0, 2.4),
-              "misalign_px": (0.0, 0.25), "misalign_deg": (0.0, 0.05), "psf_px": (0.4, 0.8)}
+    profiles = {
+        c: _profile(base[c], section.get(c, {}), f"config [camera.{c}]") for c in ("rs", "gs")
+    }
+    ranges = {
+        "gain": (1.0, 1.8),
+        "read_noise": (2.0, 6.0),
+        "gamma": (2.0, 2.4),
+        "misalign_px": (0.0, 0.25),
+        "misalign_deg": (0.0, 0.05),
+        "psf_px": (0.4, 0.8),
+    }
     for k, v in dict(section.get("random", {})).items():
         if k not in RANDOM_KEYS:
-            raise RssimError(f"config [camera.random]: unknown key {k!r} (expected {', '.join(RANDOM_KEYS)})")
+            raise RssimError(
+                f"config [camera.random]: unknown key {k!r} (expected {', '.join(RANDOM_KEYS)})"
+            )
         if not (isinstance(v, (list, tuple)) and len(v) == 2 and 0 <= v[0] <= v[1]):
-            raise RssimError(f"config [camera.random] {k} must be [low, high] with 0 <= low <= high, got {v!r}")
+            raise RssimError(
+                f"config [camera.random] {k} must be [low, high] with 0 <= low <= high, got {v!r}"
+            )
         ranges[k] = (float(v[0]), float(v[1]))
     if ranges["misalign_px"][1] >= 1:
         raise RssimError("config [camera.random] misalign_px must stay under 1 px")
     return profiles, ranges
 
 
-def draw_profiles(section: dict, rng: np.random.Generator,
-                  exposures: tuple[float, float] = (DEFAULT_EXPOSURE_TIME, DEFAULT_GS_EXPOSURE_TIME)) -> dict[str, CameraProfile]:
+def draw_profiles(
+    section: dict,
+    rng: np.random.Generator,
+    exposures: tuple[float, float] = (DEFAULT_EXPOSURE_TIME, DEFAULT_GS_EXPOSURE_TIME),
+) -> dict[str, CameraProfile]:
     """Per-sequence profiles: the configured ones with the random ranges drawn.
 
     Gain and read noise are drawn per camera; gamma and the lens blur are shared (one
@@ -191,11 +234,16 @@ def draw_profiles(section: dict, rng: np.random.Generator,
     gamma = u("gamma")
     out = {}
     for cam in ("rs", "gs"):
-        out[cam] = dataclasses.replace(profiles[cam], gain=u("gain"), read_noise=u("read_noise"), gamma=gamma)
+        out[cam] = dataclasses.replace(
+            profiles[cam], gain=u("gain"), read_noise=u("read_noise"), gamma=gamma
+        )
     angle = rng.uniform(0, 2 * np.pi)
     shift = u("misalign_px")
-    out["gs"] = dataclasses.replace(out["gs"], misalign_px=(shift * math.cos(angle), shift * math.sin(angle)),
-                                    misalign_deg=u("misalign_deg") * float(rng.choice([-1, 1])))
+    out["gs"] = dataclasses.replace(
+        out["gs"],
+        misalign_px=(shift * math.cos(angle), shift * math.sin(angle)),
+        misalign_deg=u("misalign_deg") * float(rng.choice([-1, 1])),
+    )
     psf = u("psf_px")
     out = {c: dataclasses.replace(p, psf_px=psf) for c, p in out.items()}
     return {c: p.validate(f"camera {c}") for c, p in out.items()}
@@ -242,16 +290,23 @@ def misalign(image: np.ndarray, profile: CameraProfile) -> np.ndarray:
     # output(p) = input(R^-1 (p - c - s) + c): content moves by +s and rotates by a
     inv = rot.T
     offset = centre - inv @ (centre + np.array([dy, dx]))
-    return np.stack([affine_transform(image[..., ch], inv, offset=offset, order=1, mode="nearest")
-                     for ch in range(image.shape[2])], -1)
+    return np.stack(
+        [
+            affine_transform(image[..., ch], inv, offset=offset, order=1, mode="nearest")
+            for ch in range(image.shape[2])
+        ],
+        -1,
+    )
 
 
 def _demosaic(raw: np.ndarray, profile: CameraProfile) -> np.ndarray:
     import colour_demosaicing as cd
 
-    fn = {"malvar2004": cd.demosaicing_CFA_Bayer_Malvar2004,
-          "menon2007": cd.demosaicing_CFA_Bayer_Menon2007,
-          "bilinear": cd.demosaicing_CFA_Bayer_bilinear}[profile.demosaic]
+    fn = {
+        "malvar2004": cd.demosaicing_CFA_Bayer_Malvar2004,
+        "menon2007": cd.demosaicing_CFA_Bayer_Menon2007,
+        "bilinear": cd.demosaicing_CFA_Bayer_bilinear,
+    }[profile.demosaic]
     return np.asarray(fn(raw, profile.cfa), dtype=np.float64)
 
 
@@ -264,8 +319,13 @@ def cfa_mask(h: int, w: int, pattern: str) -> np.ndarray:
     return m
 
 
-def expose(linear: np.ndarray, profile: CameraProfile, exposure: float, rng: np.random.Generator,
-           exposure_gain: float = 1.0) -> np.ndarray:
+def expose(
+    linear: np.ndarray,
+    profile: CameraProfile,
+    exposure: float,
+    rng: np.random.Generator,
+    exposure_gain: float = 1.0,
+) -> np.ndarray:
     """Linear (H, W, 3) radiance -> normalised sensor values v (H, W, 3) float64 in [0, 1]
     (before the response curve): lens blur, misalignment, electrons, noise, full well,
     CFA + demosaic on ``binning`` x ``binning`` photosites per pixel, averaged back."""
@@ -291,8 +351,13 @@ def expose(linear: np.ndarray, profile: CameraProfile, exposure: float, rng: np.
     return v
 
 
-def develop(linear: np.ndarray, profile: CameraProfile, exposure: float, rng: np.random.Generator,
-            exposure_gain: float = 1.0) -> np.ndarray:
+def develop(
+    linear: np.ndarray,
+    profile: CameraProfile,
+    exposure: float,
+    rng: np.random.Generator,
+    exposure_gain: float = 1.0,
+) -> np.ndarray:
     """The full pipeline: linear (H, W, 3) -> uint8 (H, W, 3)."""
     return to_uint8(response_curve(expose(linear, profile, exposure, rng, exposure_gain), profile))
 

@@ -12,6 +12,7 @@ another identity is refused unless ``overwrite``.  ``OUT/manifest.json`` and
 ``OUT/motion_histogram.png`` are written once all N sequences are complete (by the run
 that completes them, or by ``finalize``).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -43,14 +44,20 @@ def _claim(out: Path, settings: GenerateSettings) -> None:
         if theirs == mine:
             return
         if not settings.overwrite:
-            raise RssimError(f"{out}: holds a dataset with a different config, seed, splits or gt "
-                             f"(see {ident.name}); use --overwrite to replace it")
+            raise RssimError(
+                f"{out}: holds a dataset with a different config, seed, splits or gt "
+                f"(see {ident.name}); use --overwrite to replace it"
+            )
     elif out.is_dir() and any(out.iterdir()) and not settings.overwrite:
-        raise RssimError(f"{out}: exists and is not an rssim dataset; use --overwrite or another folder")
+        raise RssimError(
+            f"{out}: exists and is not an rssim dataset; use --overwrite or another folder"
+        )
     if settings.overwrite and out.is_dir():
         busy = live_lock_below(out, f"*/{layout.RENDER}/*")
         if busy is not None:
-            raise RssimError(f"{out}: cannot --overwrite while {busy[0]} is being written by {holder(busy[1])}")
+            raise RssimError(
+                f"{out}: cannot --overwrite while {busy[0]} is being written by {holder(busy[1])}"
+            )
         for p in layout.top_level():
             if p.is_dir():
                 shutil.rmtree(p)
@@ -74,11 +81,18 @@ def generate(out: str | Path, settings: GenerateSettings, progress: bool = True)
     """
     out = Path(out)
     settings.validate()
-    runner = make_runner(settings.workers, settings.threads, settings.ray)  # Ray connects before any write
+    runner = make_runner(
+        settings.workers, settings.threads, settings.ray
+    )  # Ray connects before any write
     _claim(out, settings)
     tasks = [t for t in plan(out, settings) if not is_complete(t)]
-    runner(functools.partial(run_sequence, settings=settings), tasks,
-           settings.config.render.frames, progress, "rssim generate")
+    runner(
+        functools.partial(run_sequence, settings=settings),
+        tasks,
+        settings.config.render.frames,
+        progress,
+        "rssim generate",
+    )
     all_tasks = plan(out, dataclasses.replace(settings, shard=(0, 1)))
     if all(is_complete(t) for t in all_tasks):
         return finalize(out, settings)
@@ -91,13 +105,17 @@ def finalize(out: str | Path, settings: GenerateSettings) -> Path:
     settings.validate()
     layout = DatasetLayout(out)
     ident = layout.identity
-    if not ident.is_file() or json.loads(ident.read_text()) != json.loads(json.dumps(settings.identity())):
+    if not ident.is_file() or json.loads(ident.read_text()) != json.loads(
+        json.dumps(settings.identity())
+    ):
         raise RssimError(f"{out}: no dataset with this config, seed, splits and gt to finalize")
     tasks = plan(out, dataclasses.replace(settings, shard=(0, 1)))
     missing = [t.name for t in tasks if not is_complete(t)]
     if missing:
-        raise RssimError(f"{out}: {len(missing)} of {len(tasks)} sequences are incomplete "
-                         f"(first: {missing[0]}); run the remaining shards first")
+        raise RssimError(
+            f"{out}: {len(missing)} of {len(tasks)} sequences are incomplete "
+            f"(first: {missing[0]}); run the remaining shards first"
+        )
     metas = [json.loads(t.render_folder().meta.read_text()) for t in tasks]
     assets: dict = {}
     for m in metas:
@@ -105,22 +123,36 @@ def finalize(out: str | Path, settings: GenerateSettings) -> Path:
             assets.setdefault((a["source"], a["licence"]), set()).add(a["name"])
     import drjit
     import mitsuba
+
     manifest = {
         **settings.identity(),
-        "versions": {"rssim": __version__, "mitsuba": mitsuba.__version__, "drjit": drjit.__version__},
+        "versions": {
+            "rssim": __version__,
+            "mitsuba": mitsuba.__version__,
+            "drjit": drjit.__version__,
+        },
         "split_rule": "u_j = frac((j + 0.5) * golden ratio); split = the cumulative weight interval holding u_j",
         "seed_rule": "sequence seed = numpy SeedSequence([dataset seed, j]).generate_state(1)[0]",
         "layout": "<split>/rolling/<seq>/<k:05d>.png (RS blurry, camera pipeline), <split>/global/<seq>/ "
-                  "(GS sharp), <split>/rssim/<seq>/ (rssim render folder; meta.json written last)",
-        "sequences": [{"index": t.index, "name": t.name, "split": t.split, "seed": t.seed,
-                       "ego": m["generator"]["scene"]["ego"]["mode"], "frames": len(m["frames"])}
-                      for t, m in zip(tasks, metas)],
-        "assets": [{"source": s, "licence": lic, "files": sorted(names)}
-                   for (s, lic), names in sorted(assets.items())],
+        "(GS sharp), <split>/rssim/<seq>/ (rssim render folder; meta.json written last)",
+        "sequences": [
+            {
+                "index": t.index,
+                "name": t.name,
+                "split": t.split,
+                "seed": t.seed,
+                "ego": m["generator"]["scene"]["ego"]["mode"],
+                "frames": len(m["frames"]),
+            }
+            for t, m in zip(tasks, metas)
+        ],
+        "assets": [
+            {"source": s, "licence": lic, "files": sorted(names)}
+            for (s, lic), names in sorted(assets.items())
+        ],
     }
     from .stats import motion_histogram
+
     motion_histogram(metas, [t.split for t in tasks], layout.motion_histogram)
     write_json(layout.manifest, manifest)
     return layout.manifest
-
-

@@ -23,10 +23,12 @@ image content (motion differences) that swamps the lines.  `noise_free_reference
 it from the EXR the PNG was developed from (rssim's physical rendering; the row-copy
 recipe's noise-free assembly) through the same camera pipeline with its noise switched
 off, so R is what the camera adds: line-independent sensor noise for rssim (S ~ 1 for its
-RS and GS images alike) and, for the row-copy recipe, its per-sub-frame exposure steps.  The index measures intensity banding; the row-copy
+RS and GS images alike) and, for the row-copy recipe, its per-sub-frame exposure steps.
+The index measures intensity banding; the row-copy
 recipe's other artifact, line times quantised to the sub-frame interval, is geometric and
 shows in edge positions instead (tests/test_rowcopy_stats_preview.py measures both).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -52,11 +54,14 @@ def striping_index(image: np.ndarray, reference: np.ndarray, axis: int = 0) -> f
     return float(w * np.var(np.diff(rows)) / den) if den > 0 else float("inf")
 
 
-def noise_free_reference(linear: np.ndarray, profile: CameraProfile, exposure: float,
-                         exposure_gain: float = 1.0) -> np.ndarray:
+def noise_free_reference(
+    linear: np.ndarray, profile: CameraProfile, exposure: float, exposure_gain: float = 1.0
+) -> np.ndarray:
     """Linear (H, W, 3) render -> uint8 (H, W, 3) as ``profile``'s camera would deliver it
     without shot or read noise (CFA, demosaic, response and misalignment as the PNGs)."""
-    return develop(linear, profile.without_noise(), exposure, np.random.default_rng(0), exposure_gain)
+    return develop(
+        linear, profile.without_noise(), exposure, np.random.default_rng(0), exposure_gain
+    )
 
 
 def noise_sigma(image: np.ndarray) -> float:
@@ -68,7 +73,6 @@ def noise_sigma(image: np.ndarray) -> float:
     kernel = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], dtype=np.float64)
     response = convolve2d(grey, kernel, mode="valid")
     return float(np.sqrt(np.pi / 2) / 6 * np.abs(response).mean())
-
 
 
 #: gradient magnitude (8-bit grey levels per pixel) above which a pixel is an edge

@@ -9,6 +9,7 @@ Per sequence j (docs/conventions.md):
   and keeps every prefix of sequences within about one sequence of the weights;
 * ``--shard k/n`` takes the sequences with ``j % n == k``.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -25,7 +26,7 @@ from ..memory import DEVELOP_BYTES_PER_PIXEL, SUBFRAME_BYTES_PER_PIXEL, check_fi
 from .procedural.config import GenerateConfig
 from .rowcopy import DEFAULT_FPS, DEFAULT_GAIN_JITTER
 
-PHI = (1 + 5 ** 0.5) / 2
+PHI = (1 + 5**0.5) / 2
 #: rendered for both recipes: rowcopy datasets keep the physical RS as the third arm of a
 #: recipe ablation on identical scenes
 STREAMS = ("rs_blur", "gs_sharp")
@@ -57,14 +58,16 @@ class GenerateSettings:
     #: memory limit in GiB for all local workers together (None: 80 % of the available memory)
     max_memory_gib: float | None = None
 
-    def validate(self) -> "GenerateSettings":
+    def validate(self) -> GenerateSettings:
         if self.sequences < 1:
             raise RssimError(f"--sequences must be >= 1, got {self.sequences}")
         if not 0 <= self.seed < 2**32:
             raise RssimError(f"--seed must be in [0, 2^32), got {self.seed}")
         names = [n for n, _ in self.splits]
         if not names or len(set(names)) != len(names) or any(n not in SPLITS for n in names):
-            raise RssimError(f"--splits: names must be distinct, from {', '.join(SPLITS)}; got {names}")
+            raise RssimError(
+                f"--splits: names must be distinct, from {', '.join(SPLITS)}; got {names}"
+            )
         if any(not (w > 0 and math.isfinite(w)) for _, w in self.splits):
             raise RssimError(f"--splits: weights must be positive, got {dict(self.splits)}")
         k, n = self.shard
@@ -79,16 +82,26 @@ class GenerateSettings:
             raise RssimError(f"unknown recipe {self.recipe!r}")
         self.config.validate()
         if self.recipe == "rowcopy":
-            if not (self.rowcopy_fps >= self.config.render.frame_rate and math.isfinite(self.rowcopy_fps)):
-                raise RssimError(f"--rowcopy-fps must be a finite rate >= the frame rate, got {self.rowcopy_fps}")
+            if not (
+                self.rowcopy_fps >= self.config.render.frame_rate
+                and math.isfinite(self.rowcopy_fps)
+            ):
+                raise RssimError(
+                    f"--rowcopy-fps must be a finite rate >= the frame rate, got {self.rowcopy_fps}"
+                )
             if self.rowcopy_average < 0 or not 0 <= self.rowcopy_jitter < 0.5:
-                raise RssimError(f"--rowcopy-average must be >= 0 and --rowcopy-jitter in [0, 0.5), got "
-                                 f"{self.rowcopy_average} and {self.rowcopy_jitter}")
+                raise RssimError(
+                    f"--rowcopy-average must be >= 0 and --rowcopy-jitter in [0, 0.5), got "
+                    f"{self.rowcopy_average} and {self.rowcopy_jitter}"
+                )
         if self.max_memory_gib is not None and not self.max_memory_gib > 0:
             raise RssimError(f"--max-memory must be positive (GiB), got {self.max_memory_gib}")
-        check_fits(self.workers_in_parallel() * self.memory_per_sequence(),
-                   f"generating {self.config.render.width}x{self.config.render.height} sequences on "
-                   f"{self.workers_in_parallel()} worker(s)", self.max_memory_gib)
+        check_fits(
+            self.workers_in_parallel() * self.memory_per_sequence(),
+            f"generating {self.config.render.width}x{self.config.render.height} sequences on "
+            f"{self.workers_in_parallel()} worker(s)",
+            self.max_memory_gib,
+        )
         return self
 
     def workers_in_parallel(self) -> int:
@@ -108,11 +121,20 @@ class GenerateSettings:
 
     def identity(self) -> dict:
         """What makes two runs the same dataset (N, workers, shard and Ray do not)."""
-        ident = {"format": "rssim-dataset/1", "config": self.config.to_dict(), "seed": self.seed,
-                 "splits": [list(s) for s in self.splits], "gt": list(self.gt), "recipe": self.recipe}
+        ident = {
+            "format": "rssim-dataset/1",
+            "config": self.config.to_dict(),
+            "seed": self.seed,
+            "splits": [list(s) for s in self.splits],
+            "gt": list(self.gt),
+            "recipe": self.recipe,
+        }
         if self.recipe == "rowcopy":
-            ident.update(rowcopy_fps=self.rowcopy_fps, rowcopy_average=self.rowcopy_average,
-                         rowcopy_jitter=self.rowcopy_jitter)
+            ident.update(
+                rowcopy_fps=self.rowcopy_fps,
+                rowcopy_average=self.rowcopy_average,
+                rowcopy_jitter=self.rowcopy_jitter,
+            )
         return ident
 
 
@@ -151,8 +173,11 @@ class SequenceTask:
 
 def plan(out: Path, settings: GenerateSettings) -> list[SequenceTask]:
     k, n = settings.shard
-    return [SequenceTask(j, split_of(j, settings.splits), sequence_seed(settings.seed, j), str(out))
-            for j in range(settings.sequences) if j % n == k]
+    return [
+        SequenceTask(j, split_of(j, settings.splits), sequence_seed(settings.seed, j), str(out))
+        for j in range(settings.sequences)
+        if j % n == k
+    ]
 
 
 def is_complete(task: SequenceTask) -> bool:

@@ -9,6 +9,7 @@ colour when present (depth: inverse depth; rs_to_gs and flow_fwd: flow colour wh
 object_id: one colour per object).  The GIF plays rolling | global
 side by side at the frame rate.
 """
+
 from __future__ import annotations
 
 import json
@@ -23,6 +24,7 @@ from ..layout import DatasetLayout, RenderFolder, frame_name
 
 def _load_png(path: Path) -> np.ndarray:
     from PIL import Image
+
     return np.asarray(Image.open(path).convert("RGB"))
 
 
@@ -31,7 +33,9 @@ def _sources(folder: Path, meta: dict) -> tuple:
     located = DatasetLayout.of_render_folder(folder)
     if located is not None:
         layout, split, name = located
-        return layout.sequence(split, layout.ROLLING, name), layout.sequence(split, layout.GLOBAL, name)
+        return layout.sequence(split, layout.ROLLING, name), layout.sequence(
+            split, layout.GLOBAL, name
+        )
     streams = meta.get("streams", [])
     if not streams:
         raise RssimError(f"{folder}: meta.json lists no streams")
@@ -92,12 +96,17 @@ def write_preview(folder: Path, meta: dict, sheet: Path, gif: Path) -> tuple[Pat
     frames = list(meta["frames"])
     rs_dir, gs_dir = _sources(folder, meta)
     render = RenderFolder(folder)
-    kinds = [k for k in ("depth", "rs_to_gs", "flow_fwd", "object_id") if render.gt(k, 0).parent.is_dir()]
+    kinds = [
+        k for k in ("depth", "rs_to_gs", "flow_fwd", "object_id") if render.gt(k, 0).parent.is_dir()
+    ]
     picks = sorted({frames[0], frames[len(frames) // 2], frames[-1]})
     rows, labels = [], ["rolling", "global", "|diff| x4", *kinds]
     for k in picks:
         try:
-            rs, gs = _load_png(rs_dir / frame_name(k, "png")), _load_png(gs_dir / frame_name(k, "png"))
+            rs, gs = (
+                _load_png(rs_dir / frame_name(k, "png")),
+                _load_png(gs_dir / frame_name(k, "png")),
+            )
         except OSError as e:
             raise RssimError(f"{folder}: frame {k} is missing ({e.strerror or e})")
         diff = np.clip(np.abs(rs.astype(int) - gs.astype(int)) * 4, 0, 255).astype(np.uint8)
@@ -112,15 +121,33 @@ def write_preview(folder: Path, meta: dict, sheet: Path, gif: Path) -> tuple[Pat
     with atomic_path(sheet) as tmp:
         img.save(tmp, format="PNG")
     fps = float(meta.get("timing", {}).get("frame_rate", 15))
-    gif_frames = [Image.fromarray(np.concatenate([_load_png(rs_dir / frame_name(k, "png")),
-                                                  _load_png(gs_dir / frame_name(k, "png"))], 1)) for k in frames]
+    gif_frames = [
+        Image.fromarray(
+            np.concatenate(
+                [
+                    _load_png(rs_dir / frame_name(k, "png")),
+                    _load_png(gs_dir / frame_name(k, "png")),
+                ],
+                1,
+            )
+        )
+        for k in frames
+    ]
     with atomic_path(gif) as tmp:
-        gif_frames[0].save(tmp, format="GIF", save_all=True, append_images=gif_frames[1:],
-                           duration=int(1000 / fps), loop=0)
+        gif_frames[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=gif_frames[1:],
+            duration=int(1000 / fps),
+            loop=0,
+        )
     return sheet, gif
 
 
-def dataset_sheet(root: str | Path, sheet: Path, count: int = 16, seed: int = 0, columns: int = 4) -> Path:
+def dataset_sheet(
+    root: str | Path, sheet: Path, count: int = 16, seed: int = 0, columns: int = 4
+) -> Path:
     """PNG of ``count`` sequences of a dataset drawn at random (``seed``; all when it has
     fewer), each as its middle frame's rolling | global pair, ``columns`` pairs a row,
     labelled split/name."""
@@ -139,7 +166,10 @@ def dataset_sheet(root: str | Path, sheet: Path, count: int = 16, seed: int = 0,
         if not frames:
             raise RssimError(f"{layout.sequence(split, layout.ROLLING, name)}: no frames")
         middle = frames[len(frames) // 2].name
-        pair = [_load_png(layout.sequence(split, kind, name) / middle) for kind in (layout.ROLLING, layout.GLOBAL)]
+        pair = [
+            _load_png(layout.sequence(split, kind, name) / middle)
+            for kind in (layout.ROLLING, layout.GLOBAL)
+        ]
         tile = Image.fromarray(np.concatenate(pair, 1))
         ImageDraw.Draw(tile).text((4, 3), f"{split}/{name} RS | GS", fill=(255, 255, 0))
         tiles.append(tile)

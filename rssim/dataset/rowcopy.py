@@ -13,6 +13,7 @@ times are thus quantised to 1/fps, and lines taken from different sub-frames car
 different gains and noise: the striping the physical estimator avoids.  Averaging n
 sub-frames divides a line-to-line gain step by n (consecutive lines share n - 1 of them).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -21,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..denoise import denoise
-from .camera_pipeline import CameraProfile, expose
 from ..description.timing import STREAMS
+from .camera_pipeline import CameraProfile, expose
 
 #: Sub-frame rate of the high-speed GS video (fps) and the std of its per-frame gain.
 DEFAULT_FPS = 960.0
@@ -46,10 +47,19 @@ class RowCopyFrame:
     info: dict
 
 
-def rowcopy_frame(renderer, frame: int, spp: int, seed: int, camera: CameraProfile, rng: np.random.Generator,
-                  fps: float = DEFAULT_FPS, gain_jitter: float = DEFAULT_GAIN_JITTER,
-                  exposure_gain: float = 1.0, average: int | None = None,
-                  denoise_method: str = "none") -> RowCopyFrame:
+def rowcopy_frame(
+    renderer,
+    frame: int,
+    spp: int,
+    seed: int,
+    camera: CameraProfile,
+    rng: np.random.Generator,
+    fps: float = DEFAULT_FPS,
+    gain_jitter: float = DEFAULT_GAIN_JITTER,
+    exposure_gain: float = 1.0,
+    average: int | None = None,
+    denoise_method: str = "none",
+) -> RowCopyFrame:
     """The row copy of RS frame ``frame`` (radiance x exposure_gain -> sensor values).
 
     ``camera`` is the high-speed camera's sensor (each sub-frame goes through its CFA and
@@ -57,7 +67,7 @@ def rowcopy_frame(renderer, frame: int, spp: int, seed: int, camera: CameraProfi
     ``denoise_method`` cleans each sub-frame as the physical streams are cleaned.
     """
     timing = renderer.desc.sensor.timing
-    centres = timing.window_centres(STREAMS["rs_blur"], frame)           # (M,) per line
+    centres = timing.window_centres(STREAMS["rs_blur"], frame)  # (M,) per line
     n = average or max(1, int(round(timing.exposure_time * fps)))  # 1: Fastec-RS (no blur)
     # the n sub-frames nearest each line centre: j0 .. j0 + n - 1
     first = np.round(centres * fps - (n - 1) / 2).astype(np.int64)
@@ -70,16 +80,26 @@ def rowcopy_frame(renderer, frame: int, spp: int, seed: int, camera: CameraProfi
     clean, exposed = [], []  # (J, H, W, 3) each, in the order of ``needed``
     for j in needed:
         sub = renderer.render_instant(j / fps, spp, seed)
-        clean.append(denoise(sub.image, sub.albedo, sub.normal, denoise_method, sub.variance))  # a camera's frame: no MC noise
+        clean.append(
+            denoise(sub.image, sub.albedo, sub.normal, denoise_method, sub.variance)
+        )  # a camera's frame: no MC noise
         jitter = 1.0 + gain_jitter * rng.standard_normal()
-        exposed.append(expose(clean[-1] * (exposure_gain * jitter), video, 1.0 / fps, rng,
-                              exposure_gain=scale).astype(np.float32))
+        exposed.append(
+            expose(
+                clean[-1] * (exposure_gain * jitter), video, 1.0 / fps, rng, exposure_gain=scale
+            ).astype(np.float32)
+        )
     h, w = renderer.shape
     line = renderer.pixel_line.reshape(h, w)
     ys, xs = np.mgrid[:h, :w]
     # pixel (y, x) of line i takes its a-th sub-frame from video frame first[i] + a
     picks = [np.searchsorted(needed, first + a)[line] for a in range(n)]
     copy = [np.stack(v) for v in (exposed, clean)]
-    sensor, radiance = (np.mean([v[p, ys, xs] for p in picks], axis=0).astype(np.float32) for v in copy)
-    return RowCopyFrame(sensor, radiance, {"fps": fps, "subframes_per_line": n, "subframes": len(needed),
-                                           "gain_jitter": gain_jitter})
+    sensor, radiance = (
+        np.mean([v[p, ys, xs] for p in picks], axis=0).astype(np.float32) for v in copy
+    )
+    return RowCopyFrame(
+        sensor,
+        radiance,
+        {"fps": fps, "subframes_per_line": n, "subframes": len(needed), "gain_jitter": gain_jitter},
+    )

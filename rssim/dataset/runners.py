@@ -13,12 +13,13 @@ instance with ``workers`` CPUs: for tests and single machines).  Each item is on
 task reserving ``threads`` CPUs; every task writes into the shared OUT (a network file
 system on a multi-node cluster) and results do not depend on which node ran what.
 """
+
 from __future__ import annotations
 
 import os
 import socket
 import sys
-from typing import Callable
+from collections.abc import Callable
 
 from ..errors import RssimError, WarningLog
 from ..folder_lock import process_alive
@@ -33,6 +34,7 @@ def limit_threads(threads: int | None) -> None:
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = str(threads)
     import drjit as dr
+
     dr.set_thread_count(threads)
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(threads)
@@ -43,14 +45,25 @@ def make_runner(workers: int, threads: int | None, ray: str | None):
     if ray:
         return _ray_runner(ray, workers, threads)
     if workers == 1:
-        return lambda job, items, frames, progress, desc: _serial(job, items, frames, progress, desc, threads)
-    return lambda job, items, frames, progress, desc: _pool(job, items, frames, progress, desc, workers, threads)
+        return lambda job, items, frames, progress, desc: _serial(
+            job, items, frames, progress, desc, threads
+        )
+    return lambda job, items, frames, progress, desc: _pool(
+        job, items, frames, progress, desc, workers, threads
+    )
 
 
 def _bar(total: int, progress: bool, desc: str, items: int):
     from tqdm import tqdm
-    return tqdm(total=total, desc=desc, unit="frame", disable=not progress, file=sys.stderr,
-                postfix={"sequences": f"0/{items}"})
+
+    return tqdm(
+        total=total,
+        desc=desc,
+        unit="frame",
+        disable=not progress,
+        file=sys.stderr,
+        postfix={"sequences": f"0/{items}"},
+    )
 
 
 def _serial(job: Job, items, frames: int, progress: bool, desc: str, threads: int | None) -> None:
@@ -100,7 +113,9 @@ def _pool_task(job: Job, item):
         return job(item, on_frame=lambda k: queue.put(1))
 
 
-def _pool(job: Job, items, frames: int, progress: bool, desc: str, workers: int, threads: int | None) -> None:
+def _pool(
+    job: Job, items, frames: int, progress: bool, desc: str, workers: int, threads: int | None
+) -> None:
     import multiprocessing as mp
     import queue as queue_mod
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -111,8 +126,9 @@ def _pool(job: Job, items, frames: int, progress: bool, desc: str, workers: int,
     bar = _bar(len(items) * frames, progress, desc, len(items))
     done = 0
     parent = (socket.gethostname(), os.getpid())
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_pool_init,
-                             initargs=(threads, q, parent)) as pool:
+    with ProcessPoolExecutor(
+        workers, mp_context=ctx, initializer=_pool_init, initargs=(threads, q, parent)
+    ) as pool:
         pending = {pool.submit(_pool_task, job, item) for item in items}
         while pending:
             finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
@@ -150,7 +166,12 @@ def _ray_runner(address: str, workers: int, threads: int | None):
         _reachable(address)
     try:
         if address == "local":
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
+            ray.init(
+                num_cpus=workers,
+                include_dashboard=False,
+                log_to_driver=False,
+                ignore_reinit_error=True,
+            )
         else:
             ray.init(address=address, log_to_driver=False, ignore_reinit_error=True)
     except (ConnectionError, RuntimeError, ValueError) as e:
@@ -163,8 +184,13 @@ def _ray_runner(address: str, workers: int, threads: int | None):
         remote = ray.remote(num_cpus=per_task)(_ray_task)
         driver = (socket.gethostname(), os.getpid())
         pending = [remote.remote(job, item, per_task, driver) for item in items]
-        bar = tqdm(total=len(items) * frames, desc=f"{desc} (ray)", unit="frame", disable=not progress,
-                   file=sys.stderr)
+        bar = tqdm(
+            total=len(items) * frames,
+            desc=f"{desc} (ray)",
+            unit="frame",
+            disable=not progress,
+            file=sys.stderr,
+        )
         try:
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)

@@ -5,6 +5,7 @@ writes the procedural street into ``<split>/rssim/<seq>/``, renders it with
 `rssim.render_job.render_scene` (resumable frame by frame) and, just before the render's
 meta.json, `write_dataset_frames` turns the rendered EXRs into the dataset's PNGs.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -41,18 +42,29 @@ def _render_sequence(task: SequenceTask, settings: GenerateSettings, folder, on_
     scene = build_street(cfg, task.seed)
     xml = write_street(scene, folder.root)
     r = cfg.render
-    render = RenderSettings(frames=r.frames, spp=r.spp, seed=task.seed, streams=STREAMS, gt=settings.gt,
-                            variant=settings.variant, max_memory_gib=settings.max_memory_gib, denoise=r.denoise,
-                            object_motion=r.object_motion)
+    render = RenderSettings(
+        frames=r.frames,
+        spp=r.spp,
+        seed=task.seed,
+        streams=STREAMS,
+        gt=settings.gt,
+        variant=settings.variant,
+        max_memory_gib=settings.max_memory_gib,
+        denoise=r.denoise,
+        object_motion=r.object_motion,
+    )
     command = render.argv(RenderFolder.SCENE, ".")
 
     def finish(out: Path, meta: dict, renderer) -> None:
         meta["generator"] = write_dataset_frames(task, settings, scene, renderer)
         if settings.preview:
             from .preview import write_preview
+
             write_preview(out, meta, folder.preview_sheet, folder.preview_animation)
 
-    render_scene(xml, folder.root, render, argv=command, progress=False, on_frame=on_frame, finish=finish)
+    render_scene(
+        xml, folder.root, render, argv=command, progress=False, on_frame=on_frame, finish=finish
+    )
 
 
 def write_dataset_frames(task: SequenceTask, settings: GenerateSettings, scene, renderer) -> dict:
@@ -67,37 +79,62 @@ def write_dataset_frames(task: SequenceTask, settings: GenerateSettings, scene, 
     folder = task.render_folder()
     layout = DatasetLayout(Path(task.out))
     rng = np.random.default_rng(np.random.SeedSequence([task.seed, 0xCA3E7A]))
-    profiles = draw_profiles(cfg.camera, rng, (cfg.render.exposure_time, cfg.render.gs_exposure_time))
+    profiles = draw_profiles(
+        cfg.camera, rng, (cfg.render.exposure_time, cfg.render.gs_exposure_time)
+    )
     gain = auto_exposure(read_exr(folder.image("gs_sharp", 0)))
     timing = renderer.desc.sensor.timing
     exposure = {"rs": timing.exposure_time, "gs": timing.gs_exposure_time}
     truth = GroundTruth(renderer)
     stats, rowcopy = [], {}
     for k in range(cfg.render.frames):
-        for cam, stream, kind in (("rs", "rs_blur", layout.ROLLING), ("gs", "gs_sharp", layout.GLOBAL)):
-            noise = np.random.default_rng(np.random.SeedSequence([task.seed, k, _NOISE_STREAM[cam]]))
+        for cam, stream, kind in (
+            ("rs", "rs_blur", layout.ROLLING),
+            ("gs", "gs_sharp", layout.GLOBAL),
+        ):
+            noise = np.random.default_rng(
+                np.random.SeedSequence([task.seed, k, _NOISE_STREAM[cam]])
+            )
             if cam == "rs" and settings.recipe == "rowcopy":
-                copy = rowcopy_frame(renderer, k, cfg.render.spp, task.seed, profiles["rs"], noise,
-                                     fps=settings.rowcopy_fps, gain_jitter=settings.rowcopy_jitter,
-                                     exposure_gain=gain, average=settings.rowcopy_average or None,
-                                     denoise_method=cfg.render.denoise)
+                copy = rowcopy_frame(
+                    renderer,
+                    k,
+                    cfg.render.spp,
+                    task.seed,
+                    profiles["rs"],
+                    noise,
+                    fps=settings.rowcopy_fps,
+                    gain_jitter=settings.rowcopy_jitter,
+                    exposure_gain=gain,
+                    average=settings.rowcopy_average or None,
+                    denoise_method=cfg.render.denoise,
+                )
                 rowcopy = copy.info
                 write_exr(folder.image("rs_rowcopy", k), copy.radiance)  # noise-free, as all EXRs
                 png = to_uint8(response_curve(copy.sensor, profiles["rs"]))
             else:
-                png = develop(read_exr(folder.image(stream, k)), profiles[cam], exposure[cam], noise, gain)
+                png = develop(
+                    read_exr(folder.image(stream, k)), profiles[cam], exposure[cam], noise, gain
+                )
             write_png8(layout.frame(task.split, kind, task.name, k), png)
         blur, skew = truth.motion_lengths(k)
         stats.append({"frame": k, "blur_px": _percentiles(blur), "skew_px": _percentiles(skew)})
     return {
-        "dataset_seed": settings.seed, "index": task.index, "split": task.split, "sequence_seed": task.seed,
-        "scene": scene.summary, "exposure_gain": gain, "recipe": settings.recipe,
+        "dataset_seed": settings.seed,
+        "index": task.index,
+        "split": task.split,
+        "sequence_seed": task.seed,
+        "scene": scene.summary,
+        "exposure_gain": gain,
+        "recipe": settings.recipe,
         "rowcopy": rowcopy or None,
         "camera_pipeline": {c: dataclasses.asdict(p) for c, p in profiles.items()},
         "motion_stats": stats,
         "motion_stats_note": "per frame, over every 8th pixel: blur = image path length over the RS "
-                             "exposure of the point seen at the line centre; skew = |rs_to_gs|",
-        "assets": [{"name": a.name, "source": a.source, "licence": a.licence} for a in scene.assets],
+        "exposure of the point seen at the line centre; skew = |rs_to_gs|",
+        "assets": [
+            {"name": a.name, "source": a.source, "licence": a.licence} for a in scene.assets
+        ],
     }
 
 
@@ -105,11 +142,21 @@ def _percentiles(x: np.ndarray) -> dict:
     x = x[np.isfinite(x)]
     if not len(x):
         return {"p50": 0.0, "p95": 0.0, "max": 0.0}
-    return {"p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95)), "max": float(x.max())}
+    return {
+        "p50": float(np.percentile(x, 50)),
+        "p95": float(np.percentile(x, 95)),
+        "max": float(x.max()),
+    }
 
 
 def _summary(task: SequenceTask) -> dict:
     meta = json.loads(task.render_folder().meta.read_text())
     gen = meta.get("generator", {})
-    return {"index": task.index, "split": task.split, "seed": task.seed, "name": task.name,
-            "ego": gen.get("scene", {}).get("ego", {}).get("mode"), "frames": len(meta["frames"])}
+    return {
+        "index": task.index,
+        "split": task.split,
+        "seed": task.seed,
+        "name": task.name,
+        "ego": gen.get("scene", {}).get("ego", {}).get("mode"),
+        "frames": len(meta["frames"]),
+    }

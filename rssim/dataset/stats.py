@@ -3,6 +3,7 @@
 Blur length and RS skew come from each sequence's meta.json (``generator.motion_stats``,
 computed from the renderer's own poses and geometry: see rssim.backend.ground_truth).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -14,20 +15,25 @@ from ..layout import DatasetLayout, RenderFolder
 
 def motion_values(metas: list[dict], key: str, stat: str = "p95") -> np.ndarray:
     """Per-frame ``stat`` of ``key`` ("blur_px" or "skew_px") over the given sequences."""
-    return np.array([f[key][stat] for m in metas for f in m["generator"]["motion_stats"]], dtype=float)
+    return np.array(
+        [f[key][stat] for m in metas for f in m["generator"]["motion_stats"]], dtype=float
+    )
 
 
 def motion_histogram(metas: list[dict], splits: list[str], path: Path) -> None:
     """Histogram PNG of per-frame p95 blur length and RS skew, one colour per split."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from ..io import atomic_path
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
-    for ax, key, title in ((axes[0], "blur_px", "blur length (p95 per frame)"),
-                           (axes[1], "skew_px", "RS skew |rs_to_gs| (p95 per frame)")):
+    for ax, key, title in (
+        (axes[0], "blur_px", "blur length (p95 per frame)"),
+        (axes[1], "skew_px", "RS skew |rs_to_gs| (p95 per frame)"),
+    ):
         every = motion_values(metas, key)
         hi = max(float(every.max()) if len(every) else 1.0, 1.0)
         bins = np.linspace(0, hi * 1.05, 30)
@@ -55,17 +61,24 @@ def sequence_pngs(folder: Path, meta: dict, kind: str, k: int) -> tuple[np.ndarr
     """
     from ..errors import RssimError
     from ..io import read_exr, read_png
-    from .metrics import noise_free_reference
     from .camera_pipeline import profile_from_record
+    from .metrics import noise_free_reference
 
     gen, timing = meta["generator"], meta["timing"]
     cam, stream, exposure = {
-        "rolling": ("rs", "rs_rowcopy" if gen.get("recipe") == "rowcopy" else "rs_blur", timing["exposure_time"]),
-        "global": ("gs", "gs_sharp", timing["gs_exposure_time"])}[kind]
+        "rolling": (
+            "rs",
+            "rs_rowcopy" if gen.get("recipe") == "rowcopy" else "rs_blur",
+            timing["exposure_time"],
+        ),
+        "global": ("gs", "gs_sharp", timing["gs_exposure_time"]),
+    }[kind]
     exr = RenderFolder(folder).image(stream, k)
     if not exr.is_file():
         raise RssimError(f"{exr}: missing (the striping reference of {kind} frame {k})")
-    profile = profile_from_record(gen["camera_pipeline"][cam], f"{folder / 'meta.json'}: camera_pipeline.{cam}")
+    profile = profile_from_record(
+        gen["camera_pipeline"][cam], f"{folder / 'meta.json'}: camera_pipeline.{cam}"
+    )
     ref = noise_free_reference(read_exr(exr), profile, exposure, gen["exposure_gain"])
     located = DatasetLayout.of_render_folder(folder)
     if located is None:
@@ -74,7 +87,9 @@ def sequence_pngs(folder: Path, meta: dict, kind: str, k: int) -> tuple[np.ndarr
     path = layout.frame(split, kind, name, k)
     png = read_png(path).astype(np.float64)
     if png.shape != ref.shape:
-        raise RssimError(f"{path}: {png.shape[1::-1]} image, but its EXR {exr.name} is {ref.shape[1::-1]}")
+        raise RssimError(
+            f"{path}: {png.shape[1::-1]} image, but its EXR {exr.name} is {ref.shape[1::-1]}"
+        )
     return png, ref.astype(np.float64)
 
 
@@ -83,8 +98,11 @@ def _calibrate_figures(metas: list[dict]) -> dict:
     per-frame p50 and p95 |rs_to_gs|, scaled to calibrate's width."""
     from .calibrate import WIDTH, summarize
 
-    frames = [{stat: f["skew_px"][stat] * WIDTH / m["film"]["crop_size"][0] for stat in ("p50", "p95")}
-              for m in metas for f in m["generator"]["motion_stats"]]
+    frames = [
+        {stat: f["skew_px"][stat] * WIDTH / m["film"]["crop_size"][0] for stat in ("p50", "p95")}
+        for m in metas
+        for f in m["generator"]["motion_stats"]
+    ]
     return summarize(frames)
 
 
@@ -114,12 +132,15 @@ def dataset_stats(out: Path) -> dict:
                     s[kind].append(striping_index(*sequence_pngs(folder.root, meta, kind, k)))
             motion_values([meta], "blur_px")
         except (KeyError, TypeError) as e:
-            raise RssimError(f"{meta_path}: not a meta.json written by rssim generate ({type(e).__name__}: {e})")
+            raise RssimError(
+                f"{meta_path}: not a meta.json written by rssim generate ({type(e).__name__}: {e})"
+            )
     report = {}
     for split, s in sorted(per_split.items()):
         blur, skew = motion_values(s["metas"], "blur_px"), motion_values(s["metas"], "skew_px")
         report[split] = {
-            "sequences": s["sequences"], "frames": len(s["rolling"]),
+            "sequences": s["sequences"],
+            "frames": len(s["rolling"]),
             "striping_index_rolling": float(np.median(s["rolling"])),
             "striping_index_global": float(np.median(s["global"])),
             "blur_px_p95": {"median": float(np.median(blur)), "max": float(blur.max())},

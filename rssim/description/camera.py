@@ -10,6 +10,7 @@ normalised coordinates x = (X/Z, Y/Z), r^2 = |x|^2, and lands on pixel
 a sensor share it.  `distortion_factor` and `undistortion_factor` use arithmetic only,
 so the sensor plugin runs the same functions on drjit arrays.
 """
+
 from __future__ import annotations
 
 import math
@@ -22,11 +23,14 @@ FOV_AXES = ("x", "y", "diagonal", "smaller", "larger")
 MITSUBA_TO_OPENCV = np.diag([-1.0, -1.0, 1.0, 1.0])
 
 
-def horizontal_fov(fov_deg: float, fov_axis: str, width: int, height: int,
-                   where: str = "sensor") -> float:
+def horizontal_fov(
+    fov_deg: float, fov_axis: str, width: int, height: int, where: str = "sensor"
+) -> float:
     """Field of view along x in degrees, following Mitsuba's ``fov_axis`` rules."""
     if fov_axis not in FOV_AXES:
-        raise RssimError(f"{where}: unknown fov_axis {fov_axis!r} (expected one of {', '.join(FOV_AXES)})")
+        raise RssimError(
+            f"{where}: unknown fov_axis {fov_axis!r} (expected one of {', '.join(FOV_AXES)})"
+        )
     if not (0.0 < fov_deg < 180.0):
         raise RssimError(f"{where}: fov must be in (0, 180) degrees, got {fov_deg}")
     aspect = width / height
@@ -44,16 +48,26 @@ def horizontal_fov(fov_deg: float, fov_axis: str, width: int, height: int,
     return math.degrees(2 * math.atan(w / 2))
 
 
-def intrinsics(fov_deg: float, fov_axis: str, width: int, height: int,
-               where: str = "sensor", principal_point: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+def intrinsics(
+    fov_deg: float,
+    fov_axis: str,
+    width: int,
+    height: int,
+    where: str = "sensor",
+    principal_point: tuple[float, float] = (0.0, 0.0),
+) -> np.ndarray:
     """3x3 K (OpenCV: x right, y down, origin at the top-left pixel corner), pixels.
 
     ``principal_point``: Mitsuba's principal_point_offset_x/y, in film widths/heights:
     c = (W (1/2 - ox), H (1/2 - oy)) (measured against Mitsuba's perspective camera).
     """
-    fx = (width / 2) / math.tan(math.radians(horizontal_fov(fov_deg, fov_axis, width, height, where)) / 2)
+    fx = (width / 2) / math.tan(
+        math.radians(horizontal_fov(fov_deg, fov_axis, width, height, where)) / 2
+    )
     ox, oy = principal_point
-    return np.array([[fx, 0.0, width * (0.5 - ox)], [0.0, fx, height * (0.5 - oy)], [0.0, 0.0, 1.0]])
+    return np.array(
+        [[fx, 0.0, width * (0.5 - ox)], [0.0, fx, height * (0.5 - oy)], [0.0, 0.0, 1.0]]
+    )
 
 
 def distortion_factor(r2, k1: float, k2: float):
@@ -90,7 +104,9 @@ def _corner_r2(K: np.ndarray, width: int, height: int) -> float:
     return (corner_radius(K, width, height) / K[0, 0]) ** 2
 
 
-def check_distortion(k1: float, k2: float, K: np.ndarray, width: int, height: int, where: str = "sensor") -> None:
+def check_distortion(
+    k1: float, k2: float, K: np.ndarray, width: int, height: int, where: str = "sensor"
+) -> None:
     """Reject a lens whose radial mapping folds over (is not increasing) before the film's
     corner: such an image would show points twice and cannot be undistorted."""
     if not (math.isfinite(k1) and math.isfinite(k2)):
@@ -101,11 +117,15 @@ def check_distortion(k1: float, k2: float, K: np.ndarray, width: int, height: in
     ru = float(undistortion_factor(np.float64(rd * rd), k1, k2)) * rd
     ok = math.isfinite(ru) and ru > 0 and abs(ru * distortion_factor(ru * ru, k1, k2) - rd) < 1e-9
     if not (ok and (radial_slope(np.linspace(0.0, ru * ru, 257), k1, k2) > 0).all()):
-        raise RssimError(f"{where}: lens distortion k1={k1:g}, k2={k2:g} folds the image before its corner "
-                         f"(the radial mapping must increase up to r = {rd:.3f})")
+        raise RssimError(
+            f"{where}: lens distortion k1={k1:g}, k2={k2:g} folds the image before its corner "
+            f"(the radial mapping must increase up to r = {rd:.3f})"
+        )
 
 
-def lens_extent(k1: float, k2: float, K: np.ndarray, width: int, height: int) -> tuple[float, float]:
+def lens_extent(
+    k1: float, k2: float, K: np.ndarray, width: int, height: int
+) -> tuple[float, float]:
     """(magnification, reach) of an accepted lens over the film: the largest factor by which
     it stretches image displacements (radial or tangential), and the factor by which the
     pinhole frame must grow about the principal point to hold all the lens shows.  (1, 1)
@@ -119,7 +139,9 @@ def lens_extent(k1: float, k2: float, K: np.ndarray, width: int, height: int) ->
     return float(mag), max(1.0, s)
 
 
-def pixels(K: np.ndarray, p: np.ndarray, distortion: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+def pixels(
+    K: np.ndarray, p: np.ndarray, distortion: tuple[float, float] = (0.0, 0.0)
+) -> np.ndarray:
     """OpenCV camera points (N, 3) -> pixel coordinates (N, 2) through the lens."""
     with np.errstate(divide="ignore", invalid="ignore"):
         x = p[:, :2] / p[:, 2:3]
@@ -133,8 +155,12 @@ def to_opencv_pose(c2w_mitsuba: np.ndarray) -> np.ndarray:
     return np.asarray(c2w_mitsuba) @ MITSUBA_TO_OPENCV
 
 
-def project(K: np.ndarray, c2w_mitsuba: np.ndarray, points: np.ndarray,
-            distortion: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+def project(
+    K: np.ndarray,
+    c2w_mitsuba: np.ndarray,
+    points: np.ndarray,
+    distortion: tuple[float, float] = (0.0, 0.0),
+) -> tuple[np.ndarray, np.ndarray]:
     """Project world points (N, 3) -> pixel coords (N, 2) and depth z (N,)."""
     w2c = np.linalg.inv(to_opencv_pose(c2w_mitsuba))
     p = points @ w2c[:3, :3].T + w2c[:3, 3]

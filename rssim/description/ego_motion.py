@@ -23,6 +23,7 @@ and, walking, a gait bob (``bob`` m at the step rate, with a lateral sway at hal
 Each oscillation is a sum of a few sinusoids with random frequencies and phases from the
 given generator, so one seed fixes the track.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -74,9 +75,11 @@ class EgoMotion:
     drift: float = 0.0
     bob: float = 0.0
 
-    def validate(self, where: str = "ego motion") -> "EgoMotion":
+    def validate(self, where: str = "ego motion") -> EgoMotion:
         if self.mode not in EGO_MODES:
-            raise RssimError(f"{where}: unknown mode {self.mode!r} (expected {', '.join(EGO_MODES)})")
+            raise RssimError(
+                f"{where}: unknown mode {self.mode!r} (expected {', '.join(EGO_MODES)})"
+            )
         for name in ("speed", "pan_rate", "yaw", "pitch", "sway", "tremor", "drift", "bob"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v)):
@@ -96,8 +99,14 @@ PRESETS = {
     "handheld": EgoMotion("handheld", sway=60.0, tremor=10.0, drift=0.05),
     "walking": EgoMotion("walking", speed=1.4, sway=40.0, tremor=10.0, bob=0.03),
     "panning": EgoMotion("panning", pan_rate=120.0, sway=20.0, tremor=8.0, drift=0.03),
-    "driving": EgoMotion("driving", speed=12.0, sway=10.0, sway_frequency=(0.5, 2.0), tremor=15.0,
-                         tremor_frequency=(8.0, 20.0)),
+    "driving": EgoMotion(
+        "driving",
+        speed=12.0,
+        sway=10.0,
+        sway_frequency=(0.5, 2.0),
+        tremor=15.0,
+        tremor_frequency=(8.0, 20.0),
+    ),
 }
 
 
@@ -107,7 +116,9 @@ def preset(mode: str, where: str = "--motion", **overrides) -> EgoMotion:
     fields = {f.name for f in dataclasses.fields(EgoMotion)} - {"mode"}
     unknown = sorted(set(overrides) - fields)
     if unknown:
-        raise RssimError(f"{where}: unknown key {unknown[0]!r} (expected preset, seed or {', '.join(sorted(fields))})")
+        raise RssimError(
+            f"{where}: unknown key {unknown[0]!r} (expected preset, seed or {', '.join(sorted(fields))})"
+        )
     values: dict = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
     return dataclasses.replace(PRESETS[mode], **values).validate(where)
 
@@ -118,8 +129,15 @@ class Oscillation:
     derivative).  ``max_value_rms``: with ``velocity``, all frequencies are multiplied by
     the factor that brings the value's rms down to it, keeping the velocity's."""
 
-    def __init__(self, rng: np.random.Generator, rms: float, band: tuple[float, float], n: int = 4,
-                 velocity: bool = False, max_value_rms: float | None = None):
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        rms: float,
+        band: tuple[float, float],
+        n: int = 4,
+        velocity: bool = False,
+        max_value_rms: float | None = None,
+    ):
         self.f = np.exp(rng.uniform(math.log(band[0]), math.log(band[1]), n))
         self.phase = rng.uniform(0, 2 * math.pi, n)
         weights = rng.dirichlet(np.ones(n))
@@ -131,23 +149,34 @@ class Oscillation:
             self.f, self.a = self.f * k, self.a / k
 
     def value_rms(self) -> float:
-        return math.sqrt(float((self.a ** 2).sum()) / 2)
+        return math.sqrt(float((self.a**2).sum()) / 2)
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=np.float64)[..., None]
         return (self.a * np.sin(2 * math.pi * self.f * t + self.phase)).sum(-1)
 
 
-def ego_poses(motion: EgoMotion, base: np.ndarray, times: np.ndarray, rng: np.random.Generator,
-              t_ref: float = 0.0) -> np.ndarray:
+def ego_poses(
+    motion: EgoMotion,
+    base: np.ndarray,
+    times: np.ndarray,
+    rng: np.random.Generator,
+    t_ref: float = 0.0,
+) -> np.ndarray:
     """(K, 4, 4) camera-to-world poses at ``times`` (s); ``t_ref``: the time at which the
     constant-rate parts (pan, forward motion) are zero, e.g. the middle of a sequence."""
     times = np.asarray(times, dtype=np.float64)
     rad = math.radians
-    sway = [Oscillation(rng, rad(motion.sway) * w, motion.sway_frequency, velocity=True, max_value_rms=rad(cap))
-            for w, cap in zip(AXIS_WEIGHTS, AXIS_ANGLE_RMS)]
-    tremor = [Oscillation(rng, rad(motion.tremor) * w, motion.tremor_frequency, velocity=True)
-              for w in AXIS_WEIGHTS]
+    sway = [
+        Oscillation(
+            rng, rad(motion.sway) * w, motion.sway_frequency, velocity=True, max_value_rms=rad(cap)
+        )
+        for w, cap in zip(AXIS_WEIGHTS, AXIS_ANGLE_RMS)
+    ]
+    tremor = [
+        Oscillation(rng, rad(motion.tremor) * w, motion.tremor_frequency, velocity=True)
+        for w in AXIS_WEIGHTS
+    ]
     drift = [Oscillation(rng, motion.drift, (0.2, 1.0), velocity=True) for _ in range(3)]
     rel = times - t_ref
     angles = [sway[a](times) + tremor[a](times) for a in range(3)]
@@ -171,5 +200,13 @@ def ego_poses(motion: EgoMotion, base: np.ndarray, times: np.ndarray, rng: np.ra
 
 def summary(motion: EgoMotion) -> dict:
     """The motion's parameters for meta.json (rounded)."""
-    return {k: (round(v, 4) if isinstance(v, float) else [round(x, 4) for x in v] if isinstance(v, tuple) else v)
-            for k, v in dataclasses.asdict(motion).items()}
+    return {
+        k: (
+            round(v, 4)
+            if isinstance(v, float)
+            else [round(x, 4) for x in v]
+            if isinstance(v, tuple)
+            else v
+        )
+        for k, v in dataclasses.asdict(motion).items()
+    }

@@ -12,6 +12,7 @@ horizontal bands of period 1 / (f * line_time) lines, of amplitude
 ``depth * |sinc(f t_e)|`` -- gone when t_e is a multiple of 1/f (anti-flicker exposure).
 A global shutter scales the whole frame by one g: no bands.
 """
+
 from __future__ import annotations
 
 import math
@@ -32,6 +33,9 @@ def window_mean(t0, t1, frequency: float, depth: float, phase_deg: float = 0.0) 
     w, p = 2.0 * math.pi * frequency, math.radians(phase_deg)
     span = w * (t1 - t0)
     tiny = np.abs(span) < 1e-9
-    mean = np.where(tiny, np.cos(w * t0 + p),
-                    (np.sin(w * t1 + p) - np.sin(w * t0 + p)) / np.where(tiny, 1.0, span))
+    mean = np.where(
+        tiny,
+        np.cos(w * t0 + p),
+        (np.sin(w * t1 + p) - np.sin(w * t0 + p)) / np.where(tiny, 1.0, span),
+    )
     return 1.0 + depth * mean

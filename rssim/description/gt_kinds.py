@@ -8,6 +8,7 @@
 | line_time | (H, W) float32 s, c_i - t_k of the RS image | T |
 | object_id | (H, W) uint16, 0 = background/static, i = i-th moving object (meta.json) | id (UINT) |
 """
+
 from __future__ import annotations
 
 from ..errors import RssimError
@@ -32,5 +33,7 @@ def parse_gt_kinds(text: str) -> tuple[str, ...]:
         raise RssimError("--gt needs at least one kind")
     for k in kinds:
         if k not in GT_CHANNELS:
-            raise RssimError(f"unknown ground-truth kind {k!r} (expected {', '.join(GT_KINDS)} or all)")
+            raise RssimError(
+                f"unknown ground-truth kind {k!r} (expected {', '.join(GT_KINDS)} or all)"
+            )
     return tuple(k for k in GT_KINDS if k in kinds)

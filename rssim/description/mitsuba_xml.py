@@ -4,6 +4,7 @@ numbers, transforms, typed parameters, finite numbers.
 Every message names ``file:line: <element>`` (`describe`).  Whole scenes -- includes,
 search paths, defaults, versions -- are `rssim.description.scene_source`.
 """
+
 from __future__ import annotations
 
 import re
@@ -150,10 +151,12 @@ def parse_transform(el: ET.Element, path: Path) -> np.ndarray:
     return m
 
 
-
 def param_children(el: ET.Element) -> dict[str, ET.Element]:
-    return {c.attrib["name"]: c for c in el
-            if c.tag in ("float", "integer", "string", "boolean") and "name" in c.attrib}
+    return {
+        c.attrib["name"]: c
+        for c in el
+        if c.tag in ("float", "integer", "string", "boolean") and "name" in c.attrib
+    }
 
 
 def param_value(params: dict, name: str, kind: type, default, path: Path):
@@ -174,11 +177,19 @@ def param_value(params: dict, name: str, kind: type, default, path: Path):
 
 #: attributes that hold numbers, by element (Mitsuba 3's XML schema)
 NUMERIC_ATTRIBUTES = {
-    "float": ("value",), "integer": ("value",), "rgb": ("value",), "spectrum": ("value",),
-    "point": ("value", "x", "y", "z"), "vector": ("value", "x", "y", "z"),
-    "translate": ("value", "x", "y", "z"), "scale": ("value", "x", "y", "z"),
-    "rotate": ("value", "x", "y", "z", "angle"), "matrix": ("value",),
-    "lookat": ("origin", "target", "up"), "transform": ("time",), "blackbody": ("temperature",),
+    "float": ("value",),
+    "integer": ("value",),
+    "rgb": ("value",),
+    "spectrum": ("value",),
+    "point": ("value", "x", "y", "z"),
+    "vector": ("value", "x", "y", "z"),
+    "translate": ("value", "x", "y", "z"),
+    "scale": ("value", "x", "y", "z"),
+    "rotate": ("value", "x", "y", "z", "angle"),
+    "matrix": ("value",),
+    "lookat": ("origin", "target", "up"),
+    "transform": ("time",),
+    "blackbody": ("temperature",),
 }
 
 
@@ -198,4 +209,3 @@ def check_finite(root: ET.Element, path: Path) -> None:
                     continue  # not a number (a hex colour, a name): Mitsuba judges it
                 if bad:
                     raise RssimError(f"{describe(path, el)}: {key}={raw!r} is not a finite number")
-

@@ -5,6 +5,7 @@ a rotation R (unit quaternion) and a symmetric stretch S.  Between keyframes T a
 interpolated linearly and R by slerp (shortest path); outside the keyframe span the pose
 is held at the nearest keyframe.  Keyframes may be spaced arbitrarily.
 """
+
 from __future__ import annotations
 
 import math
@@ -74,13 +75,14 @@ class Track:
                 self._parts[i] = (t, -q, s)
 
     @classmethod
-    def static(cls, matrix: np.ndarray, name: str = "track") -> "Track":
+    def static(cls, matrix: np.ndarray, name: str = "track") -> Track:
         return cls(np.zeros(1), np.asarray(matrix)[None], name)
 
     @property
     def is_static(self) -> bool:
         return len(self.times) == 1 or all(
-            np.allclose(m, self.matrices[0], atol=1e-12) for m in self.matrices[1:])
+            np.allclose(m, self.matrices[0], atol=1e-12) for m in self.matrices[1:]
+        )
 
     @property
     def span(self) -> tuple[float, float]:
@@ -109,14 +111,19 @@ class Track:
 
         Used by the sensor plugin, which interpolates the camera per ray.
         """
-        return (self.times.copy(), np.array([p[0] for p in self._parts]),
-                np.array([p[1] for p in self._parts]))
+        return (
+            self.times.copy(),
+            np.array([p[0] for p in self._parts]),
+            np.array([p[1] for p in self._parts]),
+        )
 
     def keyframe_stretches(self) -> np.ndarray:
         """(K, 3, 3) symmetric stretches S of ``M = T R S``, lerped between keyframes."""
         return np.array([p[2] for p in self._parts])
 
-    def swept_box(self, points: np.ndarray, t0: float, t1: float, substeps: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    def swept_box(
+        self, points: np.ndarray, t0: float, t1: float, substeps: int = 8
+    ) -> tuple[np.ndarray, np.ndarray]:
         """World AABB (lo, hi), each (3,), holding ``M(t) x`` for every x in the convex hull
         of ``points`` (n, 3, object frame) and every t in [t0, t1].
 
@@ -146,8 +153,10 @@ class Track:
         (t0, q0, s0), (t1, q1, s1) = self._parts[i], self._parts[i + 1]
         rate = 2 * np.arctan2(np.linalg.norm(q1 - q0), np.linalg.norm(q1 + q0)) / dt
         size = np.maximum(np.linalg.norm(pts @ s0.T, axis=1), np.linalg.norm(pts @ s1.T, axis=1))
-        return float(np.max(rate * size + np.linalg.norm(pts @ (s1 - s0).T, axis=1) / dt)
-                     + np.linalg.norm(t1 - t0) / dt)
+        return float(
+            np.max(rate * size + np.linalg.norm(pts @ (s1 - s0).T, axis=1) / dt)
+            + np.linalg.norm(t1 - t0) / dt
+        )
 
     def stretch_is_identity(self, atol: float = 1e-6) -> bool:
         return all(np.allclose(p[2], np.eye(3), atol=atol) for p in self._parts)

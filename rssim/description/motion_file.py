@@ -22,6 +22,7 @@ every `KEY_DT` over the frames rendered (the render job gives the span).  The re
 motion replaces the scene's own, is recorded in meta.json, and `scene_xml_with_motion`
 writes a scene that reproduces it without the motion file.
 """
+
 from __future__ import annotations
 
 import copy
@@ -95,8 +96,14 @@ class _File:
 
 
 def _vector(f: _File, value, n: int, key: str, after: int) -> np.ndarray:
-    ok = isinstance(value, (list, tuple)) and len(value) == n and all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+    ok = (
+        isinstance(value, (list, tuple))
+        and len(value) == n
+        and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            for v in value
+        )
+    )
     if not ok:
         raise f.error(key, f"{key} must be {n} finite numbers, got {value!r}", after)
     return np.asarray(value, dtype=np.float64)
@@ -123,23 +130,39 @@ def _keyframes(f: _File, frames, after: int, what: str) -> tuple[Keyframe, ...]:
             raise f.error("keyframes", f"{what} keyframes must be tables", after)
         unknown = sorted(set(k) - _KEYFRAME_KEYS)
         if unknown:
-            raise f.error(unknown[0], f"unknown keyframe key {unknown[0]!r} (expected {', '.join(sorted(_KEYFRAME_KEYS))})",
-                          after)
+            raise f.error(
+                unknown[0],
+                f"unknown keyframe key {unknown[0]!r} (expected {', '.join(sorted(_KEYFRAME_KEYS))})",
+                after,
+            )
         if not isinstance(k.get("time"), (int, float)) or not math.isfinite(k["time"]):
             raise f.error("time", f"every {what} keyframe needs a finite time (seconds)", after)
         absolute = [n for n in ("lookat", "matrix") if n in k]
         relative = [n for n in ("translate", "rotate") if n in k]
         if absolute and relative or len(absolute) > 1:
-            raise f.error((absolute + relative)[0], "a keyframe is either relative (translate, rotate) or absolute "
-                          "(one of lookat, matrix)", after)
+            raise f.error(
+                (absolute + relative)[0],
+                "a keyframe is either relative (translate, rotate) or absolute "
+                "(one of lookat, matrix)",
+                after,
+            )
         m = np.eye(4)
         if "matrix" in k:
             m = _vector(f, k["matrix"], 16, "matrix", after).reshape(4, 4)
         elif "lookat" in k:
             la = k["lookat"]
-            if not isinstance(la, dict) or set(la) - {"origin", "target", "up"} or not {"origin", "target"} <= set(la):
-                raise f.error("lookat", "lookat must be {origin = [..], target = [..], up = [..]}", after)
-            origin, target = _vector(f, la["origin"], 3, "origin", after), _vector(f, la["target"], 3, "target", after)
+            if (
+                not isinstance(la, dict)
+                or set(la) - {"origin", "target", "up"}
+                or not {"origin", "target"} <= set(la)
+            ):
+                raise f.error(
+                    "lookat", "lookat must be {origin = [..], target = [..], up = [..]}", after
+                )
+            origin, target = (
+                _vector(f, la["origin"], 3, "origin", after),
+                _vector(f, la["target"], 3, "target", after),
+            )
             up = _vector(f, la.get("up", [0, 1, 0]), 3, "up", after)
             m = _lookat(f, origin, target, up, after)
         else:
@@ -206,7 +229,9 @@ def _camera(f: _File, table) -> CameraMotion:
         ego = preset(str(table["preset"]), str(f.path), **options)
     except RssimError as e:
         quoted = re.findall(r"'([^']+)'", str(e))
-        bad = next((k for k in quoted if k in table), None) or next((k for k in table if k in str(e)), "preset")
+        bad = next((k for k in quoted if k in table), None) or next(
+            (k for k in table if k in str(e)), "preset"
+        )
         raise f.error(bad, str(e).split(": ", 1)[-1], after)
     return CameraMotion(ego, seed, ())
 
@@ -217,15 +242,24 @@ def _object(f: _File, table: dict, index: int) -> ObjectMotion:
         after = f.line_of("[objects]", after)
     unknown = sorted(set(table) - _OBJECT_KEYS)
     if unknown:
-        raise f.error(unknown[0], f"unknown objects key {unknown[0]!r} (expected {', '.join(sorted(_OBJECT_KEYS))})",
-                      after - 1)
+        raise f.error(
+            unknown[0],
+            f"unknown objects key {unknown[0]!r} (expected {', '.join(sorted(_OBJECT_KEYS))})",
+            after - 1,
+        )
     if not isinstance(table.get("id"), str) or not table["id"]:
-        raise f.error("objects", "every [[objects]] table needs an id (a shape's id in the scene)", after - 1)
+        raise f.error(
+            "objects", "every [[objects]] table needs an id (a shape's id in the scene)", after - 1
+        )
     if "keyframes" in table and ("velocity" in table or "spin" in table):
         raise f.error("keyframes", "give keyframes or velocity/spin, not both", after - 1)
     velocity = tuple(_vector(f, table.get("velocity", [0, 0, 0]), 3, "velocity", after - 1))
     spin = tuple(_vector(f, table.get("spin", [0, 1, 0, 0]), 4, "spin", after - 1))
-    keys = _keyframes(f, table["keyframes"], after - 1, f"object {table['id']!r}") if "keyframes" in table else ()
+    keys = (
+        _keyframes(f, table["keyframes"], after - 1, f"object {table['id']!r}")
+        if "keyframes" in table
+        else ()
+    )
     return ObjectMotion(table["id"], velocity, spin, keys, f.line_of("id", after - 1))
 
 
@@ -264,12 +298,24 @@ def apply_motion(desc, spec: MotionSpec, span: tuple[float, float]):
             raise f.error("camera", "the camera's motion must be rigid (no scale)")
         sensor = dataclasses.replace(sensor, camera=track)
     shapes = {el.attrib["id"]: el for el in root.iter("shape") if "id" in el.attrib}
-    grouped = {id(c) for g in root.iter("shape") if g.attrib.get("type") == "shapegroup" for c in g.iter() if c is not g}
+    grouped = {
+        id(c)
+        for g in root.iter("shape")
+        if g.attrib.get("type") == "shapegroup"
+        for c in g.iter()
+        if c is not g
+    }
     for obj in spec.objects:
         el = shapes.get(obj.id)
         if el is None or id(el) in grouped or el.attrib.get("type") == "shapegroup":
-            raise RssimError(f"{spec.path}:{obj.line}: no shape or instance id={obj.id!r} in {desc.path}"
-                             + (" (shapes inside a shapegroup cannot move: move the instance)" if el is not None else ""))
+            raise RssimError(
+                f"{spec.path}:{obj.line}: no shape or instance id={obj.id!r} in {desc.path}"
+                + (
+                    " (shapes inside a shapegroup cannot move: move the instance)"
+                    if el is not None
+                    else ""
+                )
+            )
         statics = [c for c in el if c.tag == "transform" and c.attrib.get("name") == "to_world"]
         base = parse_transform(statics[0], desc.path) if statics else np.eye(4)
         if obj.keyframes:
@@ -277,8 +323,14 @@ def apply_motion(desc, spec: MotionSpec, span: tuple[float, float]):
         else:
             axis = np.asarray(obj.spin[:3])
             sub = keyframe_times(span[0], span[1], KEY_DT if obj.spin[3] else math.inf)
-            poses = [_object_pose(base, _translation(np.asarray(obj.velocity) * t)
-                                  @ _rotation(np.array([*axis, obj.spin[3] * t]))) for t in sub]
+            poses = [
+                _object_pose(
+                    base,
+                    _translation(np.asarray(obj.velocity) * t)
+                    @ _rotation(np.array([*axis, obj.spin[3] * t])),
+                )
+                for t in sub
+            ]
             track = Track(sub, np.array(poses), name=f"{spec.path}:{obj.line}")
         objects[obj.id] = track
         _set_static(el, track.matrices[0])
@@ -315,7 +367,9 @@ def scene_xml_with_motion(desc) -> str:
     assert sensor is not None  # a loaded description has a sensor
     targets = [(sensor, desc.sensor.camera)]
     shapes = {el.attrib.get("id"): el for el in root.iter("shape")}
-    targets += [(shapes[oid], track) for oid, track in sorted(desc.objects.items()) if oid in shapes]
+    targets += [
+        (shapes[oid], track) for oid, track in sorted(desc.objects.items()) if oid in shapes
+    ]
     for owner, track in targets:
         old = [c for c in owner if c.tag == "transform" and c.attrib.get("name") == "to_world"]
         at = list(owner).index(old[0]) if old else 0
@@ -326,8 +380,11 @@ def scene_xml_with_motion(desc) -> str:
             key = _matrix_element(m, {"time": repr(float(t))})
             anim.append(key)
         owner.insert(at, anim)
-    return "<!-- written by rssim render with a motion file: the scene as it moved; render it as is -->\n" + \
-        ET.tostring(copy.deepcopy(root), encoding="unicode") + "\n"
+    return (
+        "<!-- written by rssim render with a motion file: the scene as it moved; render it as is -->\n"
+        + ET.tostring(copy.deepcopy(root), encoding="unicode")
+        + "\n"
+    )
 
 
 def motion_record(spec: MotionSpec, desc) -> dict:
@@ -337,11 +394,26 @@ def motion_record(spec: MotionSpec, desc) -> dict:
     from .ego_motion import summary
 
     cam = spec.camera
-    camera = None if cam is None else (
-        {"preset": summary(cam.ego), "seed": cam.seed} if cam.ego is not None else
-        {"keyframes": len(cam.keyframes), "relative": cam.keyframes[0].relative})
-    return {"file": str(spec.path.resolve()), "sha256": hashlib.sha256(spec.text.encode()).hexdigest(),
-            "camera": camera, "objects": {o.id: {"velocity": list(o.velocity), "spin": list(o.spin),
-                                                 "keyframes": len(o.keyframes)} for o in spec.objects},
-            "note": "scene.xml in this folder holds the resolved keyframes and reproduces the render"}
-
+    camera = (
+        None
+        if cam is None
+        else (
+            {"preset": summary(cam.ego), "seed": cam.seed}
+            if cam.ego is not None
+            else {"keyframes": len(cam.keyframes), "relative": cam.keyframes[0].relative}
+        )
+    )
+    return {
+        "file": str(spec.path.resolve()),
+        "sha256": hashlib.sha256(spec.text.encode()).hexdigest(),
+        "camera": camera,
+        "objects": {
+            o.id: {
+                "velocity": list(o.velocity),
+                "spin": list(o.spin),
+                "keyframes": len(o.keyframes),
+            }
+            for o in spec.objects
+        },
+        "note": "scene.xml in this folder holds the resolved keyframes and reproduces the render",
+    }

@@ -10,6 +10,7 @@ converted to ``rolling_shutter`` with its resolved parameters (a still perspecti
 renders as a rolling-shutter camera with default timing: for a static scene every stream
 agrees).
 """
+
 from __future__ import annotations
 
 import copy
@@ -20,16 +21,33 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import RssimError, note, warn
-from .mitsuba_xml import check_finite, describe, number, param_children, param_value, parse_transform
+from .mitsuba_xml import (
+    check_finite,
+    describe,
+    number,
+    param_children,
+    param_value,
+    parse_transform,
+)
 from .motion import Track
 from .scene_source import read_scene_tree
-from .sensor_params import IGNORED_PARAMS, PARAMS_BY_NAME, TIMING_KEYS, ResolvedSensor, resolve_sensor
+from .sensor_params import (
+    IGNORED_PARAMS,
+    PARAMS_BY_NAME,
+    TIMING_KEYS,
+    ResolvedSensor,
+    resolve_sensor,
+)
 from .timing import SensorTiming
 
 SENSOR_TYPES = ("rolling_shutter", "perspective", "thinlens")
 #: the film's pixel formats rssim writes (EXR channels), and its component formats
-PIXEL_FORMATS = {"rgb": ("R", "G", "B"), "rgba": ("R", "G", "B", "A"), "luminance": ("Y",),
-                 "luminance_alpha": ("Y", "A")}
+PIXEL_FORMATS = {
+    "rgb": ("R", "G", "B"),
+    "rgba": ("R", "G", "B", "A"),
+    "luminance": ("Y",),
+    "luminance_alpha": ("Y", "A"),
+}
 COMPONENT_FORMATS = ("float32", "float16")
 _XML_KIND = {float: "float", str: "string", int: "integer"}
 
@@ -153,15 +171,21 @@ def _parse_film(sensor: ET.Element, path: Path) -> FilmDesc:
     cw = param_value(p, "crop_width", int, w - ox, path)
     ch = param_value(p, "crop_height", int, h - oy, path)
     if ox < 0 or oy < 0 or cw <= 0 or ch <= 0 or ox + cw > w or oy + ch > h:
-        raise RssimError(f"{describe(path, film)}: crop window {ox},{oy} {cw}x{ch} is outside the {w}x{h} film")
+        raise RssimError(
+            f"{describe(path, film)}: crop window {ox},{oy} {cw}x{ch} is outside the {w}x{h} film"
+        )
     pixel_format = param_value(p, "pixel_format", str, "rgb", path).lower()
     component = param_value(p, "component_format", str, "float32", path).lower()
     if pixel_format not in PIXEL_FORMATS:
-        note(f"{describe(path, p['pixel_format'])}: rssim renders RGB radiance; pixel_format {pixel_format!r} "
-             f"is written as rgb")
+        note(
+            f"{describe(path, p['pixel_format'])}: rssim renders RGB radiance; pixel_format {pixel_format!r} "
+            f"is written as rgb"
+        )
         pixel_format = "rgb"
     if component not in COMPONENT_FORMATS:
-        note(f"{describe(path, p['component_format'])}: component_format {component!r} is written as float32")
+        note(
+            f"{describe(path, p['component_format'])}: component_format {component!r} is written as float32"
+        )
         component = "float32"
     for name, value in (("pixel_format", pixel_format), ("component_format", component)):
         if name in p:  # what rssim writes (rssim.io), so a written scene.xml keeps it
@@ -176,11 +200,13 @@ def _parse_film(sensor: ET.Element, path: Path) -> FilmDesc:
 
 def _animation_track(anim: ET.Element, path: Path, name: str) -> Track:
     if anim.attrib.get("name") != "to_world":
-        raise RssimError(f"{describe(path, anim)}: only name=\"to_world\" can be animated")
+        raise RssimError(f'{describe(path, anim)}: only name="to_world" can be animated')
     times, mats = [], []
     for key in anim:
         if key.tag != "transform":
-            raise RssimError(f"{describe(path, key)}: <animation> holds <transform time=...> elements only")
+            raise RssimError(
+                f"{describe(path, key)}: <animation> holds <transform time=...> elements only"
+            )
         times.append(number(key, "time", path))
         mats.append(parse_transform(key, path))
     if not times:
@@ -219,39 +245,59 @@ def _read_sensor(root: ET.Element, path: Path) -> tuple[ET.Element, SensorDesc]:
     sensor = sensors[0]
     stype = sensor.attrib.get("type", "")
     if stype not in SENSOR_TYPES:
-        raise RssimError(f"{describe(path, sensor)}: unsupported sensor type {stype!r} "
-                         f"(use one of {', '.join(SENSOR_TYPES)})")
+        raise RssimError(
+            f"{describe(path, sensor)}: unsupported sensor type {stype!r} "
+            f"(use one of {', '.join(SENSOR_TYPES)})"
+        )
     params = param_children(sensor)
     if stype != "rolling_shutter":
         extra = [k for k in TIMING_KEYS if k in params]
         if extra:
-            raise RssimError(f"{describe(path, params[extra[0]])}: timing parameters need "
-                             f"type=\"rolling_shutter\"")
+            raise RssimError(
+                f'{describe(path, params[extra[0]])}: timing parameters need type="rolling_shutter"'
+            )
     if stype == "thinlens" and "aperture_radius" not in params:
         raise RssimError(f"{describe(path, sensor)}: a thinlens camera needs aperture_radius")
     film = _parse_film(sensor, path)
     where = describe(path, sensor)
     kinds = {"float": float, "string": str}
-    values = {name: param_value(params, name, kinds[PARAMS_BY_NAME[name].kind], None, path)
-              for name in PARAMS_BY_NAME if name in params}
-    if stype == "perspective" and values.get("aperture_radius", 0.0) == 0.0 and "focus_distance" in values:
-        note(f"{describe(path, params['focus_distance'])}: a pinhole camera is in focus everywhere; "
-             f"focus_distance does not change the image")
+    values = {
+        name: param_value(params, name, kinds[PARAMS_BY_NAME[name].kind], None, path)
+        for name in PARAMS_BY_NAME
+        if name in params
+    }
+    if (
+        stype == "perspective"
+        and values.get("aperture_radius", 0.0) == 0.0
+        and "focus_distance" in values
+    ):
+        note(
+            f"{describe(path, params['focus_distance'])}: a pinhole camera is in focus everywhere; "
+            f"focus_distance does not change the image"
+        )
     for name, why in IGNORED_PARAMS.items():
         if name in params:
             note(f"{describe(path, params[name])}: accepted and not used ({why})")
     optics = resolve_sensor(values, film.width, film.height, where)
     if film.rfilter not in (None, "box"):
-        warn(f"{where}: the rolling_shutter sensor uses a box pixel filter; "
-             f"rfilter {film.rfilter!r} is ignored (a wider filter would mix line times)")
+        warn(
+            f"{where}: the rolling_shutter sensor uses a box pixel filter; "
+            f"rfilter {film.rfilter!r} is ignored (a wider filter would mix line times)"
+        )
     samplers = [c for c in sensor if c.tag == "sampler"]
-    spp = param_value(param_children(samplers[0]), "sample_count", int, None, path) if samplers else None
+    spp = (
+        param_value(param_children(samplers[0]), "sample_count", int, None, path)
+        if samplers
+        else None
+    )
     if spp is not None and spp < 1:
         raise RssimError(f"{describe(path, samplers[0])}: sample_count must be >= 1, got {spp}")
     camera = _strip_animation(sensor, path, "sensor")
     if camera is None:
         statics = [c for c in sensor if c.tag == "transform" and c.attrib.get("name") == "to_world"]
-        camera = Track.static(parse_transform(statics[0], path) if statics else np.eye(4), name=where)
+        camera = Track.static(
+            parse_transform(statics[0], path) if statics else np.eye(4), name=where
+        )
     if not camera.stretch_is_identity():
         raise RssimError(f"{where}: the camera's to_world must be rigid (no scale)")
     _canonical_sensor(sensor, optics)
@@ -265,8 +311,13 @@ def _canonical_sensor(sensor: ET.Element, optics: ResolvedSensor) -> None:
         if c.attrib["name"] in PARAMS_BY_NAME or c.attrib["name"] in IGNORED_PARAMS:
             sensor.remove(c)
     for k, (name, value) in enumerate(optics.plugin_values().items()):
-        sensor.insert(k, ET.Element(_XML_KIND[type(value)], {"name": name, "value": repr(value)
-                                                            if isinstance(value, float) else str(value)}))
+        sensor.insert(
+            k,
+            ET.Element(
+                _XML_KIND[type(value)],
+                {"name": name, "value": repr(value) if isinstance(value, float) else str(value)},
+            ),
+        )
     sensor.attrib["type"] = "rolling_shutter"
 
 
@@ -281,10 +332,14 @@ def _read_objects(root: ET.Element, sensor: ET.Element, path: Path) -> dict[str,
         if owner is sensor:
             continue
         if owner.tag != "shape":
-            raise RssimError(f"{describe(path, owner)}: only the sensor, shapes and instances can be animated")
+            raise RssimError(
+                f"{describe(path, owner)}: only the sensor, shapes and instances can be animated"
+            )
         if id(owner) in in_group:
-            raise RssimError(f"{describe(path, owner)}: shapes inside a shapegroup cannot be "
-                             f"animated; animate the instance instead")
+            raise RssimError(
+                f"{describe(path, owner)}: shapes inside a shapegroup cannot be "
+                f"animated; animate the instance instead"
+            )
         oid = owner.attrib.setdefault("id", f"__rssim_animated_{n}")
         track = _strip_animation(owner, path, oid)
         if track is not None and not track.is_static:
@@ -300,15 +355,24 @@ def _read_integrator(root: ET.Element, path: Path) -> IntegratorDesc:
     el = found[0]
     p = param_children(el)
     where = describe(path, el)
-    depths = {name: param_value(p, name, int, default, path) for name, default in (("max_depth", -1), ("rr_depth", 5))}
+    depths = {
+        name: param_value(p, name, int, default, path)
+        for name, default in (("max_depth", -1), ("rr_depth", 5))
+    }
     if depths["max_depth"] < -1:
-        raise RssimError(f"{describe(path, p['max_depth'])}: max_depth must be -1 (unbounded) or >= 0")
+        raise RssimError(
+            f"{describe(path, p['max_depth'])}: max_depth must be -1 (unbounded) or >= 0"
+        )
     if depths["rr_depth"] <= 0:
         raise RssimError(f"{describe(path, p['rr_depth'])}: rr_depth must be positive")
     hide = param_value(p, "hide_emitters", str, "false", path).strip().lower()
     if hide not in ("true", "false"):
-        raise RssimError(f"{describe(path, p['hide_emitters'])}: hide_emitters must be true or false, got {hide!r}")
-    return IntegratorDesc(el.attrib.get("type", ""), depths["max_depth"], depths["rr_depth"], hide == "true", where)
+        raise RssimError(
+            f"{describe(path, p['hide_emitters'])}: hide_emitters must be true or false, got {hide!r}"
+        )
+    return IntegratorDesc(
+        el.attrib.get("type", ""), depths["max_depth"], depths["rr_depth"], hide == "true", where
+    )
 
 
 def load_scene_description(path: str | Path, defines: dict[str, str] | None = None) -> SceneDesc:
@@ -321,5 +385,11 @@ def load_scene_description(path: str | Path, defines: dict[str, str] | None = No
     check_finite(root, path)
     sensor, sensor_desc = _read_sensor(root, path)
     objects = _read_objects(root, sensor, path)
-    return SceneDesc(path, sensor_desc, objects, ET.tostring(root, encoding="unicode"), tuple(files[1:]),
-                     _read_integrator(root, path))
+    return SceneDesc(
+        path,
+        sensor_desc,
+        objects,
+        ET.tostring(root, encoding="unicode"),
+        tuple(files[1:]),
+        _read_integrator(root, path),
+    )

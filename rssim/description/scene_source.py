@@ -25,6 +25,7 @@ and ``<alias>`` resolution, plugin instantiation -- to Mitsuba:
 Ids must be unique across all files (as in Mitsuba); messages name the file and line of
 the element at fault, included files included.
 """
+
 from __future__ import annotations
 
 import re
@@ -78,9 +79,13 @@ class _Reader:
         self.files: list[Path] = []  # every file read, the root first
 
     # ---- one file ----------------------------------------------------------------------
-    def read(self, path: Path, inherited: list[Path], stack: tuple[Path, ...], include=None) -> ET.Element:
+    def read(
+        self, path: Path, inherited: list[Path], stack: tuple[Path, ...], include=None
+    ) -> ET.Element:
         if len(stack) > MAX_INCLUDE_DEPTH:
-            raise RssimError(f"{describe(stack[-1], include)}: includes nest deeper than {MAX_INCLUDE_DEPTH}")
+            raise RssimError(
+                f"{describe(stack[-1], include)}: includes nest deeper than {MAX_INCLUDE_DEPTH}"
+            )
         root = parse_xml(path)
         self.files.append(path)
         if "version" not in root.attrib:
@@ -88,14 +93,18 @@ class _Reader:
         try:
             old = _version(root.attrib["version"]) < (2, 0, 0)
         except ValueError:
-            raise RssimError(f"{describe(path, root)}: invalid version number {root.attrib['version']!r}")
+            raise RssimError(
+                f"{describe(path, root)}: invalid version number {root.attrib['version']!r}"
+            )
         dirs = [path.parent, *inherited]
         if not stack:
             self.root_dirs = dirs
         self._walk(root, path, dirs, (*stack, path), old, is_root=True)
         return root
 
-    def _walk(self, el: ET.Element, path: Path, dirs: list[Path], stack, old: bool, is_root: bool = False):
+    def _walk(
+        self, el: ET.Element, path: Path, dirs: list[Path], stack, old: bool, is_root: bool = False
+    ):
         self._substitute(el, path)
         self.dirs_of[id(el)] = dirs
         if old:
@@ -108,7 +117,9 @@ class _Reader:
             elif child.tag == "path":
                 self._substitute(child, path)
                 if not is_root:
-                    raise RssimError(f"{describe(path, child)}: <path> can only be a child of the root element")
+                    raise RssimError(
+                        f"{describe(path, child)}: <path> can only be a child of the root element"
+                    )
                 dirs.insert(0, self._search_folder(child, path, dirs))
                 el.remove(child)
             elif child.tag == "include":
@@ -117,7 +128,9 @@ class _Reader:
             else:
                 self._walk(child, path, dirs, stack, old)
 
-    def _include(self, parent: ET.Element, inc: ET.Element, path: Path, dirs: list[Path], stack) -> None:
+    def _include(
+        self, parent: ET.Element, inc: ET.Element, path: Path, dirs: list[Path], stack
+    ) -> None:
         name = inc.attrib.get("filename")
         if not name:
             raise RssimError(f"{describe(path, inc)}: <include> needs a filename")
@@ -125,7 +138,7 @@ class _Reader:
         if target is None:
             raise RssimError(f"{describe(path, inc)}: included file not found: {name}")
         if target in stack:
-            chain = " -> ".join(p.name for p in (*stack[stack.index(target):], target))
+            chain = " -> ".join(p.name for p in (*stack[stack.index(target) :], target))
             raise RssimError(f"{describe(path, inc)}: include cycle ({chain})")
         sub = self.read(target, list(dirs), stack, inc)
         at = list(parent).index(inc)
@@ -170,7 +183,9 @@ class _Reader:
     def finish(self, root: ET.Element) -> None:
         for k in self.overrides:
             if k not in self.declared:
-                raise RssimError(f"{self.root_file}: -D {k}=...: the scene declares no <default name=\"{k}\">")
+                raise RssimError(
+                    f'{self.root_file}: -D {k}=...: the scene declares no <default name="{k}">'
+                )
         for el in self.old:
             _upgrade_v1(el)
         if self.old:
@@ -185,8 +200,10 @@ class _Reader:
             if oid is None or el.tag in ("ref", "alias"):
                 continue
             if oid in seen:
-                raise RssimError(f"{describe(self.root_file, el)}: duplicate id {oid!r} (first at "
-                                 f"{describe(self.root_file, seen[oid]).split(': <')[0]})")
+                raise RssimError(
+                    f"{describe(self.root_file, el)}: duplicate id {oid!r} (first at "
+                    f"{describe(self.root_file, seen[oid]).split(': <')[0]})"
+                )
             seen[oid] = el
 
     def _resolve_assets(self, root: ET.Element) -> None:
@@ -230,6 +247,7 @@ def _upgrade_v1(el: ET.Element) -> None:
                 child.attrib["name"] = "reflectance"
     uv = {c.attrib["name"]: c for c in el if c.tag == "float" and c.attrib.get("name") in _UV_KEYS}
     if uv:
+
         def val(k, default):
             return uv[k].attrib.get("value", default) if k in uv else default
 
@@ -240,7 +258,9 @@ def _upgrade_v1(el: ET.Element) -> None:
             el.remove(c)
 
 
-def read_scene_tree(path: Path, defines: dict[str, str] | None = None) -> tuple[ET.Element, list[Path]]:
+def read_scene_tree(
+    path: Path, defines: dict[str, str] | None = None
+) -> tuple[ET.Element, list[Path]]:
     """The scene at ``path`` with includes inlined, defaults substituted, old versions
     upgraded and asset files absolute (module docstring), and every XML file read (the
     root first); one-line errors."""

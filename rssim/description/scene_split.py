@@ -5,6 +5,7 @@ scene.  The static part keeps everything but the moving shapes; an object's part
 its shapes and only the top-level definitions they refer to (``<ref id>``, transitively),
 so no texture is loaded twice unless two parts use it.
 """
+
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
@@ -31,7 +32,9 @@ def _top_shapes(root: ET.Element, ids) -> list[ET.Element]:
 def moving_emitters(desc: SceneDesc) -> list[str]:
     """Ids of moving shapes that carry an area emitter (exact motion moves no light)."""
     root = ET.fromstring(desc.xml)
-    return [el.attrib["id"] for el in _top_shapes(root, desc.objects) if el.find("emitter") is not None]
+    return [
+        el.attrib["id"] for el in _top_shapes(root, desc.objects) if el.find("emitter") is not None
+    ]
 
 
 def static_xml(desc: SceneDesc) -> str:

@@ -10,6 +10,7 @@ Pure numpy, no drjit: this is the contract of `docs/conventions.md` in code.
   exposed over ``[c_i - T/2, c_i + T/2]``; global streams expose every line over the
   same window centred at ``t_k`` (or at ``c_0`` / ``c_{M-1}`` for the first/last variants).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -119,7 +120,7 @@ class SensorTiming:
         readout_time: float | None = None,
         readout_direction: str = DEFAULT_DIRECTION,
         where: str = "sensor",
-    ) -> "SensorTiming":
+    ) -> SensorTiming:
         """Build and validate; ``where`` names the element in error messages."""
         if readout_direction not in DIRECTIONS:
             raise RssimError(
@@ -129,8 +130,11 @@ class SensorTiming:
         if width <= 0 or height <= 0:
             raise RssimError(f"{where}: film size must be positive, got {width}x{height}")
         m = height if readout_direction in DIRECTIONS[:2] else width
-        for name, v in (("frame_rate", frame_rate), ("exposure_time", exposure_time),
-                        ("gs_exposure_time", gs_exposure_time)):
+        for name, v in (
+            ("frame_rate", frame_rate),
+            ("exposure_time", exposure_time),
+            ("gs_exposure_time", gs_exposure_time),
+        ):
             if not np.isfinite(v) or v <= 0:
                 raise RssimError(f"{where}: {name} must be positive, got {v}")
         if line_time is not None and readout_time is not None:
@@ -160,8 +164,15 @@ class SensorTiming:
                 f"{where}: readout of {m} lines x {line_time:.6g} s = {m * line_time:.6g} s is "
                 f"longer than the frame period {period:.6g} s"
             )
-        return cls(int(width), int(height), float(frame_rate), float(exposure_time),
-                   float(gs_exposure_time), float(line_time), readout_direction)
+        return cls(
+            int(width),
+            int(height),
+            float(frame_rate),
+            float(exposure_time),
+            float(gs_exposure_time),
+            float(line_time),
+            readout_direction,
+        )
 
     # ---- geometry of lines -------------------------------------------------------
     @property
@@ -184,8 +195,9 @@ class SensorTiming:
 
     def line_of_pixel(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Line index (int64) of full-film pixel coordinates (x right, y down)."""
-        return line_index(np.asarray(x), np.asarray(y), self.readout_direction, self.width,
-                          self.height).astype(np.int64)
+        return line_index(
+            np.asarray(x), np.asarray(y), self.readout_direction, self.width, self.height
+        ).astype(np.int64)
 
     # ---- time ----------------------------------------------------------------------
     def frame_time(self, k: int) -> float:

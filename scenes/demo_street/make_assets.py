@@ -5,6 +5,7 @@
 Textures are procedural (numpy); meshes are built with trimesh.  All assets are
 original to rssim (BSD-3-Clause, like the code).
 """
+
 from pathlib import Path
 
 import numpy as np
@@ -32,11 +33,10 @@ def asphalt():
     grain = blur(rng.random((h, w)), 1) * 0.12 + rng.random((h, w)) * 0.06
     base = 0.16 + grain
     img = np.stack([base, base, base * 1.03], -1)
-    x = np.arange(w)
     for x0 in (10, w - 18):  # solid edge lines
-        img[:, x0:x0 + 8] = 0.85
+        img[:, x0 : x0 + 8] = 0.85
     dash = (np.arange(h) // 64) % 2 == 0
-    img[dash, w // 2 - 4:w // 2 + 4] = 0.9
+    img[dash, w // 2 - 4 : w // 2 + 4] = 0.9
     save("asphalt.png", img)
 
 
@@ -59,10 +59,10 @@ def facade(name, wall, seed):
     for i in range(4):
         for j in range(4):
             y0, x0 = 40 + i * 120, 40 + j * 120
-            img[y0 - 6:y0 + 86, x0 - 6:x0 + 56] = 0.85  # frame
+            img[y0 - 6 : y0 + 86, x0 - 6 : x0 + 56] = 0.85  # frame
             glass = np.array([0.12, 0.16, 0.22]) + r.random() * 0.15
-            img[y0:y0 + 80, x0:x0 + 50] = glass
-            img[y0 + 38:y0 + 42, x0:x0 + 50] = 0.8  # transom
+            img[y0 : y0 + 80, x0 : x0 + 50] = glass
+            img[y0 + 38 : y0 + 42, x0 : x0 + 50] = 0.8  # transom
     save(name, img)
 
 

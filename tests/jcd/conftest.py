@@ -1,4 +1,5 @@
 """Fixtures: a tiny BS-RSCD tree and a tiny training config (see jcd_fixtures.py)."""
+
 import pytest
 
 from jcd_fixtures import TINY_CONFIG, make_bsrscd

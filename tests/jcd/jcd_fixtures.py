@@ -1,4 +1,5 @@
 """Tiny on-disk datasets in each layout, and a tiny training config."""
+
 from pathlib import Path
 
 import numpy as np
@@ -55,5 +56,3 @@ checkpoint_every = 2
 log_every = 1
 device = "cpu"
 """
-
-

@@ -1,4 +1,5 @@
 """Datasets in each layout, the row-time map, and their errors."""
+
 import json
 
 import pytest
@@ -22,7 +23,9 @@ def test_bsrscd_windows(bsrscd):
 def test_fastec_and_auto_layout(tmp_path):
     root = make_fastec(tmp_path / "fastec")
     seqs = scan(root, "train", "auto")
-    assert [s.name for s in seqs] == ["seq0", "seq1"] and seqs[0].inputs[0].name == "000_rolling.png"
+    assert [s.name for s in seqs] == ["seq0", "seq1"] and seqs[0].inputs[
+        0
+    ].name == "000_rolling.png"
     assert seqs[0].targets[0].name == "000_global_middle.png"
     assert len(RSCDWindows(seqs)) == 2 * 2
 
@@ -38,8 +41,10 @@ def test_time_map_built_before_crop(bsrscd):
     assert -0.5 <= float(rows[0]) and float(rows[-1]) <= 0.5
     assert torch.equal(ds[1]["frames"], item["frames"])  # same (seed, epoch, item): same crop
     ds.set_epoch(1)
-    assert not all(torch.equal(ds[n]["frames"], RSCDWindows(ds.sequences, (16, 16), 3)[n]["frames"])
-                   for n in range(len(ds)))
+    assert not all(
+        torch.equal(ds[n]["frames"], RSCDWindows(ds.sequences, (16, 16), 3)[n]["frames"])
+        for n in range(len(ds))
+    )
 
 
 def test_rssim_scan_direction_is_used(bsrscd):
@@ -60,6 +65,7 @@ def test_errors_name_the_folder(tmp_path, bsrscd):
         RSCDWindows(scan(short, "train"))
     odd = make_bsrscd(tmp_path / "odd", splits=("train",), seqs=1)
     from PIL import Image
+
     Image.new("RGB", (30, 32)).save(odd / "train" / "rolling" / "0000" / "00002.png")
     with pytest.raises(DataError, match="00002.png: size"):
         RSCDWindows(scan(odd, "train"))[0]

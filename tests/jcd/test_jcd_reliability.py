@@ -1,4 +1,5 @@
 """jcd under hostile input (issue #14): one line, exit 2, no code run from a file."""
+
 import json
 import os
 
@@ -32,9 +33,13 @@ class _Marker:
 def test_a_checkpoint_cannot_run_code(tmp_path, bsrscd, capsys):
     marker = tmp_path / "pwned"
     evil = tmp_path / "evil.pt"
-    torch.save({"format": "jcd-1", "model_config": {}, "model": {}, "payload": _Marker(marker)}, evil)
-    for argv in (["test", "--checkpoint", str(evil), "--data", str(bsrscd), "--out", str(tmp_path / "e")],
-                 ["infer", "--checkpoint", str(evil), "--input", str(bsrscd), "--out", str(tmp_path / "i")]):
+    torch.save(
+        {"format": "jcd-1", "model_config": {}, "model": {}, "payload": _Marker(marker)}, evil
+    )
+    for argv in (
+        ["test", "--checkpoint", str(evil), "--data", str(bsrscd), "--out", str(tmp_path / "e")],
+        ["infer", "--checkpoint", str(evil), "--input", str(bsrscd), "--out", str(tmp_path / "i")],
+    ):
         expect_exit2(capsys, argv, "evil.pt", "refused")
     assert not marker.exists()
 
@@ -43,35 +48,92 @@ def test_bad_paths_devices_and_checkpoints(tmp_path, tiny_config, bsrscd, capsys
     ckpt = train(tiny_config, tmp_path / "run", max_steps=1, progress=False)
     a_file = tmp_path / "file"
     a_file.write_text("x")
-    expect_exit2(capsys, ["train", "--config", str(tiny_config), "--out", str(a_file)], "file", "cannot write")
-    expect_exit2(capsys, ["test", "--checkpoint", str(ckpt), "--data", str(bsrscd), "--out", str(a_file)],
-                 "cannot write")
-    expect_exit2(capsys, ["test", "--checkpoint", str(ckpt), "--data", str(bsrscd), "--device", "bogus"],
-                 "'bogus'", "not a device")
+    expect_exit2(
+        capsys,
+        ["train", "--config", str(tiny_config), "--out", str(a_file)],
+        "file",
+        "cannot write",
+    )
+    expect_exit2(
+        capsys,
+        ["test", "--checkpoint", str(ckpt), "--data", str(bsrscd), "--out", str(a_file)],
+        "cannot write",
+    )
+    expect_exit2(
+        capsys,
+        ["test", "--checkpoint", str(ckpt), "--data", str(bsrscd), "--device", "bogus"],
+        "'bogus'",
+        "not a device",
+    )
     if not torch.cuda.is_available():
-        expect_exit2(capsys, ["infer", "--checkpoint", str(ckpt), "--input", str(bsrscd), "--out",
-                              str(tmp_path / "i"), "--device", "cuda"], "no CUDA device")
+        expect_exit2(
+            capsys,
+            [
+                "infer",
+                "--checkpoint",
+                str(ckpt),
+                "--input",
+                str(bsrscd),
+                "--out",
+                str(tmp_path / "i"),
+                "--device",
+                "cuda",
+            ],
+            "no CUDA device",
+        )
     state = torch.load(ckpt, weights_only=True)
     del state["model_config"]
     torch.save(state, tmp_path / "nocfg.pt")
-    expect_exit2(capsys, ["test", "--checkpoint", str(tmp_path / "nocfg.pt"), "--data", str(bsrscd)],
-                 "nocfg.pt", "model_config")
+    expect_exit2(
+        capsys,
+        ["test", "--checkpoint", str(tmp_path / "nocfg.pt"), "--data", str(bsrscd)],
+        "nocfg.pt",
+        "model_config",
+    )
 
 
 def test_bad_configs_and_resume(tmp_path, tiny_config, capsys):
     bad = tmp_path / "crop.toml"
     bad.write_text(tiny_config.read_text().replace("crop = [16, 16]", "crop = 5"))
-    expect_exit2(capsys, ["train", "--config", str(bad), "--out", str(tmp_path / "r")], "[data] crop", "list of 2")
+    expect_exit2(
+        capsys,
+        ["train", "--config", str(bad), "--out", str(tmp_path / "r")],
+        "[data] crop",
+        "list of 2",
+    )
     run = tmp_path / "run"
     train(tiny_config, run, max_steps=1, progress=False)
-    expect_exit2(capsys, ["train", "--config", str(tiny_config), "--out", str(run)], "holds a training run",
-                 "--resume", "--overwrite")
+    expect_exit2(
+        capsys,
+        ["train", "--config", str(tiny_config), "--out", str(run)],
+        "holds a training run",
+        "--resume",
+        "--overwrite",
+    )
     wide = tmp_path / "wide.toml"
     wide.write_text(tiny_config.read_text().replace("width = 0.25", "width = 0.5"))
-    expect_exit2(capsys, ["train", "--config", str(wide), "--out", str(run), "--resume"], "checkpoint.pt",
-                 "do not fit")
-    assert main(["train", "--config", str(tiny_config), "--out", str(run), "--overwrite", "--max-steps", "1",
-                 "--no-progress"]) == 0
+    expect_exit2(
+        capsys,
+        ["train", "--config", str(wide), "--out", str(run), "--resume"],
+        "checkpoint.pt",
+        "do not fit",
+    )
+    assert (
+        main(
+            [
+                "train",
+                "--config",
+                str(tiny_config),
+                "--out",
+                str(run),
+                "--overwrite",
+                "--max-steps",
+                "1",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
 
 
 def test_meta_without_readout_direction(tmp_path, tiny_config, bsrscd, capsys):
@@ -79,8 +141,12 @@ def test_meta_without_readout_direction(tmp_path, tiny_config, bsrscd, capsys):
     meta = bsrscd / "test" / "rssim" / "0000" / "meta.json"
     meta.parent.mkdir(parents=True)
     meta.write_text(json.dumps({"timing": {}}))
-    expect_exit2(capsys, ["test", "--checkpoint", str(ckpt), "--data", str(bsrscd), "--out", str(tmp_path / "e")],
-                 "meta.json", "readout_direction")
+    expect_exit2(
+        capsys,
+        ["test", "--checkpoint", str(ckpt), "--data", str(bsrscd), "--out", str(tmp_path / "e")],
+        "meta.json",
+        "readout_direction",
+    )
 
 
 def test_sixteen_bit_frames_are_scaled_by_their_depth(tmp_path):

@@ -1,4 +1,5 @@
 """The published loss terms, against their closed forms (official train/loss.py)."""
+
 import math
 
 import pytest
@@ -12,13 +13,16 @@ def test_charbonnier_averages_the_squared_error_over_colour_first():
     assert float(charbonnier(x, x)) == pytest.approx(CHARBONNIER_EPS)
     y = x.clone()
     y[:, 0] = 0.3  # one channel off: sqrt(0.09 / 3 + eps^2) at every pixel
-    assert float(charbonnier(x, y)) == pytest.approx(math.sqrt(0.09 / 3 + CHARBONNIER_EPS ** 2), rel=1e-6)
+    assert float(charbonnier(x, y)) == pytest.approx(
+        math.sqrt(0.09 / 3 + CHARBONNIER_EPS**2), rel=1e-6
+    )
 
 
 def test_variation_of_a_plane_is_its_squared_slope_inside():
     h, w, a, b = 6, 8, 0.5, -2.0
-    ys, xs = torch.meshgrid(torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64),
-                            indexing="ij")
+    ys, xs = torch.meshgrid(
+        torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64), indexing="ij"
+    )
     d = torch.stack([a * xs + b * ys, torch.zeros_like(xs)])[None]  # (1, 2, H, W)
     # forward differences are 0 on the replicated last column/row; the mean runs over both channels
     expected = (a * a * (w - 1) / w + b * b * (h - 1) / h) / 2
@@ -35,10 +39,16 @@ def test_perceptual_cut_is_conv3_3_before_its_relu():
 
 
 def test_loss_sums_the_terms_with_the_published_weights():
-    assert LossConfig() == LossConfig(charbonnier_weight=10.0, perceptual_weight=1.0, variation_weight=0.1)
+    assert LossConfig() == LossConfig(
+        charbonnier_weight=10.0, perceptual_weight=1.0, variation_weight=0.1
+    )
     loss = JCDLoss(LossConfig(perceptual_weight=0.0))
     target = torch.rand(1, 3, 8, 8)
-    images = [target, torch.nn.functional.avg_pool2d(target, 2), torch.nn.functional.avg_pool2d(target, 4)]
+    images = [
+        target,
+        torch.nn.functional.avg_pool2d(target, 2),
+        torch.nn.functional.avg_pool2d(target, 4),
+    ]
     d = torch.zeros(1, 2, 8, 8)
     d[..., 3:] = 1.0  # a step in both channels: 8 rows x 2 channels of dx = -1, over 1 x 2 x 8 x 8
     total, parts = loss({"images": images, "displacements": [d]}, target)

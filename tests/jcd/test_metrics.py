@@ -1,4 +1,5 @@
 """Metric conventions: uint8 quantisation, PSNR over RGB, scikit-image SSIM."""
+
 import math
 
 import numpy as np
@@ -10,7 +11,9 @@ from jcd.metrics import psnr, ssim, to_uint8  # noqa: E402
 
 
 def test_to_uint8_clamps_scales_rounds():
-    img = torch.tensor([-0.5, 0.0, 0.5 / 255, 0.6 / 255, 0.5, 1.0, 2.0]).view(1, 1, 7).expand(3, 1, 7)
+    img = (
+        torch.tensor([-0.5, 0.0, 0.5 / 255, 0.6 / 255, 0.5, 1.0, 2.0]).view(1, 1, 7).expand(3, 1, 7)
+    )
     assert to_uint8(img)[0, :, 0].tolist() == [0, 0, 0, 1, 128, 255, 255]
 
 
@@ -19,7 +22,7 @@ def test_psnr_identical_and_known_mse():
     assert psnr(a, a) == math.inf
     a = np.clip(a, 0, 253)
     b = (a.astype(np.int16) + 2).astype(np.uint8)  # every value off by 2: MSE exactly 4
-    assert psnr(a, b) == pytest.approx(10 * math.log10(255 ** 2 / 4))
+    assert psnr(a, b) == pytest.approx(10 * math.log10(255**2 / 4))
 
 
 def test_ssim_identical_is_one_and_drops_with_noise():

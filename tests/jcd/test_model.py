@@ -1,4 +1,5 @@
 """JCD model: shapes, ablations, published size, and that it can learn."""
+
 import pytest
 
 torch = pytest.importorskip("torch")
@@ -17,7 +18,11 @@ def inputs(b, h, w, seed=0):
 def test_output_shapes(h, w):
     model = JCD(width=0.25)
     out = model(*inputs(2, h, w))
-    assert [tuple(i.shape) for i in out["images"]] == [(2, 3, h, w), (2, 3, h // 2, w // 2), (2, 3, h // 4, w // 4)]
+    assert [tuple(i.shape) for i in out["images"]] == [
+        (2, 3, h, w),
+        (2, 3, h // 2, w // 2),
+        (2, 3, h // 4, w // 4),
+    ]
     assert len(out["displacements"]) == 6 and tuple(out["displacements"][0].shape) == (2, 2, h, w)
 
 

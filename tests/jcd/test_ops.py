@@ -1,4 +1,5 @@
 """correlation and forward_warp against references."""
+
 import pytest
 
 torch = pytest.importorskip("torch")
@@ -19,20 +20,30 @@ def test_correlation_equals_brute_force():
                 for dy in range(-d, d + 1):
                     for dx in range(-d, d + 1):
                         yy, xx = y + dy, x + dx
-                        ref = (f1[b, :, y, x] * f2[b, :, yy, xx]).mean() if 0 <= yy < 7 and 0 <= xx < 6 else 0.0
-                        assert out[b, (dy + d) * 5 + dx + d, y, x] == pytest.approx(float(ref), abs=1e-6)
+                        ref = (
+                            (f1[b, :, y, x] * f2[b, :, yy, xx]).mean()
+                            if 0 <= yy < 7 and 0 <= xx < 6
+                            else 0.0
+                        )
+                        assert out[b, (dy + d) * 5 + dx + d, y, x] == pytest.approx(
+                            float(ref), abs=1e-6
+                        )
 
 
 def test_constant_map_stays_constant():
     f = torch.full((1, 3, 12, 12), 0.7)
     disp = torch.randn(1, 2, 12, 12, generator=torch.Generator().manual_seed(1)) * 0.3
     out = forward_warp(f, disp)
-    assert torch.allclose(out[..., 3:-3, 3:-3], torch.full_like(out[..., 3:-3, 3:-3], 0.7), atol=1e-6)
+    assert torch.allclose(
+        out[..., 3:-3, 3:-3], torch.full_like(out[..., 3:-3, 3:-3], 0.7), atol=1e-6
+    )
 
 
 def test_affine_ramp_shifted_by_integer_displacement():
     h, w = 16, 20
-    ys, xs = torch.meshgrid(torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64), indexing="ij")
+    ys, xs = torch.meshgrid(
+        torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64), indexing="ij"
+    )
     ramp = (0.3 * xs - 0.2 * ys + 1.0)[None, None]
     disp = torch.zeros(1, 2, h, w, dtype=torch.float64)
     disp[:, 0], disp[:, 1] = 2.0, -1.0
@@ -60,7 +71,9 @@ def test_gradcheck():
     g = torch.Generator().manual_seed(3)
     f = torch.rand(1, 2, 5, 6, generator=g, dtype=torch.float64, requires_grad=True)
     # keep q away from .5 boundaries, where round() switches the 5x5 window
-    disp = (torch.rand(1, 2, 5, 6, generator=g, dtype=torch.float64) * 0.6 - 0.3).requires_grad_(True)
+    disp = (torch.rand(1, 2, 5, 6, generator=g, dtype=torch.float64) * 0.6 - 0.3).requires_grad_(
+        True
+    )
     assert torch.autograd.gradcheck(forward_warp, (f, disp), eps=1e-6, atol=1e-5)
 
 
@@ -69,7 +82,7 @@ def test_batching_invariance():
     f = torch.rand(3, 4, 9, 11, generator=g)
     disp = torch.randn(3, 2, 9, 11, generator=g) * 2
     together = forward_warp(f, disp)
-    alone = torch.cat([forward_warp(f[i:i + 1], disp[i:i + 1]) for i in range(3)])
+    alone = torch.cat([forward_warp(f[i : i + 1], disp[i : i + 1]) for i in range(3)])
     assert torch.allclose(together, alone, atol=1e-6)
 
 
@@ -91,5 +104,8 @@ def test_deform_conv3x3_is_torchvisions_maths():
     ours = deform_conv3x3(x, off, mask, weight, bias, g)
     torch.testing.assert_close(ours, ref, rtol=1e-10, atol=1e-10)
     params = [x, off, mask, weight, bias]
-    for a, r in zip(torch.autograd.grad(ours.square().sum(), params), torch.autograd.grad(ref.square().sum(), params)):
+    for a, r in zip(
+        torch.autograd.grad(ours.square().sum(), params),
+        torch.autograd.grad(ref.square().sum(), params),
+    ):
         torch.testing.assert_close(a, r, rtol=1e-9, atol=1e-9)

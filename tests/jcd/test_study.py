@@ -1,4 +1,5 @@
 """`jcd study` (issue #12), two-frame pairs, fine-tuning init, identity start."""
+
 from __future__ import annotations
 
 import csv
@@ -10,13 +11,12 @@ import pytest
 import torch
 from PIL import Image
 
-from jcd_fixtures import TINY_CONFIG, make_bsrscd
-
 from jcd import checkpoint
 from jcd.cli import main
 from jcd.data import RSCDWindows, scan
 from jcd.model import JCD, JCDConfig
 from jcd.train import train
+from jcd_fixtures import TINY_CONFIG, make_bsrscd
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -66,20 +66,53 @@ def test_pairs_layout_is_read_and_scored(tmp_path, capsys):
     assert [s.name for s in seqs] == ["pair0", "pair1", "pair2"]
     item = RSCDWindows(seqs, frames=2)[0]
     assert item["frames"].shape == (2, 3, 32, 32) and item["index"] == 1
-    assert item["time_map"][0, 0, 0] == pytest.approx(0.5)  # bottom_to_top: the top line is read last
+    assert item["time_map"][0, 0, 0] == pytest.approx(
+        0.5
+    )  # bottom_to_top: the top line is read last
     two = tmp_path / "two.pt"
     checkpoint.save_weights(two, JCD(JCDConfig(width=0.25, single_warp=True, identity_init=True)))
-    assert main(["test", "--checkpoint", str(two), "--data", str(pairs), "--layout", "pairs",
-                 "--out", str(tmp_path / "e"), "--readout-direction", "bottom_to_top"]) == 0
+    assert (
+        main(
+            [
+                "test",
+                "--checkpoint",
+                str(two),
+                "--data",
+                str(pairs),
+                "--layout",
+                "pairs",
+                "--out",
+                str(tmp_path / "e"),
+                "--readout-direction",
+                "bottom_to_top",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "3 frames scored (first frame of each sequence skipped)" in out
     rows = list(csv.DictReader(open(tmp_path / "e" / "results.csv")))
     assert len(rows) == 3 and all(r["psnr"] == r["input_psnr"] for r in rows)  # the identity model
     three = tmp_path / "three.pt"
     checkpoint.save_weights(three, JCD(JCDConfig(width=0.25)))
-    assert main(["test", "--checkpoint", str(three), "--data", str(pairs), "--out", str(tmp_path / "e3")]) == 2
+    assert (
+        main(
+            [
+                "test",
+                "--checkpoint",
+                str(three),
+                "--data",
+                str(pairs),
+                "--out",
+                str(tmp_path / "e3"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "a 3-frame model needs at least 3" in err[0] and "single_warp" in err[0]
+    assert (
+        len(err) == 1 and "a 3-frame model needs at least 3" in err[0] and "single_warp" in err[0]
+    )
 
 
 def test_train_init_loads_weights_not_optimiser(tmp_path):
@@ -91,8 +124,10 @@ def test_train_init_loads_weights_not_optimiser(tmp_path):
     checkpoint.save_weights(weights, checkpoint.model_from(checkpoint.load(base)))
     assert weights.stat().st_size < 2_000_000
     ft_cfg = tmp_path / "ft.toml"
-    ft_cfg.write_text(TINY_CONFIG.format(root=data).replace("lr = 1e-3", "lr = 1e-12\nlr_min = 0.0")
-                      + f'init = "{weights}"\n')
+    ft_cfg.write_text(
+        TINY_CONFIG.format(root=data).replace("lr = 1e-3", "lr = 1e-12\nlr_min = 0.0")
+        + f'init = "{weights}"\n'
+    )
     ft = checkpoint.load(train(ft_cfg, tmp_path / "ft", max_steps=1, progress=False))
     start = checkpoint.load(weights)["model"]
     assert ft["step"] == 1
@@ -159,22 +194,48 @@ class Killed(Exception):
 def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
     pairs = make_pairs(tmp_path / "pairs", h=48, w=64)
     config = tmp_path / "study.toml"
-    config.write_text(TINY_STUDY.format(tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs))
+    config.write_text(
+        TINY_STUDY.format(tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs)
+    )
     out = tmp_path / "s"
     assert main(["study", str(config), "--out", str(out)]) == 0
     table = (out / "results.md").read_text()
-    assert "| identity (input) |" in table and "| rssim |" in table and "| rowcopy_fastec |" in table
+    assert (
+        "| identity (input) |" in table and "| rssim |" in table and "| rowcopy_fastec |" in table
+    )
     assert "Off its own recipe" in table
     rows = list(csv.DictReader(open(out / "results.csv")))
-    assert {(r["arm"], r["test"]) for r in rows} == {(a, t) for a in ("identity", "rssim", "rowcopy_fastec")
-                                                     for t in ("rssim", "rowcopy_fastec", "pairs")}
-    for name in ("bars.png", "curves.png", "sheets/rssim.png", "sheets/pairs.png", "study.toml",
-                 "arms/rssim.toml", "arms/rssim__default_init/scalars.csv"):
+    assert {(r["arm"], r["test"]) for r in rows} == {
+        (a, t)
+        for a in ("identity", "rssim", "rowcopy_fastec")
+        for t in ("rssim", "rowcopy_fastec", "pairs")
+    }
+    for name in (
+        "bars.png",
+        "curves.png",
+        "sheets/rssim.png",
+        "sheets/pairs.png",
+        "study.toml",
+        "arms/rssim.toml",
+        "arms/rssim__default_init/scalars.csv",
+    ):
         assert (out / name).is_file(), name
     for arm in ("rssim", "rowcopy_fastec"):
         assert (out / "arms" / arm / "weights.pt").stat().st_size < 2_000_000
-    assert main(["test", "--checkpoint", str(out / "arms" / "rssim" / "weights.pt"), "--data", str(pairs),
-                 "--out", str(tmp_path / "e")]) == 0  # committed weights load like any checkpoint
+    assert (
+        main(
+            [
+                "test",
+                "--checkpoint",
+                str(out / "arms" / "rssim" / "weights.pt"),
+                "--data",
+                str(pairs),
+                "--out",
+                str(tmp_path / "e"),
+            ]
+        )
+        == 0
+    )  # committed weights load like any checkpoint
 
     # killed while training the second arm, then resumed: the same table
     again = tmp_path / "again"
@@ -193,18 +254,25 @@ def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
     assert main(["study", str(config), "--out", str(again), "--resume"]) == 0
     assert (again / "results.csv").read_text() == (out / "results.csv").read_text()
     capsys.readouterr()
-    assert main(["study", str(config), "--out", str(again)]) == 2  # neither --resume nor --overwrite
+    assert (
+        main(["study", str(config), "--out", str(again)]) == 2
+    )  # neither --resume nor --overwrite
     assert "--resume" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("edit, message", [
-    (('kind = "rowcopy"', 'kind = "rowcast"'), "unknown kind 'rowcast'"),
-    (("steps = 3\n", "steps = 0\n"), "zero budget"),
-    (('layout = "pairs"', 'layout = "pairs"\nsplit = "x"'), None),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (('kind = "rowcopy"', 'kind = "rowcast"'), "unknown kind 'rowcast'"),
+        (("steps = 3\n", "steps = 0\n"), "zero budget"),
+        (('layout = "pairs"', 'layout = "pairs"\nsplit = "x"'), None),
+    ],
+)
 def test_bad_study_configs_are_one_line_errors(tmp_path, capsys, edit, message):
     pairs = make_pairs(tmp_path / "pairs")
-    text = TINY_STUDY.format(tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs).replace(*edit)
+    text = TINY_STUDY.format(
+        tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs
+    ).replace(*edit)
     if message is None:  # a missing test folder
         text, message = text.replace(str(pairs), str(tmp_path / "gone")), "gone: no such folder"
     config = tmp_path / "bad.toml"
@@ -231,7 +299,20 @@ def test_checkpoints_of_the_pre_published_architecture_are_refused(tmp_path, cap
     torch.save({"format": "jcd-1", "model_config": {"width": 0.25}, "model": {}}, old)
     with pytest.raises(checkpoint.CheckpointError, match="rssim < 0.3"):
         checkpoint.load(old)
-    assert main(["infer", "--checkpoint", str(old), "--input", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    assert (
+        main(
+            [
+                "infer",
+                "--checkpoint",
+                str(old),
+                "--input",
+                str(tmp_path),
+                "--out",
+                str(tmp_path / "o"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "retrain" in err[0], err
     assert not (tmp_path / "o").exists()
@@ -242,10 +323,12 @@ def test_mixture_and_finetune_arms_parse(tmp_path):
     from jcd.study_config import load_study
 
     config = tmp_path / "study.toml"
-    config.write_text('[generate]\nsize = [64, 48]\n[data]\ncrop = [32, 32]\n'
-                      '[[arms]]\nname = "a"\nkind = "rssim"\n[[arms]]\nname = "b"\nkind = "rowcopy"\n'
-                      '[[arms]]\nname = "mix"\nkind = "mixture"\nparts = ["a", "b"]\nweights = [1.0, 3.0]\n'
-                      '[[arms]]\nname = "ft"\nkind = "finetune"\nbase = "mix"\ndata = "b"\n')
+    config.write_text(
+        "[generate]\nsize = [64, 48]\n[data]\ncrop = [32, 32]\n"
+        '[[arms]]\nname = "a"\nkind = "rssim"\n[[arms]]\nname = "b"\nkind = "rowcopy"\n'
+        '[[arms]]\nname = "mix"\nkind = "mixture"\nparts = ["a", "b"]\nweights = [1.0, 3.0]\n'
+        '[[arms]]\nname = "ft"\nkind = "finetune"\nbase = "mix"\ndata = "b"\n'
+    )
     cfg = load_study(config)
     assert cfg.arm("mix").parts == ("a", "b") and cfg.arm("mix").weights == (1.0, 3.0)
     assert cfg.generate.size == (64, 48) and cfg.arm("ft").base == "mix"

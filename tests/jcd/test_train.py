@@ -1,4 +1,5 @@
 """Trainer: config typing, kill/resume equality, DDP, evaluation protocol, inference, errors."""
+
 import os
 import subprocess
 import sys
@@ -20,7 +21,9 @@ def test_config_types_and_unknown_keys(tmp_path, tiny_config):
     cfg = load_config(tiny_config)
     assert cfg.model.width == 0.25 and cfg.data.crop == (16, 16) and cfg.train.lr_min == 1e-8
     yaml_cfg = tmp_path / "c.yaml"
-    yaml_cfg.write_text(f"model: {{width: 0.5}}\nloss: {{perceptual_weight: 0}}\ndata: {{root: {tmp_path}}}\n")
+    yaml_cfg.write_text(
+        f"model: {{width: 0.5}}\nloss: {{perceptual_weight: 0}}\ndata: {{root: {tmp_path}}}\n"
+    )
     assert load_config(yaml_cfg).model.width == 0.5
     bad = tmp_path / "bad.toml"
     bad.write_text(tiny_config.read_text().replace("[train]", "[train]\nlearning_rate = 1"))
@@ -36,10 +39,14 @@ def test_config_types_and_unknown_keys(tmp_path, tiny_config):
 
 def test_perceptual_term_needs_weights_or_explicit_zero(tmp_path, tiny_config):
     cfg = tmp_path / "vgg.toml"
-    cfg.write_text(tiny_config.read_text().replace("perceptual_weight = 0.0", "perceptual_weight = 1.0"))
+    cfg.write_text(
+        tiny_config.read_text().replace("perceptual_weight = 0.0", "perceptual_weight = 1.0")
+    )
     try:
         import torchvision  # noqa: F401
+
         from jcd.losses import VGGPerceptual
+
         VGGPerceptual()
         pytest.skip("VGG19 weights are cached on this machine")
     except Exception:
@@ -77,14 +84,28 @@ def test_killed_and_resumed_run_matches_uninterrupted(tmp_path, tiny_config):
 def test_max_steps_saves_what_it_trained(tmp_path, tiny_config, capsys):
     """--max-steps below checkpoint_every still writes the checkpoint it reports."""
     out = tmp_path / "short"
-    assert main(["train", "--config", str(tiny_config), "--out", str(out), "--max-steps", "1",
-                 "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--config",
+                str(tiny_config),
+                "--out",
+                str(out),
+                "--max-steps",
+                "1",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     assert f"wrote {out / 'checkpoint.pt'}" in capsys.readouterr().out
     assert torch.load(out / "checkpoint.pt", weights_only=False)["step"] == 1
 
 
 def free_port() -> int:
     import socket
+
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -92,11 +113,32 @@ def free_port() -> int:
 
 def test_two_process_gloo_ddp(tmp_path, tiny_config):
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=str(ROOT))
-    r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2",
-                        "--master_addr", "127.0.0.1", "--master_port", str(free_port()),
-                        "-m", "jcd", "train", "--config", str(tiny_config),
-                        "--out", str(tmp_path / "ddp"), "--no-progress"],
-                       env=env, capture_output=True, text=True, timeout=300, cwd=ROOT)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "torch.distributed.run",
+            "--nproc_per_node",
+            "2",
+            "--master_addr",
+            "127.0.0.1",
+            "--master_port",
+            str(free_port()),
+            "-m",
+            "jcd",
+            "train",
+            "--config",
+            str(tiny_config),
+            "--out",
+            str(tmp_path / "ddp"),
+            "--no-progress",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     state = torch.load(tmp_path / "ddp" / "checkpoint.pt", weights_only=False)
     # 6 windows, batch 2 per process, 2 processes: 1 step per epoch, 2 epochs
@@ -105,8 +147,18 @@ def test_two_process_gloo_ddp(tmp_path, tiny_config):
 
 def test_evaluate_and_infer(tmp_path, tiny_config, bsrscd, capsys):
     ckpt = train(tiny_config, tmp_path / "run", progress=False)
-    rc = main(["test", "--checkpoint", str(ckpt), "--data", str(bsrscd), "--out", str(tmp_path / "ev"),
-               "--save-frames"])
+    rc = main(
+        [
+            "test",
+            "--checkpoint",
+            str(ckpt),
+            "--data",
+            str(bsrscd),
+            "--out",
+            str(tmp_path / "ev"),
+            "--save-frames",
+        ]
+    )
     assert rc == 0
     table = capsys.readouterr().out
     assert "| input (identity) |" in table and "6 frames scored" in table
@@ -115,12 +167,23 @@ def test_evaluate_and_infer(tmp_path, tiny_config, bsrscd, capsys):
     assert len(list((tmp_path / "ev" / "frames").rglob("*.png"))) == 6
     # inference on an odd size (padded to multiples of 4 and cropped back)
     from PIL import Image
+
     src = tmp_path / "clip"
     src.mkdir()
     for k in range(3):
         Image.new("RGB", (30, 26), (40 * k, 90, 160)).save(src / f"f{k}.png")
-    rc = main(["infer", "--checkpoint", str(ckpt), "--input", str(src), "--out", str(tmp_path / "inf"),
-               "--no-progress"])
+    rc = main(
+        [
+            "infer",
+            "--checkpoint",
+            str(ckpt),
+            "--input",
+            str(src),
+            "--out",
+            str(tmp_path / "inf"),
+            "--no-progress",
+        ]
+    )
     assert rc == 0
     outs = sorted((tmp_path / "inf").glob("*.png"))
     assert len(outs) == 3 and Image.open(outs[0]).size == (30, 26)
@@ -135,23 +198,43 @@ def expect_exit2(capsys, argv, *words):
 
 
 def test_bad_input(tmp_path, tiny_config, bsrscd, capsys):
-    expect_exit2(capsys, ["test", "--checkpoint", str(tmp_path / "none.pt"), "--data", str(bsrscd)],
-                 "none.pt", "no such checkpoint")
+    expect_exit2(
+        capsys,
+        ["test", "--checkpoint", str(tmp_path / "none.pt"), "--data", str(bsrscd)],
+        "none.pt",
+        "no such checkpoint",
+    )
     junk = tmp_path / "junk.pt"
     junk.write_bytes(b"not a checkpoint")
-    expect_exit2(capsys, ["test", "--checkpoint", str(junk), "--data", str(bsrscd)], "junk.pt", "not a readable")
+    expect_exit2(
+        capsys,
+        ["test", "--checkpoint", str(junk), "--data", str(bsrscd)],
+        "junk.pt",
+        "not a readable",
+    )
     ckpt = train(tiny_config, tmp_path / "run", max_steps=2, progress=False)
     state = torch.load(ckpt, weights_only=False)
     state["model_config"]["width"] = 0.5  # weights of another architecture
     other = tmp_path / "other.pt"
     torch.save(state, other)
-    expect_exit2(capsys, ["test", "--checkpoint", str(other), "--data", str(bsrscd)],
-                 "other.pt", "do not fit the JCD architecture")
+    expect_exit2(
+        capsys,
+        ["test", "--checkpoint", str(other), "--data", str(bsrscd)],
+        "other.pt",
+        "do not fit the JCD architecture",
+    )
     bad = tmp_path / "bad.toml"
     bad.write_text(tiny_config.read_text() + "\n[extra]\nx = 1\n")
-    expect_exit2(capsys, ["train", "--config", str(bad), "--out", str(tmp_path / "r2")], "unknown key 'extra'")
-    expect_exit2(capsys, ["test", "--checkpoint", str(ckpt), "--data", str(tmp_path / "nodata")],
-                 "neither the BS-RSCD, the Fastec-RS nor the pairs layout")
+    expect_exit2(
+        capsys,
+        ["train", "--config", str(bad), "--out", str(tmp_path / "r2")],
+        "unknown key 'extra'",
+    )
+    expect_exit2(
+        capsys,
+        ["test", "--checkpoint", str(ckpt), "--data", str(tmp_path / "nodata")],
+        "neither the BS-RSCD, the Fastec-RS nor the pairs layout",
+    )
 
 
 def test_weighted_mixture_of_layouts(tmp_path, bsrscd):
@@ -183,7 +266,9 @@ device = "cpu"
     ckpt = train(cfg, tmp_path / "run", progress=False)
     assert torch.load(ckpt, weights_only=False)["step"] == 5  # (6 + 4 windows) / batch 2
     # 6 BS-RSCD windows at weight 3, 4 Fastec windows at weight 1
-    w = torch.cat([torch.full((6,), 3 / 6, dtype=torch.float64), torch.full((4,), 1 / 4, dtype=torch.float64)])
+    w = torch.cat(
+        [torch.full((6,), 3 / 6, dtype=torch.float64), torch.full((4,), 1 / 4, dtype=torch.float64)]
+    )
     s = WeightedDistributedSampler(w, seed=1)
     draws = [i for e in range(400) for i in (s.set_epoch(e) or list(s))]
     assert np.mean(np.array(draws) < 6) == pytest.approx(0.75, abs=0.02)
@@ -208,7 +293,20 @@ def test_infer_on_a_video(tmp_path, tiny_config):
     write_video(video, frames, 15)
     decoded, rate = read_frames(video)
     assert len(decoded) == 4 and rate == pytest.approx(15) and decoded[0].shape == (3, 24, 32)
-    rc = main(["infer", "--checkpoint", str(ckpt), "--input", str(video), "--out", str(tmp_path / "o"),
-               "--no-progress"])
+    rc = main(
+        [
+            "infer",
+            "--checkpoint",
+            str(ckpt),
+            "--input",
+            str(video),
+            "--out",
+            str(tmp_path / "o"),
+            "--no-progress",
+        ]
+    )
     assert rc == 0
-    assert len(list((tmp_path / "o").glob("*.png"))) == 4 and (tmp_path / "o" / "clip_restored.mp4").is_file()
+    assert (
+        len(list((tmp_path / "o").glob("*.png"))) == 4
+        and (tmp_path / "o" / "clip_restored.mp4").is_file()
+    )

@@ -5,6 +5,7 @@ Photographs come from scikit-image's bundled data (offline); `PHOTOS` records ea
 one's source and licence for the dataset manifest.  Procedural assets are original to
 rssim (BSD-3-Clause).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -16,7 +17,11 @@ from ...io import atomic_path, to_uint8, write_png8
 
 #: scikit-image images used as textures: name -> (loader name, source, licence, tint-able grey).
 PHOTOS = {
-    "astronaut": ("astronaut", "scikit-image data: NASA portrait of Eileen Collins", "public domain"),
+    "astronaut": (
+        "astronaut",
+        "scikit-image data: NASA portrait of Eileen Collins",
+        "public domain",
+    ),
     "chelsea": ("chelsea", "scikit-image data: Stefan van der Walt", "CC0"),
     "coffee": ("coffee", "scikit-image data: Rachel Michetti", "CC0"),
     "rocket": ("rocket", "scikit-image data: SpaceX launch photo", "public domain"),
@@ -37,10 +42,14 @@ def save_mesh(path: Path, mesh: trimesh.Trimesh) -> None:
     """Wavefront OBJ without normals (deterministic text), with texture coordinates when
     the mesh has them (leaf cards); no material library (Mitsuba's BSDFs are in the XML)."""
     uv = getattr(mesh.visual, "uv", None) is not None
-    text = trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_texture=uv,
-                                           include_color=False, header=None)
+    text = trimesh.exchange.obj.export_obj(
+        mesh, include_normals=False, include_texture=uv, include_color=False, header=None
+    )
     if uv:
-        text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("mtllib", "usemtl"))) + "\n"
+        text = (
+            "\n".join(ln for ln in text.splitlines() if not ln.startswith(("mtllib", "usemtl")))
+            + "\n"
+        )
     with atomic_path(path) as tmp:
         tmp.write_text(text)
 
@@ -62,8 +71,13 @@ def photo(name: str, size: int = 256, tint: np.ndarray | None = None) -> np.ndar
         img = np.repeat(img[..., None], 3, -1)
     h, w = img.shape[:2]
     s = min(h, w)
-    img = img[(h - s) // 2:(h - s) // 2 + s, (w - s) // 2:(w - s) // 2 + s, :3]
-    out = np.asarray(Image.fromarray(img.astype(np.uint8)).resize((size, size), Image.Resampling.BILINEAR)) / 255.0
+    img = img[(h - s) // 2 : (h - s) // 2 + s, (w - s) // 2 : (w - s) // 2 + s, :3]
+    out = (
+        np.asarray(
+            Image.fromarray(img.astype(np.uint8)).resize((size, size), Image.Resampling.BILINEAR)
+        )
+        / 255.0
+    )
     return out * tint if tint is not None else out
 
 
@@ -82,12 +96,16 @@ def asphalt(rng: np.random.Generator, lanes: int, lane_fraction: float) -> np.nd
     centre = w // 2
     edge = int(round(centre * lane_fraction))
     for x0 in (centre - edge, centre + edge - 5):
-        img[:, x0:x0 + 5] = paint
-    img[:, centre - 5:centre - 2] = img[:, centre + 2:centre + 5] = [0.8, 0.7, 0.2]  # double line
+        img[:, x0 : x0 + 5] = paint
+    img[:, centre - 5 : centre - 2] = img[:, centre + 2 : centre + 5] = [
+        0.8,
+        0.7,
+        0.2,
+    ]  # double line
     dash = (np.arange(h) // 48) % 2 == 0
     for k in range(1, lanes):
         for x in (centre - k * edge // lanes, centre + k * edge // lanes):
-            img[dash, x - 2:x + 2] = paint
+            img[dash, x - 2 : x + 2] = paint
     bays = (np.arange(h) % 160) < 3  # parking bay separators
     for x0, x1 in ((0, centre - edge), (centre + edge, w)):
         img[bays, x0:x1] = paint * 0.9
@@ -106,7 +124,7 @@ def pavement(rng: np.random.Generator) -> tuple[np.ndarray, float]:
     img[joints] *= 0.5
     warm = rng.uniform(0.9, 1.0)
     metres = k * (0.6 if slab == 64 else 0.4)
-    return np.clip(np.stack([img, img * warm, img * warm ** 2], -1), 0, 1), metres
+    return np.clip(np.stack([img, img * warm, img * warm**2], -1), 0, 1), metres
 
 
 def facade(rng: np.random.Generator, wall: np.ndarray, rows: int = 4, cols: int = 4) -> np.ndarray:
@@ -117,7 +135,7 @@ def facade(rng: np.random.Generator, wall: np.ndarray, rows: int = 4, cols: int 
     The small features are the edges a real facade shows at 1-2 cm a pixel; 1024 px keeps
     them under about 1.5 cm a texel for the widest tile (4 bays of 3.5 m)."""
     n = 1024
-    local = np.random.default_rng(rng.integers(2 ** 63))
+    local = np.random.default_rng(rng.integers(2**63))
     stains = (_smooth(local.random((n // 16, n // 16)), 2) - 0.5).repeat(16, 0).repeat(16, 1)
     grain = local.random((n, n)) - 0.5
     img = wall * (1 + 0.25 * stains[..., None] + 0.12 * grain[..., None])
@@ -127,16 +145,16 @@ def facade(rng: np.random.Generator, wall: np.ndarray, rows: int = 4, cols: int 
     course = ch // 28
     for i in range(rows):  # string course at the floor line, its shadow under it
         y = i * ch
-        img[y:y + course] = wall * 1.15
-        img[y + course:y + course + 3] = wall * 0.55
+        img[y : y + course] = wall * 1.15
+        img[y + course : y + course + 3] = wall * 0.55
     for i in range(rows):
         for j in range(cols):
             y0, x0 = i * ch + ch // 5, j * cw + cw // 5
             y1, x1 = (i + 1) * ch - ch // 5, (j + 1) * cw - cw // 5
-            img[y0 - 16:y0 - 8, x0 - 10:x1 + 10] = wall * 0.8  # lintel
-            img[y1 + 8:y1 + 18, x0 - 14:x1 + 14] = np.minimum(wall * 1.3, 1)  # sill
-            img[y1 + 18:y1 + 24, x0 - 14:x1 + 14] = wall * 0.45  # its shadow
-            img[y0 - 8:y1 + 8, x0 - 8:x1 + 8] = frame
+            img[y0 - 16 : y0 - 8, x0 - 10 : x1 + 10] = wall * 0.8  # lintel
+            img[y1 + 8 : y1 + 18, x0 - 14 : x1 + 14] = np.minimum(wall * 1.3, 1)  # sill
+            img[y1 + 18 : y1 + 24, x0 - 14 : x1 + 14] = wall * 0.45  # its shadow
+            img[y0 - 8 : y1 + 8, x0 - 8 : x1 + 8] = frame
             state = rng.random()
             if state < 0.15:  # lit
                 glass = np.array([0.95, 0.85, 0.55])[None, None]
@@ -148,8 +166,8 @@ def facade(rng: np.random.Generator, wall: np.ndarray, rows: int = 4, cols: int 
                 glass = np.array([0.06, 0.08, 0.11]) + (state - 0.35) * 0.1 + v
             img[y0:y1, x0:x1] = glass
             xm, yt = (x0 + x1) // 2, y0 + (y1 - y0) // 3
-            img[y0:y1, xm - 4:xm + 4] = frame  # mullion
-            img[yt - 3:yt + 3, x0:x1] = frame  # transom
+            img[y0:y1, xm - 4 : xm + 4] = frame  # mullion
+            img[yt - 3 : yt + 3, x0:x1] = frame  # transom
     return np.clip(img, 0, 1)
 
 
@@ -209,8 +227,28 @@ def leaf_atlas(rng: np.random.Generator, n: int = 256) -> tuple[np.ndarray, np.n
     return np.clip(rgb, 0, 1), np.repeat(alpha[..., None], 3, -1)
 
 
-SHOP_WORDS = ("CAFE", "BAKERY", "PHARMACY", "BOOKS", "HOTEL", "BAR", "PIZZA", "OPTICIAN", "FLOWERS", "BANK",
-              "DELI", "SHOES", "MARKET", "KEBAB", "TAXI", "SALE", "OPEN", "GALLERY", "SUSHI", "LAUNDRY")
+SHOP_WORDS = (
+    "CAFE",
+    "BAKERY",
+    "PHARMACY",
+    "BOOKS",
+    "HOTEL",
+    "BAR",
+    "PIZZA",
+    "OPTICIAN",
+    "FLOWERS",
+    "BANK",
+    "DELI",
+    "SHOES",
+    "MARKET",
+    "KEBAB",
+    "TAXI",
+    "SALE",
+    "OPEN",
+    "GALLERY",
+    "SUSHI",
+    "LAUNDRY",
+)
 
 
 def clouds(rng: np.random.Generator, cover: float, n: int = 512) -> tuple[np.ndarray, np.ndarray]:
@@ -220,7 +258,7 @@ def clouds(rng: np.random.Generator, cover: float, n: int = 512) -> tuple[np.nda
     f = np.fft.fftfreq(n)
     k = np.hypot(f[:, None], f[None, :])
     k[0, 0] = 1.0
-    field = np.real(np.fft.ifft2(np.fft.fft2(rng.standard_normal((n, n))) * k ** -1.6 * (k < 0.25)))
+    field = np.real(np.fft.ifft2(np.fft.fft2(rng.standard_normal((n, n))) * k**-1.6 * (k < 0.25)))
     field = (field - field.mean()) / field.std()
     level = np.quantile(field, 1 - cover) if cover > 0 else np.inf
     opacity = np.clip((field - level) / 0.6, 0, 1)
@@ -237,11 +275,17 @@ def shop_sign(rng: np.random.Generator, w: int = 512, h: int = 96) -> np.ndarray
     fg = np.where(bg.mean() > 0.5, rng.uniform(0.0, 0.2, 3), rng.uniform(0.8, 1.0, 3))
     img = Image.new("RGB", (w, h), tuple(int(255 * c) for c in bg))
     draw = ImageDraw.Draw(img)
-    text = str(rng.choice(SHOP_WORDS)) + (f" {int(rng.integers(1, 200))}" if rng.random() < 0.4 else "")
+    text = str(rng.choice(SHOP_WORDS)) + (
+        f" {int(rng.integers(1, 200))}" if rng.random() < 0.4 else ""
+    )
     font = ImageFont.load_default(size=int(h * 0.62))
     box = draw.textbbox((0, 0), text, font=font)
-    draw.text(((w - (box[2] - box[0])) / 2 - box[0], (h - (box[3] - box[1])) / 2 - box[1]), text,
-              fill=tuple(int(255 * c) for c in fg), font=font)
+    draw.text(
+        ((w - (box[2] - box[0])) / 2 - box[0], (h - (box[3] - box[1])) / 2 - box[1]),
+        text,
+        fill=tuple(int(255 * c) for c in fg),
+        font=font,
+    )
     draw.rectangle([2, 2, w - 3, h - 3], outline=tuple(int(255 * c) for c in fg), width=3)
     return np.asarray(img, dtype=np.float64) / 255.0
 

@@ -39,20 +39,23 @@ truth |rs_to_gs| has a median of about 17 px and a 95th percentile over frames o
 tests/test_calibrate.py checks the ranges).  Real pairs measure 11-22 px (median 16) and
 3-11 px (median 8).  Each dataset's distribution: ``OUT/motion_histogram.png``.
 """
+
 from __future__ import annotations
 
 import dataclasses
-import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ...description.scene import check_object_motion
-from ...description.ego_motion import EGO_MODES
-from ...description.timing import (DEFAULT_EXPOSURE_TIME, DEFAULT_FRAME_RATE, DEFAULT_GS_EXPOSURE_TIME,
-                                  DEFAULT_READOUT_TIME)
 from strictconf import ConfigError, build, check_finite, read_mapping
 
+from ...description.ego_motion import EGO_MODES
+from ...description.scene import check_object_motion
+from ...description.timing import (
+    DEFAULT_EXPOSURE_TIME,
+    DEFAULT_FRAME_RATE,
+    DEFAULT_GS_EXPOSURE_TIME,
+    DEFAULT_READOUT_TIME,
+)
 from ...errors import RssimError
 
 Range = tuple[float, float]
@@ -81,8 +84,9 @@ class RenderConfig:
 
 @dataclass(frozen=True)
 class EgoConfig:
-    modes: dict = field(default_factory=lambda: {"handheld": 1.0, "walking": 1.0, "panning": 1.0,
-                                                 "driving": 1.0})
+    modes: dict = field(
+        default_factory=lambda: {"handheld": 1.0, "walking": 1.0, "panning": 1.0, "driving": 1.0}
+    )
     height: Range = (1.2, 1.7)
     driving_speed: Range = (8.0, 20.0)
     walking_speed: Range = (1.0, 2.0)
@@ -153,7 +157,7 @@ class GenerateConfig:
     lighting: LightingConfig = field(default_factory=LightingConfig)
     camera: dict = field(default_factory=dict)
 
-    def validate(self) -> "GenerateConfig":
+    def validate(self) -> GenerateConfig:
         """Every rule, before anything is written: types and ranges, and the sensor rules
         of `rssim check` (exposures and readout within the frame period, fov, lens)."""
         try:
@@ -171,48 +175,73 @@ class GenerateConfig:
             raise RssimError(f"config [render] readout_time must be >= 0, got {r.readout_time}")
         from ...description.timing import SensorTiming
 
-        SensorTiming.from_params(r.width, r.height, frame_rate=r.frame_rate, exposure_time=r.exposure_time,
-                                 gs_exposure_time=r.gs_exposure_time, readout_time=r.readout_time,
-                                 where="config [render]")
+        SensorTiming.from_params(
+            r.width,
+            r.height,
+            frame_rate=r.frame_rate,
+            exposure_time=r.exposure_time,
+            gs_exposure_time=r.gs_exposure_time,
+            readout_time=r.readout_time,
+            where="config [render]",
+        )
         for section in ("render", "ego", "objects", "scenery", "lighting"):
             for f in dataclasses.fields(getattr(self, section)):
                 v = getattr(getattr(self, section), f.name)
                 if f.type in ("Range", "SignedRange") or f.type is Range:
                     _check_range(section, f.name, v, signed=f.type == "SignedRange")
         if not 0 < self.render.fov[0] <= self.render.fov[1] < 180:
-            raise RssimError(f"config [render] fov must be within (0, 180) degrees, got {list(self.render.fov)}")
+            raise RssimError(
+                f"config [render] fov must be within (0, 180) degrees, got {list(self.render.fov)}"
+            )
         _check_lens_ranges(self.render)
         if self.render.denoise not in ("oidn", "none"):
-            raise RssimError(f"config [render] denoise must be oidn or none, got {self.render.denoise!r}")
+            raise RssimError(
+                f"config [render] denoise must be oidn or none, got {self.render.denoise!r}"
+            )
         check_object_motion(self.render.object_motion, "config [render] object_motion")
         modes = self.ego.modes
         unknown = set(modes) - set(EGO_MODES)
         if unknown:
-            raise RssimError(f"config [ego] modes: unknown mode {sorted(unknown)[0]!r} "
-                             f"(expected {', '.join(EGO_MODES)})")
-        if any(not (isinstance(w, (int, float)) and w >= 0) for w in modes.values()) or not sum(modes.values()) > 0:
-            raise RssimError(f"config [ego] modes: weights must be >= 0 with a positive sum, got {modes}")
+            raise RssimError(
+                f"config [ego] modes: unknown mode {sorted(unknown)[0]!r} "
+                f"(expected {', '.join(EGO_MODES)})"
+            )
+        if (
+            any(not (isinstance(w, (int, float)) and w >= 0) for w in modes.values())
+            or not sum(modes.values()) > 0
+        ):
+            raise RssimError(
+                f"config [ego] modes: weights must be >= 0 with a positive sum, got {modes}"
+            )
         li = self.lighting
         if not 0 <= self.scenery.shop_probability <= 1:
-            raise RssimError(f"config [scenery] shop_probability must be in [0, 1], got {self.scenery.shop_probability}")
+            raise RssimError(
+                f"config [scenery] shop_probability must be in [0, 1], got {self.scenery.shop_probability}"
+            )
         for name in ("overcast_probability", "night_probability"):
             p = getattr(li, name)
             if not (isinstance(p, (int, float)) and 0 <= p <= 1):
                 raise RssimError(f"config [lighting] {name} must be in [0, 1], got {p}")
         if li.flicker_depth[1] > 1:
-            raise RssimError(f"config [lighting] flicker_depth must lie in [0, 1], got {list(li.flicker_depth)}")
-        if not (isinstance(li.mains_frequency, (list, tuple)) and li.mains_frequency
-                and all(isinstance(f, (int, float)) and f > 0 for f in li.mains_frequency)):
-            raise RssimError(f"config [lighting] mains_frequency must be a list of positive Hz, "
-                             f"got {li.mains_frequency!r}")
+            raise RssimError(
+                f"config [lighting] flicker_depth must lie in [0, 1], got {list(li.flicker_depth)}"
+            )
+        if not (
+            isinstance(li.mains_frequency, (list, tuple))
+            and li.mains_frequency
+            and all(isinstance(f, (int, float)) and f > 0 for f in li.mains_frequency)
+        ):
+            raise RssimError(
+                f"config [lighting] mains_frequency must be a list of positive Hz, "
+                f"got {li.mains_frequency!r}"
+            )
         from ..camera_pipeline import camera_profiles
+
         camera_profiles(self.camera)  # validates the [camera] section
         return self
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
-
-
 
 
 def _check_lens_ranges(r: RenderConfig) -> None:
@@ -226,13 +255,18 @@ def _check_lens_ranges(r: RenderConfig) -> None:
 
 
 def _check_range(section: str, name: str, v, signed: bool = False) -> None:
-    ok = (isinstance(v, (tuple, list)) and len(v) == 2
-          and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v))
+    ok = (
+        isinstance(v, (tuple, list))
+        and len(v) == 2
+        and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+    )
     if not ok:
         raise RssimError(f"config [{section}] {name} must be [low, high], got {v!r}")
     lo, hi = v
     if lo < 0 and not signed:
-        raise RssimError(f"config [{section}] {name}: negative values are impossible, got {list(v)}")
+        raise RssimError(
+            f"config [{section}] {name}: negative values are impossible, got {list(v)}"
+        )
     if lo > hi:
         raise RssimError(f"config [{section}] {name}: low {lo} > high {hi} (need low <= high)")
 

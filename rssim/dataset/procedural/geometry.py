@@ -3,6 +3,7 @@
 World axes are Mitsuba's (y up).  `pose` builds a 4x4 from rotation, position and scale;
 the snippet functions return XML text for shapes, transforms and materials.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -44,7 +45,10 @@ def static(m) -> str:
 
 
 def animated(times, mats) -> str:
-    keys = "".join(f'\n      <transform time="{t:.5f}">{matrix_xml(m)}</transform>' for t, m in zip(times, mats))
+    keys = "".join(
+        f'\n      <transform time="{t:.5f}">{matrix_xml(m)}</transform>'
+        for t, m in zip(times, mats)
+    )
     return f'<animation name="to_world">{keys}\n    </animation>'
 
 
@@ -64,20 +68,26 @@ def to_uv(su: float = 1.0, sv: float = 1.0) -> str:
 
 
 def textured(name: str, su: float = 1.0, sv: float = 1.0) -> str:
-    return (f'<bsdf type="diffuse"><texture type="bitmap" name="reflectance">'
-            f'<string name="filename" value="assets/{name}"/>{to_uv(su, sv)}</texture></bsdf>')
+    return (
+        f'<bsdf type="diffuse"><texture type="bitmap" name="reflectance">'
+        f'<string name="filename" value="assets/{name}"/>{to_uv(su, sv)}</texture></bsdf>'
+    )
 
 
 def glossy(c, alpha: float | None = None) -> str:
     if alpha is None:
         return f'<bsdf type="plastic"><rgb name="diffuse_reflectance" value="{rgb(c)}"/></bsdf>'
-    return (f'<bsdf type="roughplastic"><rgb name="diffuse_reflectance" value="{rgb(c)}"/>'
-            f'<float name="alpha" value="{alpha:.3f}"/></bsdf>')
+    return (
+        f'<bsdf type="roughplastic"><rgb name="diffuse_reflectance" value="{rgb(c)}"/>'
+        f'<float name="alpha" value="{alpha:.3f}"/></bsdf>'
+    )
 
 
 def metal(material: str, alpha: float) -> str:
-    return (f'<bsdf type="roughconductor"><string name="material" value="{material}"/>'
-            f'<float name="alpha" value="{alpha:.3f}"/></bsdf>')
+    return (
+        f'<bsdf type="roughconductor"><string name="material" value="{material}"/>'
+        f'<float name="alpha" value="{alpha:.3f}"/></bsdf>'
+    )
 
 
 def shape(kind: str, transform: str, bsdf: str, sid: str | None = None, extra: str = "") -> str:
@@ -94,8 +104,10 @@ def alpha_cut(colour: str, opacity: str, repeat: float = 1.0, filtered: bool = F
     fences, clouds.  Hard cut-outs (leaves) look the opacity up without filtering."""
     uv = to_uv(repeat, repeat)
     lookup = "" if filtered else '<string name="filter_type" value="nearest"/>'
-    return (f'<bsdf type="mask"><texture type="bitmap" name="opacity">'
-            f'<string name="filename" value="assets/{opacity}"/><boolean name="raw" value="true"/>'
-            f'{lookup}{uv}</texture>'
-            f'<bsdf type="twosided"><bsdf type="diffuse"><texture type="bitmap" name="reflectance">'
-            f'<string name="filename" value="assets/{colour}"/>{uv}</texture></bsdf></bsdf></bsdf>')
+    return (
+        f'<bsdf type="mask"><texture type="bitmap" name="opacity">'
+        f'<string name="filename" value="assets/{opacity}"/><boolean name="raw" value="true"/>'
+        f"{lookup}{uv}</texture>"
+        f'<bsdf type="twosided"><bsdf type="diffuse"><texture type="bitmap" name="reflectance">'
+        f'<string name="filename" value="assets/{colour}"/>{uv}</texture></bsdf></bsdf></bsdf>'
+    )

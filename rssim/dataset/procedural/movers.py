@@ -8,17 +8,33 @@
 Each function takes the street builder (`street._Builder`), draws from its random stream
 and appends to its shapes and summary.
 """
+
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-from . import structures as S
 from ...description.ego_motion import EGO_MODES, EgoMotion, ego_poses
 from ...description.ego_motion import summary as ego_summary
-from .geometry import (CURB, LANE_WIDTH, SIDEWALK, animated, diffuse, draw, draw_count, glossy, metal, pose,
-                       rot_x, rot_y, rot_z, shape, static)
+from . import structures as S
+from .geometry import (
+    CURB,
+    LANE_WIDTH,
+    SIDEWALK,
+    animated,
+    diffuse,
+    draw,
+    draw_count,
+    glossy,
+    metal,
+    pose,
+    rot_x,
+    rot_y,
+    rot_z,
+    shape,
+    static,
+)
 
 #: Keyframe spacing (s): camera vibration up to ~20-25 Hz, objects turn slowly.
 CAMERA_KEY_DT = 1 / 240
@@ -40,13 +56,25 @@ def ego(street):
     if mode == "driving":
         x0, z0 = -(rng.integers(street.lanes) + 0.5) * LANE_WIDTH, rng.uniform(-15, 0)
         common["sway"] = draw(rng, eg.suspension)
-        motion = EgoMotion("driving", speed=draw(rng, eg.driving_speed), yaw=math.degrees(rng.uniform(-0.05, 0.05)),
-                           tremor=draw(rng, eg.vibration), tremor_frequency=tuple(eg.vibration_frequency), **common)
+        motion = EgoMotion(
+            "driving",
+            speed=draw(rng, eg.driving_speed),
+            yaw=math.degrees(rng.uniform(-0.05, 0.05)),
+            tremor=draw(rng, eg.vibration),
+            tremor_frequency=tuple(eg.vibration_frequency),
+            **common,
+        )
     elif mode == "walking":
         x0, z0 = side * (street.half + SIDEWALK / 2), rng.uniform(-10, 10)
-        motion = EgoMotion("walking", speed=draw(rng, eg.walking_speed), yaw=math.degrees(rng.uniform(-0.3, 0.3)),
-                           tremor=draw(rng, eg.tremor), tremor_frequency=tuple(eg.tremor_frequency),
-                           bob=draw(rng, eg.bob), **common)
+        motion = EgoMotion(
+            "walking",
+            speed=draw(rng, eg.walking_speed),
+            yaw=math.degrees(rng.uniform(-0.3, 0.3)),
+            tremor=draw(rng, eg.tremor),
+            tremor_frequency=tuple(eg.tremor_frequency),
+            bob=draw(rng, eg.bob),
+            **common,
+        )
     else:
         x0, z0 = side * (street.half + rng.uniform(0.5, SIDEWALK)), rng.uniform(-10, 20)
         pan = draw(rng, eg.pan_rate) * rng.choice([-1, 1]) if mode == "panning" else 0.0
@@ -54,9 +82,15 @@ def ego(street):
             common["sway"] = sway / 3
         # heading -40..+20 deg from the street's axis (+: towards the camera's own facade,
         # which at 1-3 m fills a frame with flat wall): along or across the street
-        motion = EgoMotion(mode, pan_rate=pan, yaw=math.degrees(side * rng.uniform(-0.7, 0.35)),
-                           tremor=draw(rng, eg.tremor), tremor_frequency=tuple(eg.tremor_frequency),
-                           drift=0.05, **common)
+        motion = EgoMotion(
+            mode,
+            pan_rate=pan,
+            yaw=math.degrees(side * rng.uniform(-0.7, 0.35)),
+            tremor=draw(rng, eg.tremor),
+            tremor_frequency=tuple(eg.tremor_frequency),
+            drift=0.05,
+            **common,
+        )
     base = np.eye(4)
     base[:3, 3] = [x0, h, z0]
     times = street.times(CAMERA_KEY_DT)
@@ -65,13 +99,30 @@ def ego(street):
     street.cam_z = lambda t: z0 + motion.speed * (t - street.t_mid)
     street.ego_lane_x = x0 if mode == "driving" else None
     fov = draw(rng, street.cfg.render.fov)
-    street.summary["ego"] = {**ego_summary(motion), "height_m": round(h, 3), "fov_deg": round(fov, 3),
-                             "lens_k1": round(street.lens[0], 5), "lens_k2": round(street.lens[1], 5)}
+    street.summary["ego"] = {
+        **ego_summary(motion),
+        "height_m": round(h, 3),
+        "fov_deg": round(fov, 3),
+        "lens_k1": round(street.lens[0], 5),
+        "lens_k2": round(street.lens[1], 5),
+    }
     street.fov = fov
 
 
-def mover(street, oid: str, parts, heading0: float, speed: float, turn: float, start, bob: float = 0.0,
-          spin_axis=None, spin_rate: float = 0.0, scale=(1.0, 1.0, 1.0), clearance: float = 3.0) -> bool:
+def mover(
+    street,
+    oid: str,
+    parts,
+    heading0: float,
+    speed: float,
+    turn: float,
+    start,
+    bob: float = 0.0,
+    spin_axis=None,
+    spin_rate: float = 0.0,
+    scale=(1.0, 1.0, 1.0),
+    clearance: float = 3.0,
+) -> bool:
     """Place one object made of ``parts`` on a track; False (nothing placed) when it would
     pass within ``clearance`` of the camera.
 
@@ -88,7 +139,10 @@ def mover(street, oid: str, parts, heading0: float, speed: float, turn: float, s
     pos[1:] = np.cumsum((vel[1:] + vel[:-1]) / 2 * dt[:, None], 0)
     pos -= np.array([np.interp(street.t_mid, times, pos[:, c]) for c in range(3)])
     pos += start
-    cam = np.stack([np.interp(times, street.cam_times, [m[c, 3] for m in street.cam_mats]) for c in range(3)], 1)
+    cam = np.stack(
+        [np.interp(times, street.cam_times, [m[c, 3] for m in street.cam_mats]) for c in range(3)],
+        1,
+    )
     if np.min(np.linalg.norm((pos - cam)[:, [0, 2]], axis=1)) < clearance:
         return False  # would pass through or brush the camera
     mats = []
@@ -108,9 +162,12 @@ def mover(street, oid: str, parts, heading0: float, speed: float, turn: float, s
 def vehicles(street):
     rng, ob = street.rng, street.cfg.objects
     n = draw_count(rng, ob.vehicles)
-    lanes = [(-(i + 0.5) * LANE_WIDTH, 0.0) for i in range(street.lanes)] + \
-            [((i + 0.5) * LANE_WIDTH, np.pi) for i in range(street.lanes)]
-    lanes = [ln for ln in lanes if street.ego_lane_x is None or abs(ln[0] - street.ego_lane_x) > 0.1]
+    lanes = [(-(i + 0.5) * LANE_WIDTH, 0.0) for i in range(street.lanes)] + [
+        ((i + 0.5) * LANE_WIDTH, np.pi) for i in range(street.lanes)
+    ]
+    lanes = [
+        ln for ln in lanes if street.ego_lane_x is None or abs(ln[0] - street.ego_lane_x) > 0.1
+    ]
     lane_speed = {i: draw(rng, ob.vehicle_speed) for i in range(len(lanes))}
     placed: dict[int, list[float]] = {}
     out = []
@@ -133,12 +190,28 @@ def vehicles(street):
             start, speed, turn = [x, 0, z], lane_speed[li] * rng.uniform(0.97, 1.03), turn * 0.1
         oid = f"vehicle{v}"
         paint_bsdf = glossy(paint, None if rng.random() < 0.6 else 0.15)
-        placed_ok = mover(street, oid, [(paint_bsdf, f"{oid}_body.obj", body),
-                                        (glossy([0.02, 0.025, 0.03], 0.05), f"{oid}_glass.obj", glass),
-                                        (diffuse([0.03, 0.03, 0.03]), f"{oid}_wheels.obj", wheels)],
-                          heading, speed, turn, start, clearance=4.0)
+        placed_ok = mover(
+            street,
+            oid,
+            [
+                (paint_bsdf, f"{oid}_body.obj", body),
+                (glossy([0.02, 0.025, 0.03], 0.05), f"{oid}_glass.obj", glass),
+                (diffuse([0.03, 0.03, 0.03]), f"{oid}_wheels.obj", wheels),
+            ],
+            heading,
+            speed,
+            turn,
+            start,
+            clearance=4.0,
+        )
         if placed_ok:
-            out.append({"id": oid, "speed_mps": round(speed, 3), "turn_deg_s": round(math.degrees(turn), 3)})
+            out.append(
+                {
+                    "id": oid,
+                    "speed_mps": round(speed, 3),
+                    "turn_deg_s": round(math.degrees(turn), 3),
+                }
+            )
     street.summary["vehicles"] = out
 
 
@@ -150,18 +223,39 @@ def pedestrians(street):
         speed = draw(rng, ob.pedestrian_speed)
         if rng.random() < 0.3:  # crossing the road
             heading = rng.choice([np.pi / 2, -np.pi / 2])
-            start = [rng.uniform(-street.half, street.half), 0.0, street.cam_z(street.t_mid) + rng.uniform(8, 30)]
+            start = [
+                rng.uniform(-street.half, street.half),
+                0.0,
+                street.cam_z(street.t_mid) + rng.uniform(8, 30),
+            ]
         else:
             heading = rng.choice([0.0, np.pi])
             side = rng.choice([-1, 1])
-            start = [side * (street.half + rng.uniform(0.5, SIDEWALK - 0.5)), CURB,
-                     street.cam_z(street.t_mid) + rng.uniform(3, 35)]
+            start = [
+                side * (street.half + rng.uniform(0.5, SIDEWALK - 0.5)),
+                CURB,
+                street.cam_z(street.t_mid) + rng.uniform(3, 35),
+            ]
         oid = f"pedestrian{k}"
         turn = math.radians(rng.uniform(-10, 10))
-        placed_ok = mover(street, oid, [(diffuse(rng.uniform(0.05, 0.7, 3)), f"{oid}_clothes.obj", clothes),
-                                      (diffuse(np.array([0.8, 0.6, 0.5]) * rng.uniform(0.3, 1.0)),
-                                       f"{oid}_skin.obj", skin)],
-                          heading, speed, turn, start, bob=0.03, clearance=2.0)
+        placed_ok = mover(
+            street,
+            oid,
+            [
+                (diffuse(rng.uniform(0.05, 0.7, 3)), f"{oid}_clothes.obj", clothes),
+                (
+                    diffuse(np.array([0.8, 0.6, 0.5]) * rng.uniform(0.3, 1.0)),
+                    f"{oid}_skin.obj",
+                    skin,
+                ),
+            ],
+            heading,
+            speed,
+            turn,
+            start,
+            bob=0.03,
+            clearance=2.0,
+        )
         if placed_ok:
             out.append({"id": oid, "speed_mps": round(speed, 3)})
     street.summary["pedestrians"] = out
@@ -179,9 +273,19 @@ def cyclists(street):
         start = [x, 0.0, street.cam_z(street.t_mid) + rng.uniform(5, 40)]
         speed = draw(rng, ob.cyclist_speed)
         oid = f"cyclist{k}"
-        if mover(street, oid, [(metal("Al", 0.25), f"{oid}_bike.obj", bike),
-                               (diffuse(rng.uniform(0.05, 0.8, 3)), f"{oid}_rider.obj", rider)],
-                 heading, speed, math.radians(rng.uniform(-2, 2)), start, clearance=2.5):
+        if mover(
+            street,
+            oid,
+            [
+                (metal("Al", 0.25), f"{oid}_bike.obj", bike),
+                (diffuse(rng.uniform(0.05, 0.8, 3)), f"{oid}_rider.obj", rider),
+            ],
+            heading,
+            speed,
+            math.radians(rng.uniform(-2, 2)),
+            start,
+            clearance=2.5,
+        ):
             out.append({"id": oid, "speed_mps": round(speed, 3)})
     street.summary["cyclists"] = out
 
@@ -191,16 +295,36 @@ def spinners(street):
     out = []
     for k in range(draw_count(rng, ob.spinners)):
         side = rng.choice([-1, 1])
-        x, z, h = side * (street.half + 0.6), street.cam_z(street.t_mid) + rng.uniform(6, 25), rng.uniform(2.5, 4.5)
-        street.shapes.append(shape("cylinder", static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.06, 0.06, h])),
-                                 metal("Al", 0.2)))
+        x, z, h = (
+            side * (street.half + 0.6),
+            street.cam_z(street.t_mid) + rng.uniform(6, 25),
+            rng.uniform(2.5, 4.5),
+        )
+        street.shapes.append(
+            shape(
+                "cylinder",
+                static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.06, 0.06, h])),
+                metal("Al", 0.2),
+            )
+        )
         rate = math.radians(draw(rng, ob.spin_rate)) * rng.choice([-1, 1])
         axis = str(rng.choice(["y", "z"]))  # a rotating sign box, or a board turning like a fan
         size = [0.6, 0.6, 0.08] if axis == "z" else [0.5, 0.35, 0.5]
         colour = rng.uniform(0.1, 0.9, 3)
         oid = f"spinner{k}"
-        if not mover(street, oid, [(glossy(colour, 0.2), None, None)], 0.0, 0.0, 0.0, [x, h + 0.6, z],
-                           spin_axis=axis, spin_rate=rate, scale=size, clearance=2.0):
+        if not mover(
+            street,
+            oid,
+            [(glossy(colour, 0.2), None, None)],
+            0.0,
+            0.0,
+            0.0,
+            [x, h + 0.6, z],
+            spin_axis=axis,
+            spin_rate=rate,
+            scale=size,
+            clearance=2.0,
+        ):
             continue
         out.append({"id": oid, "spin_deg_s": round(math.degrees(rate), 3), "axis": axis})
     street.summary["spinners"] = out

@@ -6,14 +6,28 @@ with lettering and a cloud deck.  Each function takes the street builder (`stree
 its random stream and appends shapes; counts come from ``[scenery]`` of the config.
 Thin repeated parts are merged into one mesh per object (`structures`).
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 from . import assets as A
 from . import structures as S
-from .geometry import (CURB, SIDEWALK, alpha_cut, diffuse, draw_count, glossy, metal, pose, rot_x, rot_y, shape,
-                       static, textured)
+from .geometry import (
+    CURB,
+    SIDEWALK,
+    alpha_cut,
+    diffuse,
+    draw_count,
+    glossy,
+    metal,
+    pose,
+    rot_x,
+    rot_y,
+    shape,
+    static,
+    textured,
+)
 
 IDENTITY = static(np.eye(4))
 
@@ -33,7 +47,12 @@ def railings(street) -> None:
             continue
         mesh.apply_translation([side * (street.half + 0.25), CURB, z])
         colour = rng.choice([[0.05, 0.05, 0.05], [0.1, 0.25, 0.12], [0.5, 0.5, 0.52]])
-        _mesh_shape(street, f"railing_{i}.obj", mesh, metal("Cr", 0.35) if rng.random() < 0.3 else glossy(colour, 0.3))
+        _mesh_shape(
+            street,
+            f"railing_{i}.obj",
+            mesh,
+            metal("Cr", 0.35) if rng.random() < 0.3 else glossy(colour, 0.3),
+        )
 
 
 def fences(street) -> None:
@@ -43,7 +62,9 @@ def fences(street) -> None:
         side = rng.choice([-1, 1])
         length, z = rng.uniform(4, 15), rng.uniform(-5, 100)
         mesh = S.fence(length, rng.uniform(1.0, 1.8), rng)
-        if street.blocks_camera(side * (street.half + SIDEWALK - 0.1), z - length / 2, z + length / 2):
+        if street.blocks_camera(
+            side * (street.half + SIDEWALK - 0.1), z - length / 2, z + length / 2
+        ):
             continue
         mesh.apply_translation([side * (street.half + SIDEWALK - 0.1), CURB, z])
         wood = rng.uniform(0.25, 0.85) * np.array([1.0, 0.85, 0.7])
@@ -60,7 +81,10 @@ def bollard_rows(street) -> None:
         x = side * (street.half + 0.35)
         if street.blocks_camera(x, z0, z0 + (n - 1) * step):
             continue
-        mesh = S.merge(S.rod([x, CURB, z0 + k * step], [x, CURB + height, z0 + k * step], r, 10) for k in range(n))
+        mesh = S.merge(
+            S.rod([x, CURB, z0 + k * step], [x, CURB + height, z0 + k * step], r, 10)
+            for k in range(n)
+        )
         _mesh_shape(street, f"bollards_{i}.obj", mesh, glossy(rng.uniform(0.05, 0.9, 3), 0.2))
 
 
@@ -71,13 +95,25 @@ def overhead_wires(street) -> None:
     parts = []
     for a, b in zip(heads, heads[1:]):
         if np.sign(a[0]) == np.sign(b[0]) and abs(a[2] - b[2]) < 60:
-            parts += [S.wire(np.array(a) - [0, k * 0.3, 0], np.array(b) - [0, k * 0.3, 0], rng.uniform(0.2, 0.8))
-                      for k in range(int(rng.integers(1, 3)))]
+            parts += [
+                S.wire(
+                    np.array(a) - [0, k * 0.3, 0],
+                    np.array(b) - [0, k * 0.3, 0],
+                    rng.uniform(0.2, 0.8),
+                )
+                for k in range(int(rng.integers(1, 3)))
+            ]
     width = street.half + SIDEWALK
     for _ in range(draw_count(rng, sc.cross_wires)):
         z, h = rng.uniform(5, 80), rng.uniform(6, 9)
-        parts.append(S.wire([-width, h, z], [width, h + rng.uniform(-0.5, 0.5), z + rng.uniform(-2, 2)],
-                            rng.uniform(0.3, 1.0), radius=rng.uniform(0.008, 0.02)))
+        parts.append(
+            S.wire(
+                [-width, h, z],
+                [width, h + rng.uniform(-0.5, 0.5), z + rng.uniform(-2, 2)],
+                rng.uniform(0.3, 1.0),
+                radius=rng.uniform(0.008, 0.02),
+            )
+        )
     if parts:
         _mesh_shape(street, "wires.obj", S.merge(parts), diffuse([0.03, 0.03, 0.03]))
 
@@ -99,10 +135,18 @@ def trees(street) -> None:
         wood = [S.rod([x, 0, z], top, rng.uniform(0.1, 0.2), 10)]
         for _ in range(int(rng.integers(3, 7))):
             d = rng.normal(size=3) * [1, 0.4, 1] + [0, 0.8, 0]
-            wood.append(S.rod(top - [0, rng.uniform(0, 1.0), 0], top + d / np.linalg.norm(d) * r * 0.8,
-                              rng.uniform(0.03, 0.07), 6))
+            wood.append(
+                S.rod(
+                    top - [0, rng.uniform(0, 1.0), 0],
+                    top + d / np.linalg.norm(d) * r * 0.8,
+                    rng.uniform(0.03, 0.07),
+                    6,
+                )
+            )
         _mesh_shape(street, f"tree_{i}_wood.obj", S.merge(wood), diffuse([0.16, 0.11, 0.07]))
-        crown = S.leaf_cards(top + [0, r * 0.4, 0], r, int(rng.integers(250, 450)), rng.uniform(0.35, 0.6), rng)
+        crown = S.leaf_cards(
+            top + [0, r * 0.4, 0], r, int(rng.integers(250, 450)), rng.uniform(0.35, 0.6), rng
+        )
         _mesh_shape(street, f"tree_{i}_leaves.obj", crown, leaves)
 
 
@@ -119,9 +163,11 @@ def parked_cars(street) -> None:
         for part in (body, glass, wheels):
             part.apply_transform(m)
         paint = rng.uniform(0.03, 0.9, 3)
-        for name, part, bsdf in ((f"parked_{i}_body.obj", body, glossy(paint, None if rng.random() < 0.6 else 0.15)),
-                                 (f"parked_{i}_glass.obj", glass, glossy([0.02, 0.025, 0.03], 0.05)),
-                                 (f"parked_{i}_wheels.obj", wheels, diffuse([0.03, 0.03, 0.03]))):
+        for name, part, bsdf in (
+            (f"parked_{i}_body.obj", body, glossy(paint, None if rng.random() < 0.6 else 0.15)),
+            (f"parked_{i}_glass.obj", glass, glossy([0.02, 0.025, 0.03], 0.05)),
+            (f"parked_{i}_wheels.obj", wheels, diffuse([0.03, 0.03, 0.03])),
+        ):
             _mesh_shape(street, name, part, bsdf)
 
 
@@ -131,8 +177,13 @@ def shop_signs(street, x: float, z: float, width: float, side: int, index: int) 
     name = street.texture(f"shop_{index}.png", A.shop_sign(rng))
     w = min(width * 0.8, rng.uniform(2.5, 6.0)) / 2
     face = rot_y(-side * np.pi / 2)
-    street.shapes.append(shape("rectangle", static(pose(face, [x, rng.uniform(3.0, 3.6), z], [w, w * 96 / 512, 1])),
-                               textured(name)))
+    street.shapes.append(
+        shape(
+            "rectangle",
+            static(pose(face, [x, rng.uniform(3.0, 3.6), z], [w, w * 96 / 512, 1])),
+            textured(name),
+        )
+    )
 
 
 def facade_bsdf(texture: str, width: float, height: float, tile: tuple[float, float]) -> str:
@@ -145,8 +196,9 @@ def facade(street, x: float, z: float, width: float, height: float, side: int, b
     """The street-facing wall of a building as its own rectangle, so its uv axes are the
     wall's width and height (a cube face's are not)."""
     face = rot_y(-side * np.pi / 2)
-    street.shapes.append(shape("rectangle", static(pose(face, [x, height / 2, z], [width / 2, height / 2, 1])), bsdf))
-
+    street.shapes.append(
+        shape("rectangle", static(pose(face, [x, height / 2, z], [width / 2, height / 2, 1])), bsdf)
+    )
 
 
 CLOUD_HEIGHT, CLOUD_TILE = 400.0, 1500.0  # metres: the deck's height, one texture tile
@@ -165,5 +217,8 @@ def clouds(street) -> None:
     street.texture("clouds_alpha.png", opacity)
     half = 6000.0
     bsdf = alpha_cut("clouds.png", "clouds_alpha.png", repeat=2 * half / CLOUD_TILE, filtered=True)
-    street.shapes.append(shape("rectangle", static(pose(rot_x(np.pi / 2), [0, CLOUD_HEIGHT, 0], [half, half, 1])),
-                               bsdf))
+    street.shapes.append(
+        shape(
+            "rectangle", static(pose(rot_x(np.pi / 2), [0, CLOUD_HEIGHT, 0], [half, half, 1])), bsdf
+        )
+    )

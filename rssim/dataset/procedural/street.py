@@ -21,6 +21,7 @@ Right-hand traffic: lanes towards +z lie at x < 0.  `build_street(config, seed)`
 It returns the scene XML and its assets; `write_street` puts both in a folder so that
 ``rssim render scene.xml`` reproduces the sequence.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,14 +35,32 @@ from ...description.timing import SensorTiming
 from . import assets as A
 from . import movers, scenery
 from .config import GenerateConfig
-from .geometry import (CURB, LANE_WIDTH, PARKING, SIDEWALK, STOREY, animated, draw, draw_count, diffuse, glossy, metal, pose, rgb, rot_x, rot_y,
-                       shape, static, textured)
+from .geometry import (
+    CURB,
+    LANE_WIDTH,
+    PARKING,
+    SIDEWALK,
+    STOREY,
+    animated,
+    diffuse,
+    draw,
+    draw_count,
+    glossy,
+    metal,
+    pose,
+    rgb,
+    rot_x,
+    rot_y,
+    shape,
+    static,
+    textured,
+)
 
 
 @dataclass
 class Asset:
-    name: str            # file name under assets/
-    data: object         # (H, W, 3) float array or trimesh.Trimesh
+    name: str  # file name under assets/
+    data: object  # (H, W, 3) float array or trimesh.Trimesh
     source: str
     licence: str
 
@@ -65,29 +84,45 @@ class _Builder:
         self.lens = (draw(lens_rng, cfg.render.lens_k1), draw(lens_rng, cfg.render.lens_k2))
         r = cfg.render
         self.t_end = (r.frames - 1) / r.frame_rate
-        timing = SensorTiming.from_params(r.width, r.height, r.frame_rate, r.exposure_time, r.gs_exposure_time,
-                                          readout_time=r.readout_time, where="[render]")
+        timing = SensorTiming.from_params(
+            r.width,
+            r.height,
+            r.frame_rate,
+            r.exposure_time,
+            r.gs_exposure_time,
+            readout_time=r.readout_time,
+            where="[render]",
+        )
         self.t_lo, self.t_hi = timing.frames_span(0, r.frames - 1)
         self.t_mid = self.t_end / 2
         self.shapes: list[str] = []
         self.assets: list[Asset] = []
         self.summary: dict = {}
 
-    def blocks_camera(self, x: float, z0: float, z1: float | None = None, margin: float = 1.0) -> bool:
+    def blocks_camera(
+        self, x: float, z0: float, z1: float | None = None, margin: float = 1.0
+    ) -> bool:
         """Whether a static object at x spanning z0..z1 (m) would stand within ``margin`` of
         the camera's track (a walking camera would pass through it; a close one fills the
         frame with hundreds of pixels of displacement): such objects are left out."""
         z1 = z0 if z1 is None else z1
         track = np.array([[m[0, 3], m[2, 3]] for m in self.cam_mats])
-        near = (np.abs(track[:, 0] - x) < margin) & (track[:, 1] > min(z0, z1) - margin) & \
-               (track[:, 1] < max(z0, z1) + margin)
+        near = (
+            (np.abs(track[:, 0] - x) < margin)
+            & (track[:, 1] > min(z0, z1) - margin)
+            & (track[:, 1] < max(z0, z1) + margin)
+        )
         return bool(near.any())
 
     def times(self, dt: float) -> np.ndarray:
         return keyframe_times(self.t_lo, self.t_hi, dt)
 
-    def texture(self, name: str, data, source: str | None = None, licence: str | None = None) -> str:
-        self.assets.append(Asset(name, data, source or "procedural", licence or A.PROCEDURAL_LICENCE))
+    def texture(
+        self, name: str, data, source: str | None = None, licence: str | None = None
+    ) -> str:
+        self.assets.append(
+            Asset(name, data, source or "procedural", licence or A.PROCEDURAL_LICENCE)
+        )
         return name
 
     def photo(self, key: str, name: str, tint=None) -> str:
@@ -109,22 +144,49 @@ class _Builder:
         road, tile = A.asphalt(rng, self.lanes, self.lanes * LANE_WIDTH / self.half), A.ASPHALT_TILE
         # the texture spans the road's width; repeated along it so that its pixels are square
         along = 200 / (2 * self.half * tile[0] / tile[1])
-        self.shapes.append(shape("rectangle", static(pose(rot_x(-np.pi / 2), [0, 0, 60], [self.half, 100, 1])),
-                                 textured(self.texture("asphalt.png", road), 1, along)))
-        self.shapes.append(shape("rectangle", static(pose(rot_x(-np.pi / 2), [0, -0.005, self.z_cross],
-                                                           [80, self.cross_half, 1])),
-                                 diffuse(np.full(3, rng.uniform(0.12, 0.2)))))
-        ground = self.photo(str(rng.choice(["gravel", "grass"])), "ground.png",
-                            tint=rng.uniform(0.5, 0.9, 3))
-        self.shapes.append(shape("rectangle", static(pose(rot_x(-np.pi / 2), [0, -0.02, 60], [300, 300, 1])),
-                                 textured(ground, 150, 150)))  # a 4 m photo tile
+        self.shapes.append(
+            shape(
+                "rectangle",
+                static(pose(rot_x(-np.pi / 2), [0, 0, 60], [self.half, 100, 1])),
+                textured(self.texture("asphalt.png", road), 1, along),
+            )
+        )
+        self.shapes.append(
+            shape(
+                "rectangle",
+                static(
+                    pose(rot_x(-np.pi / 2), [0, -0.005, self.z_cross], [80, self.cross_half, 1])
+                ),
+                diffuse(np.full(3, rng.uniform(0.12, 0.2))),
+            )
+        )
+        ground = self.photo(
+            str(rng.choice(["gravel", "grass"])), "ground.png", tint=rng.uniform(0.5, 0.9, 3)
+        )
+        self.shapes.append(
+            shape(
+                "rectangle",
+                static(pose(rot_x(-np.pi / 2), [0, -0.02, 60], [300, 300, 1])),
+                textured(ground, 150, 150),
+            )
+        )  # a 4 m photo tile
         pav, slab = A.pavement(rng)
         for side in (-1, 1):
             x = side * (self.half + SIDEWALK / 2)
-            self.shapes.append(shape("cube", static(pose(np.eye(3), [x, CURB / 2, 60], [SIDEWALK / 2, CURB / 2, 100])),
-                                     textured(self.texture("pavement.png", pav) if side < 0 else "pavement.png",
-                                              SIDEWALK / slab, 200 / slab)))
-        self.summary.update(lanes_per_direction=self.lanes, cross_street_z=round(float(self.z_cross), 3))
+            self.shapes.append(
+                shape(
+                    "cube",
+                    static(pose(np.eye(3), [x, CURB / 2, 60], [SIDEWALK / 2, CURB / 2, 100])),
+                    textured(
+                        self.texture("pavement.png", pav) if side < 0 else "pavement.png",
+                        SIDEWALK / slab,
+                        200 / slab,
+                    ),
+                )
+            )
+        self.summary.update(
+            lanes_per_direction=self.lanes, cross_street_z=round(float(self.z_cross), 3)
+        )
 
     def buildings(self):
         """Blocks along both sidewalks; each street-facing wall a rectangle textured at its
@@ -140,9 +202,14 @@ class _Builder:
             facades.append((name, w, (cols * rng.uniform(2.5, 3.5), rows * STOREY)))
         brick_tint = rng.uniform(0.6, 1.0, 3) * np.array([1.0, 0.75, 0.6])
         src = A.PHOTOS["brick"]
-        brick = (self.texture("brick.png", A.brick_wall(brick_tint), src[1], src[2]), brick_tint * 0.5,
-                 A.brick_tile_metres())
-        posters = [self.photo(k, f"poster_{k}.png") for k in ("astronaut", "chelsea", "coffee", "rocket")]
+        brick = (
+            self.texture("brick.png", A.brick_wall(brick_tint), src[1], src[2]),
+            brick_tint * 0.5,
+            A.brick_tile_metres(),
+        )
+        posters = [
+            self.photo(k, f"poster_{k}.png") for k in ("astronaut", "chelsea", "coffee", "rocket")
+        ]
         count = 0
         for side in (-1, 1):
             z = -40.0
@@ -153,19 +220,38 @@ class _Builder:
                     continue
                 h, d = draw(rng, sc.building_height), rng.uniform(8, 16)
                 x = side * (self.half + SIDEWALK + rng.uniform(0.0, 3.0) + d / 2)
-                texture, wall, tile = brick if rng.random() < 0.25 else facades[int(rng.integers(len(facades)))]
-                self.shapes.append(shape("cube", static(pose(np.eye(3), [x, h / 2, z + w / 2], [d / 2, h / 2, w / 2])),
-                                         diffuse(wall)))
+                texture, wall, tile = (
+                    brick if rng.random() < 0.25 else facades[int(rng.integers(len(facades)))]
+                )
+                self.shapes.append(
+                    shape(
+                        "cube",
+                        static(pose(np.eye(3), [x, h / 2, z + w / 2], [d / 2, h / 2, w / 2])),
+                        diffuse(wall),
+                    )
+                )
                 front = x - side * (d / 2 + 0.01)
-                scenery.facade(self, front, z + w / 2, w, h, side, scenery.facade_bsdf(texture, w, h, tile))
+                scenery.facade(
+                    self, front, z + w / 2, w, h, side, scenery.facade_bsdf(texture, w, h, tile)
+                )
                 if rng.random() < sc.shop_probability:
                     scenery.shop_signs(self, front - side * 0.03, z + w / 2, w, side, count)
                 if rng.random() < 0.2:  # a poster on the street-facing wall
                     size = rng.uniform(1.0, 2.5)
                     rot = rot_y(-side * np.pi / 2)
-                    self.shapes.append(shape("rectangle", static(pose(rot, [front - side * 0.02, rng.uniform(1.5, 4),
-                                                                             z + w / 2], [size, size, 1])),
-                                             textured(str(rng.choice(posters)))))
+                    self.shapes.append(
+                        shape(
+                            "rectangle",
+                            static(
+                                pose(
+                                    rot,
+                                    [front - side * 0.02, rng.uniform(1.5, 4), z + w / 2],
+                                    [size, size, 1],
+                                )
+                            ),
+                            textured(str(rng.choice(posters))),
+                        )
+                    )
                 count += 1
                 z += w + rng.uniform(0.0, 4.0)
         self.summary["buildings"] = count
@@ -180,10 +266,20 @@ class _Builder:
             x, z, h = side * kerb, rng.uniform(-10, 120), rng.uniform(4, 8)
             if self.blocks_camera(x, z):
                 continue
-            self.shapes.append(shape("cylinder", static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.08, 0.08, h])),
-                                     metal(str(rng.choice(["Al", "Cr"])), rng.uniform(0.05, 0.4))))
-            self.shapes.append(shape("cube", static(pose(np.eye(3), [x - side * 0.9, h, z], [1.0, 0.08, 0.15])),
-                                     metal("Al", 0.3)))
+            self.shapes.append(
+                shape(
+                    "cylinder",
+                    static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.08, 0.08, h])),
+                    metal(str(rng.choice(["Al", "Cr"])), rng.uniform(0.05, 0.4)),
+                )
+            )
+            self.shapes.append(
+                shape(
+                    "cube",
+                    static(pose(np.eye(3), [x - side * 0.9, h, z], [1.0, 0.08, 0.15])),
+                    metal("Al", 0.3),
+                )
+            )
             self.lamps.append([x - side * 1.4, h - 0.09, z])
             self.pole_tops.append([x, h - 0.3, z])
         for _ in range(draw_count(rng, sc.signs)):
@@ -191,25 +287,50 @@ class _Builder:
             x, z = side * kerb, rng.uniform(0, 100)
             if self.blocks_camera(x, z):
                 continue
-            self.shapes.append(shape("cylinder", static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.04, 0.04, 2.2])),
-                                     metal("Al", 0.2)))
+            self.shapes.append(
+                shape(
+                    "cylinder",
+                    static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.04, 0.04, 2.2])),
+                    metal("Al", 0.2),
+                )
+            )
             face = rot_y(np.pi + rng.uniform(-0.3, 0.3))  # facing -z: towards oncoming view
-            self.shapes.append(shape("rectangle", static(pose(face, [x, 2.4, z], [0.35, 0.35, 1])),
-                                     f'<bsdf type="twosided">{textured(str(rng.choice(signs)))}</bsdf>'))
+            self.shapes.append(
+                shape(
+                    "rectangle",
+                    static(pose(face, [x, 2.4, z], [0.35, 0.35, 1])),
+                    f'<bsdf type="twosided">{textured(str(rng.choice(signs)))}</bsdf>',
+                )
+            )
         for _ in range(draw_count(rng, sc.clutter)):
             side = rng.choice([-1, 1])
             x, z = side * (self.half + rng.uniform(0.4, SIDEWALK - 0.3)), rng.uniform(-5, 100)
             kind = rng.random()
             colour = rng.uniform(0.05, 0.8, 3)
-            mat = [diffuse(colour), glossy(colour, rng.uniform(0.05, 0.4)), metal(str(rng.choice(["Cr", "Cu", "W"])), rng.uniform(0.1, 0.5))][
-                int(rng.integers(3))]
+            mat = [
+                diffuse(colour),
+                glossy(colour, rng.uniform(0.05, 0.4)),
+                metal(str(rng.choice(["Cr", "Cu", "W"])), rng.uniform(0.1, 0.5)),
+            ][int(rng.integers(3))]
             if self.blocks_camera(x, z):
                 continue
             if kind < 0.5:  # bin / crate
                 s = rng.uniform(0.25, 0.6, 3)
-                self.shapes.append(shape("cube", static(pose(rot_y(rng.uniform(0, np.pi)), [x, CURB + s[1], z], s)), mat))
+                self.shapes.append(
+                    shape(
+                        "cube",
+                        static(pose(rot_y(rng.uniform(0, np.pi)), [x, CURB + s[1], z], s)),
+                        mat,
+                    )
+                )
             else:  # bollard
-                self.shapes.append(shape("cylinder", static(pose(rot_x(-np.pi / 2), [x, CURB, z], [0.1, 0.1, 0.9])), mat))
+                self.shapes.append(
+                    shape(
+                        "cylinder",
+                        static(pose(rot_x(-np.pi / 2), [x, CURB, z], [0.1, 0.1, 0.9])),
+                        mat,
+                    )
+                )
 
     # ---- motion --------------------------------------------------------------------
     def lighting(self) -> str:
@@ -221,37 +342,67 @@ class _Builder:
         if not (li.night_probability > 0 and rng.random() < li.night_probability):
             return day
         mains = float(rng.choice(li.mains_frequency))
-        depth, level, phase0 = draw(rng, li.flicker_depth), draw(rng, li.lamp_radiance), rng.uniform(0, 360)
+        depth, level, phase0 = (
+            draw(rng, li.flicker_depth),
+            draw(rng, li.lamp_radiance),
+            rng.uniform(0, 360),
+        )
         warm = np.array([1.0, 0.78, 0.5])  # sodium-ish white
         for centre in self.lamps:
-            phase = phase0 + 120.0 * int(rng.integers(0, 3))  # lamps on the three phases of the grid
-            light = (f'<emitter type="area"><texture type="flicker" name="radiance">'
-                     f'<float name="frequency" value="{2 * mains:g}"/><float name="depth" value="{depth:.3f}"/>'
-                     f'<float name="phase" value="{phase % 360:.2f}"/><rgb name="texture" value="{rgb(level * warm)}"/>'
-                     f'</texture></emitter>')
+            phase = phase0 + 120.0 * int(
+                rng.integers(0, 3)
+            )  # lamps on the three phases of the grid
+            light = (
+                f'<emitter type="area"><texture type="flicker" name="radiance">'
+                f'<float name="frequency" value="{2 * mains:g}"/><float name="depth" value="{depth:.3f}"/>'
+                f'<float name="phase" value="{phase % 360:.2f}"/><rgb name="texture" value="{rgb(level * warm)}"/>'
+                f"</texture></emitter>"
+            )
             # a rectangle facing down (+z normal turned to -y) under the lamp arm
-            self.shapes.append(shape("rectangle", static(pose(rot_x(np.pi / 2), centre, [0.35, 0.12, 1])),
-                                     diffuse([0.0, 0.0, 0.0]) + light))
+            self.shapes.append(
+                shape(
+                    "rectangle",
+                    static(pose(rot_x(np.pi / 2), centre, [0.35, 0.12, 1])),
+                    diffuse([0.0, 0.0, 0.0]) + light,
+                )
+            )
         sky = 0.0004  # a night sky: lamp-lit ground is ~10x brighter
-        self.summary["lighting"] = {"kind": "night", "sky_radiance": sky, "lamps": len(self.lamps),
-                                    "mains_hz": mains, "flicker_hz": 2 * mains, "flicker_depth": round(depth, 3),
-                                    "lamp_radiance": round(level, 3)}
-        return f'  <emitter type="constant"><rgb name="radiance" value="{rgb(sky * np.array([0.6, 0.7, 1.0]))}"/></emitter>'
+        self.summary["lighting"] = {
+            "kind": "night",
+            "sky_radiance": sky,
+            "lamps": len(self.lamps),
+            "mains_hz": mains,
+            "flicker_hz": 2 * mains,
+            "flicker_depth": round(depth, 3),
+            "lamp_radiance": round(level, 3),
+        }
+        night = rgb(sky * np.array([0.6, 0.7, 1.0]))
+        return f'  <emitter type="constant"><rgb name="radiance" value="{night}"/></emitter>'
 
     def _daylight(self) -> str:
         rng, li = self.rng, self.cfg.lighting
         if rng.random() < li.overcast_probability:
             level = rng.uniform(0.8, 1.4)
             self.summary["lighting"] = {"kind": "overcast", "radiance": round(level, 3)}
-            return f'  <emitter type="constant"><rgb name="radiance" value="{rgb(level * np.array([0.95, 0.97, 1.0]))}"/></emitter>'
-        el, az = math.radians(draw(rng, li.sun_elevation)), math.radians(rng.uniform(-85, 85))  # Mitsuba 3.9 sunsky: z > 0 only
+            grey = rgb(level * np.array([0.95, 0.97, 1.0]))
+            return f'  <emitter type="constant"><rgb name="radiance" value="{grey}"/></emitter>'
+        el, az = (
+            math.radians(draw(rng, li.sun_elevation)),
+            math.radians(rng.uniform(-85, 85)),
+        )  # Mitsuba 3.9 sunsky: z > 0 only
         turb = draw(rng, li.turbidity)
         d = [math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)]
-        self.summary["lighting"] = {"kind": "sunsky", "sun_elevation_deg": round(math.degrees(el), 3),
-                                    "sun_azimuth_deg": round(math.degrees(az), 3), "turbidity": round(turb, 3)}
-        return (f'  <emitter type="sunsky"><vector name="sun_direction" x="{d[0]:.5f}" y="{d[1]:.5f}" z="{d[2]:.5f}"/>'
-                f'<float name="turbidity" value="{turb:.3f}"/><float name="sun_scale" value="4"/>'
-                f'<float name="sky_scale" value="5"/></emitter>')
+        self.summary["lighting"] = {
+            "kind": "sunsky",
+            "sun_elevation_deg": round(math.degrees(el), 3),
+            "sun_azimuth_deg": round(math.degrees(az), 3),
+            "turbidity": round(turb, 3),
+        }
+        return (
+            f'  <emitter type="sunsky"><vector name="sun_direction" x="{d[0]:.5f}" y="{d[1]:.5f}" z="{d[2]:.5f}"/>'
+            f'<float name="turbidity" value="{turb:.3f}"/><float name="sun_scale" value="4"/>'
+            f'<float name="sky_scale" value="5"/></emitter>'
+        )
 
     def _lens_xml(self) -> str:
         """k1/k2 only for a real lens: pinhole scenes keep the bytes (and job keys) they had."""
@@ -283,8 +434,14 @@ class _Builder:
         movers.ego(self)
         self.buildings()
         self.street_furniture()
-        for add in (scenery.railings, scenery.fences, scenery.bollard_rows, scenery.overhead_wires,
-                    scenery.parked_cars, scenery.clouds):
+        for add in (
+            scenery.railings,
+            scenery.fences,
+            scenery.bollard_rows,
+            scenery.overhead_wires,
+            scenery.parked_cars,
+            scenery.clouds,
+        ):
             add(self)
         movers.vehicles(self)
         movers.pedestrians(self)
@@ -292,12 +449,21 @@ class _Builder:
         movers.spinners(self)
         light = self.lighting()
         r = self.cfg.render
-        head = (f"<!-- rssim procedural street, seed {seed}; {self.summary['ego']['mode']} camera.\n"
-                f"     Regenerate: rssim generate (see meta.json); render: rssim render scene.xml -->\n")
-        xml = (head + '<scene version="3.0.0">\n'
-               f'  <default name="width" value="{r.width}"/>\n  <default name="height" value="{r.height}"/>\n'
-               f'  <integrator type="path"><integer name="max_depth" value="{r.max_depth}"/></integrator>\n'
-               + self.sensor() + "\n" + light + "\n" + "\n".join(self.shapes) + "\n</scene>\n")
+        head = (
+            f"<!-- rssim procedural street, seed {seed}; {self.summary['ego']['mode']} camera.\n"
+            f"     Regenerate: rssim generate (see meta.json); render: rssim render scene.xml -->\n"
+        )
+        xml = (
+            head + '<scene version="3.0.0">\n'
+            f'  <default name="width" value="{r.width}"/>\n  <default name="height" value="{r.height}"/>\n'
+            f'  <integrator type="path"><integer name="max_depth" value="{r.max_depth}"/></integrator>\n'
+            + self.sensor()
+            + "\n"
+            + light
+            + "\n"
+            + "\n".join(self.shapes)
+            + "\n</scene>\n"
+        )
         return StreetScene(xml, self.assets, self.summary)
 
 

@@ -5,6 +5,7 @@ Every function returns a `trimesh.Trimesh` in metres, origin on the ground, +y u
 side profiles.  Repeated thin parts (railing balusters, fence boards, leaf cards) are
 merged into one mesh per object, so a dense street stays a few hundred shapes.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -43,9 +44,9 @@ def extrude_profile(profile_zy: np.ndarray, width: float) -> trimesh.Trimesh:
     n = k + 1  # per side: centre + ring
     for i in range(k):
         j = (i + 1) % k
-        faces.append([0, 1 + j, 1 + i])               # left cap (fan)
-        faces.append([n, n + 1 + i, n + 1 + j])       # right cap
-        faces.append([1 + i, 1 + j, n + 1 + j])       # band
+        faces.append([0, 1 + j, 1 + i])  # left cap (fan)
+        faces.append([n, n + 1 + i, n + 1 + j])  # right cap
+        faces.append([1 + i, 1 + j, n + 1 + j])  # band
         faces.append([1 + i, n + 1 + j, n + 1 + i])
     mesh = trimesh.Trimesh(verts, np.array(faces), process=True)
     mesh.fix_normals()
@@ -53,7 +54,9 @@ def extrude_profile(profile_zy: np.ndarray, width: float) -> trimesh.Trimesh:
 
 
 # --------------------------------------------------------------------------- street fine structure
-def railing(length: float, height: float, spacing: float, rng: np.random.Generator) -> trimesh.Trimesh:
+def railing(
+    length: float, height: float, spacing: float, rng: np.random.Generator
+) -> trimesh.Trimesh:
     """A sidewalk railing along z: two rails and square balusters every ``spacing`` m."""
     r = 0.02
     parts = [box([0.05, 0.05, length], [0, height, 0]), box([0.04, 0.04, length], [0, 0.12, 0])]
@@ -82,12 +85,16 @@ def wire(a, b, sag: float, radius: float = 0.012, segments: int = 8) -> trimesh.
     return merge(rod(pts[i], pts[i + 1], radius, 5) for i in range(segments))
 
 
-def leaf_cards(centre, radius: float, cards: int, size: float, rng: np.random.Generator) -> trimesh.Trimesh:
+def leaf_cards(
+    centre, radius: float, cards: int, size: float, rng: np.random.Generator
+) -> trimesh.Trimesh:
     """A tree crown of ``cards`` randomly oriented square cards (two-sided, with UVs into
     the leaf atlas's four tiles) filling an ellipsoid: the alpha-cut foliage."""
     d = rng.normal(size=(cards, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    p = np.asarray(centre) + d * radius * rng.uniform(0.2, 1.0, (cards, 1)) ** (1 / 3) * np.array([1.0, 0.75, 1.0])
+    p = np.asarray(centre) + d * radius * rng.uniform(0.2, 1.0, (cards, 1)) ** (1 / 3) * np.array(
+        [1.0, 0.75, 1.0]
+    )
     n = rng.normal(size=(cards, 3))
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     helper = np.where(np.abs(n[:, 1:2]) < 0.9, [[0.0, 1.0, 0.0]], [[1.0, 0.0, 0.0]])
@@ -95,7 +102,9 @@ def leaf_cards(centre, radius: float, cards: int, size: float, rng: np.random.Ge
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     v = np.cross(n, u)
     s = (size * rng.uniform(0.7, 1.3, cards) / 2)[:, None]
-    verts = np.stack([p - s * u - s * v, p + s * u - s * v, p + s * u + s * v, p - s * u + s * v], 1).reshape(-1, 3)
+    verts = np.stack(
+        [p - s * u - s * v, p + s * u - s * v, p + s * u + s * v, p - s * u + s * v], 1
+    ).reshape(-1, 3)
     tile = rng.integers(4, size=cards)
     o = np.stack([(tile % 2) * 0.5, (tile // 2) * 0.5], 1)[:, None, :]
     uvs = (o + np.array([[0, 0], [0.5, 0], [0.5, 0.5], [0, 0.5]])[None]).reshape(-1, 2)
@@ -118,12 +127,24 @@ def car(rng: np.random.Generator) -> tuple[trimesh.Trimesh, trimesh.Trimesh, tri
     h, L = length / 2, length
     bonnet = {"saloon": 0.28, "hatch": 0.22, "van": 0.12}[kind] * L
     rear = {"saloon": 0.18, "hatch": 0.05, "van": 0.03}[kind] * L
-    profile = [(-h, clearance), (h, clearance), (h, belt - 0.15), (h - 0.1, belt), (h - bonnet, belt + 0.05),
-               (h - bonnet - 0.35 * (roof - belt), roof), (-h + rear + 0.25, roof), (-h + rear, belt + 0.08),
-               (-h, belt - 0.05)]
+    profile = [
+        (-h, clearance),
+        (h, clearance),
+        (h, belt - 0.15),
+        (h - 0.1, belt),
+        (h - bonnet, belt + 0.05),
+        (h - bonnet - 0.35 * (roof - belt), roof),
+        (-h + rear + 0.25, roof),
+        (-h + rear, belt + 0.08),
+        (-h, belt - 0.05),
+    ]
     body = extrude_profile(np.array(profile), width)
-    glass_profile = [(h - bonnet - 0.02, belt + 0.08), (h - bonnet - 0.3 * (roof - belt), roof - 0.06),
-                     (-h + rear + 0.28, roof - 0.06), (-h + rear + 0.05, belt + 0.1)]
+    glass_profile = [
+        (h - bonnet - 0.02, belt + 0.08),
+        (h - bonnet - 0.3 * (roof - belt), roof - 0.06),
+        (-h + rear + 0.28, roof - 0.06),
+        (-h + rear + 0.05, belt + 0.1),
+    ]
     glass = extrude_profile(np.array(glass_profile), width + 0.02)
     wheels = []
     for sx in (-1, 1):
@@ -132,10 +153,17 @@ def car(rng: np.random.Generator) -> tuple[trimesh.Trimesh, trimesh.Trimesh, tri
             w.apply_transform(T.rotation_matrix(np.pi / 2, [0, 1, 0]))
             w.apply_translation([sx * (width / 2 - 0.08), r_wheel, sz * (h - 0.75)])
             wheels.append(w)
-    return body, glass, merge(wheels), {"length": length, "width": width, "height": roof, "kind": str(kind)}
+    return (
+        body,
+        glass,
+        merge(wheels),
+        {"length": length, "width": width, "height": roof, "kind": str(kind)},
+    )
 
 
-def pedestrian(rng: np.random.Generator, phase: float = 0.0) -> tuple[trimesh.Trimesh, trimesh.Trimesh, dict]:
+def pedestrian(
+    rng: np.random.Generator, phase: float = 0.0
+) -> tuple[trimesh.Trimesh, trimesh.Trimesh, dict]:
     """(clothes, skin, dims) of a walking person: capsule legs in stride, torso, arms,
     head; origin on the ground between the feet, facing +z."""
     height = rng.uniform(1.55, 1.9)
@@ -151,8 +179,11 @@ def pedestrian(rng: np.random.Generator, phase: float = 0.0) -> tuple[trimesh.Tr
         shoulder = np.array([side * 0.22 * s, leg + torso * 0.92, 0.0])
         hand = shoulder + [side * 0.03, -0.6 * s, -swing * 0.5]
         parts.append(rod(shoulder, hand, 0.045 * s, 8))
-    parts.append(trimesh.creation.capsule(height=torso * 0.6, radius=0.17 * s, count=[10, 10])
-                 .apply_translation([0, leg + torso / 2, 0]))
+    parts.append(
+        trimesh.creation.capsule(
+            height=torso * 0.6, radius=0.17 * s, count=[10, 10]
+        ).apply_translation([0, leg + torso / 2, 0])
+    )
     head = trimesh.creation.icosphere(subdivisions=2, radius=0.11 * s)
     head.apply_translation([0, leg + torso + 0.14 * s, 0])
     return merge(parts), head, {"height": height}
@@ -170,13 +201,23 @@ def cyclist(rng: np.random.Generator) -> tuple[trimesh.Trimesh, trimesh.Trimesh,
         wheels.append(w)
     seat, bar = np.array([0, r + 0.55, -0.15]), np.array([0, r + 0.6, 0.35])
     crank = np.array([0, r, 0.0])
-    frame = [rod(seat, crank, 0.018), rod(crank, [0, r, base / 2], 0.015), rod(seat, [0, r, -base / 2], 0.015),
-             rod(bar, [0, r, base / 2], 0.018), rod(seat, bar, 0.018), rod(bar - [0.25, 0, 0], bar + [0.25, 0, 0], 0.012)]
+    frame = [
+        rod(seat, crank, 0.018),
+        rod(crank, [0, r, base / 2], 0.015),
+        rod(seat, [0, r, -base / 2], 0.015),
+        rod(bar, [0, r, base / 2], 0.018),
+        rod(seat, bar, 0.018),
+        rod(bar - [0.25, 0, 0], bar + [0.25, 0, 0], 0.012),
+    ]
     bike = merge(wheels + frame)
-    rider_parts = [rod(seat + [0, 0.05, 0], seat + [0, 0.6, 0.25], 0.15, 10),          # torso leaning forward
-                   rod(seat + [0.1, 0, 0], crank + [0.12, 0.1, 0.1], 0.06, 8),
-                   rod(seat - [0.1, 0, 0], crank - [0.12, -0.1, 0.1], 0.06, 8),
-                   rod(seat + [0.18, 0.5, 0.2], bar + [0.22, 0, 0], 0.04, 6),
-                   rod(seat - [0.18, -0.5, -0.2], bar - [0.22, 0, 0], 0.04, 6)]
-    head = trimesh.creation.icosphere(subdivisions=2, radius=0.11).apply_translation(seat + [0, 0.78, 0.33])
+    rider_parts = [
+        rod(seat + [0, 0.05, 0], seat + [0, 0.6, 0.25], 0.15, 10),  # torso leaning forward
+        rod(seat + [0.1, 0, 0], crank + [0.12, 0.1, 0.1], 0.06, 8),
+        rod(seat - [0.1, 0, 0], crank - [0.12, -0.1, 0.1], 0.06, 8),
+        rod(seat + [0.18, 0.5, 0.2], bar + [0.22, 0, 0], 0.04, 6),
+        rod(seat - [0.18, -0.5, -0.2], bar - [0.22, 0, 0], 0.04, 6),
+    ]
+    head = trimesh.creation.icosphere(subdivisions=2, radius=0.11).apply_translation(
+        seat + [0, 0.78, 0.33]
+    )
     return bike, merge(rider_parts + [head]), {"height": float(seat[1] + 0.9)}

@@ -35,13 +35,14 @@ from .geometry import (
     shape,
     static,
 )
+from .street_parts import EgoCamera
 
 #: Keyframe spacing (s): camera vibration up to ~20-25 Hz, objects turn slowly.
 CAMERA_KEY_DT = 1 / 240
 OBJECT_KEY_DT = 1 / 30
 
 
-def ego(street):
+def ego(street) -> EgoCamera:
     """The camera: a mode drawn by weight, its start pose on the street and its motion
     (`rssim.description.ego_motion`), keyframed every CAMERA_KEY_DT."""
     rng, eg = street.rng, street.cfg.ego
@@ -52,9 +53,9 @@ def ego(street):
     pitch0 = math.degrees(rng.uniform(-0.08, 0.12))
     side = rng.choice([-1, 1])
     sway = draw(rng, eg.sway)
-    common = dict(sway=sway, sway_frequency=tuple(eg.sway_frequency), pitch=pitch0)
+    common: dict = dict(sway=sway, sway_frequency=tuple(eg.sway_frequency), pitch=pitch0)
     if mode == "driving":
-        x0, z0 = -(rng.integers(street.lanes) + 0.5) * LANE_WIDTH, rng.uniform(-15, 0)
+        x0, z0 = -(rng.integers(street.road.lanes) + 0.5) * LANE_WIDTH, rng.uniform(-15, 0)
         common["sway"] = draw(rng, eg.suspension)
         motion = EgoMotion(
             "driving",
@@ -65,7 +66,7 @@ def ego(street):
             **common,
         )
     elif mode == "walking":
-        x0, z0 = side * (street.half + SIDEWALK / 2), rng.uniform(-10, 10)
+        x0, z0 = side * (street.road.half + SIDEWALK / 2), rng.uniform(-10, 10)
         motion = EgoMotion(
             "walking",
             speed=draw(rng, eg.walking_speed),
@@ -76,7 +77,7 @@ def ego(street):
             **common,
         )
     else:
-        x0, z0 = side * (street.half + rng.uniform(0.5, SIDEWALK)), rng.uniform(-10, 20)
+        x0, z0 = side * (street.road.half + rng.uniform(0.5, SIDEWALK)), rng.uniform(-10, 20)
         pan = draw(rng, eg.pan_rate) * rng.choice([-1, 1]) if mode == "panning" else 0.0
         if mode == "panning":
             common["sway"] = sway / 3
@@ -95,9 +96,6 @@ def ego(street):
     base[:3, 3] = [x0, h, z0]
     times = street.times(CAMERA_KEY_DT)
     mats = ego_poses(motion.validate("config [ego]"), base, times, rng, t_ref=street.t_mid)
-    street.cam_times, street.cam_mats = times, list(mats)
-    street.cam_z = lambda t: z0 + motion.speed * (t - street.t_mid)
-    street.ego_lane_x = x0 if mode == "driving" else None
     fov = draw(rng, street.cfg.render.fov)
     street.summary["ego"] = {
         **ego_summary(motion),
@@ -106,7 +104,9 @@ def ego(street):
         "lens_k1": round(street.lens[0], 5),
         "lens_k2": round(street.lens[1], 5),
     }
-    street.fov = fov
+    return EgoCamera(
+        times, list(mats), fov, x0 if mode == "driving" else None, z0, motion.speed, street.t_mid
+    )
 
 
 def mover(
@@ -140,7 +140,10 @@ def mover(
     pos -= np.array([np.interp(street.t_mid, times, pos[:, c]) for c in range(3)])
     pos += start
     cam = np.stack(
-        [np.interp(times, street.cam_times, [m[c, 3] for m in street.cam_mats]) for c in range(3)],
+        [
+            np.interp(times, street.camera.times, [m[c, 3] for m in street.camera.matrices])
+            for c in range(3)
+        ],
         1,
     )
     if np.min(np.linalg.norm((pos - cam)[:, [0, 2]], axis=1)) < clearance:
@@ -162,11 +165,13 @@ def mover(
 def vehicles(street):
     rng, ob = street.rng, street.cfg.objects
     n = draw_count(rng, ob.vehicles)
-    lanes = [(-(i + 0.5) * LANE_WIDTH, 0.0) for i in range(street.lanes)] + [
-        ((i + 0.5) * LANE_WIDTH, np.pi) for i in range(street.lanes)
+    lanes = [(-(i + 0.5) * LANE_WIDTH, 0.0) for i in range(street.road.lanes)] + [
+        ((i + 0.5) * LANE_WIDTH, np.pi) for i in range(street.road.lanes)
     ]
     lanes = [
-        ln for ln in lanes if street.ego_lane_x is None or abs(ln[0] - street.ego_lane_x) > 0.1
+        ln
+        for ln in lanes
+        if street.camera.lane_x is None or abs(ln[0] - street.camera.lane_x) > 0.1
     ]
     lane_speed = {i: draw(rng, ob.vehicle_speed) for i in range(len(lanes))}
     placed: dict[int, list[float]] = {}
@@ -178,12 +183,12 @@ def vehicles(street):
         if rng.random() < 0.3:  # on the cross street, along x
             heading = rng.choice([np.pi / 2, -np.pi / 2])
             lane_off = (1 if heading > 0 else -1) * LANE_WIDTH / 2
-            start = [rng.uniform(-20, 20), 0, street.z_cross - lane_off]
+            start = [rng.uniform(-20, 20), 0, street.road.z_cross - lane_off]
             speed = draw(rng, ob.vehicle_speed)
         else:
             li = int(rng.integers(len(lanes)))
             x, heading = lanes[li]
-            z = street.cam_z(street.t_mid) + rng.uniform(6, 60)
+            z = street.camera.z_at(street.t_mid) + rng.uniform(6, 60)
             if any(abs(z - q) < dims["length"] + 4 for q in placed.get(li, [])):
                 continue
             placed.setdefault(li, []).append(z)
@@ -224,17 +229,17 @@ def pedestrians(street):
         if rng.random() < 0.3:  # crossing the road
             heading = rng.choice([np.pi / 2, -np.pi / 2])
             start = [
-                rng.uniform(-street.half, street.half),
+                rng.uniform(-street.road.half, street.road.half),
                 0.0,
-                street.cam_z(street.t_mid) + rng.uniform(8, 30),
+                street.camera.z_at(street.t_mid) + rng.uniform(8, 30),
             ]
         else:
             heading = rng.choice([0.0, np.pi])
             side = rng.choice([-1, 1])
             start = [
-                side * (street.half + rng.uniform(0.5, SIDEWALK - 0.5)),
+                side * (street.road.half + rng.uniform(0.5, SIDEWALK - 0.5)),
                 CURB,
-                street.cam_z(street.t_mid) + rng.uniform(3, 35),
+                street.camera.z_at(street.t_mid) + rng.uniform(3, 35),
             ]
         oid = f"pedestrian{k}"
         turn = math.radians(rng.uniform(-10, 10))
@@ -269,8 +274,8 @@ def cyclists(street):
         bike, rider, _ = S.cyclist(rng)
         side = rng.choice([-1, 1])  # right-hand traffic: towards +z at x < 0
         heading = 0.0 if side < 0 else np.pi
-        x = side * (street.lanes * LANE_WIDTH - rng.uniform(0.6, 1.0))
-        start = [x, 0.0, street.cam_z(street.t_mid) + rng.uniform(5, 40)]
+        x = side * (street.road.lanes * LANE_WIDTH - rng.uniform(0.6, 1.0))
+        start = [x, 0.0, street.camera.z_at(street.t_mid) + rng.uniform(5, 40)]
         speed = draw(rng, ob.cyclist_speed)
         oid = f"cyclist{k}"
         if mover(
@@ -296,8 +301,8 @@ def spinners(street):
     for k in range(draw_count(rng, ob.spinners)):
         side = rng.choice([-1, 1])
         x, z, h = (
-            side * (street.half + 0.6),
-            street.cam_z(street.t_mid) + rng.uniform(6, 25),
+            side * (street.road.half + 0.6),
+            street.camera.z_at(street.t_mid) + rng.uniform(6, 25),
             rng.uniform(2.5, 4.5),
         )
         street.shapes.append(

@@ -43,9 +43,9 @@ def railings(street) -> None:
         side = rng.choice([-1, 1])
         length, z = rng.uniform(6, 24), rng.uniform(-5, 90)
         mesh = S.railing(length, rng.uniform(0.85, 1.1), rng.uniform(0.1, 0.15), rng)
-        if street.blocks_camera(side * (street.half + 0.25), z - length / 2, z + length / 2):
+        if street.blocks_camera(side * (street.road.half + 0.25), z - length / 2, z + length / 2):
             continue
-        mesh.apply_translation([side * (street.half + 0.25), CURB, z])
+        mesh.apply_translation([side * (street.road.half + 0.25), CURB, z])
         colour = rng.choice([[0.05, 0.05, 0.05], [0.1, 0.25, 0.12], [0.5, 0.5, 0.52]])
         _mesh_shape(
             street,
@@ -63,10 +63,10 @@ def fences(street) -> None:
         length, z = rng.uniform(4, 15), rng.uniform(-5, 100)
         mesh = S.fence(length, rng.uniform(1.0, 1.8), rng)
         if street.blocks_camera(
-            side * (street.half + SIDEWALK - 0.1), z - length / 2, z + length / 2
+            side * (street.road.half + SIDEWALK - 0.1), z - length / 2, z + length / 2
         ):
             continue
-        mesh.apply_translation([side * (street.half + SIDEWALK - 0.1), CURB, z])
+        mesh.apply_translation([side * (street.road.half + SIDEWALK - 0.1), CURB, z])
         wood = rng.uniform(0.25, 0.85) * np.array([1.0, 0.85, 0.7])
         _mesh_shape(street, f"fence_{i}.obj", mesh, diffuse(wood))
 
@@ -78,7 +78,7 @@ def bollard_rows(street) -> None:
         side, z0 = rng.choice([-1, 1]), rng.uniform(0, 80)
         step, n = rng.uniform(1.2, 2.0), int(rng.integers(4, 12))
         height, r = rng.uniform(0.7, 1.0), rng.uniform(0.04, 0.08)
-        x = side * (street.half + 0.35)
+        x = side * (street.road.half + 0.35)
         if street.blocks_camera(x, z0, z0 + (n - 1) * step):
             continue
         mesh = S.merge(
@@ -103,7 +103,7 @@ def overhead_wires(street) -> None:
                 )
                 for k in range(int(rng.integers(1, 3)))
             ]
-    width = street.half + SIDEWALK
+    width = street.road.half + SIDEWALK
     for _ in range(draw_count(rng, sc.cross_wires)):
         z, h = rng.uniform(5, 80), rng.uniform(6, 9)
         parts.append(
@@ -125,7 +125,7 @@ def trees(street) -> None:
     street.texture("leaves.png", rgb)
     street.texture("leaves_alpha.png", alpha)
     leaves = alpha_cut("leaves.png", "leaves_alpha.png")
-    kerb = street.half + 0.5
+    kerb = street.road.half + 0.5
     for i in range(draw_count(rng, sc.trees)):
         x, z = rng.choice([-1, 1]) * (kerb + rng.uniform(0, 1.5)), rng.uniform(-10, 120)
         h, r = rng.uniform(3.0, 6.0), rng.uniform(1.2, 2.4)
@@ -156,7 +156,7 @@ def parked_cars(street) -> None:
     for i in range(draw_count(rng, sc.parked_cars)):
         side = rng.choice([-1, 1])
         body, glass, wheels, dims = S.car(rng)
-        x, z = side * (street.half - street.parking / 2), rng.uniform(-5, 110)
+        x, z = side * (street.road.half - street.road.parking / 2), rng.uniform(-5, 110)
         m = pose(rot_y(0.0 if side < 0 else np.pi) @ rot_y(rng.uniform(-0.03, 0.03)), [x, 0, z])
         if street.blocks_camera(x, z - dims["length"] / 2, z + dims["length"] / 2, margin=1.5):
             continue

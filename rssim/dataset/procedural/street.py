@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import trimesh
 
 from ...description.motion import keyframe_times
 from ...description.timing import SensorTiming
@@ -55,12 +56,13 @@ from .geometry import (
     static,
     textured,
 )
+from .street_parts import EgoCamera, Road
 
 
 @dataclass
 class Asset:
     name: str  # file name under assets/
-    data: object  # (H, W, 3) float array or trimesh.Trimesh
+    data: np.ndarray | trimesh.Trimesh  # (H, W, 3) float image or a mesh
     source: str
     licence: str
 
@@ -98,6 +100,22 @@ class _Builder:
         self.shapes: list[str] = []
         self.assets: list[Asset] = []
         self.summary: dict = {}
+        self._road: Road | None = None
+        self._camera: EgoCamera | None = None
+
+    @property
+    def road(self) -> Road:
+        """The cross-section (`layout`, the first step: everything stands on it)."""
+        if self._road is None:
+            raise RuntimeError("layout() draws the road before anything stands on it")
+        return self._road
+
+    @property
+    def camera(self) -> EgoCamera:
+        """The ego camera (`movers.ego`, right after the layout: scenery keeps off its track)."""
+        if self._camera is None:
+            raise RuntimeError("movers.ego() places the camera before scenery avoids its track")
+        return self._camera
 
     def blocks_camera(
         self, x: float, z0: float, z1: float | None = None, margin: float = 1.0
@@ -106,7 +124,7 @@ class _Builder:
         the camera's track (a walking camera would pass through it; a close one fills the
         frame with hundreds of pixels of displacement): such objects are left out."""
         z1 = z0 if z1 is None else z1
-        track = np.array([[m[0, 3], m[2, 3]] for m in self.cam_mats])
+        track = np.array([[m[0, 3], m[2, 3]] for m in self.camera.matrices])
         near = (
             (np.abs(track[:, 0] - x) < margin)
             & (track[:, 1] > min(z0, z1) - margin)
@@ -136,18 +154,21 @@ class _Builder:
     # ---- layout --------------------------------------------------------------------
     def layout(self):
         rng, sc = self.rng, self.cfg.scenery
-        self.lanes = draw_count(rng, sc.lanes)
-        self.parking = PARKING  # a parking strip along each kerb
-        self.half = self.lanes * LANE_WIDTH + self.parking
-        self.z_cross = rng.uniform(18, 45)
-        self.cross_half = LANE_WIDTH * rng.integers(1, 3)
-        road, tile = A.asphalt(rng, self.lanes, self.lanes * LANE_WIDTH / self.half), A.ASPHALT_TILE
+        lanes = draw_count(rng, sc.lanes)
+        half = lanes * LANE_WIDTH + PARKING  # a parking strip along each kerb
+        z_cross = rng.uniform(18, 45)
+        self._road = Road(lanes, PARKING, half, z_cross, LANE_WIDTH * rng.integers(1, 3))
+        road = self.road
+        road, tile = (
+            A.asphalt(rng, self.road.lanes, self.road.lanes * LANE_WIDTH / self.road.half),
+            A.ASPHALT_TILE,
+        )
         # the texture spans the road's width; repeated along it so that its pixels are square
-        along = 200 / (2 * self.half * tile[0] / tile[1])
+        along = 200 / (2 * self.road.half * tile[0] / tile[1])
         self.shapes.append(
             shape(
                 "rectangle",
-                static(pose(rot_x(-np.pi / 2), [0, 0, 60], [self.half, 100, 1])),
+                static(pose(rot_x(-np.pi / 2), [0, 0, 60], [self.road.half, 100, 1])),
                 textured(self.texture("asphalt.png", road), 1, along),
             )
         )
@@ -155,7 +176,11 @@ class _Builder:
             shape(
                 "rectangle",
                 static(
-                    pose(rot_x(-np.pi / 2), [0, -0.005, self.z_cross], [80, self.cross_half, 1])
+                    pose(
+                        rot_x(-np.pi / 2),
+                        [0, -0.005, self.road.z_cross],
+                        [80, self.road.cross_half, 1],
+                    )
                 ),
                 diffuse(np.full(3, rng.uniform(0.12, 0.2))),
             )
@@ -172,7 +197,7 @@ class _Builder:
         )  # a 4 m photo tile
         pav, slab = A.pavement(rng)
         for side in (-1, 1):
-            x = side * (self.half + SIDEWALK / 2)
+            x = side * (self.road.half + SIDEWALK / 2)
             self.shapes.append(
                 shape(
                     "cube",
@@ -185,7 +210,7 @@ class _Builder:
                 )
             )
         self.summary.update(
-            lanes_per_direction=self.lanes, cross_street_z=round(float(self.z_cross), 3)
+            lanes_per_direction=self.road.lanes, cross_street_z=round(float(self.road.z_cross), 3)
         )
 
     def buildings(self):
@@ -215,11 +240,11 @@ class _Builder:
             z = -40.0
             while z < 160:
                 w = draw(rng, sc.building_width)
-                if abs(z + w / 2 - self.z_cross) < self.cross_half + w / 2 + 2:
-                    z = self.z_cross + self.cross_half + 2
+                if abs(z + w / 2 - self.road.z_cross) < self.road.cross_half + w / 2 + 2:
+                    z = self.road.z_cross + self.road.cross_half + 2
                     continue
                 h, d = draw(rng, sc.building_height), rng.uniform(8, 16)
-                x = side * (self.half + SIDEWALK + rng.uniform(0.0, 3.0) + d / 2)
+                x = side * (self.road.half + SIDEWALK + rng.uniform(0.0, 3.0) + d / 2)
                 texture, wall, tile = (
                     brick if rng.random() < 0.25 else facades[int(rng.integers(len(facades)))]
                 )
@@ -259,7 +284,7 @@ class _Builder:
     def street_furniture(self):
         rng, sc = self.rng, self.cfg.scenery
         signs = [self.texture(f"sign_{i}.png", A.sign(rng)) for i in range(3)]
-        kerb = self.half + 0.5
+        kerb = self.road.half + 0.5
         scenery.trees(self)
         for _ in range(draw_count(rng, sc.poles)):
             side = rng.choice([-1, 1])
@@ -304,7 +329,7 @@ class _Builder:
             )
         for _ in range(draw_count(rng, sc.clutter)):
             side = rng.choice([-1, 1])
-            x, z = side * (self.half + rng.uniform(0.4, SIDEWALK - 0.3)), rng.uniform(-5, 100)
+            x, z = side * (self.road.half + rng.uniform(0.4, SIDEWALK - 0.3)), rng.uniform(-5, 100)
             kind = rng.random()
             colour = rng.uniform(0.05, 0.8, 3)
             mat = [
@@ -413,14 +438,14 @@ class _Builder:
     def sensor(self) -> str:
         r = self.cfg.render
         return f'''  <sensor type="rolling_shutter">
-    <float name="fov" value="{self.fov:.4f}"/>
+    <float name="fov" value="{self.camera.fov:.4f}"/>
     <string name="fov_axis" value="x"/>{self._lens_xml()}
     <float name="frame_rate" value="{r.frame_rate:g}"/>
     <float name="exposure_time" value="{r.exposure_time:g}"/>
     <float name="gs_exposure_time" value="{r.gs_exposure_time:g}"/>
     <float name="readout_time" value="{r.readout_time:g}"/>
     <string name="readout_direction" value="top_to_bottom"/>
-    {animated(self.cam_times, self.cam_mats)}
+    {animated(self.camera.times, self.camera.matrices)}
     <sampler type="independent"><integer name="sample_count" value="{r.spp}"/></sampler>
     <film type="hdrfilm">
       <integer name="width" value="$width"/>
@@ -431,7 +456,7 @@ class _Builder:
 
     def build(self, seed: int) -> StreetScene:
         self.layout()
-        movers.ego(self)
+        self._camera = movers.ego(self)
         self.buildings()
         self.street_furniture()
         for add in (

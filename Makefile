@@ -20,13 +20,16 @@ $(STAMP): pyproject.toml constraints.txt tools/ensure_llvm.py
 	$(BIN)/python tools/ensure_llvm.py
 	touch $(STAMP)
 
+# two pytest-xdist workers; a file's tests stay on one (its module fixtures are built once)
+PYTEST := $(BIN)/python -m pytest -q -n 2 --dist loadfile
+
 # every test (what CI runs); the slowest 15 are listed at the end
 test: install
-	$(BIN)/python -m pytest -q tests --durations=15
+	$(PYTEST) tests --durations=15
 
 # every module's core behaviour, for working: the tests not marked slow
 test-fast: install
-	$(BIN)/python -m pytest -q tests -m "not slow" --durations=10
+	$(PYTEST) tests -m "not slow" --durations=10
 
 lint: install
 	$(BIN)/ruff check .

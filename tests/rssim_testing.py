@@ -20,10 +20,10 @@ def render(
     spp: int | None = None,
     seed: int = 0,
     frames: int = 1,
-    denoise: str = "oidn",
+    denoise: str = "none",
     **defines,
 ) -> dict:
-    """Render via the Python API (denoised, as by default); return {stream: (H, W, 3)
+    """Render via the Python API (the raw estimate: OIDN runs in the denoiser's own tests); return {stream: (H, W, 3)
     float32} of the first frame."""
     from rssim.io import read_exr
     from rssim.render_job import RenderSettings, render_scene
@@ -80,3 +80,36 @@ def one_line_error(capsys, argv, *words, out: Path | None = None) -> str:
     if out is not None:
         assert not out.exists(), sorted(out.rglob("*"))
     return err[0]
+
+
+def children(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rpartition(")")[2].split()[1]) == pid:
+                out.append(int(d.name))
+    return out
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rpartition(")")[2].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def ray_pids(prefix: bytes = b"ray::_ray_task") -> set[int]:
+    pids = set()
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if (d / "cmdline").read_bytes().startswith(prefix) and alive(int(d.name)):
+                    pids.add(int(d.name))
+            except OSError:
+                pass
+    return pids

@@ -74,6 +74,7 @@ def test_plugin_in_plain_mi_render_has_rs_skew(variant):
     assert slope == pytest.approx(u * 4e-4, rel=0.02)
 
 
+@pytest.mark.slow
 def test_scalar_variant_renders_the_same_skew(variant, tmp_path):
     """The scalar_rgb fallback (mi.render per time slice) agrees with the wavefront path."""
     import subprocess

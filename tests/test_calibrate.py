@@ -28,6 +28,7 @@ from rssim_testing import ROOT
 CALIBRATE_DATA = ROOT / "tests" / "data" / "calibrate_generate.toml"
 
 
+@pytest.mark.slow
 def test_calibrate_recovers_the_ground_truth_displacement(variant, tmp_path):
     data = tmp_path / "data"
     p = subprocess.run(
@@ -84,6 +85,7 @@ def _light(config: GenerateConfig) -> GenerateConfig:
     return dataclasses.replace(config, scenery=sc)
 
 
+@pytest.mark.slow
 def test_fit_lands_on_a_fixed_target(variant):
     config = _light(GenerateConfig())
     seeds = [0, 1, 2]
@@ -96,6 +98,7 @@ def test_fit_lands_on_a_fixed_target(variant):
     assert again == probes
 
 
+@pytest.mark.slow
 def test_default_motion_is_calibrated_to_real_street_pairs(variant):
     """Issue #11 item 2, at 640 px wide: median per-frame p95 |rs_to_gs| 12-20 px, its p95
     over frames 25-40 px, median per-frame median 5-10 px (ground truth, 12 streets)."""

@@ -32,7 +32,9 @@ def test_denoised_render_is_closer_to_the_high_spp_reference(variant, tmp_path):
     raw = render(tmp_path / "raw", STATIC, ["gs_sharp"], frame=0, spp=8, denoise="none", **size)[
         "gs_sharp"
     ]
-    clean = render(tmp_path / "dn", STATIC, ["gs_sharp"], frame=0, spp=8, **size)["gs_sharp"]
+    clean = render(tmp_path / "dn", STATIC, ["gs_sharp"], frame=0, spp=8, denoise="oidn", **size)[
+        "gs_sharp"
+    ]
     ref = render(
         tmp_path / "ref", STATIC, ["gs_sharp"], frame=0, spp=512, seed=7, denoise="none", **size
     )["gs_sharp"]

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rssim_testing import ROOT
+from rssim_testing import ROOT, alive, ray_pids
 
 TINY = ROOT / "tests" / "data" / "tiny_generate.toml"
 RSSIM = [sys.executable, "-m", "rssim"]
@@ -48,6 +48,7 @@ def reference(tmp_path_factory, variant):
     return out, tree(out)
 
 
+@pytest.mark.slow
 def test_layout_manifest_and_reproducible_scene(reference, tmp_path):
     out, files = reference
     manifest = json.loads((out / "manifest.json").read_text())
@@ -85,12 +86,14 @@ def test_layout_manifest_and_reproducible_scene(reference, tmp_path):
             assert (tmp_path / "again" / stream / f"{k:05d}.exr").read_bytes() == a
 
 
+@pytest.mark.slow
 def test_two_workers_match_serial(reference, tmp_path):
     out, files = reference
     gen(tmp_path / "d", "--sequences", "3", "--gt", "depth,rs_to_gs", "--workers", "2")
     assert tree(tmp_path / "d") == files
 
 
+@pytest.mark.slow
 def test_shards_union_equals_full_run(reference, tmp_path):
     out, files = reference
     d = tmp_path / "d"
@@ -100,6 +103,7 @@ def test_shards_union_equals_full_run(reference, tmp_path):
     assert tree(d) == files
 
 
+@pytest.mark.slow
 def test_growing_n_keeps_first_sequences(reference, tmp_path):
     out, files = reference
     d = tmp_path / "d"
@@ -115,6 +119,7 @@ def test_growing_n_keeps_first_sequences(reference, tmp_path):
     assert all(now[k] == v for k, v in first.items())
 
 
+@pytest.mark.slow
 def test_killed_run_resumes_identical(reference, tmp_path):
     out, files = reference
     d = tmp_path / "data"
@@ -146,6 +151,7 @@ def test_killed_run_resumes_identical(reference, tmp_path):
     assert tree(d) == files
 
 
+@pytest.mark.slow
 def test_ray_local_two_workers_match_serial(reference, tmp_path):
     pytest.importorskip("ray")
     out, files = reference
@@ -247,6 +253,7 @@ def test_bad_config(tmp_path, text, needle):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_other_dataset_refused_unless_overwrite(reference, tmp_path):
     d = tmp_path / "d"
     gen(d, "--sequences", "1", "--gt", "none")
@@ -290,6 +297,7 @@ def test_unwritable_out_and_full_disk(tmp_path, variant, monkeypatch):
     assert not (tmp_path / "full" / "manifest.json").exists()
 
 
+@pytest.mark.slow
 def test_lens_drawn_per_sequence_and_preview(tmp_path, variant):
     """A lens range draws one (k1, k2) per sequence, used by the sensor and recorded in
     meta.json; --preview writes each sequence's contact sheet and GIF."""
@@ -384,3 +392,44 @@ def test_night_street_rs_frame_bands_at_the_flicker_frequency(tmp_path, variant)
     spectrum = np.abs(np.fft.rfft(ratio - ratio.mean()))
     cycles = 120 * r.desc.sensor.timing.line_time * len(ratio)  # 120 Hz over the 64 lines: 3.6
     assert np.ptp(ratio) > 0.3 and abs(int(np.argmax(spectrum)) - cycles) <= 1, (ratio, cycles)
+
+
+# Ray's tests stay in this file: pytest-xdist (--dist loadfile) keeps a file on one
+# worker, and the next test counts every Ray task on the machine.
+@pytest.mark.slow
+def test_ray_tasks_exit_when_the_driver_is_killed(variant, tmp_path):
+    pytest.importorskip("ray")
+    before, agents = ray_pids(), ray_pids(b"ray::")
+    driver = subprocess.Popen(
+        [
+            *RSSIM,
+            "generate",
+            str(tmp_path / "d"),
+            "--config",
+            str(TINY),
+            "--no-progress",
+            "--sequences",
+            "6",
+            "--ray",
+            "local",
+            "--workers",
+            "2",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline, tasks = time.time() + 90, set()
+    while time.time() < deadline and len(tasks) < 2:
+        time.sleep(0.5)
+        tasks = ray_pids() - before
+    assert tasks, "no Ray task started"
+    driver.kill()
+    driver.wait()
+    deadline = time.time() + 20
+    while time.time() < deadline and any(alive(p) for p in tasks):
+        time.sleep(0.5)
+    left = [p for p in tasks if alive(p)]
+    for pid in ray_pids(b"ray::") - agents:  # Ray's own agents outlive a killed local head
+        os.kill(pid, signal.SIGKILL)
+    assert not left

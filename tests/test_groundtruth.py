@@ -83,6 +83,7 @@ def test_warping_gs_with_rs_to_gs_gives_rs(tmp_path, variant, motion):
     assert err < 0.01 and unwarped > 5 * err, (err, unwarped)
 
 
+@pytest.mark.slow
 def test_flow_is_reprojection_of_depth_and_poses(tmp_path, variant):
     """Static street, moving camera: flow_fwd/bwd from gt/depth, K and meta.json poses alone."""
     cfg = tmp_path / "static.toml"

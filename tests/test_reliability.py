@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -18,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from rssim.cli import main
-from rssim_testing import ROOT, one_line_error
+from rssim_testing import ROOT, alive, children, one_line_error
 
 RSSIM = [sys.executable, "-m", "rssim"]
 STATIC = ROOT / "scenes" / "analytic" / "static_textured.xml"
@@ -219,41 +218,46 @@ def _render_cmd(out, *extra):
     ]
 
 
+#: holds FOLDER's lock as any rssim job does, says "locked" on stdout, then waits for stdin
+HOLD_LOCK = """
+import sys
+from pathlib import Path
+from rssim.folder_lock import FolderLock
+with FolderLock(Path(sys.argv[1])):
+    print("locked", flush=True)
+    sys.stdin.read()
+"""
+
+
+@pytest.mark.slow
 def test_two_renders_never_share_a_folder(variant, tmp_path):
+    """A pipe handshake, not a race: the holder says it holds the lock and keeps it until
+    told; a render meanwhile gets one line naming it; once the holder is killed its stale
+    lock is taken over."""
     out = tmp_path / "o"
-    first = subprocess.Popen(
-        _render_cmd(out, "--spp", "4096", "--frames", "3", "--seed", "1"),
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLD_LOCK, str(out)],
         cwd=ROOT,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
     )
     try:
-        deadline = time.time() + 60
-        while not (out / ".rssim-lock").exists() and time.time() < deadline:
-            time.sleep(0.05)
+        assert holder.stdout.readline().strip() == "locked"
         second = subprocess.run(
             _render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2"),
             cwd=ROOT,
             capture_output=True,
             text=True,
         )
-        assert first.poll() is None, "the first render finished too soon for this test"
         assert second.returncode == 2, second.stderr
-        assert f"pid {first.pid}" in second.stderr and len(second.stderr.strip().splitlines()) == 1
+        assert f"pid {holder.pid}" in second.stderr and len(second.stderr.strip().splitlines()) == 1
+        assert not (out / "meta.json").exists() and (out / ".rssim-lock").exists()
     finally:
-        os.killpg(first.pid, signal.SIGKILL)
-        first.wait()
-    # the holder is gone: its lock is stale and taken over, but its files are another job's
-    again = subprocess.run(
-        _render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2"),
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
-    assert again.returncode == 2 and "--overwrite" in again.stderr, again.stderr
+        holder.kill()  # SIGKILL: its lock stays behind, naming a dead process
+        holder.wait()
     ok = subprocess.run(
-        _render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2", "--overwrite"),
+        _render_cmd(out, "--spp", "1", "--frames", "1", "--seed", "2"),
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -345,6 +349,7 @@ def test_generate_validates_everything_before_writing(variant, tmp_path, text, w
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_json_nan_ranges_and_overwrite_keeps_data_on_bad_config(variant, tmp_path):
     out = tmp_path / "d"
     assert _generate(out, "--sequences", "1", "--gt", "none").returncode == 0
@@ -358,27 +363,6 @@ def test_json_nan_ranges_and_overwrite_keeps_data_on_bad_config(variant, tmp_pat
     p = _generate(out, "--sequences", "1", "--overwrite", cfg=bad)
     assert p.returncode == 2, p.stderr
     assert sorted(p.relative_to(out) for p in out.rglob("*")) == before  # nothing deleted
-
-
-def _children(pid: int) -> list[int]:
-    out = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                stat = (d / "stat").read_text()
-            except OSError:
-                continue
-            if int(stat.rpartition(")")[2].split()[1]) == pid:
-                out.append(int(d.name))
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = (Path("/proc") / str(pid) / "stat").read_text().rpartition(")")[2].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
 
 
 def test_workers_exit_when_the_parent_is_killed(variant, tmp_path):
@@ -403,18 +387,21 @@ def test_workers_exit_when_the_parent_is_killed(variant, tmp_path):
     deadline, workers = time.time() + 60, []
     while time.time() < deadline and len(workers) < 2:
         time.sleep(0.2)
-        workers = [c for c in _children(parent.pid) if _alive(c)]
-    time.sleep(2)  # inside their first sequence
-    workers = [c for c in _children(parent.pid) if _alive(c)]
-    assert len(workers) >= 2, workers
+        workers = [c for c in children(parent.pid) if alive(c)]
+    # a file handshake: both workers hold a sequence folder's lock, so both are mid-sequence
+    while time.time() < deadline and len(list(out.glob("*/rssim/*/.rssim-lock"))) < 2:
+        time.sleep(0.05)
+    workers = [c for c in children(parent.pid) if alive(c)]
+    assert len(workers) >= 2 and len(list(out.glob("*/rssim/*/.rssim-lock"))) >= 2, workers
     parent.kill()  # SIGKILL: no cleanup code of the parent runs
     parent.wait()
     deadline = time.time() + 15
-    while time.time() < deadline and any(_alive(w) for w in workers):
+    while time.time() < deadline and any(alive(w) for w in workers):
         time.sleep(0.2)
-    assert not [w for w in workers if _alive(w)]
+    assert not [w for w in workers if alive(w)]
 
 
+@pytest.mark.slow
 def test_stats_on_damaged_datasets(variant, tmp_path, capsys):
     out = tmp_path / "d"
     assert _generate(out, "--sequences", "1", "--gt", "none", "--frames", "1").returncode == 0
@@ -437,53 +424,3 @@ def test_scene_sample_count_is_the_default_spp(variant, tmp_path):
     scene.write_text(BASE.replace('value="$w"', 'value="8"'))
     assert main(["render", str(scene), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
     assert json.loads((tmp_path / "o" / "meta.json").read_text())["spp"]["rs_blur"] == 1
-
-
-def _ray_pids(prefix: bytes = b"ray::_ray_task") -> set[int]:
-    pids = set()
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                if (d / "cmdline").read_bytes().startswith(prefix) and _alive(int(d.name)):
-                    pids.add(int(d.name))
-            except OSError:
-                pass
-    return pids
-
-
-def test_ray_tasks_exit_when_the_driver_is_killed(variant, tmp_path):
-    pytest.importorskip("ray")
-    before, agents = _ray_pids(), _ray_pids(b"ray::")
-    driver = subprocess.Popen(
-        [
-            *RSSIM,
-            "generate",
-            str(tmp_path / "d"),
-            "--config",
-            str(TINY),
-            "--no-progress",
-            "--sequences",
-            "6",
-            "--ray",
-            "local",
-            "--workers",
-            "2",
-        ],
-        cwd=ROOT,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    deadline, tasks = time.time() + 90, set()
-    while time.time() < deadline and len(tasks) < 2:
-        time.sleep(0.5)
-        tasks = _ray_pids() - before
-    assert tasks, "no Ray task started"
-    driver.kill()
-    driver.wait()
-    deadline = time.time() + 20
-    while time.time() < deadline and any(_alive(p) for p in tasks):
-        time.sleep(0.5)
-    left = [p for p in tasks if _alive(p)]
-    for pid in _ray_pids(b"ray::") - agents:  # Ray's own agents outlive a killed local head
-        os.kill(pid, signal.SIGKILL)
-    assert not left

@@ -72,6 +72,7 @@ def photo_plane(variant, tmp_path_factory):
     return make, LINE_TIME, 0.016 / LINE_TIME
 
 
+@pytest.mark.slow
 def test_striping_index_rowcopy_vs_rssim(photo_plane):
     """rssim's RS and GS PNGs carry no line structure beyond their physics (index ~1, equal
     within noise: 1.1 +- 0.3 per frame at this size, for both and for two independent rssim
@@ -125,6 +126,7 @@ def test_striping_index_rowcopy_vs_rssim(photo_plane):
     assert index["fastec"] > 5 * max(index["rs"], index["gs"]), index
 
 
+@pytest.mark.slow
 def test_rowcopy_static_scene_matches_rs_camera(photo_plane):
     """Static scene (all shutters agree): the row copy, Fastec or GOPRO-averaged, delivers
     the RS camera's own image: the high-speed camera gets the electrons of the RS camera's
@@ -176,6 +178,7 @@ def datasets(tmp_path_factory, variant):
     return root
 
 
+@pytest.mark.slow
 def test_rowcopy_same_layout_and_same_gs_targets(datasets):
     a, b = datasets / "rssim", datasets / "rowcopy"
     ma, mb = (json.loads((d / "manifest.json").read_text()) for d in (a, b))
@@ -223,6 +226,7 @@ def test_rowcopy_line_times_are_quantised(variant):
     assert 0.15 < jumps.mean() < 0.35 and np.median(step[~jumps]) < 0.06, step
 
 
+@pytest.mark.slow
 def test_stats_reports_per_split(datasets):
     rep = json.loads(run("stats", str(datasets / "rowcopy")).stdout)
     ((split, s),) = rep.items()
@@ -230,6 +234,7 @@ def test_stats_reports_per_split(datasets):
     assert s["striping_index_rolling"] > 0 and s["blur_px_p95"]["max"] >= s["blur_px_p95"]["median"]
 
 
+@pytest.mark.slow
 def test_preview_sheet_and_gif(datasets, tmp_path):
     seq = next((datasets / "rssim").glob("*/rssim/0000"))
     run("preview", str(seq), "--out", str(tmp_path))
@@ -242,6 +247,7 @@ def test_preview_sheet_and_gif(datasets, tmp_path):
     assert gif.n_frames == 3 and gif.size == (2 * w, h)
 
 
+@pytest.mark.slow
 def test_preview_of_a_dataset_is_a_sheet_of_sequences(datasets, tmp_path):
     run("preview", str(datasets / "rssim"), "--out", str(tmp_path))
     from PIL import Image

@@ -1,8 +1,12 @@
 """Fixtures: a tiny BS-RSCD tree and a tiny training config (see jcd_fixtures.py)."""
 
 import pytest
+import torch
 
 from jcd_fixtures import TINY_CONFIG, make_bsrscd
+
+# tiny tensors: one thread is as fast as two, and pytest-xdist runs two test processes
+torch.set_num_threads(1)
 
 
 @pytest.fixture

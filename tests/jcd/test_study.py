@@ -191,6 +191,7 @@ class Killed(Exception):
     pass
 
 
+@pytest.mark.slow
 def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
     pairs = make_pairs(tmp_path / "pairs", h=48, w=64)
     config = tmp_path / "study.toml"

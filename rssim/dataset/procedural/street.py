@@ -24,7 +24,6 @@ It returns the scene XML and its assets; `write_street` puts both in a folder so
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,7 +33,7 @@ import trimesh
 from ...description.motion import keyframe_times
 from ...description.timing import SensorTiming
 from . import assets as A
-from . import movers, scenery
+from . import lighting, movers, scenery
 from .config import GenerateConfig
 from .geometry import (
     CURB,
@@ -49,7 +48,6 @@ from .geometry import (
     glossy,
     metal,
     pose,
-    rgb,
     rot_x,
     rot_y,
     shape,
@@ -357,78 +355,6 @@ class _Builder:
                     )
                 )
 
-    # ---- motion --------------------------------------------------------------------
-    def lighting(self) -> str:
-        """Day light from the main stream (always drawn, so it stays aligned); at night
-        (own stream) a dim sky and the street lamps as flickering area lights instead."""
-        day = self._daylight()
-        li = self.cfg.lighting
-        rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0x416E7]))
-        if not (li.night_probability > 0 and rng.random() < li.night_probability):
-            return day
-        mains = float(rng.choice(li.mains_frequency))
-        depth, level, phase0 = (
-            draw(rng, li.flicker_depth),
-            draw(rng, li.lamp_radiance),
-            rng.uniform(0, 360),
-        )
-        warm = np.array([1.0, 0.78, 0.5])  # sodium-ish white
-        for centre in self.lamps:
-            phase = phase0 + 120.0 * int(
-                rng.integers(0, 3)
-            )  # lamps on the three phases of the grid
-            light = (
-                f'<emitter type="area"><texture type="flicker" name="radiance">'
-                f'<float name="frequency" value="{2 * mains:g}"/><float name="depth" value="{depth:.3f}"/>'
-                f'<float name="phase" value="{phase % 360:.2f}"/><rgb name="texture" value="{rgb(level * warm)}"/>'
-                f"</texture></emitter>"
-            )
-            # a rectangle facing down (+z normal turned to -y) under the lamp arm
-            self.shapes.append(
-                shape(
-                    "rectangle",
-                    static(pose(rot_x(np.pi / 2), centre, [0.35, 0.12, 1])),
-                    diffuse([0.0, 0.0, 0.0]) + light,
-                )
-            )
-        sky = 0.0004  # a night sky: lamp-lit ground is ~10x brighter
-        self.summary["lighting"] = {
-            "kind": "night",
-            "sky_radiance": sky,
-            "lamps": len(self.lamps),
-            "mains_hz": mains,
-            "flicker_hz": 2 * mains,
-            "flicker_depth": round(depth, 3),
-            "lamp_radiance": round(level, 3),
-        }
-        night = rgb(sky * np.array([0.6, 0.7, 1.0]))
-        return f'  <emitter type="constant"><rgb name="radiance" value="{night}"/></emitter>'
-
-    def _daylight(self) -> str:
-        rng, li = self.rng, self.cfg.lighting
-        if rng.random() < li.overcast_probability:
-            level = rng.uniform(0.8, 1.4)
-            self.summary["lighting"] = {"kind": "overcast", "radiance": round(level, 3)}
-            grey = rgb(level * np.array([0.95, 0.97, 1.0]))
-            return f'  <emitter type="constant"><rgb name="radiance" value="{grey}"/></emitter>'
-        el, az = (
-            math.radians(draw(rng, li.sun_elevation)),
-            math.radians(rng.uniform(-85, 85)),
-        )  # Mitsuba 3.9 sunsky: z > 0 only
-        turb = draw(rng, li.turbidity)
-        d = [math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)]
-        self.summary["lighting"] = {
-            "kind": "sunsky",
-            "sun_elevation_deg": round(math.degrees(el), 3),
-            "sun_azimuth_deg": round(math.degrees(az), 3),
-            "turbidity": round(turb, 3),
-        }
-        return (
-            f'  <emitter type="sunsky"><vector name="sun_direction" x="{d[0]:.5f}" y="{d[1]:.5f}" z="{d[2]:.5f}"/>'
-            f'<float name="turbidity" value="{turb:.3f}"/><float name="sun_scale" value="4"/>'
-            f'<float name="sky_scale" value="5"/></emitter>'
-        )
-
     def _lens_xml(self) -> str:
         """k1/k2 only for a real lens: pinhole scenes keep the bytes (and job keys) they had."""
         if self.lens == (0.0, 0.0):
@@ -472,7 +398,7 @@ class _Builder:
         movers.pedestrians(self)
         movers.cyclists(self)
         movers.spinners(self)
-        light = self.lighting()
+        light = lighting.light(self)
         r = self.cfg.render
         head = (
             f"<!-- rssim procedural street, seed {seed}; {self.summary['ego']['mode']} camera.\n"

@@ -1,8 +1,12 @@
-"""`jcd train | test | study | infer | convert-official`: bad input gives one line ``jcd: error: ...`` and exit 2."""
+"""`jcd train | test | study | infer | unroll | convert-official`.
+
+Bad input gives one line ``jcd: error: ...`` and exit 2.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -13,6 +17,17 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message):
         print(f"{self.prog}: error: {message}", file=sys.stderr)
         raise SystemExit(2)
+
+
+def _readout_ratio(text: str) -> float:
+    """Readout span over frame period: a finite number in [0, 2]."""
+    try:
+        r = float(text)
+    except ValueError:
+        r = math.nan
+    if not (math.isfinite(r) and 0 <= r <= 2):
+        raise argparse.ArgumentTypeError(f"{text!r}: a readout ratio in [0, 2]")
+    return r
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -26,7 +41,14 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--max-steps", type=int, default=None, help="stop after this many steps")
     t.add_argument("--no-progress", action="store_true")
     e = sub.add_parser("test", help="the published evaluation protocol")
-    e.add_argument("--checkpoint", type=Path, required=True)
+    which = e.add_mutually_exclusive_group(required=True)
+    which.add_argument("--checkpoint", type=Path)
+    which.add_argument(
+        "--unroll",
+        type=_readout_ratio,
+        metavar="R",
+        help="score the classical unroll (no learning) with readout ratio R instead",
+    )
     e.add_argument("--data", type=Path, required=True)
     e.add_argument("--split", default="test")
     e.add_argument("--layout", default="auto", choices=LAYOUTS)
@@ -57,6 +79,20 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--device", default="cpu")
     i.add_argument("--readout-direction", default="top_to_bottom", choices=DIRECTIONS)
     i.add_argument("--no-progress", action="store_true")
+    u = sub.add_parser(
+        "unroll", help="correct RS frames or a video without learning (flow + constant velocity)"
+    )
+    u.add_argument("--input", type=Path, required=True, help="a folder of frames or a video")
+    u.add_argument("--out", type=Path, required=True)
+    u.add_argument(
+        "--readout-ratio",
+        type=_readout_ratio,
+        default=1.0,
+        metavar="R",
+        help="readout span / frame period of the camera (1.0: Fastec-RS; ~0.25: BS-RSCD)",
+    )
+    u.add_argument("--readout-direction", default="top_to_bottom", choices=DIRECTIONS)
+    u.add_argument("--no-progress", action="store_true")
     c = sub.add_parser(
         "convert-official", help="an official JCD checkpoint (model_best.pth.tar) as jcd weights"
     )
@@ -99,6 +135,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.device,
                 args.save_frames,
                 args.readout_direction,
+                unroll_ratio=args.unroll,
             )
             print((args.out / "results.md").read_text(), end="")
         elif args.command == "study":
@@ -112,13 +149,15 @@ def main(argv: list[str] | None = None) -> int:
         else:
             from .infer import infer
 
+            unroll = args.command == "unroll"
             files = infer(
-                args.checkpoint,
+                None if unroll else args.checkpoint,
                 args.input,
                 args.out,
-                args.device,
+                "cpu" if unroll else args.device,
                 args.readout_direction,
                 not args.no_progress,
+                unroll_ratio=args.readout_ratio if unroll else None,
             )
             print(f"wrote {len(files)} files to {args.out}")
     except (ConfigError, DataError, CheckpointError, TrainError, StudyError) as e:

@@ -56,11 +56,13 @@ def evaluate(
     device: str = "cpu",
     save_frames: bool = False,
     readout_direction: str = "top_to_bottom",
+    unroll_ratio: float | None = None,
 ) -> dict:
-    """Score ``ckpt`` on ``data``; writes results.md and results.csv into ``out``.
+    """Score ``ckpt`` -- or, with ``unroll_ratio`` r, the classical unroll
+    (`jcd.unroll`) -- on ``data``; writes results.md and results.csv into ``out``.
     ``readout_direction``: for sequences whose files record none (Fastec-RS, pairs)."""
     device = resolve_device(device)
-    model = checkpoint.model_from(checkpoint.load(ckpt), ckpt).to(device).eval()
+    model, name = corrector(ckpt, unroll_ratio, device)
     dataset = RSCDWindows(scan(data, split, layout, readout_direction), frames=model.frames_needed)
     lp = LPIPS(device)
     out = Path(out)
@@ -100,8 +102,19 @@ def evaluate(
     summary["frames"] = len(rows)
     summary["window"] = model.frames_needed
     summary["lpips_note"] = "" if lp.available else lp.reason
-    (out / "results.md").write_text(markdown_table(summary, Path(ckpt).name))
+    (out / "results.md").write_text(markdown_table(summary, name))
     return summary
+
+
+def corrector(ckpt: str | Path | None, unroll_ratio: float | None, device) -> tuple:
+    """(model, name for tables): the checkpoint's JCD, or the classical unroll with
+    readout ratio ``unroll_ratio``."""
+    if unroll_ratio is not None:
+        from .unroll import ClassicalUnroll
+
+        return ClassicalUnroll(unroll_ratio), f"classical unroll (r = {unroll_ratio:g})"
+    assert ckpt is not None
+    return checkpoint.model_from(checkpoint.load(ckpt), ckpt).to(device).eval(), Path(ckpt).name
 
 
 def _mean(values):

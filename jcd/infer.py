@@ -14,10 +14,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from . import checkpoint
 from .config import resolve_device
 from .data import DataError, load_png, time_map
-from .evaluate import restore
+from .evaluate import corrector, restore
 from .metrics import to_uint8
 
 VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm"}
@@ -85,11 +84,14 @@ def infer(
     device: str = "cpu",
     direction: str = "top_to_bottom",
     progress: bool = True,
+    unroll_ratio: float | None = None,
 ) -> list[Path]:
+    """Restore every frame of ``src`` with ``ckpt``'s model (or, with ``unroll_ratio``,
+    the classical unroll) into ``out``."""
     from tqdm import tqdm
 
     device = resolve_device(device)
-    model = checkpoint.model_from(checkpoint.load(ckpt), ckpt).to(device).eval()
+    model, _ = corrector(ckpt, unroll_ratio, device)
     src, out = Path(src), Path(out)
     frames, rate = read_frames(src)
     shape = frames[0].shape

@@ -1,0 +1,86 @@
+"""The classical rolling-shutter correction, without learning (``jcd unroll``, ``jcd test
+--unroll R``): the baseline every learned corrector must beat.
+
+OpenCV's DIS optical flow (medium preset, on grey levels) from the current RS frame to the
+previous one gives each pixel's motion over one frame period, read as a constant
+velocity: F(x) = -v.  A line whose exposure is centred ``r * tm`` frame periods after the
+middle line's (tm: the time map, ``line / (M - 1) - 0.5`` in scan order; r: the readout
+span over the frame period) shows at x what the middle line's instant shows at
+x - v r tm = x + F r tm.  The unrolled frame therefore fetches every pixel from
+``x - F(x) r tm(x)`` (a backward remap, bilinear, borders replicated), using the flow at
+the target pixel: exact for uniform motion, first order otherwise.  r = 0 is the identity.
+
+It follows the model interface of `jcd.evaluate` (``frames_needed``, ``forward`` returning
+``{"images": [...]}``), so it is scored by the same protocol and restores the same inputs
+as a trained JCD.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+import torch.nn as nn
+
+from .metrics import to_uint8
+
+
+def dis_flow(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(H, W, 2) float32 flow from image a to image b: a(x) ~ b(x + F(x)).  a, b: (H, W, 3)
+    or (H, W) uint8."""
+    import cv2
+
+    grey = [cv2.cvtColor(x, cv2.COLOR_RGB2GRAY) if x.ndim == 3 else x for x in (a, b)]
+    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)  # type: ignore[attr-defined]
+    return dis.calc(grey[0], grey[1], None)
+
+
+def unroll(
+    current: np.ndarray, previous: np.ndarray, time_map: np.ndarray, readout_ratio: float
+) -> np.ndarray:
+    """The current RS frame unrolled to its middle line's instant.
+
+    current, previous: (H, W, 3) uint8 RS frames; time_map: (H, W) float, each pixel's line
+    time in scan order (``line / (M - 1) - 0.5``).  Returns (H, W, 3) uint8.
+    """
+    import cv2
+
+    if readout_ratio == 0:
+        return current.copy()
+    flow = dis_flow(current, previous)
+    h, w = current.shape[:2]
+    ys, xs = np.mgrid[:h, :w].astype(np.float32)
+    shift = flow * (readout_ratio * time_map.astype(np.float32))[..., None]
+    return cv2.remap(
+        current,
+        xs - shift[..., 0],
+        ys - shift[..., 1],
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+
+
+class ClassicalUnroll(nn.Module):
+    """`unroll` behind JCD's interface.
+
+    forward(frames, time_map): frames (B, n >= 2, 3, H, W) RS frames in [0, 1], previous
+    first and current second; time_map (B, 1, H, W).  Returns {"images": [(B, 3, H, W)]},
+    the unrolled current frames, quantised to uint8 levels as the protocol scores them.
+    """
+
+    frames_needed = 2
+
+    def __init__(self, readout_ratio: float = 1.0):
+        super().__init__()
+        if not (math.isfinite(readout_ratio) and 0 <= readout_ratio <= 2):
+            raise ValueError(f"readout ratio {readout_ratio}: must be in [0, 2]")
+        self.readout_ratio = readout_ratio
+
+    def forward(self, frames: torch.Tensor, time_map: torch.Tensor) -> dict:
+        out = []
+        for b in range(frames.shape[0]):
+            prev, cur = (np.ascontiguousarray(to_uint8(frames[b, i])) for i in (0, 1))
+            img = unroll(cur, prev, time_map[b, 0].cpu().numpy(), self.readout_ratio)
+            out.append(torch.from_numpy(img).permute(2, 0, 1).float() / 255.0)
+        return {"images": [torch.stack(out).to(frames.device)]}

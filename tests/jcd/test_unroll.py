@@ -1,0 +1,133 @@
+"""The classical unroll (`jcd unroll`, `jcd test --unroll R`): flow + constant velocity."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+import torch
+from PIL import Image
+
+from jcd.cli import main
+from jcd.unroll import ClassicalUnroll, dis_flow, unroll
+
+#: a photograph on an emitting plane 4 m ahead of a camera sliding along x: uniform image
+#: motion of SPEED_PX px per frame period; no integrator noise (only pixel and time jitter)
+PAN = """<scene version="3.0.0">
+  <sensor type="rolling_shutter">
+    <float name="fov" value="60"/>
+    <float name="frame_rate" value="15"/>
+    <float name="gs_exposure_time" value="0.0005"/>
+    <float name="readout_time" value="{readout}"/>
+    <animation name="to_world">
+      <transform time="-1"><lookat origin="-{dx}, 0, 0" target="-{dx}, 0, 1" up="0, 1, 0"/></transform>
+      <transform time="1"><lookat origin="{dx}, 0, 0" target="{dx}, 0, 1" up="0, 1, 0"/></transform>
+    </animation>
+    <film type="hdrfilm"><integer name="width" value="128"/><integer name="height" value="96"/>
+      <rfilter type="box"/></film>
+  </sensor>
+  <shape type="rectangle">
+    <transform name="to_world"><rotate y="1" angle="180"/><scale value="8"/><translate z="4"/></transform>
+    <bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf>
+    <emitter type="area"><texture type="bitmap" name="radiance">
+      <string name="filename" value="{photo}"/><boolean name="raw" value="true"/></texture></emitter>
+  </shape>
+</scene>"""
+SPEED_PX = 12.0
+WIDTH, FPS = 128, 15.0
+
+
+def render_pan(tmp_path, readout_ratio: float) -> dict[str, np.ndarray]:
+    """rs_sharp frames 0 and 1 and gs_sharp frame 1 (the middle line's instant), uint8."""
+    from skimage import data
+
+    from rssim.io import read_exr, srgb_encode, to_uint8
+    from rssim.render_job import RenderSettings, render_scene
+    from rssim.variant import select_variant
+
+    select_variant("llvm_ad_rgb")
+    photo = tmp_path / "photo.png"
+    Image.fromarray(data.astronaut()).save(photo)
+    focal = WIDTH / 2 / np.tan(np.radians(30))
+    metres_per_s = SPEED_PX * FPS * 4 / focal  # image speed = f * v / depth
+    scene = tmp_path / "pan.xml"
+    scene.write_text(PAN.format(readout=readout_ratio / FPS, dx=metres_per_s, photo=photo))
+    out = tmp_path / "render"
+    settings = RenderSettings(frames=2, spp=16, streams=("rs_sharp", "gs_sharp"), denoise="none")
+    render_scene(scene, out, settings, progress=False)
+    img = {
+        f"{s}_{k}": to_uint8(srgb_encode(read_exr(out / s / f"{k:05d}.exr")))
+        for s in ("rs_sharp", "gs_sharp")
+        for k in (0, 1)
+    }
+    return {"rs_0": img["rs_sharp_0"], "rs_1": img["rs_sharp_1"], "gs_1": img["gs_sharp_1"]}
+
+
+def residual_px(a: np.ndarray, b: np.ndarray) -> float:
+    """Median displacement (px) between two images over their central part."""
+    f = dis_flow(a, b)[12:-12, 12:-12]
+    return float(np.median(np.hypot(f[..., 0], f[..., 1])))
+
+
+@pytest.fixture(scope="module")
+def pan(tmp_path_factory, variant):
+    return render_pan(tmp_path_factory.mktemp("pan"), readout_ratio=1.0)
+
+
+def test_unroll_recovers_a_rendered_constant_velocity_pan(pan):
+    tm = np.repeat((np.arange(96) / 95 - 0.5)[:, None], 128, 1)
+    before = residual_px(pan["rs_1"], pan["gs_1"])
+    after = residual_px(unroll(pan["rs_1"], pan["rs_0"], tm, 1.0), pan["gs_1"])
+    assert before > 1.5, before  # the RS skew: up to 6 px at the top and bottom lines
+    assert after < 0.5, (before, after)  # measured: 2.2 px -> 0.05 px
+    assert np.array_equal(unroll(pan["rs_1"], pan["rs_0"], tm, 0.0), pan["rs_1"])  # r = 0
+
+
+def test_unroll_is_scored_by_the_protocol_and_corrects_folders(pan, tmp_path, capsys):
+    pairs = tmp_path / "pairs" / "pan"
+    pairs.mkdir(parents=True)
+    for name, img in pan.items():
+        Image.fromarray(img).save(pairs / f"{name}.png")
+    assert (
+        main(
+            [
+                "test",
+                "--unroll",
+                "1.0",
+                "--data",
+                str(tmp_path / "pairs"),
+                "--layout",
+                "pairs",
+                "--out",
+                str(tmp_path / "e"),
+            ]
+        )
+        == 0
+    )
+    assert "classical unroll (r = 1)" in capsys.readouterr().out
+    row = next(csv.DictReader(open(tmp_path / "e" / "results.csv")))
+    assert float(row["psnr"]) > float(row["input_psnr"]) + 3, row
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for k, name in enumerate(("rs_0", "rs_1")):
+        Image.fromarray(pan[name]).save(frames / f"{k:03d}.png")
+    assert (
+        main(["unroll", "--input", str(frames), "--out", str(tmp_path / "u"), "--no-progress"]) == 0
+    )
+    assert sorted(p.name for p in (tmp_path / "u").iterdir()) == ["00000.png", "00001.png"]
+
+
+def test_module_interface_and_bad_ratios(capsys, tmp_path):
+    frames = torch.rand(1, 2, 3, 16, 16)
+    out = ClassicalUnroll(0.0)(frames, torch.zeros(1, 1, 16, 16))["images"][0]
+    assert out.shape == (1, 3, 16, 16)
+    assert torch.allclose(out, (frames[:, 1] * 255).round() / 255)  # r = 0: the input's levels
+    for bad in ("5", "nan", "-1", "x"):
+        with pytest.raises(SystemExit) as e:
+            main(["test", "--unroll", bad, "--data", str(tmp_path)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert e.value.code == 2 and len(err) == 1 and "readout ratio in [0, 2]" in err[0], err
+    with pytest.raises(SystemExit) as e:  # neither --checkpoint nor --unroll
+        main(["test", "--data", str(tmp_path)])
+    assert e.value.code == 2 and "one of the arguments" in capsys.readouterr().err

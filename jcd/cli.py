@@ -72,6 +72,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", type=Path, required=True, help="study folder")
     s.add_argument("--resume", action="store_true", help="continue the study already in --out")
     s.add_argument("--overwrite", action="store_true", help="replace what --out holds")
+    s.add_argument(
+        "--test",
+        action="append",
+        default=[],
+        metavar="NAME=PATH[:r=R]",
+        help="a test set besides the config's [[tests]] (R: its camera's readout ratio, default 1)",
+    )
     i = sub.add_parser("infer", help="restore a folder of frames or a video")
     i.add_argument("--checkpoint", type=Path, required=True)
     i.add_argument("--input", type=Path, required=True)
@@ -141,7 +148,10 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "study":
             from .study import run_study
 
-            print(run_study(args.config, args.out, args.resume, args.overwrite).read_text(), end="")
+            report = run_study(
+                args.config, args.out, args.resume, args.overwrite, tests=tuple(args.test)
+            )
+            print(report.read_text(), end="")
         elif args.command == "convert-official":
             from .official import convert_official
 

@@ -48,7 +48,7 @@ def restore(model, frames: torch.Tensor, time_map: torch.Tensor) -> torch.Tensor
 
 
 def evaluate(
-    ckpt: str | Path,
+    ckpt: str | Path | None,
     data: str | Path,
     split: str = "test",
     layout: str = "auto",
@@ -57,12 +57,14 @@ def evaluate(
     save_frames: bool = False,
     readout_direction: str = "top_to_bottom",
     unroll_ratio: float | None = None,
+    unroll_window: int = 2,
 ) -> dict:
     """Score ``ckpt`` -- or, with ``unroll_ratio`` r, the classical unroll
-    (`jcd.unroll`) -- on ``data``; writes results.md and results.csv into ``out``.
+    (`jcd.unroll`, scored on ``unroll_window``-frame windows as a model of that many frames
+    would be) -- on ``data``; writes results.md and results.csv into ``out``.
     ``readout_direction``: for sequences whose files record none (Fastec-RS, pairs)."""
     device = resolve_device(device)
-    model, name = corrector(ckpt, unroll_ratio, device)
+    model, name = corrector(ckpt, unroll_ratio, device, unroll_window)
     dataset = RSCDWindows(scan(data, split, layout, readout_direction), frames=model.frames_needed)
     lp = LPIPS(device)
     out = Path(out)
@@ -106,13 +108,15 @@ def evaluate(
     return summary
 
 
-def corrector(ckpt: str | Path | None, unroll_ratio: float | None, device) -> tuple:
+def corrector(
+    ckpt: str | Path | None, unroll_ratio: float | None, device, window: int = 2
+) -> tuple:
     """(model, name for tables): the checkpoint's JCD, or the classical unroll with
-    readout ratio ``unroll_ratio``."""
+    readout ratio ``unroll_ratio`` taking ``window``-frame windows."""
     if unroll_ratio is not None:
         from .unroll import ClassicalUnroll
 
-        return ClassicalUnroll(unroll_ratio), f"classical unroll (r = {unroll_ratio:g})"
+        return ClassicalUnroll(unroll_ratio, window), f"classical unroll (r = {unroll_ratio:g})"
     assert ckpt is not None
     return checkpoint.model_from(checkpoint.load(ckpt), ckpt).to(device).eval(), Path(ckpt).name
 

@@ -78,7 +78,7 @@ def write_video(path: Path, frames: list[np.ndarray], rate: float) -> None:
 
 
 def infer(
-    ckpt: str | Path,
+    ckpt: str | Path | None,
     src: str | Path,
     out: str | Path,
     device: str = "cpu",

@@ -31,7 +31,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .config import ConfigError, to_toml
-from .study_config import GENERATED, Arm, StudyConfig, load_study, with_data
+from .study_config import (
+    GENERATED,
+    Arm,
+    StudyConfig,
+    TestSet,
+    load_study,
+    parse_test_spec,
+    with_data,
+)
 
 RSSIM = (sys.executable, "-m", "rssim")
 
@@ -49,6 +57,7 @@ class TestTarget:
     layout: str
     split: str
     readout_direction: str = "top_to_bottom"
+    readout_ratio: float = 1.0
 
 
 class Study:
@@ -192,16 +201,29 @@ class Study:
         targets = []
         for a in self.cfg.arms:
             if a.kind in GENERATED:
-                targets.append(TestTarget(a.name, self.data_folder(a), "bsrscd", "test"))
+                folder = self.data_folder(a)
+                targets.append(
+                    TestTarget(
+                        a.name, folder, "bsrscd", "test", readout_ratio=readout_ratio_of(folder)
+                    )
+                )
             elif a.kind == "dataset":
                 targets.append(TestTarget(a.name, Path(a.root), a.layout, a.test_split))
         targets += [
-            TestTarget(t.name, Path(t.root), t.layout, t.split, t.readout_direction)
+            TestTarget(
+                t.name, Path(t.root), t.layout, t.split, t.readout_direction, t.readout_ratio
+            )
             for t in self.cfg.tests
         ]
         return targets
 
-    def score(self, arm_name: str, weights: Path, target: TestTarget) -> dict:
+    @property
+    def window(self) -> int:
+        """Frames per window of every arm (the classical one is scored alike)."""
+        return 2 if self.cfg.training.model.single_warp else 3
+
+    def score(self, arm_name: str, weights: Path | None, target: TestTarget) -> dict:
+        """``weights`` None: the classical arm, with the target's readout ratio."""
         from .evaluate import evaluate
 
         folder = self.out / "scores" / arm_name / target.name
@@ -217,6 +239,8 @@ class Study:
             folder,
             "cpu" if self.cfg.training.train.device == "cpu" else self.cfg.training.train.device,
             readout_direction=target.readout_direction,
+            unroll_ratio=None if weights is not None else target.readout_ratio,
+            unroll_window=self.window,
         )
         done.write_text(json.dumps(summary, indent=1, sort_keys=True))
         return summary
@@ -228,9 +252,13 @@ class Study:
         for arm in self.cfg.arms:
             if arm.kind in GENERATED:
                 self.ensure_data(arm)
-        weights = {}
+        weights: dict[str, Path | None] = {}
         for arm in self.cfg.arms:
-            weights[arm.name] = self.train_arm(arm, self.cfg.steps_of(arm), self.arm_folder(arm))
+            weights[arm.name] = (
+                None
+                if arm.kind == "classical"
+                else self.train_arm(arm, self.cfg.steps_of(arm), self.arm_folder(arm))
+            )
         ablation = None
         if self.cfg.study.identity_ablation_steps:
             first = self.cfg.arms[0]
@@ -246,10 +274,31 @@ class Study:
         return write_report(self, scores, ablation)
 
 
-def prepare_folder(config_path: Path, out: Path, resume: bool, overwrite: bool) -> None:
-    """A study folder for this config: refuse another study's folder unless --overwrite."""
+def readout_ratio_of(dataset: Path) -> float:
+    """Readout span / frame period of a generated dataset's camera (its first meta.json);
+    1.0 when it records none."""
+    for meta in sorted(Path(dataset).glob("*/rssim/*/meta.json")):
+        try:
+            timing = json.loads(meta.read_text())["timing"]
+            return float(timing["readout_time"]) * float(timing["frame_rate"])
+        except (OSError, ValueError, KeyError, TypeError):
+            break
+    return 1.0
+
+
+def prepare_folder(
+    config_path: Path, out: Path, resume: bool, overwrite: bool, tests: tuple[TestSet, ...] = ()
+) -> None:
+    """A study folder for this config (and the command line's test sets, kept in the held
+    study.toml as [[tests]] tables): refuse another study's folder unless --overwrite."""
     held = out / "study.toml"
     text = Path(config_path).read_text()
+    if tests:
+        text += "\n# added by jcd study --test\n" + "".join(
+            f"[[tests]]\nname = {json.dumps(t.name)}\nroot = {json.dumps(t.root)}\n"
+            f"readout_ratio = {t.readout_ratio!r}\n"
+            for t in tests
+        )
     if held.is_file():
         if held.read_text() == text and resume:
             return
@@ -271,12 +320,15 @@ def run_study(
     resume: bool = False,
     overwrite: bool = False,
     log=print,
+    tests: tuple[str, ...] = (),
 ) -> Path:
-    """Validate everything, then run (or continue) the study; returns results.md."""
+    """Validate everything, then run (or continue) the study; returns results.md.
+    ``tests``: ``NAME=PATH[:r=R]`` test sets added to the config's [[tests]]."""
     config_path, out = Path(config_path), Path(out)
     try:
-        cfg = load_study(config_path)
+        extra = tuple(parse_test_spec(s) for s in tests)
+        cfg = load_study(config_path, extra)
     except ConfigError as e:
         raise StudyError(str(e))
-    prepare_folder(config_path, out, resume, overwrite)
+    prepare_folder(config_path, out, resume, overwrite, extra)
     return Study(cfg, out, log).run()

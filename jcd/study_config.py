@@ -19,8 +19,12 @@
                 mixture   other arms' training data (keys: parts = [arm names], weights)
                 finetune  starts from arm ``base``'s weights and trains on arm ``data``'s
                           data for ``steps`` (default [study].steps)
+                classical the non-learned unroll (`jcd.unroll`), trained on nothing,
+                          scored with each test set's readout ratio
     [[tests]]   extra test sets: name, root, layout (bsrscd, fastec, pairs, auto),
-                split, readout_direction
+                split, readout_direction, readout_ratio (readout span / frame period of
+                its camera: 1.0 for Fastec-RS and Carla-RS); ``jcd study --test
+                NAME=PATH[:r=R]`` adds one from the command line
 
 Generated arms are scored on their own held-out split ("test") and on every other
 generated or dataset arm's; every arm on every [[tests]] set.  Identical generation
@@ -30,6 +34,7 @@ commands share one folder.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -38,7 +43,7 @@ from strictconf import ConfigError, build, read_mapping
 from .config import Config
 from .conventions import DIRECTIONS, LAYOUTS
 
-ARM_KINDS = ("rssim", "rowcopy", "dataset", "mixture", "finetune")
+ARM_KINDS = ("rssim", "rowcopy", "dataset", "mixture", "finetune", "classical")
 GENERATED = ("rssim", "rowcopy")
 
 
@@ -84,6 +89,8 @@ class TestSet:
     layout: str = "auto"
     split: str = "test"
     readout_direction: str = "top_to_bottom"
+    #: readout span / frame period of the camera that took it (the classical arm's r)
+    readout_ratio: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -137,6 +144,10 @@ def validate(cfg: StudyConfig, where: str) -> None:
         )
     if not cfg.arms:
         raise ConfigError(f"{where}: no [[arms]]")
+    if s.identity_ablation_steps and cfg.arms[0].kind == "classical":
+        raise ConfigError(
+            f"{where}: the identity ablation trains the first arm: it cannot be classical"
+        )
     names = []
     for i, a in enumerate(cfg.arms):
         at = f"{where}: arms[{i}] ({a.name or 'unnamed'})"
@@ -172,9 +183,13 @@ def validate(cfg: StudyConfig, where: str) -> None:
                     f"{at}: parts must name earlier arms (unknown: {unknown or 'none'}) with one "
                     f"positive weight each"
                 )
+        if a.kind == "mixture" and any(
+            cfg.arm(n).kind == "classical" for n in a.parts if n in names
+        ):
+            raise ConfigError(f"{at}: a classical arm has no data to mix")
         if a.kind == "finetune":
             for key in ("base", "data"):
-                if getattr(a, key) not in names:
+                if getattr(a, key) not in names or cfg.arm(getattr(a, key)).kind == "classical":
                     raise ConfigError(
                         f"{at}: {key} must name an earlier arm, got {getattr(a, key)!r}"
                     )
@@ -189,6 +204,8 @@ def validate(cfg: StudyConfig, where: str) -> None:
             raise ConfigError(f"{at}: a test set needs a name no arm has")
         if not Path(t.root).is_dir():
             raise ConfigError(f"{at}: root {t.root or '(empty)'}: no such folder")
+        if not 0 <= t.readout_ratio <= 2:
+            raise ConfigError(f"{at}: readout_ratio must be in [0, 2], got {t.readout_ratio}")
         if t.layout not in LAYOUTS or t.readout_direction not in DIRECTIONS:
             raise ConfigError(
                 f"{at}: layout {t.layout!r} / readout_direction {t.readout_direction!r} unknown"
@@ -197,7 +214,20 @@ def validate(cfg: StudyConfig, where: str) -> None:
         raise ConfigError(f"{where}: [train] init is set per arm by the study (use a finetune arm)")
 
 
-def load_study(path: str | Path) -> StudyConfig:
+def parse_test_spec(spec: str) -> TestSet:
+    """``NAME=PATH[:r=R]`` (``jcd study --test``) -> a [[tests]] entry, layout auto."""
+    name, eq, rest = spec.partition("=")
+    path, _, ratio = rest.rpartition(":r=") if ":r=" in rest else (rest, "", "1.0")
+    try:
+        r = float(ratio)
+    except ValueError:
+        r = math.nan
+    if not eq or not name or not path or not (math.isfinite(r) and 0 <= r <= 2):
+        raise ConfigError(f"--test {spec!r}: expected NAME=PATH or NAME=PATH:r=R with R in [0, 2]")
+    return TestSet(name=name, root=path, readout_ratio=r)
+
+
+def load_study(path: str | Path, extra_tests: tuple[TestSet, ...] = ()) -> StudyConfig:
     path = Path(path)
     data = dict(read_mapping(path))
     known = {"study", "generate", "model", "loss", "data", "train", "arms", "tests"}
@@ -218,7 +248,7 @@ def load_study(path: str | Path) -> StudyConfig:
         generate=build(GenerateSettings, data.get("generate", {}), f"{where} [generate]"),
         training=build(Config, {**training, "data": data_table}, where),
         arms=_list(Arm, data.get("arms", []), f"{where} [[arms]]"),
-        tests=_list(TestSet, data.get("tests", []), f"{where} [[tests]]"),
+        tests=_list(TestSet, data.get("tests", []), f"{where} [[tests]]") + tuple(extra_tests),
     )
     cfg.training.validate(where)
     validate(cfg, where)

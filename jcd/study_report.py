@@ -149,7 +149,7 @@ def _bars(scores, arms, tests, path: Path) -> None:
 def _curves(study, ablation: Path | None, path: Path) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 3.4), dpi=100)
-    runs = [(a.name, study.arm_folder(a)) for a in study.cfg.arms]
+    runs = [(a.name, study.arm_folder(a)) for a in study.cfg.arms if a.kind != "classical"]
     if ablation is not None:
         runs.append((f"{study.cfg.arms[0].name}, default init", ablation))
     for name, folder in runs:
@@ -177,15 +177,22 @@ def _sheets(study, tests, folder: Path) -> None:
     from .data import RSCDWindows, scan
     from .evaluate import restore
     from .metrics import to_uint8
+    from .unroll import ClassicalUnroll
 
     folder.mkdir(exist_ok=True)
-    models = {
+    trained = {
         a.name: checkpoint.model_from(checkpoint.load(study.arm_folder(a) / "weights.pt")).eval()
         for a in study.cfg.arms
+        if a.kind != "classical"
     }
-    window = next(iter(models.values())).frames_needed
     for t in tests:
-        item = RSCDWindows(scan(t.root, t.split, t.layout, t.readout_direction), frames=window)[0]
+        item = RSCDWindows(
+            scan(t.root, t.split, t.layout, t.readout_direction), frames=study.window
+        )[0]
+        models = {
+            a.name: trained.get(a.name) or ClassicalUnroll(t.readout_ratio, study.window)
+            for a in study.cfg.arms
+        }
         tiles = [("input", to_uint8(item["frames"][1]))]
         tiles += [
             (name, to_uint8(restore(m, item["frames"], item["time_map"])))

@@ -69,13 +69,13 @@ class ClassicalUnroll(nn.Module):
     the unrolled current frames, quantised to uint8 levels as the protocol scores them.
     """
 
-    frames_needed = 2
-
-    def __init__(self, readout_ratio: float = 1.0):
+    def __init__(self, readout_ratio: float = 1.0, frames_needed: int = 2):
         super().__init__()
         if not (math.isfinite(readout_ratio) and 0 <= readout_ratio <= 2):
             raise ValueError(f"readout ratio {readout_ratio}: must be in [0, 2]")
         self.readout_ratio = readout_ratio
+        #: the window it is given (2: pairs; 3: scored like a three-frame JCD); it reads two
+        self.frames_needed = frames_needed
 
     def forward(self, frames: torch.Tensor, time_map: torch.Tensor) -> dict:
         out = []

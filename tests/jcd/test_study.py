@@ -180,6 +180,10 @@ kind = "rowcopy"
 rowcopy_average = 1
 rowcopy_fps = 240
 
+[[arms]]
+name = "classical"
+kind = "classical"
+
 [[tests]]
 name = "pairs"
 root = "{pairs}"
@@ -199,18 +203,23 @@ def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
         TINY_STUDY.format(tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs)
     )
     out = tmp_path / "s"
-    assert main(["study", str(config), "--out", str(out)]) == 0
+    real = make_pairs(tmp_path / "real", seqs=1, h=48, w=64)
+    assert main(["study", str(config), "--out", str(out), "--test", f"real={real}:r=0.5"]) == 0
     table = (out / "results.md").read_text()
-    assert (
-        "| identity (input) |" in table and "| rssim |" in table and "| rowcopy_fastec |" in table
-    )
+    assert "| identity (input) |" in table and "| rssim |" in table and "| classical |" in table
     assert "Off its own recipe" in table
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert {(r["arm"], r["test"]) for r in rows} == {
         (a, t)
-        for a in ("identity", "rssim", "rowcopy_fastec")
-        for t in ("rssim", "rowcopy_fastec", "pairs")
+        for a in ("identity", "rssim", "rowcopy_fastec", "classical")
+        for t in ("rssim", "rowcopy_fastec", "pairs", "real")
     }
+    # the classical arm trains nothing and is scored with each set's readout ratio
+    assert not (out / "arms" / "classical").exists()
+    assert (
+        "classical unroll (r = 0.5)"
+        in (out / "scores" / "classical" / "real" / "results.md").read_text()
+    )
     for name in (
         "bars.png",
         "curves.png",
@@ -242,7 +251,9 @@ def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
     again = tmp_path / "again"
     again.mkdir()
     shutil.copytree(out / "data", again / "data")  # generation resumes (here: is already complete)
-    (again / "study.toml").write_text(config.read_text())
+    held = (out / "study.toml").read_text()
+    assert "# added by jcd study --test" in held and "readout_ratio = 0.5" in held
+    (again / "study.toml").write_text(held)
 
     def kill(message):
         if message.startswith("study: training rowcopy_fastec"):
@@ -251,8 +262,9 @@ def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
     from jcd.study import run_study
 
     with pytest.raises(Killed):
-        run_study(config, again, resume=True, log=kill)
-    assert main(["study", str(config), "--out", str(again), "--resume"]) == 0
+        run_study(config, again, resume=True, log=kill, tests=(f"real={real}:r=0.5",))
+    argv = ["study", str(config), "--out", str(again), "--resume", "--test", f"real={real}:r=0.5"]
+    assert main(argv) == 0
     assert (again / "results.csv").read_text() == (out / "results.csv").read_text()
     capsys.readouterr()
     assert (
@@ -336,3 +348,36 @@ def test_mixture_and_finetune_arms_parse(tmp_path):
     config.write_text(config.read_text().replace("size = [64, 48]", "size = [64, 48, 2]"))
     with pytest.raises(Exception, match="size: expected a list of 2"):
         load_study(config)
+
+
+def test_test_sets_from_the_command_line(tmp_path, capsys):
+    from jcd.study_config import load_study, parse_test_spec
+
+    real = make_pairs(tmp_path / "real", seqs=1)
+    spec = parse_test_spec(f"fastec={real}:r=0.5")
+    assert (spec.name, spec.root, spec.readout_ratio, spec.layout) == (
+        "fastec",
+        str(real),
+        0.5,
+        "auto",
+    )
+    assert parse_test_spec(f"carla={real}").readout_ratio == 1.0
+    cfg = load_study(ROOT / "jcd" / "configs" / "study_cpu.toml", (spec,))
+    assert cfg.tests[-1] == spec
+    for bad in ("fastec", f"={real}", f"x={real}:r=9", f"x={real}:r=abc"):
+        assert (
+            main(
+                [
+                    "study",
+                    str(ROOT / "jcd" / "configs" / "study_cpu.toml"),
+                    "--out",
+                    str(tmp_path / "s"),
+                    "--test",
+                    bad,
+                ]
+            )
+            == 2
+        )
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "NAME=PATH" in err[0], err
+    assert not (tmp_path / "s").exists()

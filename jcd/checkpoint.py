@@ -17,6 +17,7 @@ import dataclasses
 import os
 import pickle
 import tempfile
+import warnings
 from pathlib import Path
 
 import torch
@@ -48,15 +49,22 @@ def save(path: Path, state: dict) -> None:
             os.unlink(tmp)
 
 
-def load(path: str | Path) -> dict:
+def read_safely(path: str | Path) -> object:
+    """What a torch.save file holds, read with ``weights_only``: tensors, state dicts and
+    plain types only, so a pickled object cannot run code here; one-line errors."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint")
     try:
-        # tensors, state dicts and plain types only: a pickled object cannot run code here
-        state = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # torch warns about pickle protocols before refusing
+            warnings.simplefilter("ignore", UserWarning)
+            return torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:
-        unsafe = "GLOBAL" in str(e)  # a class or function to call: what weights_only blocks
+        # the safe unpickler stopped at a class or function to call, or at the opcodes of a
+        # plain pickle (not torch's zip format): a file made to be unpickled, refused
+        with open(path, "rb") as f:
+            plain_pickle = f.read(1) == b"\x80"
+        unsafe = "GLOBAL" in str(e) or (plain_pickle and "Weights only load failed" in str(e))
         raise CheckpointError(
             f"{path}: refused: it holds Python objects other than tensors and plain data"
             if unsafe
@@ -64,6 +72,10 @@ def load(path: str | Path) -> dict:
         )
     except Exception as e:
         raise CheckpointError(f"{path}: not a readable checkpoint ({type(e).__name__})")
+
+
+def load(path: str | Path) -> dict:
+    state = read_safely(path)
     if isinstance(state, dict) and state.get("format") in RETIRED:
         raise CheckpointError(f"{path}: {RETIRED[state['format']]}")
     if not isinstance(state, dict) or state.get("format") != FORMAT:

@@ -10,7 +10,6 @@ data only, so a checkpoint that would run code on loading is refused, never unpi
 
 from __future__ import annotations
 
-import pickle
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -97,17 +96,7 @@ def convert_state(official: dict, where: str = "checkpoint") -> dict:
 
 def read_official(path: str | Path) -> dict:
     """The official checkpoint's state dict, read without running any code."""
-    path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"{path}: no such checkpoint")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError:
-        raise CheckpointError(
-            f"{path}: refused: it holds Python objects other than tensors and plain data"
-        )
-    except Exception as e:
-        raise CheckpointError(f"{path}: not a readable checkpoint ({type(e).__name__})")
+    state = checkpoint.read_safely(path)
     weights = state.get("state_dict", state) if isinstance(state, dict) else None
     if not isinstance(weights, dict) or not all(torch.is_tensor(v) for v in weights.values()):
         raise CheckpointError(f"{path}: no state_dict of tensors (not an official JCD checkpoint)")

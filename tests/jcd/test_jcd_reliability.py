@@ -44,6 +44,20 @@ def test_a_checkpoint_cannot_run_code(tmp_path, bsrscd, capsys):
     assert not marker.exists()
 
 
+def test_a_plain_pickle_is_refused_in_one_line(tmp_path, bsrscd, capsys):
+    """Plain pickle (not torch's zip format) made to run code: refused, without torch's
+    protocol warnings on stderr, and nothing runs."""
+    import pickle
+
+    marker = tmp_path / "pwned"
+    evil = tmp_path / "plain.pt"
+    evil.write_bytes(pickle.dumps({"format": "jcd-2", "payload": _Marker(marker)}, protocol=4))
+    expect_exit2(
+        capsys, ["test", "--checkpoint", str(evil), "--data", str(bsrscd)], "plain.pt", "refused"
+    )
+    assert not marker.exists()
+
+
 def test_bad_paths_devices_and_checkpoints(tmp_path, tiny_config, bsrscd, capsys):
     ckpt = train(tiny_config, tmp_path / "run", max_steps=1, progress=False)
     a_file = tmp_path / "file"

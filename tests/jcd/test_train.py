@@ -35,6 +35,17 @@ def test_config_types_and_unknown_keys(tmp_path, tiny_config):
     bad.write_text(tiny_config.read_text().replace("crop = [16, 16]", "crop = [15, 16]"))
     with pytest.raises(ConfigError, match="multiples of 4"):
         load_config(bad)
+    # jcd's old reader turned the first three into 2, 1.0 and 1 (issue #23 item 4)
+    for old, new, words in (
+        ("epochs = 2", "epochs = 2.7", "expected an integer"),
+        ("lr = 1e-3", "lr = true", "expected a number"),
+        ("batch_size = 2", "batch_size = true", "expected an integer"),
+        ("seed = 5", "seed = 99999999999999999999", "train.seed must be in"),
+        ("width = 0.25", "width = inf", "finite"),
+    ):
+        bad.write_text(tiny_config.read_text().replace(old, new, 1))
+        with pytest.raises(ConfigError, match=words):
+            load_config(bad)
 
 
 def test_perceptual_term_needs_weights_or_explicit_zero(tmp_path, tiny_config):

@@ -37,6 +37,8 @@ from .variant import select_variant
 
 #: samples per pixel when neither --spp nor the scene's sampler says
 DEFAULT_SPP = 16
+#: the most samples per pixel (a pixel's samples share one 32-bit wavefront index space)
+MAX_SPP = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -90,8 +92,8 @@ class RenderSettings:
             raise RssimError(f"--frames must be >= 1, got {self.frames}")
         if self.start_frame < 0:
             raise RssimError(f"--start-frame must be >= 0, got {self.start_frame}")
-        if self.spp is not None and self.spp < 1:
-            raise RssimError(f"--spp must be >= 1, got {self.spp}")
+        if self.spp is not None and not 1 <= self.spp <= MAX_SPP:
+            raise RssimError(f"--spp must be in [1, {MAX_SPP}], got {self.spp}")
         if not 0 <= self.seed < 2**32:
             raise RssimError(f"--seed must be in [0, 2^32), got {self.seed}")
         for s in self.streams:
@@ -221,6 +223,9 @@ def _render(
     settings.validate()
     check_path(folder.root, "--out")
     desc = load_scene_description(scene, dict(settings.defines))  # validates before writing
+    desc.sensor.timing.check_float32_times(
+        settings.start_frame + settings.frames - 1, "--start-frame/--frames"
+    )
     motion = None
     if settings.motion is not None:
         motion = load_motion(settings.motion)

@@ -71,9 +71,7 @@ def select_variant(requested: str | None = None) -> str:
         register_plugins()
         _selected = variant
     elif requested is not None and requested != _selected:
-        import mitsuba as mi
-
-        _require_available(requested, mi.variants())
+        _require_available(requested, usable_variants())
         raise RssimError(
             f"--variant {requested!r}: this process already renders with {_selected} "
             f"(the variant is set once per process)"
@@ -89,26 +87,34 @@ def _require_available(requested: str, available) -> None:
         )
 
 
-def _choose(requested: str | None) -> str:
-    """Pick and set the variant (module docstring's order)."""
+def usable_variants() -> list[str]:
+    """The variants this machine can run: built into Mitsuba *and* with a usable backend
+    (a CUDA device; LLVM >= 16)."""
     llvm_ok = _llvm_usable()  # sets DRJIT_LIBLLVM_PATH before drjit is imported
     import drjit as dr
     import mitsuba as mi
 
-    available = mi.variants()
+    return [
+        v
+        for v in mi.variants()
+        if not (v.startswith("cuda") and not dr.has_backend(dr.JitBackend.CUDA))
+        and not (v.startswith("llvm") and not (llvm_ok and dr.has_backend(dr.JitBackend.LLVM)))
+    ]
+
+
+def _choose(requested: str | None) -> str:
+    """Pick and set the variant (module docstring's order)."""
+    available = usable_variants()
+    import mitsuba as mi
+
     if requested is not None:
         _require_available(requested, available)
         mi.set_variant(requested)
         return requested
     for variant in AUTO_ORDER:
-        if variant not in available:
-            continue
-        if variant.startswith("cuda") and not dr.has_backend(dr.JitBackend.CUDA):
-            continue
-        if variant.startswith("llvm") and not (llvm_ok and dr.has_backend(dr.JitBackend.LLVM)):
-            continue
-        mi.set_variant(variant)
-        return variant
+        if variant in available:
+            mi.set_variant(variant)
+            return variant
     warn("no CUDA or LLVM backend: using scalar_rgb, about 200x slower (install libllvm19)")
     mi.set_variant("scalar_rgb")
     return "scalar_rgb"

@@ -110,6 +110,49 @@ def test_hostile_defines(variant, tmp_path, capsys, define, words):
     )
 
 
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        (["-D", "w=16", "--spp", "5000000000"], ["--spp must be in [1, 1048576]"]),
+        (["--start-frame", "99999999999999999"], ["float32 times", "nearer t = 0"]),
+        (["--variant", "cuda_ad_rgb"], ["not available here"]),
+    ],
+)
+def test_hostile_cli_values(variant, tmp_path, capsys, extra, words):
+    """Issue #24 item 3: each was a traceback or a silent zero-length window; nothing is
+    written (no .rssim-job.json either)."""
+    import drjit as dr
+
+    if "cuda_ad_rgb" in extra and dr.has_backend(dr.JitBackend.CUDA):
+        pytest.skip("this machine has CUDA")
+    scene = tmp_path / "s.xml"
+    scene.write_text(BASE)
+    out = tmp_path / "out"
+    err = one_line_error(
+        capsys, ["render", str(scene), "--out", str(out), "--no-progress", *extra], *words, out=out
+    )
+    assert "cuda_ad_rgb" not in err.partition("choose from")[2]
+
+
+def test_values_that_overflow_float32_are_refused(variant, tmp_path, capsys):
+    """Issue #24 item 3.2: 1e39 is finite in Python and infinite in Mitsuba's float32."""
+    scene = tmp_path / "s.xml"
+    scene.write_text(
+        BASE.replace('<translate x="1"/>', '<translate x="$far"/>').replace(
+            '<default name="w" value="16"/>',
+            '<default name="w" value="16"/><default name="far" value="1"/>',
+        )
+    )
+    out = tmp_path / "out"
+    one_line_error(
+        capsys,
+        ["render", str(scene), "--out", str(out), "-D", "far=1e39", "--no-progress"],
+        "<translate",
+        "not a finite number in float32",
+        out=out,
+    )
+
+
 def test_memory_refused_from_the_estimate(variant, tmp_path, capsys):
     """No allocation happens: the 149 GiB film is refused before Mitsuba sees it, and
     --max-memory states the limit."""

@@ -193,10 +193,15 @@ NUMERIC_ATTRIBUTES = {
 }
 
 
+#: the largest finite float32: Mitsuba's scene values are single precision
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
 def check_finite(root: ET.Element, path: Path) -> None:
     """Reject NaN and infinity in every numeric attribute (after ``$name`` substitution,
-    so ``-D`` values are covered): Mitsuba and numpy would render garbage or fail deep
-    inside with a traceback."""
+    so ``-D`` values are covered), and values that overflow float32 (Mitsuba's single
+    precision: 1e39 becomes infinity there): Mitsuba and numpy would render garbage or
+    fail deep inside with a traceback."""
     for el in root.iter():
         for key in NUMERIC_ATTRIBUTES.get(el.tag, ()):
             raw = el.attrib.get(key)
@@ -204,8 +209,10 @@ def check_finite(root: ET.Element, path: Path) -> None:
                 continue
             for token in re.split(r"[,:\s]+", raw.strip()):
                 try:
-                    bad = not np.isfinite(float(token))
+                    bad = not abs(float(token)) <= FLOAT32_MAX
                 except ValueError:
                     continue  # not a number (a hex colour, a name): Mitsuba judges it
                 if bad:
-                    raise RssimError(f"{describe(path, el)}: {key}={raw!r} is not a finite number")
+                    raise RssimError(
+                        f"{describe(path, el)}: {key}={raw!r} is not a finite number in float32"
+                    )

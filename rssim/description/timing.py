@@ -237,6 +237,21 @@ class SensorTiming:
         half = self.readout_time / 2 + max(self.exposure_time, self.gs_exposure_time) / 2 + margin
         return self.frame_time(first) - half, self.frame_time(last) + half
 
+    def check_float32_times(self, last_frame: int, where: str) -> None:
+        """Refuse frames so far from t = 0 that float32 times (the render kernels') cannot
+        place a line's window to a quarter of the line time (or of the GS exposure)."""
+        t = abs(self.frame_time(last_frame)) + self.readout_time + self.exposure_time
+        finest = min(
+            v for v in (self.line_time, self.gs_exposure_time, self.exposure_time) if v > 0
+        )
+        spacing = float(np.spacing(np.float32(min(t, 3e38))))
+        if not spacing <= finest / 4:
+            raise RssimError(
+                f"{where}: frame {last_frame} lies {t:.3g} s from t = 0, where float32 times are "
+                f"{spacing:.2g} s apart, more than a quarter of {finest:.3g} s; render frames "
+                f"nearer t = 0"
+            )
+
     def summary(self) -> dict:
         """The resolved timing, for `rssim check` and meta.json."""
         period = self.frame_period

@@ -22,7 +22,9 @@ from pathlib import Path
 
 import torch
 
-from .model import JCD, JCDConfig
+from strictconf import ConfigError, build
+
+from .model import JCD, MAX_WIDTH, JCDConfig
 
 FORMAT = "jcd-2"
 #: formats of earlier jcd versions, with why they cannot be loaded
@@ -88,10 +90,14 @@ def load(path: str | Path) -> dict:
 
 def model_from(state: dict, path: str | Path = "checkpoint") -> JCD:
     """Rebuild the model a checkpoint was trained with and load its weights."""
-    try:
-        cfg = JCDConfig(**state["model_config"])
-    except TypeError as e:
-        raise CheckpointError(f"{path}: unknown model configuration ({e})")
+    try:  # checked before anything is built: a file's width could ask for petabytes
+        cfg = build(JCDConfig, state["model_config"], f"{path} model_config")
+    except ConfigError as e:
+        raise CheckpointError(str(e))
+    if not 0 < cfg.width <= MAX_WIDTH:
+        raise CheckpointError(
+            f"{path} model_config width: must be in (0, {MAX_WIDTH:g}], got {cfg.width}"
+        )
     model = JCD(cfg)
     load_weights(model, state["model"], path)
     return model

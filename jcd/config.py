@@ -15,6 +15,7 @@ Defaults are the published profile (Adam 3e-4, cosine to 1e-8 over 400 epochs, b
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,7 +23,10 @@ from strictconf import ConfigError, build, read_mapping
 
 from .conventions import LAYOUTS
 from .losses import LossConfig
-from .model import JCDConfig
+from .model import MAX_WIDTH, JCDConfig
+
+#: data loader processes: 4 per CPU core at most (a million spawned until the OOM killer came)
+MAX_WORKERS = 4 * (os.cpu_count() or 1)
 
 
 def resolve_device(name: str, what: str = "--device"):
@@ -99,7 +103,7 @@ class Config:
 
     def validate(self, where: str) -> None:
         checks = [
-            (self.model.width > 0, "model.width must be positive"),
+            (0 < self.model.width <= MAX_WIDTH, f"model.width must be in (0, {MAX_WIDTH:g}]"),
             (
                 all(src.layout in LAYOUTS for src in self.data.source_list()),
                 f"data layouts must be one of {', '.join(LAYOUTS)}",
@@ -113,7 +117,10 @@ class Config:
                 "data.root (or every data.sources root) is required",
             ),
             (self.data.batch_size >= 1, "data.batch_size must be >= 1"),
-            (self.data.workers >= 0, "data.workers must be >= 0"),
+            (
+                0 <= self.data.workers <= MAX_WORKERS,
+                f"data.workers must be in [0, {MAX_WORKERS}] (4 per CPU core here)",
+            ),
             (
                 len(self.data.crop) == 2 and all(c > 0 and c % 4 == 0 for c in self.data.crop),
                 "data.crop must be two positive multiples of 4",

@@ -30,6 +30,8 @@ M = TypeVar("M", bound=nn.Module)
 
 MAX_DISP = 4
 DCN_GROUPS = 8
+#: the widest model jcd builds (4x the published channels, ~120 M parameters)
+MAX_WIDTH = 4.0
 #: the flow decoder's densely connected widths at 1/4 and at 1/2 scale (official FlowDecoder)
 FLOW_WIDTHS_4 = (128, 128, 96, 64, 32)
 FLOW_WIDTHS_2 = (64, 64, 48, 32, 16)

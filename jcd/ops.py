@@ -52,6 +52,11 @@ def forward_warp(
     )
     qx = xs + displacement[:, 0]  # (B, H, W)
     qy = ys + displacement[:, 1]
+    # a non-finite displacement (a diverged model) splats nothing: moved off the image, where
+    # every tap is outside, instead of turning into an out-of-range index
+    finite = torch.isfinite(qx) & torch.isfinite(qy)
+    off = torch.full_like(qx, -3.0 - radius)
+    qx, qy = torch.where(finite, qx, off), torch.where(finite, qy, off)
     rx, ry = torch.round(qx).detach(), torch.round(qy).detach()
     num = features.new_zeros(b, c, h * w)
     den = features.new_zeros(b, 1, h * w)

@@ -179,6 +179,14 @@ def train(
     ``overwrite`` replaces a run already in ``out`` (else that is an error).
     """
     config_path, out = Path(config_path), Path(out)
+    if max_steps is not None and max_steps < 1:
+        raise TrainError(
+            f"--max-steps {max_steps}: must be >= 1 (0 steps would save an untrained model)"
+        )
+    if resume and overwrite:
+        raise TrainError(
+            "--resume continues the run in --out and --overwrite replaces it: give one"
+        )
     cfg: Config = load_config(config_path)
     device = resolve_device(cfg.train.device, "train.device")
     rank, world = _dist_setup(device)
@@ -275,6 +283,11 @@ def _step(
     target = batch["target"].to(device)
     outputs = net(frames, tm)
     loss, _ = criterion(outputs, target)
+    if not torch.isfinite(loss):  # before the step: the weights stay as last saved
+        raise TrainError(
+            f"the loss is {float(loss)} at step {sched.last_epoch + 1}; stopped, nothing saved "
+            f"after the last checkpoint (lower train.lr?)"
+        )
     opt.zero_grad(set_to_none=True)
     loss.backward()
     torch.nn.utils.clip_grad_norm_(model.parameters(), grad_clip)

@@ -173,3 +173,57 @@ def test_sixteen_bit_frames_are_scaled_by_their_depth(tmp_path):
     t = load_png(tmp_path / "g16.png")
     assert t.shape == (3, 8, 8)
     np.testing.assert_allclose(t[0].numpy(), grey / 65535, atol=1e-6)
+
+
+def test_training_refusals_before_anything_is_written(tmp_path, tiny_config, bsrscd, capsys):
+    """Issue #24 items 6-9 and 12: each a one-line error, no run folder."""
+    run = tmp_path / "run"
+    for extra, words in (
+        (["--max-steps", "0"], "must be >= 1"),
+        (["--max-steps", "-5"], "must be >= 1"),
+        (["--resume", "--overwrite"], "give one"),
+    ):
+        expect_exit2(
+            capsys,
+            ["train", "--config", str(tiny_config), "--out", str(run), *extra],
+            *words.split("|"),
+        )
+        assert not run.exists()
+    workers = tmp_path / "workers.toml"
+    workers.write_text(
+        tiny_config.read_text().replace("batch_size = 2", "batch_size = 2\nworkers = 1000000")
+    )
+    expect_exit2(
+        capsys, ["train", "--config", str(workers), "--out", str(run)], "data.workers must be in"
+    )
+    assert not run.exists()
+
+
+def test_a_diverging_run_stops_at_the_first_non_finite_loss(tmp_path, tiny_config):
+    from jcd.train import TrainError
+
+    wild = tmp_path / "wild.toml"
+    wild.write_text(tiny_config.read_text().replace("lr = 1e-3", "lr = 1e30\nlr_min = 0.0"))
+    with pytest.raises(TrainError, match="the loss is .* at step"):
+        train(wild, tmp_path / "run", max_steps=4, progress=False)
+    assert not (
+        tmp_path / "run" / "checkpoint.pt"
+    ).exists()  # checkpoint_every 2: nothing finite to save
+
+
+@pytest.mark.parametrize("width, words", [("abc", "expected a number"), (1e6, "must be in (0, 4]")])
+def test_checkpoint_model_config_is_checked_before_building(tmp_path, bsrscd, capsys, width, words):
+    from jcd import checkpoint
+    from jcd.model import JCD
+
+    path = tmp_path / "w.pt"
+    checkpoint.save_weights(path, JCD(width=0.25))
+    state = torch.load(path, weights_only=True)
+    state["model_config"]["width"] = width
+    torch.save(state, path)
+    expect_exit2(
+        capsys,
+        ["test", "--checkpoint", str(path), "--data", str(bsrscd), "--out", str(tmp_path / "e")],
+        "w.pt model_config",
+        words,
+    )

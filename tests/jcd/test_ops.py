@@ -109,3 +109,19 @@ def test_deform_conv3x3_is_torchvisions_maths():
         torch.autograd.grad(ref.square().sum(), params),
     ):
         torch.testing.assert_close(a, r, rtol=1e-9, atol=1e-9)
+
+
+def test_non_finite_displacements_splat_nothing():
+    """A diverged model's NaN or infinite field must not become an out-of-range index: those
+    pixels splat nothing, exactly as if moved far off the image."""
+    from jcd.ops import forward_warp
+
+    f = torch.rand(1, 2, 6, 6)
+    d = torch.rand(1, 2, 6, 6) - 0.5
+    bad, far = d.clone(), d.clone()
+    bad[0, 0, 2, 3], bad[0, 1, 4, 1] = float("nan"), float("inf")
+    far[0, :, 2, 3], far[0, :, 4, 1] = -100.0, -100.0
+    out = forward_warp(f, bad)
+    assert torch.isfinite(out).all()
+    assert torch.equal(out, forward_warp(f, far))
+    assert not torch.equal(out, forward_warp(f, d))

@@ -285,7 +285,7 @@ def _step(
     loss, _ = criterion(outputs, target)
     if not torch.isfinite(loss):  # before the step: the weights stay as last saved
         raise TrainError(
-            f"the loss is {float(loss)} at step {sched.last_epoch + 1}; stopped, nothing saved "
+            f"the loss is {float(loss.detach())} at step {sched.last_epoch + 1}; stopped, nothing saved "
             f"after the last checkpoint (lower train.lr?)"
         )
     opt.zero_grad(set_to_none=True)
@@ -293,7 +293,7 @@ def _step(
     torch.nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
     opt.step()
     sched.step()
-    return float(loss), batch_psnr(outputs["images"][0], target)
+    return float(loss.detach()), batch_psnr(outputs["images"][0], target)
 
 
 def plot_curves(csv_path: Path, png_path: Path) -> None:

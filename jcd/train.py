@@ -131,8 +131,13 @@ def _start_run_folder(out: Path, config_path: Path, overwrite: bool) -> None:
         csv.writer(table).writerow(SCALARS)
 
 
-def _restore(path: Path, model, opt, sched) -> Position:
+def _restore(path: Path, model, opt, sched, config_path: Path) -> Position:
     state = checkpoint.load(path)
+    if state.get("config") != config_path.read_text():
+        raise TrainError(
+            f"{path}: the run was started with another config than {config_path}; resume with "
+            f"that config, or --overwrite to start over"
+        )
     checkpoint.load_weights(
         model,
         state["model"],
@@ -216,7 +221,7 @@ def train(
     )
     ckpt_path = out / "checkpoint.pt"
     if resume:
-        pos = _restore(ckpt_path, model, opt, sched)
+        pos = _restore(ckpt_path, model, opt, sched, config_path)
     else:
         pos = Position()
         if rank == 0:

@@ -145,6 +145,9 @@ def main(argv: list[str] | None = None) -> int:
     except RssimError as e:
         print(f"rssim: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # finished files are kept: the same command resumes
+        print("rssim: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
     return 0
 
 

@@ -223,6 +223,11 @@ SCENE = (
             },
             ["a.xml:2", "duplicate id 'x'"],
         ),
+        # issue #24 item 4: read without a size cap until MemoryError
+        (
+            {"s.xml": SCENE.format(body='<include filename="/dev/zero"/>')},
+            ["/dev/zero", "not a regular file"],
+        ),
     ],
 )
 def test_bad_includes_and_paths(variant, tmp_path, capsys, files, words):
@@ -363,13 +368,30 @@ def test_motion_object_velocity_and_relative_camera_keyframes(variant, tmp_path)
             ["m.toml:2", "relative"],
         ),
         ("[camera\n", ["m.toml", "not valid TOML"]),
+        # issue #24 item 5: each was a traceback or silently changed
+        (b"\xff\xfe\x00[camera]", ["m.toml", "not a text file"]),
+        (
+            "[camera]\nkeyframes = [{time = 0, matrix = [1,0,0,0, 0,0,0,0, 0,0,1,0, 0,0,0,1]}]\n",
+            ["m.toml:2", "invertible"],
+        ),
+        (
+            "[camera]\nkeyframes = [{time = 0.1, translate = [0, 0, 0]}, "
+            "{time = 0.0, translate = [1, 0, 0]}]\n",
+            ["m.toml:2", "must increase"],
+        ),
+        ('[[objects]]\nid = "ball"\nspin = [0, 0, 0, 90]\n', ["m.toml:3", "non-zero axis"]),
+        (
+            '[[objects]]\nid = "ball"\nvelocity = [1, 0, 0]\n[[objects]]\nid = "ball"\n'
+            "velocity = [2, 0, 0]\n",
+            ["m.toml:5", "a second [[objects]] table for id='ball'"],
+        ),
     ],
 )
 def test_bad_motion_files(variant, tmp_path, capsys, text, words):
     scene = tmp_path / "s.xml"
     scene.write_text(SCENE.format(body='<shape type="sphere" id="ball"/>'))
     motion = tmp_path / "m.toml"
-    motion.write_text(text)
+    motion.write_bytes(text if isinstance(text, bytes) else text.encode())
     out = tmp_path / "out"
     _error(
         capsys,

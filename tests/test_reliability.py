@@ -153,6 +153,21 @@ def test_values_that_overflow_float32_are_refused(variant, tmp_path, capsys):
     )
 
 
+def test_ctrl_c_is_one_line_and_the_run_resumes(variant, tmp_path, capsys, monkeypatch):
+    """Issue #24 item 11: Ctrl-C printed a KeyboardInterrupt traceback."""
+    import rssim.render_job
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rssim.render_job, "render_scene", interrupted)
+    scene = tmp_path / "s.xml"
+    scene.write_text(BASE)
+    assert main(["render", str(scene), "--out", str(tmp_path / "o"), "--no-progress"]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "interrupted" in err[0] and "resume" in err[0], err
+
+
 def test_memory_refused_from_the_estimate(variant, tmp_path, capsys):
     """No allocation happens: the 149 GiB film is refused before Mitsuba sees it, and
     --max-memory states the limit."""

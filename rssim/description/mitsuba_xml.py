@@ -17,6 +17,9 @@ import trimesh.transformations as tf
 
 from ..errors import RssimError
 
+#: the largest XML file read (Mitsuba's public scenes are under 1 MiB; meshes live in files of their own)
+MAX_XML_BYTES = 64 << 20
+
 
 def parse_xml(path: Path) -> ET.Element:
     """Parse XML with ElementTree's builder fed by expat, which knows line numbers.
@@ -36,9 +39,14 @@ def parse_xml(path: Path) -> ET.Element:
     parser.EndElementHandler = builder.end
     parser.CharacterDataHandler = builder.data
     try:
-        data = path.read_bytes()
+        if not path.is_file():  # /dev/zero, a FIFO or a folder would be read without end
+            raise RssimError(f"{path}: cannot read scene: not a regular file")
+        with open(path, "rb") as f:
+            data = f.read(MAX_XML_BYTES + 1)
     except OSError as e:
         raise RssimError(f"{path}: cannot read scene: {e.strerror}")
+    if len(data) > MAX_XML_BYTES:
+        raise RssimError(f"{path}: larger than {MAX_XML_BYTES >> 20} MiB: not a scene file")
     try:
         parser.Parse(data, True)
     except expat.ExpatError as e:

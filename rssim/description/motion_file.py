@@ -149,6 +149,10 @@ def _keyframes(f: _File, frames, after: int, what: str) -> tuple[Keyframe, ...]:
         m = np.eye(4)
         if "matrix" in k:
             m = _vector(f, k["matrix"], 16, "matrix", after).reshape(4, 4)
+            if not np.array_equal(m[3], [0, 0, 0, 1]) or abs(np.linalg.det(m[:3, :3])) < 1e-12:
+                raise f.error(
+                    "matrix", "matrix must be an invertible affine 4x4 (last row 0 0 0 1)", after
+                )
         elif "lookat" in k:
             la = k["lookat"]
             if (
@@ -173,7 +177,14 @@ def _keyframes(f: _File, frames, after: int, what: str) -> tuple[Keyframe, ...]:
         out.append(Keyframe(float(k["time"]), m, not absolute))
     if len({kf.relative for kf in out}) > 1:
         raise f.error("keyframes", f"{what} keyframes mix relative and absolute ones", after)
-    return tuple(sorted(out, key=lambda kf: kf.time))
+    back = next((b for a, b in zip(out, out[1:]) if b.time <= a.time), None)
+    if back is not None:  # as the XML reader: keyframe times strictly increase
+        raise f.error(
+            "time",
+            f"{what} keyframe times must increase (time = {back.time:g} comes after a later one)",
+            after,
+        )
+    return tuple(out)
 
 
 def _lookat(f: _File, origin, target, up, after) -> np.ndarray:
@@ -197,6 +208,8 @@ def load_motion(path: str | Path) -> MotionSpec:
         data = tomllib.loads(text)
     except OSError as e:
         raise RssimError(f"{path}: cannot read motion file: {e.strerror}")
+    except UnicodeDecodeError:
+        raise RssimError(f"{path}: not a text file (a motion file is UTF-8 TOML)")
     except tomllib.TOMLDecodeError as e:
         raise RssimError(f"{path}: not valid TOML: {e}")
     f = _File(path, text)
@@ -207,7 +220,12 @@ def load_motion(path: str | Path) -> MotionSpec:
     objects = data.get("objects", [])
     if not isinstance(objects, list) or not all(isinstance(o, dict) for o in objects):
         raise f.error("objects", "objects must be [[objects]] tables")
-    return MotionSpec(path, text, camera, tuple(_object(f, o, i) for i, o in enumerate(objects)))
+    moving = tuple(_object(f, o, i) for i, o in enumerate(objects))
+    ids = [o.id for o in moving]
+    twice = next((o for i, o in enumerate(moving) if o.id in ids[:i]), None)
+    if twice is not None:
+        raise RssimError(f"{path}:{twice.line}: a second [[objects]] table for id={twice.id!r}")
+    return MotionSpec(path, text, camera, moving)
 
 
 def _camera(f: _File, table) -> CameraMotion:
@@ -255,6 +273,8 @@ def _object(f: _File, table: dict, index: int) -> ObjectMotion:
         raise f.error("keyframes", "give keyframes or velocity/spin, not both", after - 1)
     velocity = tuple(_vector(f, table.get("velocity", [0, 0, 0]), 3, "velocity", after - 1))
     spin = tuple(_vector(f, table.get("spin", [0, 1, 0, 0]), 4, "spin", after - 1))
+    if spin[3] != 0 and not any(spin[:3]):
+        raise f.error("spin", "spin = [x, y, z, deg/s] needs a non-zero axis", after - 1)
     keys = (
         _keyframes(f, table["keyframes"], after - 1, f"object {table['id']!r}")
         if "keyframes" in table

@@ -130,7 +130,7 @@ def test_bad_configs_and_resume(tmp_path, tiny_config, capsys):
         capsys,
         ["train", "--config", str(wide), "--out", str(run), "--resume"],
         "checkpoint.pt",
-        "do not fit",
+        "started with another config",
     )
     assert (
         main(
@@ -227,3 +227,31 @@ def test_checkpoint_model_config_is_checked_before_building(tmp_path, bsrscd, ca
         "w.pt model_config",
         words,
     )
+
+
+def test_a_full_disk_while_saving_is_one_line(tmp_path, tiny_config, capsys, monkeypatch):
+    """Issue #24 item 11: torch's writer reports ENOSPC as a RuntimeError (a traceback)."""
+
+    def full(obj, f, *a, **k):
+        raise RuntimeError(
+            "[enforce fail at inline_container.cc] . PytorchStreamWriter failed writing file: No space left on device"
+        )
+
+    monkeypatch.setattr(torch, "save", full)
+    expect_exit2(
+        capsys,
+        [
+            "train",
+            "--config",
+            str(tiny_config),
+            "--out",
+            str(tmp_path / "run"),
+            "--max-steps",
+            "2",
+            "--no-progress",
+        ],
+        "checkpoint.pt",
+        "cannot write",
+        "No space left",
+    )
+    assert not list((tmp_path / "run").glob(".checkpoint.pt.*"))  # no temp file left

@@ -47,7 +47,9 @@ def save(path: Path, state: dict) -> None:
         torch.save({"format": FORMAT, **state}, tmp)
         os.replace(tmp, path)
     except RuntimeError as e:  # torch's writer reports a full disk as a RuntimeError
-        raise CheckpointError(f"{path}: cannot write: {str(e).splitlines()[0] if str(e) else 'torch.save failed'}")
+        raise CheckpointError(
+            f"{path}: cannot write: {str(e).splitlines()[0] if str(e) else 'torch.save failed'}"
+        )
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

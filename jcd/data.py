@@ -175,6 +175,10 @@ def time_map(h: int, w: int, direction: str = "top_to_bottom") -> torch.Tensor:
     return t.view(1, 1, w).expand(1, h, w).clone()
 
 
+#: the smallest frame side jcd reads
+MIN_SIDE = 16
+
+
 def load_png(path: Path) -> torch.Tensor:
     """(3, H, W) float32 in [0, 1], scaled by the file's bit depth (8 or 16 bit; grey
     images become three equal channels)."""
@@ -190,6 +194,8 @@ def load_png(path: Path) -> torch.Tensor:
                 arr = np.repeat(arr[..., None], 3, -1)
             else:
                 arr = np.asarray(im.convert("RGB"), dtype=np.float32) / 255.0
+    except Image.DecompressionBombError as e:  # PIL's guard: ~179 M pixels and up
+        raise DataError(f"{path}: too large to read safely ({e})")
     except (OSError, ValueError) as e:
         raise DataError(f"{path}: cannot read image ({e})")
     return torch.from_numpy(np.clip(arr, 0, 1)).permute(2, 0, 1).contiguous()
@@ -259,6 +265,10 @@ class RSCDWindows(Dataset):
                 )
         x = torch.stack(frames)
         _, _, h, w = x.shape
+        if min(h, w) < MIN_SIDE:  # the flow, the SSIM window and JCD's 1/4 scale need room
+            raise DataError(
+                f"{paths[1]}: {w}x{h} px: jcd needs frames of at least {MIN_SIDE} px a side"
+            )
         tm = time_map(h, w, seq.readout_direction or "top_to_bottom")
         if self.crop is not None:
             ch, cw = self.crop

@@ -66,6 +66,8 @@ def evaluate(
     device = resolve_device(device)
     model, name = corrector(ckpt, unroll_ratio, device, unroll_window)
     dataset = RSCDWindows(scan(data, split, layout, readout_direction), frames=model.frames_needed)
+    if len(dataset):
+        dataset[0]  # bad frames are a one-line error before LPIPS loads its backbone
     lp = LPIPS(device)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -11,7 +11,10 @@ Conventions (tested in tests/jcd/test_metrics.py):
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
+import warnings
 
 import numpy as np
 import torch
@@ -47,11 +50,19 @@ class LPIPS:
 
     def __init__(self, device: str = "cpu"):
         self.model, self.reason = None, ""
+        quiet = io.StringIO()  # torch.hub's "Downloading: ..." (stdout) and torchvision's warnings
         try:
             import lpips
 
-            self.model = lpips.LPIPS(net="alex", verbose=False).to(device).eval()
-        except Exception as e:  # the AlexNet backbone is a download
+            with (
+                warnings.catch_warnings(),
+                contextlib.redirect_stdout(quiet),
+                contextlib.redirect_stderr(quiet),
+            ):
+                warnings.simplefilter("ignore", UserWarning)
+                self.model = lpips.LPIPS(net="alex", verbose=False).to(device).eval()
+        except Exception as e:  # the AlexNet backbone is a download: one quiet try a run;
+            # results.md says it in one line
             self.reason = (
                 f"LPIPS unavailable: AlexNet weights not in the torch cache ({type(e).__name__})"
             )

@@ -165,6 +165,8 @@ def read_png(path: Path) -> np.ndarray:
     try:
         with Image.open(path) as im:
             return np.asarray(im)
+    except Image.DecompressionBombError as e:  # PIL's guard: ~179 M pixels and up
+        raise RssimError(f"{path}: too large to read safely ({e})")
     except (OSError, ValueError) as e:
         raise RssimError(f"{path}: not a readable image ({e})")
 

@@ -143,8 +143,10 @@ def _pairs(root, names, sizes=((32, 24), (32, 24))):
             )
 
 
-@pytest.mark.parametrize("case", ["empty", "missing_gs", "sizes", "layout"])
-def test_bad_pairs_are_one_line_errors(tmp_path, capsys, case):
+@pytest.mark.parametrize("case", ["empty", "missing_gs", "sizes", "layout", "tiny", "bomb"])
+def test_bad_pairs_are_one_line_errors(tmp_path, capsys, case, monkeypatch):
+    """Issue #24 item 10 added 'tiny' (under DIS flow's 12 px) and 'bomb' (PIL's
+    decompression-bomb guard, lowered here so that a small file trips it)."""
     root = tmp_path / "pairs"
     root.mkdir()
     args = []
@@ -156,6 +158,13 @@ def test_bad_pairs_are_one_line_errors(tmp_path, capsys, case):
     elif case == "layout":
         _pairs(root, ["a"])
         args = ["--layout", "fastec"]
+    elif case == "tiny":
+        _pairs(root, ["a"], sizes=((8, 6), (8, 6)))
+    elif case == "bomb":
+        from PIL import Image
+
+        _pairs(root, ["a"])
+        monkeypatch.setattr(Image, "MAX_IMAGE_PIXELS", 100)
     out = tmp_path / "out"
     assert main(["calibrate", str(root), "--out", str(out), *args]) == 2
     err = capsys.readouterr().err.strip()

@@ -141,10 +141,18 @@ def _pairs(root: Path) -> list[Pair]:
 
 
 # --------------------------------------------------------------------------- the instrument
+#: the smallest frame side calibrate measures
+MIN_SIDE = 16
+
+
 def _grey(path: Path) -> np.ndarray:
     from ..io import read_png
 
     raw = read_png(path)
+    if min(raw.shape[:2]) < MIN_SIDE:  # DIS flow needs 12 px; a 16 px frame leaves a border
+        raise RssimError(
+            f"{path}: {raw.shape[1]}x{raw.shape[0]} px: calibrate needs frames of at least {MIN_SIDE} px a side"
+        )
     a = raw.astype(np.float64) / (
         65535.0 if raw.dtype == np.uint16 else 255.0
     )  # by bit depth, not content

@@ -18,14 +18,18 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import RssimError
-from ..io import atomic_path, read_gt
+from ..io import atomic_path, read_gt, read_png
 from ..layout import DatasetLayout, RenderFolder, frame_name
 
 
 def _load_png(path: Path) -> np.ndarray:
-    from PIL import Image
-
-    return np.asarray(Image.open(path).convert("RGB"))
+    """(H, W, 3) uint8 of a frame PNG (grey, alpha and 16-bit files too); one-line errors."""
+    a = read_png(path)
+    if a.dtype == np.uint16:
+        a = (a >> 8).astype(np.uint8)
+    if a.ndim == 2:
+        a = np.repeat(a[..., None], 3, -1)
+    return np.ascontiguousarray(a[..., :3].astype(np.uint8))
 
 
 def _sources(folder: Path, meta: dict) -> tuple:

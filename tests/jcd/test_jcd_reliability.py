@@ -255,3 +255,35 @@ def test_a_full_disk_while_saving_is_one_line(tmp_path, tiny_config, capsys, mon
         "No space left",
     )
     assert not list((tmp_path / "run").glob(".checkpoint.pt.*"))  # no temp file left
+
+
+def test_tiny_and_huge_frames_are_one_line_errors(tmp_path, capsys, monkeypatch):
+    """Issue #24 item 10: 1x1 pairs (a traceback deep in the flow or SSIM) and a
+    decompression bomb (PIL's guard, lowered so that a 32 px frame trips it)."""
+    from PIL import Image
+
+    for size, words in (
+        ((1, 1), "jcd needs frames of at least 16 px"),
+        ((32, 32), "too large to read"),
+    ):
+        root = tmp_path / f"pairs{size[0]}" / "a"
+        root.mkdir(parents=True)
+        for name in ("rs_0", "rs_1", "gs_1"):
+            Image.new("RGB", size).save(root / f"{name}.png")
+        if size == (32, 32):
+            monkeypatch.setattr(Image, "MAX_IMAGE_PIXELS", 100)
+        expect_exit2(
+            capsys,
+            [
+                "test",
+                "--unroll",
+                "1",
+                "--data",
+                str(root.parent),
+                "--layout",
+                "pairs",
+                "--out",
+                str(tmp_path / "e"),
+            ],
+            words,
+        )

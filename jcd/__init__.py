@@ -17,8 +17,11 @@ from __future__ import annotations
 import importlib
 import importlib.metadata
 
-#: jcd ships in the rssim distribution: its version is rssim's
-__version__ = importlib.metadata.version("rssim")
+#: jcd ships in the rssim distribution: its version is rssim's (jcd imports nothing of rssim)
+try:
+    __version__ = importlib.metadata.version("rssim")
+except importlib.metadata.PackageNotFoundError:  # a source tree that was never installed
+    __version__ = "unknown"
 
 _EXPORTS = {
     "JCD": "model",

@@ -10,7 +10,7 @@ import math
 import sys
 from pathlib import Path
 
-from .conventions import DIRECTIONS, LAYOUTS
+from .conventions import DIRECTIONS, LAYOUTS, is_readout_ratio
 
 
 class _Parser(argparse.ArgumentParser):
@@ -25,7 +25,7 @@ def _readout_ratio(text: str) -> float:
         r = float(text)
     except ValueError:
         r = math.nan
-    if not (math.isfinite(r) and 0 <= r <= 2):
+    if not is_readout_ratio(r):
         raise argparse.ArgumentTypeError(f"{text!r}: a readout ratio in [0, 2]")
     return r
 

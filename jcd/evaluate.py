@@ -67,7 +67,7 @@ def evaluate(
     model, name = corrector(ckpt, unroll_ratio, device, unroll_window)
     dataset = RSCDWindows(scan(data, split, layout, readout_direction), frames=model.frames_needed)
     if len(dataset):
-        dataset[0]  # bad frames are a one-line error before LPIPS loads its backbone
+        dataset[0]  # bad frames: one line before anything is written or LPIPS loads AlexNet
     lp = LPIPS(device)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -41,7 +41,7 @@ from pathlib import Path
 from strictconf import ConfigError, build, read_mapping
 
 from .config import Config
-from .conventions import DIRECTIONS, LAYOUTS
+from .conventions import DIRECTIONS, LAYOUTS, is_readout_ratio
 
 ARM_KINDS = ("rssim", "rowcopy", "dataset", "mixture", "finetune", "classical")
 GENERATED = ("rssim", "rowcopy")
@@ -204,7 +204,7 @@ def validate(cfg: StudyConfig, where: str) -> None:
             raise ConfigError(f"{at}: a test set needs a name no arm has")
         if not Path(t.root).is_dir():
             raise ConfigError(f"{at}: root {t.root or '(empty)'}: no such folder")
-        if not 0 <= t.readout_ratio <= 2:
+        if not is_readout_ratio(t.readout_ratio):
             raise ConfigError(f"{at}: readout_ratio must be in [0, 2], got {t.readout_ratio}")
         if t.layout not in LAYOUTS or t.readout_direction not in DIRECTIONS:
             raise ConfigError(
@@ -222,7 +222,7 @@ def parse_test_spec(spec: str) -> TestSet:
         r = float(ratio)
     except ValueError:
         r = math.nan
-    if not eq or not name or not path or not (math.isfinite(r) and 0 <= r <= 2):
+    if not eq or not name or not path or not is_readout_ratio(r):
         raise ConfigError(f"--test {spec!r}: expected NAME=PATH or NAME=PATH:r=R with R in [0, 2]")
     return TestSet(name=name, root=path, readout_ratio=r)
 

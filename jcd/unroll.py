@@ -17,12 +17,11 @@ as a trained JCD.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import torch
 import torch.nn as nn
 
+from .conventions import is_readout_ratio
 from .metrics import to_uint8
 
 
@@ -71,7 +70,7 @@ class ClassicalUnroll(nn.Module):
 
     def __init__(self, readout_ratio: float = 1.0, frames_needed: int = 2):
         super().__init__()
-        if not (math.isfinite(readout_ratio) and 0 <= readout_ratio <= 2):
+        if not is_readout_ratio(readout_ratio):
             raise ValueError(f"readout ratio {readout_ratio}: must be in [0, 2]")
         self.readout_ratio = readout_ratio
         #: the window it is given (2: pairs; 3: scored like a three-frame JCD); it reads two

@@ -24,7 +24,7 @@ import torch
 
 from strictconf import ConfigError, build
 
-from .model import JCD, MAX_WIDTH, JCDConfig
+from .model import JCD, JCDConfig
 
 FORMAT = "jcd-2"
 #: formats of earlier jcd versions, with why they cannot be loaded
@@ -98,10 +98,8 @@ def model_from(state: dict, path: str | Path = "checkpoint") -> JCD:
         cfg = build(JCDConfig, state["model_config"], f"{path} model_config")
     except ConfigError as e:
         raise CheckpointError(str(e))
-    if not 0 < cfg.width <= MAX_WIDTH:
-        raise CheckpointError(
-            f"{path} model_config width: must be in (0, {MAX_WIDTH:g}], got {cfg.width}"
-        )
+    if cfg.problem():
+        raise CheckpointError(f"{path} model_config: {cfg.problem()}")
     model = JCD(cfg)
     load_weights(model, state["model"], path)
     return model

@@ -61,6 +61,14 @@ def build_parser() -> argparse.ArgumentParser:
         choices=DIRECTIONS,
         help="scan direction of sequences without meta.json (Fastec-RS, pairs)",
     )
+    e.add_argument(
+        "--readout-ratio",
+        type=_readout_ratio,
+        default=1.0,
+        metavar="R",
+        help="readout span / frame period of sequences without meta.json (default 1.0; "
+        "read by models with classical_base)",
+    )
     s = sub.add_parser(
         "study", help="train arms alike on different data, score every arm on every test set"
     )
@@ -85,6 +93,14 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--out", type=Path, required=True)
     i.add_argument("--device", default="cpu")
     i.add_argument("--readout-direction", default="top_to_bottom", choices=DIRECTIONS)
+    i.add_argument(
+        "--readout-ratio",
+        type=_readout_ratio,
+        default=1.0,
+        metavar="R",
+        help="readout span / frame period of the camera (default 1.0; read by models "
+        "with classical_base)",
+    )
     i.add_argument("--no-progress", action="store_true")
     u = sub.add_parser(
         "unroll", help="correct RS frames or a video without learning (flow + constant velocity)"
@@ -143,6 +159,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.save_frames,
                 args.readout_direction,
                 unroll_ratio=args.unroll,
+                readout_ratio=args.readout_ratio,
             )
             print((args.out / "results.md").read_text(), end="")
         elif args.command == "study":
@@ -168,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.readout_direction,
                 not args.no_progress,
                 unroll_ratio=args.readout_ratio if unroll else None,
+                readout_ratio=args.readout_ratio,
             )
             print(f"wrote {len(files)} files to {args.out}")
     except (ConfigError, DataError, CheckpointError, TrainError, StudyError) as e:

@@ -1,8 +1,9 @@
 """Typed training configuration, read from TOML, YAML or JSON by `strictconf` (unknown keys
 and values of the wrong type are one-line errors).
 
-    [model]  width, no_middle_stream, no_dcn, single_warp, identity_init
-    [loss]   charbonnier_weight, perceptual_weight, variation_weight
+    [model]  width, no_middle_stream, no_dcn, single_warp, identity_init, geometry,
+             classical_base, max_displacement (`jcd.model.JCDConfig`)
+    [loss]   charbonnier_weight, perceptual_weight, variation_weight, displacement_weight
     [data]   root, layout, split, crop, batch_size, workers
     [train]  epochs, lr, lr_min, grad_clip, seed, checkpoint_every, log_every, device,
              init (a checkpoint or weights file whose model weights start the run:
@@ -23,7 +24,7 @@ from strictconf import ConfigError, build, read_mapping
 
 from .conventions import LAYOUTS
 from .losses import LossConfig
-from .model import MAX_WIDTH, JCDConfig
+from .model import JCDConfig
 
 #: data loader processes: 4 per CPU core at most (a million spawned until the OOM killer came)
 MAX_WORKERS = 4 * (os.cpu_count() or 1)
@@ -103,7 +104,12 @@ class Config:
 
     def validate(self, where: str) -> None:
         checks = [
-            (0 < self.model.width <= MAX_WIDTH, f"model.width must be in (0, {MAX_WIDTH:g}]"),
+            (not self.model.problem(), f"model: {self.model.problem()}"),
+            (
+                self.loss.displacement_weight == 0 or self.model.geometry,
+                "loss.displacement_weight supervises the geometry option's field: set "
+                "model.geometry = true or the weight to 0",
+            ),
             (
                 all(src.layout in LAYOUTS for src in self.data.source_list()),
                 f"data layouts must be one of {', '.join(LAYOUTS)}",

@@ -4,7 +4,9 @@ The layouts are the on-disk contract of docs/conventions.md (jcd imports nothing
 
 * BS-RSCD / rssim: ``ROOT/<split>/rolling/<seq>/<int>.png`` (RS blurry input) and
   ``ROOT/<split>/global/<seq>/<int>.png`` (GS sharp target).  For rssim data the scan
-  direction comes from ``ROOT/<split>/rssim/<seq>/meta.json`` when present.
+  direction and the readout ratio come from ``ROOT/<split>/rssim/<seq>/meta.json`` when
+  present, and the RS -> GS displacement from ``.../rssim/<seq>/gt/rs_to_gs/<int>.exr``
+  (channels dx, dy) where rssim wrote it.
 * Fastec-RS: ``ROOT/<split>/<seq>/NNN_rolling.png`` and ``NNN_global_middle.png``.
 * pairs: ``ROOT/<seq>/rs_0.png, rs_1.png, gs_1.png`` (no split folders: the split is
   ignored): two RS frames and the GS target of the second.
@@ -13,12 +15,14 @@ Each item is a window of 3 frames (previous, current, next) around a current fra
 has both neighbours, or of 2 (previous, current) for single-warp models, with the
 row-time map of the reference, built on the full frame before cropping (so a crop keeps
 each row's place in the readout).  Sequences without meta.json (Fastec-RS, pairs, real
-BS-RSCD) scan in the direction the caller gives (default top to bottom).
+BS-RSCD) scan in the direction and have the readout ratio the caller gives (default top to
+bottom, 1.0).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +47,10 @@ class Sequence:
     inputs: list[Path]
     targets: list[Path | None]
     readout_direction: str | None = None  # None: not recorded (the caller's default applies)
+    #: readout span / frame period of the camera; None: not recorded (the caller's default)
+    readout_ratio: float | None = None
+    #: per frame, rssim's rs_to_gs ground truth (EXR) or None
+    rs_to_gs: list[Path | None] | None = None
 
 
 def _frames(folder: Path, pattern: str) -> dict[int, Path]:
@@ -70,8 +78,20 @@ def scan_bsrscd(root: Path, split: str) -> list[Sequence]:
             raise DataError(f"{rolling / seq}: frames differ from {glob_ / seq}")
         meta = root / split / "rssim" / seq / "meta.json"
         direction = readout_direction_of(meta) if meta.is_file() else None
+        ratio = readout_ratio_in(meta) if meta.is_file() else None
         keys = sorted(ins)
-        seqs.append(Sequence(seq, [ins[k] for k in keys], [outs[k] for k in keys], direction))
+        gt = root / split / "rssim" / seq / "gt" / "rs_to_gs"
+        disp = [gt / f"{k:05d}.exr" for k in keys]
+        seqs.append(
+            Sequence(
+                seq,
+                [ins[k] for k in keys],
+                [outs[k] for k in keys],
+                direction,
+                ratio,
+                [p if p.is_file() else None for p in disp],
+            )
+        )
     if not seqs:
         raise DataError(f"{rolling}: no sequences")
     return seqs
@@ -86,6 +106,28 @@ def readout_direction_of(meta: Path) -> str:
     if direction not in DIRECTIONS:
         raise DataError(f"{meta}: unknown readout_direction {direction!r}")
     return direction
+
+
+def readout_ratio_in(meta: Path) -> float | None:
+    """Readout span / frame period an rssim meta.json records (None: it records none)."""
+    try:
+        timing = json.loads(meta.read_text())["timing"]
+        return float(timing["readout_time"]) * float(timing["frame_rate"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def read_displacement(path: Path) -> torch.Tensor:
+    """(2, H, W) float32 (dx, dy) of an rssim ``rs_to_gs`` EXR; non-finite where undefined."""
+    import OpenEXR
+
+    try:
+        with OpenEXR.File(str(path), separate_channels=True) as f:
+            ch = f.channels()
+            arr = np.stack([np.asarray(ch[c].pixels, dtype=np.float32) for c in ("dx", "dy")])
+    except (OSError, RuntimeError, KeyError) as e:
+        raise DataError(f"{path}: cannot read the rs_to_gs channels dx, dy ({e})")
+    return torch.from_numpy(arr)
 
 
 def scan_fastec(root: Path, split: str) -> list[Sequence]:
@@ -139,10 +181,14 @@ def detect_layout(root: Path, split: str) -> str:
 
 
 def scan(
-    root: str | Path, split: str, layout: str = "auto", readout_direction: str = "top_to_bottom"
+    root: str | Path,
+    split: str,
+    layout: str = "auto",
+    readout_direction: str = "top_to_bottom",
+    readout_ratio: float = 1.0,
 ) -> list[Sequence]:
-    """The sequences of ``split`` (pairs: all of them); ``readout_direction`` for those
-    whose files do not record one."""
+    """The sequences of ``split`` (pairs: all of them); ``readout_direction`` and
+    ``readout_ratio`` for those whose files do not record them."""
     root = Path(root)
     if layout not in LAYOUTS:
         raise DataError(f"--layout {layout!r}: choose one of {', '.join(LAYOUTS)}")
@@ -159,6 +205,7 @@ def scan(
     }[layout]()
     for seq in seqs:
         seq.readout_direction = seq.readout_direction or readout_direction
+        seq.readout_ratio = readout_ratio if seq.readout_ratio is None else seq.readout_ratio
     return seqs
 
 
@@ -205,7 +252,9 @@ class RSCDWindows(Dataset):
     """Windows of ``frames`` (3: previous, current, next; 2: previous, current) over sequences.
 
     Item: {"frames": (frames, 3, h, w), "time_map": (1, h, w), "target": (3, h, w),
-    "sequence": str, "index": int (the current frame's position)}.  Every frame with the
+    "readout_ratio": () float32, "rs_to_gs": (2, h, w) the current frame's RS -> GS
+    displacement in pixels (NaN where the data has none), "sequence": str, "index": int
+    (the current frame's position)}.  Every frame with the
     neighbours its window needs and a target is a current frame.  With ``crop`` = (h, w)
     a random crop is taken; its position depends only on (seed, epoch, item), so every
     worker and every resumed run sees the same crops.
@@ -270,6 +319,10 @@ class RSCDWindows(Dataset):
                 f"{paths[1]}: {w}x{h} px: jcd needs frames of at least {MIN_SIDE} px a side"
             )
         tm = time_map(h, w, seq.readout_direction or "top_to_bottom")
+        gt_path = seq.rs_to_gs[i] if seq.rs_to_gs else None
+        disp = read_displacement(gt_path) if gt_path else torch.full((2, h, w), math.nan)
+        if disp.shape[1:] != (h, w):
+            raise DataError(f"{gt_path}: size {tuple(disp.shape[1:])} differs from {paths[1]}")
         if self.crop is not None:
             ch, cw = self.crop
             if ch > h or cw > w:
@@ -277,8 +330,19 @@ class RSCDWindows(Dataset):
             g = torch.Generator().manual_seed(hash((self.seed, self.epoch, n)) & 0x7FFFFFFF)
             y0 = int(torch.randint(0, h - ch + 1, (1,), generator=g))
             x0 = int(torch.randint(0, w - cw + 1, (1,), generator=g))
-            x, tm, target = (t[..., y0 : y0 + ch, x0 : x0 + cw] for t in (x, tm, target))
-        return {"frames": x, "time_map": tm, "target": target, "sequence": seq.name, "index": i}
+            x, tm, target, disp = (
+                t[..., y0 : y0 + ch, x0 : x0 + cw] for t in (x, tm, target, disp)
+            )
+        ratio = 1.0 if seq.readout_ratio is None else seq.readout_ratio
+        return {
+            "frames": x,
+            "time_map": tm,
+            "target": target,
+            "readout_ratio": torch.tensor(ratio, dtype=torch.float32),
+            "rs_to_gs": disp,
+            "sequence": seq.name,
+            "index": i,
+        }
 
 
 class Mixture(ConcatDataset):

@@ -38,12 +38,14 @@ def pad_to_multiple(x: torch.Tensor, m: int = 4) -> tuple[torch.Tensor, tuple[in
     return x, (h, w)
 
 
-def restore(model, frames: torch.Tensor, time_map: torch.Tensor) -> torch.Tensor:
-    """(n, 3, H, W) frames (n = model.frames_needed), (1, H, W) time map -> (3, H, W)
-    restored current frame, any H, W."""
+def restore(
+    model, frames: torch.Tensor, time_map: torch.Tensor, readout_ratio: float = 1.0
+) -> torch.Tensor:
+    """(n, 3, H, W) frames (n = model.frames_needed), (1, H, W) time map, the camera's
+    readout ratio -> (3, H, W) restored current frame, any H, W."""
     (fr, size), (tm, _) = pad_to_multiple(frames), pad_to_multiple(time_map)
     with torch.no_grad():
-        out = model(fr[None], tm[None])["images"][0][0]
+        out = model(fr[None], tm[None], torch.tensor([float(readout_ratio)]))["images"][0][0]
     return out[:, : size[0], : size[1]]
 
 
@@ -58,14 +60,18 @@ def evaluate(
     readout_direction: str = "top_to_bottom",
     unroll_ratio: float | None = None,
     unroll_window: int = 2,
+    readout_ratio: float = 1.0,
 ) -> dict:
     """Score ``ckpt`` -- or, with ``unroll_ratio`` r, the classical unroll
     (`jcd.unroll`, scored on ``unroll_window``-frame windows as a model of that many frames
     would be) -- on ``data``; writes results.md and results.csv into ``out``.
-    ``readout_direction``: for sequences whose files record none (Fastec-RS, pairs)."""
+    ``readout_direction``, ``readout_ratio``: for sequences whose files record none
+    (Fastec-RS, pairs; the ratio reaches models with ``classical_base``)."""
     device = resolve_device(device)
     model, name = corrector(ckpt, unroll_ratio, device, unroll_window)
-    dataset = RSCDWindows(scan(data, split, layout, readout_direction), frames=model.frames_needed)
+    dataset = RSCDWindows(
+        scan(data, split, layout, readout_direction, readout_ratio), frames=model.frames_needed
+    )
     if len(dataset):
         dataset[0]  # bad frames: one line before anything is written or LPIPS loads AlexNet
     lp = LPIPS(device)
@@ -74,7 +80,12 @@ def evaluate(
     rows = []
     for n in range(len(dataset)):
         item = dataset[n]
-        pred = restore(model, item["frames"].to(device), item["time_map"].to(device)).cpu()
+        pred = restore(
+            model,
+            item["frames"].to(device),
+            item["time_map"].to(device),
+            float(item["readout_ratio"]),
+        ).cpu()
         gt, pr, inp = (
             to_uint8(item["target"]),
             to_uint8(pred),

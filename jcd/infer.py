@@ -85,9 +85,11 @@ def infer(
     direction: str = "top_to_bottom",
     progress: bool = True,
     unroll_ratio: float | None = None,
+    readout_ratio: float = 1.0,
 ) -> list[Path]:
     """Restore every frame of ``src`` with ``ckpt``'s model (or, with ``unroll_ratio``,
-    the classical unroll) into ``out``."""
+    the classical unroll) into ``out``; ``readout_ratio``: the camera's (models with
+    ``classical_base`` read it)."""
     from tqdm import tqdm
 
     device = resolve_device(device)
@@ -107,7 +109,7 @@ def infer(
         window = torch.stack(
             [frames[max(i - 1, 0)], frames[i], frames[min(i + 1, len(frames) - 1)]]
         ).to(device)
-        img = to_uint8(restore(model, window, tm).cpu())
+        img = to_uint8(restore(model, window, tm, readout_ratio).cpu())
         from PIL import Image
 
         path = out / f"{i:05d}.png"

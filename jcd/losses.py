@@ -7,6 +7,11 @@
     + 0.1 x variation of each displacement field: mean of dx^2 + dy^2, forward
       differences with the last row and column replicated (0 there)
 
+and rssim's term, off by default: ``displacement_weight`` x the Charbonnier distance
+between each displacement field and rssim's ``rs_to_gs`` ground truth at its scale
+(average-pooled, divided by the scale), over the pixels where the ground truth is known
+(the geometry option, whose fields are geometric at every scale).
+
 coarse targets by 2x2 average pooling.  VGG19 weights come from torchvision's local
 cache only; without them `VGGPerceptual` raises `WeightsUnavailable` and the config must
 set the perceptual weight to 0 explicitly -- never a randomly initialised VGG.
@@ -32,6 +37,20 @@ class WeightsUnavailable(RuntimeError):
 def charbonnier(x: torch.Tensor, y: torch.Tensor, eps: float = CHARBONNIER_EPS) -> torch.Tensor:
     """Charbonnier of the colour-mean squared error: (B, 3, H, W) x 2 -> scalar."""
     return torch.sqrt(((x - y) ** 2).mean(1) + eps * eps).mean()
+
+
+def displacement_error(d: torch.Tensor, truth: torch.Tensor) -> torch.Tensor:
+    """Charbonnier distance of a (B, 2, h, w) field to the (B, 2, H, W) full-scale truth
+    (NaN: unknown), pooled to h x w (a pooled pixel counts where all of its truth is known);
+    0 where no pixel is known."""
+    s = truth.shape[-1] // d.shape[-1]
+    known = torch.isfinite(truth).all(1, keepdim=True).float()
+    t = torch.nan_to_num(truth, nan=0.0, posinf=0.0, neginf=0.0)
+    if s > 1:
+        t, known = F.avg_pool2d(t, s) / s, F.avg_pool2d(known, s)
+    mask = (known > 0.999).float()
+    err = torch.sqrt(((d - t) ** 2).sum(1, keepdim=True) + CHARBONNIER_EPS**2)
+    return (err * mask).sum() / mask.sum().clamp(min=1.0)
 
 
 def variation(d: torch.Tensor) -> torch.Tensor:
@@ -74,21 +93,24 @@ class LossConfig:
     charbonnier_weight: float = 10.0
     perceptual_weight: float = 1.0
     variation_weight: float = 0.1
+    displacement_weight: float = 0.0
 
 
 class JCDLoss(nn.Module):
-    """outputs: the model's dict; target: (B, 3, H, W).  Returns (total, parts dict)."""
+    """outputs: the model's dict; target: (B, 3, H, W); rs_to_gs: (B, 2, H, W) or None.
+    Returns (total, parts dict)."""
 
     def __init__(self, cfg: LossConfig = LossConfig()):
         super().__init__()
         self.cfg = cfg
         self.perceptual = VGGPerceptual() if cfg.perceptual_weight > 0 else None
 
-    def forward(self, outputs: dict, target: torch.Tensor):
+    def forward(self, outputs: dict, target: torch.Tensor, rs_to_gs: torch.Tensor | None = None):
         parts: dict[str, torch.Tensor | float] = {
             "charbonnier": 0.0,
             "perceptual": 0.0,
             "variation": 0.0,
+            "displacement": 0.0,
         }
         t = target
         for i, img in enumerate(outputs["images"]):
@@ -99,9 +121,12 @@ class JCDLoss(nn.Module):
                 parts["perceptual"] = parts["perceptual"] + self.perceptual(img, t)
         for d in outputs["displacements"]:
             parts["variation"] = parts["variation"] + variation(d)
+            if self.cfg.displacement_weight > 0 and rs_to_gs is not None:
+                parts["displacement"] = parts["displacement"] + displacement_error(d, rs_to_gs)
         total = (
             self.cfg.charbonnier_weight * parts["charbonnier"]
             + self.cfg.perceptual_weight * parts["perceptual"]
             + self.cfg.variation_weight * parts["variation"]
+            + self.cfg.displacement_weight * parts["displacement"]
         )
         return total, {k: float(v.detach() if torch.is_tensor(v) else v) for k, v in parts.items()}

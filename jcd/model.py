@@ -10,7 +10,10 @@ shapes equal the official ones (`jcd.official` converts its checkpoints).
 
 rssim's deviations are named options of `JCDConfig`, off by default: ``identity_init``
 (each image is a residual on the current RS frame, with the residual heads at zero, so a
-fresh model is the identity) and ``width`` (every channel count scaled, for tiny models).
+fresh model is the identity), ``width`` (every channel count scaled, for tiny models), and
+the geometry options (``geometry``: each image is a residual on the current frame warped
+by the model's own displacement field; ``classical_base``: on the classical unroll of
+`jcd.unroll`; ``max_displacement``: the cost volumes' range).
 
 Shapes: B batch, H x W the input size (multiples of 4), c = (32, 64, 128) * width.
 """
@@ -24,11 +27,13 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from .ops import correlation, deform_conv3x3, forward_warp
+from .ops import backward_warp, correlation, deform_conv3x3, forward_warp
 
 M = TypeVar("M", bound=nn.Module)
 
 MAX_DISP = 4
+#: the widest cost volume jcd builds ((2 * 16 + 1)^2 channels)
+MAX_DISP_LIMIT = 16
 DCN_GROUPS = 8
 #: the widest model jcd builds (4x the published channels, ~120 M parameters)
 MAX_WIDTH = 4.0
@@ -111,12 +116,14 @@ class FlowDecoder(nn.Module):
     (B, 2, H, W), (B, 2, H/2, W/2), (B, 2, H/4, W/4) in pixels of their scale per unit of
     the time map, except the full-scale one: as published it is the 1/2-scale field
     upsampled (nearest) and *not* doubled, so it is half the geometric motion at full
-    scale; the network learns its warps with that field.
+    scale; the network learns its warps with that field.  ``geometric`` (the geometry
+    option, whose base image is warped by it) upsamples bilinearly and doubles it.
     """
 
-    def __init__(self, width: float):
+    def __init__(self, width: float, max_disp: int = MAX_DISP, geometric: bool = False):
         super().__init__()
-        ncorr = (2 * MAX_DISP + 1) ** 2
+        self.max_disp, self.geometric = max_disp, geometric
+        ncorr = (2 * max_disp + 1) ** 2
         self.dense4 = DenseStack(ncorr, _scaled(FLOW_WIDTHS_4, width))
         self.flow4 = conv(self.dense4.channels, 2)
         self.upflow4 = nn.ConvTranspose2d(2, 2, 4, 2, 1)
@@ -125,16 +132,24 @@ class FlowDecoder(nn.Module):
         self.flow2 = conv(self.dense2.channels, 2)
 
     def forward(self, a2, b2, a4, b4):
-        x = self.dense4(_cost(b4, a4))
+        x = self.dense4(_cost(b4, a4, self.max_disp))
         v4 = self.flow4(x)
         up = self.upflow4(v4)
-        x = self.dense2(torch.cat([_cost(b2, a2), self.upfeat4(x), up], 1))
+        x = self.dense2(torch.cat([_cost(b2, a2, self.max_disp), self.upfeat4(x), up], 1))
         v2 = self.flow2(x) + 2.0 * up
+        if self.geometric:
+            return 2.0 * F.interpolate(v2, scale_factor=2, mode="bilinear"), v2, v4
         return F.interpolate(v2, scale_factor=2, mode="nearest"), v2, v4
 
+    def zero_(self) -> None:
+        """Zero the velocity heads: a zero field until training moves them."""
+        for head in (self.flow4, self.flow2, self.upflow4):
+            nn.init.zeros_(head.weight)
+            nn.init.zeros_(head.bias)  # type: ignore[arg-type]  # all three have one
 
-def _cost(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    return F.leaky_relu(correlation(a, b, MAX_DISP), 0.1)
+
+def _cost(a: torch.Tensor, b: torch.Tensor, max_disp: int) -> torch.Tensor:
+    return F.leaky_relu(correlation(a, b, max_disp), 0.1)
 
 
 def _scaled(widths: tuple[int, ...], width: float) -> tuple[int, ...]:
@@ -230,6 +245,15 @@ class JCDConfig:
     identity_init: rssim's option; each image is the current RS frame (average-pooled to
     its scale) plus a residual whose head starts at zero, so a fresh model returns its
     input (a fresh published model starts several dB below the identity).
+    geometry: rssim's geometry option; each image is the current RS frame (pooled to its
+    scale) backward-warped by the model's displacement field (the mean over neighbours;
+    full scale: the 1/2 field upsampled bilinearly and doubled), plus a residual.  The
+    velocity and residual heads start at zero, so a fresh model is the identity; the
+    field can be supervised by rssim's ``rs_to_gs`` (loss.displacement_weight).
+    classical_base: each image is the classical unroll (`jcd.unroll`, with each sample's
+    readout ratio) of the current frame plus a residual (heads at zero: a fresh model is
+    the classical unroll).  Excludes ``geometry``.
+    max_displacement: the cost volumes' range in cells (published 4: +-16 px at 1/4 scale).
     """
 
     width: float = 1.0
@@ -237,6 +261,19 @@ class JCDConfig:
     no_dcn: bool = False
     single_warp: bool = False
     identity_init: bool = False
+    geometry: bool = False
+    classical_base: bool = False
+    max_displacement: int = MAX_DISP
+
+    def problem(self) -> str | None:
+        """What makes this config unbuildable (checked before any layer is built), or None."""
+        if not 0 < self.width <= MAX_WIDTH:
+            return f"width must be in (0, {MAX_WIDTH:g}], got {self.width}"
+        if self.geometry and self.classical_base:
+            return "geometry and classical_base are two bases: choose one"
+        if not 1 <= self.max_displacement <= MAX_DISP_LIMIT:
+            return f"max_displacement must be in [1, {MAX_DISP_LIMIT}], got {self.max_displacement}"
+        return None
 
     def channels(self) -> tuple[int, int, int]:
         # multiples of DCN_GROUPS so that every fusion width splits into 8 groups
@@ -254,7 +291,9 @@ class JCD(nn.Module):
       frames: (B, 3, 3, H, W) RS frames (previous, current, next), RGB in [0, 1]; with
       ``single_warp`` also (B, 2, 3, H, W) (previous, current): the next frame is unused;
       time_map: (B, 1, H, W) each row's readout time normalised over the full frame,
-      ``row / (H_full - 1) - 0.5`` for a top-to-bottom scan, built before cropping.
+      ``row / (H_full - 1) - 0.5`` for a top-to-bottom scan, built before cropping;
+      readout_ratio: (B,) readout span / frame period of each sample's camera, read only
+      by ``classical_base`` (None: 1.0).
     Returns a dict:
       "images": [(B, 3, H, W), (B, 3, H/2, W/2), (B, 3, H/4, W/4)], the GS sharp estimate
       of the current frame, finest first;
@@ -266,10 +305,14 @@ class JCD(nn.Module):
         super().__init__()
         self.config = config or JCDConfig(**switches)
         cfg = self.config
+        if cfg.problem():
+            raise ValueError(f"JCDConfig: {cfg.problem()}")
         c = cfg.channels()
         self.streams = 2 if cfg.single_warp else 3
         self.encoder = Encoder(c)
-        self.flow = FlowDecoder(cfg.width)
+        self.flow = FlowDecoder(cfg.width, cfg.max_displacement, geometric=cfg.geometry)
+        if cfg.geometry:
+            self.flow.zero_()
         self.deblur = (
             None if cfg.no_middle_stream else DeblurStream(c[2], max(8, int(round(64 * cfg.width))))
         )
@@ -289,17 +332,28 @@ class JCD(nn.Module):
         )
         self.dec1 = res_stack(c[0] + 3)
         self.out1 = conv(c[0] + 3, 3)
-        if cfg.identity_init:
+        if self.residual_base:
             for head in (self.out4, self.out2, self.out1):
                 nn.init.zeros_(head.weight)
                 nn.init.zeros_(head.bias)  # type: ignore[arg-type]  # conv() always has one
+
+    @property
+    def residual_base(self) -> bool:
+        """Whether each image is a residual on a base image (heads start at zero)."""
+        c = self.config
+        return c.identity_init or c.geometry or c.classical_base
 
     @property
     def frames_needed(self) -> int:
         """Input frames per window: 2 (previous, current) with ``single_warp``, else 3."""
         return 2 if self.config.single_warp else 3
 
-    def forward(self, frames: torch.Tensor, time_map: torch.Tensor) -> dict:
+    def forward(
+        self,
+        frames: torch.Tensor,
+        time_map: torch.Tensor,
+        readout_ratio: torch.Tensor | None = None,
+    ) -> dict:
         b, n, _, h, w = frames.shape
         if n not in (self.frames_needed, 3) or h % 4 or w % 4:
             raise ValueError(
@@ -325,12 +379,7 @@ class JCD(nn.Module):
             warps4.append(forward_warp(f4[:, 1], d4))
             disps += [d1, d2, d4]
 
-        cur = frames[:, 1]
-        base = (
-            (cur, F.avg_pool2d(cur, 2), F.avg_pool2d(cur, 4))
-            if self.config.identity_init
-            else (0, 0, 0)
-        )
+        base = self._base(frames, time_map, disps, readout_ratio)
         middle4 = f4[:, 1] if self.deblur is None else self.deblur(f4[:, 1])
         x4 = self.dec4(self.fuse4(_streams(warps4, middle4)))
         img4 = base[2] + self.out4(x4)
@@ -341,6 +390,22 @@ class JCD(nn.Module):
         x1 = self.dec1(torch.cat([x1, _nearest2(img2)], 1))
         img1 = base[0] + self.out1(x1)
         return {"images": [img1, img2, img4], "displacements": disps}
+
+    def _base(self, frames, time_map, disps, readout_ratio) -> tuple:
+        """The images the residual heads add to, finest first (zeros as published)."""
+        cfg, cur = self.config, frames[:, 1]
+        if cfg.classical_base:
+            from .unroll import unroll_batch
+
+            cur = unroll_batch(frames[:, 0], cur, time_map, readout_ratio)
+        if cfg.geometry:
+            per_scale = len(disps) // 3
+            fields = [sum(disps[k::3]) / per_scale for k in range(3)]  # neighbours' mean
+            pooled = (cur, F.avg_pool2d(cur, 2), F.avg_pool2d(cur, 4))
+            return tuple(backward_warp(img, d) for img, d in zip(pooled, fields))
+        if self.residual_base:
+            return cur, F.avg_pool2d(cur, 2), F.avg_pool2d(cur, 4)
+        return 0, 0, 0
 
 
 def _streams(warps: list[torch.Tensor], middle: torch.Tensor) -> torch.Tensor:

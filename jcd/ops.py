@@ -7,6 +7,9 @@
   pixels around round(q) with weight exp(-|t - q|^2 / (2 * 0.5)); the output is
   sum(w f) / (sum(w) + 1e-8).  Splatting blurs: an integer shift is reproduced only up to
   the normalised kernel.
+* `backward_warp`: bilinear resampling of an image at ``x - D(x)`` (borders replicated):
+  with D the RS -> GS displacement evaluated on the GS grid, this is the GS image to
+  first order (the classical unroll's remap, differentiable).
 * `deform_conv3x3`: modulated deformable convolution, torchvision's maths, faster on CPU.
 
 Coordinates are pixel indices (x right, y down); displacements are in pixels.
@@ -71,6 +74,25 @@ def forward_warp(
             num = num.scatter_add(2, index.expand(b, c, h * w), flat * weight)
             den = den.scatter_add(2, index, weight)
     return (num / (den + EPS)).reshape(b, c, h, w)
+
+
+def backward_warp(image: torch.Tensor, displacement: torch.Tensor) -> torch.Tensor:
+    """``image`` sampled at ``x - displacement(x)``.
+
+    image: (B, C, H, W); displacement: (B, 2, H, W), (dx, dy) in pixels.  Returns
+    (B, C, H, W); samples outside the image take the nearest border pixel.
+    """
+    b, c, h, w = image.shape
+    ys, xs = torch.meshgrid(
+        torch.arange(h, device=image.device, dtype=image.dtype),
+        torch.arange(w, device=image.device, dtype=image.dtype),
+        indexing="ij",
+    )
+    px = xs - displacement[:, 0]
+    py = ys - displacement[:, 1]
+    # align_corners=True: -1..1 are the centres of pixels 0..W-1
+    grid = torch.stack([2 * px / max(w - 1, 1) - 1, 2 * py / max(h - 1, 1) - 1], -1)
+    return F.grid_sample(image, grid, mode="bilinear", padding_mode="border", align_corners=True)
 
 
 def deform_conv3x3(

@@ -85,7 +85,8 @@ class Study:
             "--splits",
             g.splits,
             "--gt",
-            "none",
+            # the displacement supervision's ground truth (row copy has none)
+            "rs_to_gs" if arm.kind == "rssim" else "none",
             "--no-progress",
         ]
         config = arm.config or g.config
@@ -98,9 +99,14 @@ class Study:
         return cmd
 
     def data_folder(self, arm: Arm) -> Path:
-        """Where a generated arm's data lives: named by its recipe and its command's hash."""
-        cmd = self.generate_command(arm, Path("OUT"))
-        key = hashlib.sha256(json.dumps(cmd[len(RSSIM) :]).encode()).hexdigest()[:10]
+        """Where a generated arm's data lives: named by its recipe and a hash of its command,
+        with the rssim config's contents in place of its path (a moved checkout keeps its
+        data)."""
+        cmd = self.generate_command(arm, Path("OUT"))[len(RSSIM) :]
+        if "--config" in cmd:
+            at = cmd.index("--config") + 1
+            cmd[at] = hashlib.sha256(Path(cmd[at]).read_bytes()).hexdigest()
+        key = hashlib.sha256(json.dumps(cmd).encode()).hexdigest()[:10]
         return self.out / "data" / f"{arm.kind}-{key}"
 
     def ensure_data(self, arm: Arm) -> None:
@@ -134,6 +140,11 @@ class Study:
         return base.train_split if base.kind == "dataset" else "train"
 
     # ---------------------------------------------------------------- training
+    @property
+    def scored_arms(self) -> list[Arm]:
+        """The arms that are rows of the tables (not the data-only ones)."""
+        return [a for a in self.cfg.arms if a.trained]
+
     def arm_folder(self, arm: Arm) -> Path:
         return self.out / "arms" / arm.name
 
@@ -150,7 +161,7 @@ class Study:
         weights = folder / "weights.pt"
         if weights.is_file():
             return weights
-        t = self.cfg.training
+        t = self.cfg.training_of(arm)
         window = 2 if t.model.single_warp else 3
         windows = sum(
             len(RSCDWindows(scan(r, self.train_split(arm), lay), frames=window))
@@ -241,6 +252,7 @@ class Study:
             readout_direction=target.readout_direction,
             unroll_ratio=None if weights is not None else target.readout_ratio,
             unroll_window=self.window,
+            readout_ratio=target.readout_ratio,
         )
         done.write_text(json.dumps(summary, indent=1, sort_keys=True))
         return summary
@@ -253,7 +265,7 @@ class Study:
             if arm.kind in GENERATED:
                 self.ensure_data(arm)
         weights: dict[str, Path | None] = {}
-        for arm in self.cfg.arms:
+        for arm in self.scored_arms:
             weights[arm.name] = (
                 None
                 if arm.kind == "classical"
@@ -261,7 +273,7 @@ class Study:
             )
         ablation = None
         if self.cfg.study.identity_ablation_steps:
-            first = self.cfg.arms[0]
+            first = self.scored_arms[0]
             ablation = self.out / "arms" / f"{first.name}__default_init"
             self.train_arm(
                 first, self.cfg.study.identity_ablation_steps, ablation, {"identity_init": False}
@@ -277,12 +289,11 @@ class Study:
 def readout_ratio_of(dataset: Path) -> float:
     """Readout span / frame period of a generated dataset's camera (its first meta.json);
     1.0 when it records none."""
+    from .data import readout_ratio_in
+
     for meta in sorted(Path(dataset).glob("*/rssim/*/meta.json")):
-        try:
-            timing = json.loads(meta.read_text())["timing"]
-            return float(timing["readout_time"]) * float(timing["frame_rate"])
-        except (OSError, ValueError, KeyError, TypeError):
-            break
+        ratio = readout_ratio_in(meta)
+        return 1.0 if ratio is None else ratio
     return 1.0
 
 

@@ -31,7 +31,7 @@ def _fmt(v, digits: int) -> str:
 
 def write_report(study, scores: dict, ablation: Path | None) -> Path:
     out = study.out
-    arms = [a.name for a in study.cfg.arms]
+    arms = [a.name for a in study.scored_arms]
     tests = study.test_targets()
     with open(out / "results.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -149,7 +149,7 @@ def _bars(scores, arms, tests, path: Path) -> None:
 def _curves(study, ablation: Path | None, path: Path) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 3.4), dpi=100)
-    runs = [(a.name, study.arm_folder(a)) for a in study.cfg.arms if a.kind != "classical"]
+    runs = [(a.name, study.arm_folder(a)) for a in study.scored_arms if a.kind != "classical"]
     if ablation is not None:
         runs.append((f"{study.cfg.arms[0].name}, default init", ablation))
     for name, folder in runs:
@@ -182,20 +182,26 @@ def _sheets(study, tests, folder: Path) -> None:
     folder.mkdir(exist_ok=True)
     trained = {
         a.name: checkpoint.model_from(checkpoint.load(study.arm_folder(a) / "weights.pt")).eval()
-        for a in study.cfg.arms
+        for a in study.scored_arms
         if a.kind != "classical"
     }
     for t in tests:
         item = RSCDWindows(
-            scan(t.root, t.split, t.layout, t.readout_direction), frames=study.window
+            scan(t.root, t.split, t.layout, t.readout_direction, t.readout_ratio),
+            frames=study.window,
         )[0]
         models = {
             a.name: trained.get(a.name) or ClassicalUnroll(t.readout_ratio, study.window)
-            for a in study.cfg.arms
+            for a in study.scored_arms
         }
         tiles = [("input", to_uint8(item["frames"][1]))]
         tiles += [
-            (name, to_uint8(restore(m, item["frames"], item["time_map"])))
+            (
+                name,
+                to_uint8(
+                    restore(m, item["frames"], item["time_map"], float(item["readout_ratio"]))
+                ),
+            )
             for name, m in models.items()
         ]
         tiles.append(("target", to_uint8(item["target"])))

@@ -286,8 +286,8 @@ def _step(
     """One optimiser step on ``batch``; returns (loss, PSNR of the finest output)."""
     frames, tm = batch["frames"].to(device), batch["time_map"].to(device)
     target = batch["target"].to(device)
-    outputs = net(frames, tm)
-    loss, _ = criterion(outputs, target)
+    outputs = net(frames, tm, batch["readout_ratio"].to(device))
+    loss, _ = criterion(outputs, target, batch["rs_to_gs"].to(device))
     if not torch.isfinite(loss):  # before the step: the weights stay as last saved
         raise TrainError(
             f"the loss is {float(loss.detach())} at step {sched.last_epoch + 1}; stopped, nothing saved "

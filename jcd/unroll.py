@@ -60,12 +60,33 @@ def unroll(
     )
 
 
+def unroll_batch(
+    previous: torch.Tensor,
+    current: torch.Tensor,
+    time_map: torch.Tensor,
+    readout_ratio: torch.Tensor | float | None = None,
+) -> torch.Tensor:
+    """`unroll` over a batch: previous, current (B, 3, H, W) in [0, 1]; time_map
+    (B, 1, H, W); readout_ratio (B,), one number, or None (1.0).  Returns (B, 3, H, W) in
+    [0, 1] on uint8 levels, without gradient (OpenCV's flow is not differentiable)."""
+    b = current.shape[0]
+    ratios = torch.ones(b) if readout_ratio is None else torch.as_tensor(readout_ratio).float()
+    ratios = ratios.expand(b) if ratios.dim() == 0 else ratios
+    out = []
+    for i in range(b):
+        prev, cur = (np.ascontiguousarray(to_uint8(x[i].detach())) for x in (previous, current))
+        img = unroll(cur, prev, time_map[i, 0].detach().cpu().numpy(), float(ratios[i]))
+        out.append(torch.from_numpy(img).permute(2, 0, 1).float() / 255.0)
+    return torch.stack(out).to(current.device)
+
+
 class ClassicalUnroll(nn.Module):
     """`unroll` behind JCD's interface.
 
     forward(frames, time_map): frames (B, n >= 2, 3, H, W) RS frames in [0, 1], previous
     first and current second; time_map (B, 1, H, W).  Returns {"images": [(B, 3, H, W)]},
     the unrolled current frames, quantised to uint8 levels as the protocol scores them.
+    Its own readout ratio is used (a study scores it with each test set's).
     """
 
     def __init__(self, readout_ratio: float = 1.0, frames_needed: int = 2):
@@ -76,10 +97,5 @@ class ClassicalUnroll(nn.Module):
         #: the window it is given (2: pairs; 3: scored like a three-frame JCD); it reads two
         self.frames_needed = frames_needed
 
-    def forward(self, frames: torch.Tensor, time_map: torch.Tensor) -> dict:
-        out = []
-        for b in range(frames.shape[0]):
-            prev, cur = (np.ascontiguousarray(to_uint8(frames[b, i])) for i in (0, 1))
-            img = unroll(cur, prev, time_map[b, 0].cpu().numpy(), self.readout_ratio)
-            out.append(torch.from_numpy(img).permute(2, 0, 1).float() / 255.0)
-        return {"images": [torch.stack(out).to(frames.device)]}
+    def forward(self, frames: torch.Tensor, time_map: torch.Tensor, readout_ratio=None) -> dict:
+        return {"images": [unroll_batch(frames[:, 0], frames[:, 1], time_map, self.readout_ratio)]}

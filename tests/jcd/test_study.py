@@ -184,6 +184,14 @@ rowcopy_fps = 240
 name = "classical"
 kind = "classical"
 
+[[arms]]
+name = "geometry"   # rssim's data again, with its own model and loss tables
+kind = "mixture"
+parts = ["rssim"]
+weights = [1.0]
+model = {{ geometry = true, max_displacement = 6 }}
+loss = {{ displacement_weight = 1.0 }}
+
 [[tests]]
 name = "pairs"
 root = "{pairs}"
@@ -211,9 +219,16 @@ def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert {(r["arm"], r["test"]) for r in rows} == {
         (a, t)
-        for a in ("identity", "rssim", "rowcopy_fastec", "classical")
+        for a in ("identity", "rssim", "rowcopy_fastec", "classical", "geometry")
         for t in ("rssim", "rowcopy_fastec", "pairs", "real")
     }
+    # the geometry arm trained its own model on rssim's data with its ground truth
+    from jcd.config import load_config
+
+    geometry = load_config(out / "arms" / "geometry.toml")
+    assert geometry.model.geometry and geometry.loss.displacement_weight == 1.0
+    assert not load_config(out / "arms" / "rssim.toml").model.geometry
+    assert list((Path(geometry.data.sources[0].root)).glob("train/rssim/*/gt/rs_to_gs/*.exr"))
     # the classical arm trains nothing and is scored with each set's readout ratio
     assert not (out / "arms" / "classical").exists()
     assert (
@@ -278,6 +293,9 @@ def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
     [
         (('kind = "rowcopy"', 'kind = "rowcast"'), "unknown kind 'rowcast'"),
         (("steps = 3\n", "steps = 0\n"), "zero budget"),
+        (("max_displacement = 6", "max_displacement = 99"), "max_displacement must be in"),
+        (("max_displacement = 6", "max_displacment = 6"), "max_displacment"),
+        (("weights = [1.0]\n", "weights = [1.0]\ntrained = false\n"), "trained = false is for"),
         (('layout = "pairs"', 'layout = "pairs"\nsplit = "x"'), None),
     ],
 )
@@ -302,7 +320,11 @@ def test_study_profiles_parse():
 
     for name in ("study_cpu.toml", "study_gpu.toml"):
         cfg = load_study(ROOT / "jcd" / "configs" / name)
-        assert {"rssim", "rowcopy_fastec", "rowcopy_gopro"} <= {a.name for a in cfg.arms}
+        arms = {a.name: a for a in cfg.arms}
+        assert {"classical", "published", "geometry", "geometry_no_gt"} <= set(arms), name
+        assert cfg.training_of(arms["geometry"]).loss.displacement_weight > 0
+        assert cfg.training_of(arms["geometry_no_gt"]).loss.displacement_weight == 0
+        assert not cfg.training_of(arms["published"]).model.geometry
         assert cfg.training.model.single_warp  # scores pairs too
 
 

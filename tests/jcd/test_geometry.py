@@ -1,0 +1,167 @@
+"""The geometry options (#21): an image-level warp base, the classical unroll as a base,
+displacement supervision from rssim's rs_to_gs, and the study's per-arm tables."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F
+
+from jcd.cli import main
+from jcd.data import RSCDWindows, scan
+from jcd.losses import CHARBONNIER_EPS, JCDLoss, LossConfig, displacement_error
+from jcd.model import JCD, JCDConfig
+from jcd.ops import backward_warp
+from jcd.unroll import unroll_batch
+from jcd_fixtures import TINY_CONFIG, make_bsrscd
+
+#: the fixture's RS frames show the GS content 0.7 px further right: rs(x) = gs(x + 0.7)
+SHIFT = 0.7
+
+
+def inputs(b, h, w, n=2, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    frames = torch.rand(b, n, 3, h, w, generator=g)
+    rows = torch.arange(h, dtype=torch.float32) / (h - 1) - 0.5
+    return frames, rows.view(1, 1, h, 1).expand(b, 1, h, w).contiguous()
+
+
+def add_ground_truth(root, split="train", ratio=1.0):
+    """rssim's meta.json and rs_to_gs EXRs for a make_bsrscd tree (rs p + d = gs point)."""
+    from rssim.io import write_gt
+
+    for seq in sorted((root / split / "rolling").iterdir()):
+        folder = root / split / "rssim" / seq.name
+        (folder / "gt" / "rs_to_gs").mkdir(parents=True)
+        timing = {
+            "readout_direction": "top_to_bottom",
+            "readout_time": ratio / 15,
+            "frame_rate": 15,
+        }
+        (folder / "meta.json").write_text(json.dumps({"timing": timing}))
+        for png in seq.iterdir():
+            h, w = np.asarray(__import__("PIL.Image").Image.open(png)).shape[:2]
+            d = np.zeros((h, w, 2), np.float32)
+            d[..., 0] = SHIFT
+            write_gt(folder / "gt" / "rs_to_gs" / f"{png.stem}.exr", "rs_to_gs", d)
+    return root
+
+
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        JCDConfig(width=0.25, single_warp=True, geometry=True, max_displacement=6),
+        JCDConfig(width=0.25, geometry=True),
+    ],
+)
+def test_a_fresh_geometry_model_is_the_identity(cfg):
+    frames, tm = inputs(2, 24, 32, n=3)
+    out = JCD(cfg)(frames, tm)
+    assert torch.allclose(out["images"][0], frames[:, 1], atol=1e-5)
+    assert all(float(d.detach().abs().max()) == 0 for d in out["displacements"])
+
+
+def test_a_fresh_classical_base_model_is_the_classical_unroll():
+    frames, tm = inputs(2, 32, 32)
+    ratio = torch.tensor([1.0, 0.5])
+    out = JCD(width=0.25, single_warp=True, classical_base=True)(frames, tm, ratio)
+    expected = unroll_batch(frames[:, 0], frames[:, 1], tm, ratio)
+    assert torch.allclose(out["images"][0], expected, atol=1e-5)
+    # and the ratio reaches it: r = 0 is the identity (on uint8 levels)
+    zero = JCD(width=0.25, single_warp=True, classical_base=True)(frames, tm, torch.zeros(2))
+    assert torch.allclose(zero["images"][0], torch.round(frames[:, 1] * 255) / 255, atol=1e-5)
+
+
+def test_backward_warp_fetches_from_x_minus_d():
+    img = torch.arange(5 * 7, dtype=torch.float32).view(1, 1, 5, 7)
+    d = torch.zeros(1, 2, 5, 7)
+    d[:, 0], d[:, 1] = 2.0, 1.0
+    out = backward_warp(img, d)
+    assert torch.allclose(out[0, 0, 1:, 2:], img[0, 0, :-1, :-2], atol=1e-4)
+    half = backward_warp(img, d * 0.25)  # bilinear between neighbours
+    assert float(half[0, 0, 3, 3]) == pytest.approx(float(img[0, 0, 3, 3]) - 0.5 - 0.25 * 7)
+
+
+def test_the_displacement_loss_is_zero_on_the_ground_truth():
+    g = torch.Generator().manual_seed(1)
+    truth = torch.randn(2, 2, 16, 24, generator=g) * 5
+    for s in (1, 2, 4):
+        pooled = F.avg_pool2d(truth, s) / s if s > 1 else truth
+        assert float(displacement_error(pooled, truth)) == pytest.approx(CHARBONNIER_EPS)
+        assert float(displacement_error(pooled + 1.0, truth)) > 1.0
+    # unknown truth (NaN) is left out; no known pixel at all is no term
+    holes = truth.clone()
+    holes[:, :, :8] = torch.nan
+    wrong_top = truth.clone()
+    wrong_top[:, :, :8] += 9.0
+    assert float(displacement_error(wrong_top, holes)) == pytest.approx(CHARBONNIER_EPS)
+    assert float(displacement_error(truth, torch.full_like(truth, torch.nan))) == 0.0
+    # it enters the total with its weight
+    out = {"images": [torch.zeros(2, 3, 16, 24)], "displacements": [truth + 1.0]}
+    target = torch.zeros(2, 3, 16, 24)
+    cfg = LossConfig(perceptual_weight=0.0, variation_weight=0.0, charbonnier_weight=0.0)
+    for weight in (0.0, 2.0):
+        total, parts = JCDLoss(cfg.__class__(**{**cfg.__dict__, "displacement_weight": weight}))(
+            out, target, truth
+        )
+        assert float(total) == pytest.approx(weight * parts["displacement"])
+
+
+def test_rssim_ground_truth_and_readout_ratio_are_read_and_cropped(tmp_path):
+    root = add_ground_truth(make_bsrscd(tmp_path / "d", splits=("train",)), ratio=0.5)
+    seqs = scan(root, "train")
+    assert seqs[0].readout_ratio == pytest.approx(0.5)
+    item = RSCDWindows(seqs, crop=(16, 16), frames=2)[0]
+    assert tuple(item["rs_to_gs"].shape) == (2, 16, 16)
+    assert torch.allclose(item["rs_to_gs"][0], torch.full((16, 16), SHIFT))
+    assert float(item["readout_ratio"]) == pytest.approx(0.5)
+    # data without ground truth: NaN, read with the caller's ratio
+    plain = make_bsrscd(tmp_path / "p", splits=("train",))
+    item = RSCDWindows(scan(plain, "train", readout_ratio=0.25), frames=2)[0]
+    assert torch.isnan(item["rs_to_gs"]).all() and float(item["readout_ratio"]) == 0.25
+
+
+def test_the_geometry_option_trains_on_ground_truth(tmp_path):
+    root = add_ground_truth(make_bsrscd(tmp_path / "d", splits=("train",), h=32, w=32))
+    config = tmp_path / "c.toml"
+    config.write_text(
+        TINY_CONFIG.format(root=root)
+        .replace("[model]\n", "[model]\nsingle_warp = true\ngeometry = true\n")
+        .replace("[loss]\n", "[loss]\ndisplacement_weight = 1.0\n")
+    )
+    assert (
+        main(["train", "--config", str(config), "--out", str(tmp_path / "r"), "--no-progress"]) == 0
+    )
+    rows = (tmp_path / "r" / "scalars.csv").read_text().splitlines()[1:]
+    assert len(rows) >= 4 and all(np.isfinite(float(r.split(",")[3])) for r in rows)
+    from jcd import checkpoint
+
+    model = checkpoint.model_from(checkpoint.load(tmp_path / "r" / "checkpoint.pt"))
+    assert model.config.geometry
+    # the field has left zero (the supervision moved it)
+    frames, tm = inputs(1, 32, 32)
+    with torch.no_grad():
+        assert float(model(frames, tm)["displacements"][1].abs().max()) > 0
+
+
+@pytest.mark.parametrize(
+    "model, loss, message",
+    [
+        ("geometry = true\nclassical_base = true\n", "", "two bases"),
+        ("max_displacement = 0\n", "", "max_displacement"),
+        ("", "displacement_weight = 1.0\n", "model.geometry = true"),
+    ],
+)
+def test_bad_geometry_configs_are_one_line_errors(tmp_path, capsys, model, loss, message):
+    config = tmp_path / "c.toml"
+    config.write_text(
+        TINY_CONFIG.format(root=make_bsrscd(tmp_path / "d"))
+        .replace("[model]\n", "[model]\n" + model)
+        .replace("[loss]\n", "[loss]\n" + loss)
+    )
+    assert main(["train", "--config", str(config), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and str(config) in err[0], err

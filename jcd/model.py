@@ -123,19 +123,19 @@ class FlowDecoder(nn.Module):
     def __init__(self, width: float, max_disp: int = MAX_DISP, geometric: bool = False):
         super().__init__()
         self.max_disp, self.geometric = max_disp, geometric
-        ncorr = (2 * max_disp + 1) ** 2
-        self.dense4 = DenseStack(ncorr, _scaled(FLOW_WIDTHS_4, width))
+        self.dense4 = DenseStack((2 * max_disp + 1) ** 2, _scaled(FLOW_WIDTHS_4, width))
         self.flow4 = conv(self.dense4.channels, 2)
         self.upflow4 = nn.ConvTranspose2d(2, 2, 4, 2, 1)
         self.upfeat4 = nn.ConvTranspose2d(self.dense4.channels, 2, 4, 2, 1)
-        self.dense2 = DenseStack(ncorr + 2 + 2, _scaled(FLOW_WIDTHS_2, width))
+        # the 1/2 level refines the upsampled coarse field locally: the published range
+        self.dense2 = DenseStack((2 * MAX_DISP + 1) ** 2 + 2 + 2, _scaled(FLOW_WIDTHS_2, width))
         self.flow2 = conv(self.dense2.channels, 2)
 
     def forward(self, a2, b2, a4, b4):
         x = self.dense4(_cost(b4, a4, self.max_disp))
         v4 = self.flow4(x)
         up = self.upflow4(v4)
-        x = self.dense2(torch.cat([_cost(b2, a2, self.max_disp), self.upfeat4(x), up], 1))
+        x = self.dense2(torch.cat([_cost(b2, a2, MAX_DISP), self.upfeat4(x), up], 1))
         v2 = self.flow2(x) + 2.0 * up
         if self.geometric:
             return 2.0 * F.interpolate(v2, scale_factor=2, mode="bilinear"), v2, v4
@@ -253,7 +253,8 @@ class JCDConfig:
     classical_base: each image is the classical unroll (`jcd.unroll`, with each sample's
     readout ratio) of the current frame plus a residual (heads at zero: a fresh model is
     the classical unroll).  Excludes ``geometry``.
-    max_displacement: the cost volumes' range in cells (published 4: +-16 px at 1/4 scale).
+    max_displacement: the 1/4-scale cost volume's range in cells (published 4: +-16 px);
+    the 1/2-scale one keeps the published 4 (it refines the upsampled coarse field).
     """
 
     width: float = 1.0

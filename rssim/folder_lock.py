@@ -12,8 +12,10 @@ naming the holder.  A lock is *stale* -- and is then taken over -- when
 Take-over renames the stale file away first (only one contender can), so two processes
 never both believe they hold a folder.  Locks are re-entrant within a process (a dataset
 sequence holds its folder, and the render inside it takes the same lock again).  A job
-whose lock was taken over (it stalled past the timeout) stops at its next frame with an
-error instead of writing beside the new holder.
+whose lock was taken over (it stalled past the timeout, or was stopped) writes nothing
+more: every rename onto an output file (`rssim.io.atomic_path`) first checks that the
+lock file still holds this job's token (`check_writes`), and the error names the new
+holder.
 """
 
 from __future__ import annotations
@@ -72,8 +74,21 @@ def is_stale(record: dict, now: float | None = None) -> bool:
 
 
 def holder(record: dict) -> str:
+    if "pid" not in record:
+        return "another writer (the folder's lock file is gone: it finished or was removed)"
     age = time.time() - float(record.get("heartbeat", 0))
     return f"pid {record.get('pid')} on {record.get('host')} (heartbeat {age:.0f} s ago)"
+
+
+def check_writes(path: Path) -> None:
+    """Raise if ``path`` lies in a folder this process held and has lost (called before
+    every rename onto an output file)."""
+    parent = Path(path).resolve().parent
+    with _held_guard:
+        locks = [(folder, lk) for folder, lk in _held.items()]
+    for folder, lk in locks:
+        if parent == folder or folder in parent.parents:
+            lk.check()
 
 
 def live_lock_below(root: Path, pattern: str) -> tuple[Path, dict] | None:
@@ -203,7 +218,7 @@ class FolderLock:
         while not self._stop.wait(min(HEARTBEAT_S, STALE_AFTER_S / 4)):
             record = read_lock(self.folder)
             if record is None or record.get("token") != self.token:
-                self.lost = record or {"host": "?", "pid": "?", "heartbeat": 0}
+                self.lost = record or {}
                 return
             try:
                 tmp = self._write_temp()
@@ -212,7 +227,13 @@ class FolderLock:
                 pass  # a transient failure; the next beat retries
 
     def check(self) -> None:
-        """Raise when another writer has taken this folder over (call between frames)."""
+        """Raise when another writer has taken this folder over: the heartbeat saw it, or
+        the lock file holds another token now (read here: a job that was stopped and
+        continued would otherwise write until its next beat)."""
+        if self.lost is None:
+            record = read_lock(self.folder)
+            if record is None or record.get("token") != self.token:
+                self.lost = record or {}
         if self.lost is not None:
             raise RssimError(
                 f"{self.folder}: lost its lock to {holder(self.lost)} (this job stalled "

@@ -18,6 +18,7 @@ import numpy as np
 
 from .colour import LUMA
 from .errors import RssimError
+from .folder_lock import check_writes
 
 
 def cannot_write(path, error: OSError) -> RssimError:
@@ -44,6 +45,7 @@ def atomic_path(path: Path):
     try:
         yield Path(tmp)
         os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual file mode
+        check_writes(path)  # a job that lost its folder's lock renames nothing onto it
         os.replace(tmp, path)
     except OSError as e:
         _remove(tmp)

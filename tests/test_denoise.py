@@ -142,3 +142,52 @@ def test_blend_keeps_exact_pixels_and_fills_black_dropouts():
     out = denoise(img, albedo, normal, "oidn", variance=var)
     assert np.array_equal(out[:, :28], img[:, :28])  # exact half untouched
     assert out[20, 48].mean() > 0.02  # the dropout is filled
+
+
+def _heavy_tailed(rng, h=96, w=128, spp=8, hit=0.05):
+    """A grey image whose every sample is 0 or truth / hit (rare bright paths): the raw
+    mean, its per-pixel variance of the mean, and the truth."""
+    y, x = np.mgrid[:h, :w]
+    truth = 0.3 + 0.15 * np.sin(x / 9.0) * np.cos(y / 13.0)
+    samples = (rng.random((spp, h, w)) < hit) * (truth / hit)
+    mean = samples.mean(0)
+    var = np.maximum((samples**2).mean(0) - mean**2, 0) / (spp - 1)
+    grey = lambda v: np.repeat(v[..., None], 3, -1).astype(np.float32)  # noqa: E731
+    return grey(mean), var.astype(np.float32), truth
+
+
+def test_the_denoised_mean_is_matched_where_the_raw_estimate_has_converged():
+    """A denoiser that removes bright outliers darkens (here by 40 %); matching its local
+    means to the raw estimate's puts the mean back within the estimate's own error, and
+    keeps the denoised picture (a smooth one, not the speckles)."""
+    from scipy.ndimage import gaussian_filter
+
+    from rssim.denoise import match_local_mean
+
+    rng = np.random.default_rng(3)
+    raw, var, truth = _heavy_tailed(rng)
+    dark = 0.6 * gaussian_filter(raw, (3, 3, 0))
+    fixed = match_local_mean(dark, raw, var)
+    se = np.sqrt(var.sum()) / var.size
+    assert abs(dark[..., 0].mean() - truth.mean()) > 20 * se  # the biased input
+    assert abs(fixed[..., 0].mean() - truth.mean()) < 3 * se
+    # 32-px blocks (raw relative error about 5 %): within 3 of those of the truth
+    blocks = lambda a: a.reshape(3, 32, 4, 32).mean((1, 3))  # noqa: E731
+    assert np.abs(blocks(fixed[..., 0]) / blocks(truth) - 1).max() < 0.15
+    # the picture is the denoiser's (smooth), not the raw speckles
+    assert np.std(np.diff(fixed[..., 0], axis=1)) < 0.2 * np.std(np.diff(raw[..., 0], axis=1))
+
+
+def test_an_exact_estimate_fixes_the_mean_and_an_unconverged_one_leaves_it():
+    from rssim.denoise import match_local_mean
+
+    y, x = np.mgrid[:48, :64]
+    exact = np.repeat((0.2 + 0.1 * (x > 30))[..., None], 3, -1).astype(np.float32)
+    off = exact * 1.05
+    fixed = match_local_mean(off, exact, np.zeros((48, 64), np.float32))
+    assert abs(fixed.mean() / exact.mean() - 1) < 1e-3
+    # a 5 % difference well inside the raw mean's own error (over 20 % at every scale):
+    # it stands, moved by under a tenth
+    wild = np.full((48, 64), 10.0, np.float32)
+    kept = match_local_mean(off, exact, wild)
+    assert abs(kept.mean() / off.mean() - 1) < 0.005

@@ -81,6 +81,12 @@ HOSTILE = [
         'value="100000"/><integer name="height" value="100000"/>',
         ["100000x100000 film", "GiB", "--max-memory"],
     ),
+    (  # #24 2: the aov integrator's channels would be dropped without a word
+        '<emitter type="constant">',
+        '<integrator type="aov"><string name="aovs" value="dd.y:depth"/>'
+        '<integrator type="path"/></integrator><emitter type="constant">',
+        ["<integrator", "aov integrator's channels (dd.y:depth)", "--gt"],
+    ),
 ]
 
 
@@ -482,3 +488,60 @@ def test_scene_sample_count_is_the_default_spp(variant, tmp_path):
     scene.write_text(BASE.replace('value="$w"', 'value="8"'))
     assert main(["render", str(scene), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
     assert json.loads((tmp_path / "o" / "meta.json").read_text())["spp"]["rs_blur"] == 1
+
+
+def test_a_writer_that_lost_its_lock_renames_nothing_and_names_the_holder(tmp_path):
+    """#24 3.1: a job stopped (SIGSTOP) past the stale timeout and continued after another
+    writer took the folder over must not write its frame: every rename checks the lock."""
+    import json
+
+    from rssim.errors import RssimError
+    from rssim.folder_lock import LOCK_NAME, FolderLock
+    from rssim.io import write_json
+
+    folder = tmp_path / "c"
+    with FolderLock(folder):
+        write_json(folder / "meta.json", {"seed": 1})
+        thief = {"host": "elsewhere", "pid": 4242, "token": "theirs", "heartbeat": 0}
+        (folder / LOCK_NAME).write_text(json.dumps(thief))  # what a take-over leaves
+        with pytest.raises(RssimError, match="lost its lock to pid 4242 on elsewhere"):
+            write_json(folder / "meta.json", {"seed": 2})
+        assert json.loads((folder / "meta.json").read_text()) == {"seed": 1}
+        assert not list(folder.glob(".meta.*"))  # no temp file left either
+    other = tmp_path / "d"
+    with FolderLock(other):
+        (other / LOCK_NAME).unlink()  # the new holder finished and released it
+        with pytest.raises(RssimError, match="lock file is gone"):
+            write_json(other / "sub" / "x.json", {})
+    write_json(tmp_path / "free.json", {})  # outside any held folder: no check
+
+
+def test_a_replaced_sampler_is_a_note_in_meta_json(variant, tmp_path, capsys):
+    """#24 2: a scene's stratified sampler becomes independent sampling, and says so."""
+    import json
+
+    scene = tmp_path / "s.xml"
+    scene.write_text(BASE.replace('<sampler type="independent">', '<sampler type="multijitter">'))
+    out = tmp_path / "out"
+    assert (
+        main(
+            [
+                "render",
+                str(scene),
+                "--out",
+                str(out),
+                "--no-progress",
+                "--frames",
+                "1",
+                "--denoise",
+                "none",
+            ]
+        )
+        == 0
+    )
+    err = capsys.readouterr().err
+    notes = [
+        w for w in json.loads((out / "meta.json").read_text())["warnings"] if "multijitter" in w
+    ]
+    assert len(notes) == 1 and "replaced by independent" in notes[0] and "s.xml" in notes[0]
+    assert "multijitter" in err

@@ -292,6 +292,13 @@ def _read_sensor(root: ET.Element, path: Path) -> tuple[ET.Element, SensorDesc]:
     )
     if spp is not None and spp < 1:
         raise RssimError(f"{describe(path, samplers[0])}: sample_count must be >= 1, got {spp}")
+    kind = samplers[0].attrib.get("type", "independent") if samplers else "independent"
+    if kind != "independent":
+        note(
+            f"{describe(path, samplers[0])}: sampler {kind!r} is replaced by independent "
+            f"sampling (rssim draws each pixel's times and positions itself; its sample_count "
+            f"is kept)"
+        )
     camera = _strip_animation(sensor, path, "sensor")
     if camera is None:
         statics = [c for c in sensor if c.tag == "transform" and c.attrib.get("name") == "to_world"]
@@ -355,6 +362,14 @@ def _read_integrator(root: ET.Element, path: Path) -> IntegratorDesc:
     el = found[0]
     p = param_children(el)
     where = describe(path, el)
+    if el.attrib.get("type") == "aov":
+        aovs = param_value(p, "aovs", str, "", path)
+        raise RssimError(
+            f"{where}: the aov integrator's channels ({aovs or 'none named'}) are not rendered "
+            f"by rssim, which writes colour and its own ground truth: render its inner "
+            f"integrator for the colour, and use --gt (depth, rs_to_gs, flow_fwd, flow_bwd, "
+            f"line_time, object_id) for ground truth"
+        )
     depths = {
         name: param_value(p, name, int, default, path)
         for name, default in (("max_depth", -1), ("rr_depth", 5))

@@ -133,6 +133,17 @@ class DatasetLayout:
         """A developed PNG: kind rolling or global."""
         return self.sequence(split, kind, name) / frame_name(k, "png")
 
+    def sequences_on_disk(self) -> list[Path]:
+        """Every ``<split>/<kind>/<seq>`` folder, sorted (complete or not)."""
+        kinds = (self.ROLLING, self.GLOBAL, self.RENDER)
+        return sorted(
+            p
+            for split in SPLITS
+            for kind in kinds
+            for p in (self.root / split / kind).glob("*")
+            if p.is_dir()
+        )
+
     def complete_sequences(self) -> list[tuple[str, str]]:
         """(split, sequence name) of every sequence whose meta.json exists, sorted."""
         return sorted(

@@ -117,6 +117,15 @@ def test_growing_n_keeps_first_sequences(reference, tmp_path):
     now = tree(d)
     assert now == files
     assert all(now[k] == v for k, v in first.items())
+    # #24 12: fewer sequences than OUT holds would leave 0002 outside the manifest
+    p = gen(d, "--sequences", "2", "--gt", "depth,rs_to_gs", check=False)
+    err = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(err) == 1 and "0002" in err[0] and "--overwrite" in err[0]
+    assert tree(d) == files  # nothing written or removed
+    gen(d, "--sequences", "2", "--gt", "depth,rs_to_gs", "--overwrite")
+    assert not list(d.glob("*/*/0002"))
+    assert len(json.loads((d / "manifest.json").read_text())["sequences"]) == 2
+    assert all(tree(d)[k] == v for k, v in first.items())
 
 
 @pytest.mark.slow

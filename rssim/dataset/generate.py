@@ -25,7 +25,7 @@ from .. import __version__
 from ..errors import RssimError
 from ..folder_lock import holder, live_lock_below
 from ..io import cannot_write, write_json
-from ..layout import DatasetLayout
+from ..layout import DatasetLayout, sequence_name
 from .plan import GenerateSettings, is_complete, plan
 from .runners import make_runner
 from .sequence import run_sequence
@@ -42,6 +42,7 @@ def _claim(out: Path, settings: GenerateSettings) -> None:
         except ValueError:
             theirs = None
         if theirs == mine:
+            _claim_count(layout, settings)
             return
         if not settings.overwrite:
             raise RssimError(
@@ -68,6 +69,32 @@ def _claim(out: Path, settings: GenerateSettings) -> None:
     except OSError as e:
         raise cannot_write(out, e)
     write_json(ident, mine)
+
+
+def _claim_count(layout: DatasetLayout, settings: GenerateSettings) -> None:
+    """The same dataset with fewer sequences than OUT holds: the extra ones would stay on
+    disk outside manifest.json (and be read by trainers), so refuse, or with overwrite
+    remove them."""
+    wanted = {sequence_name(j) for j in range(settings.sequences)}
+    extra = [p for p in layout.sequences_on_disk() if p.name not in wanted]
+    if not extra:
+        return
+    if not settings.overwrite:
+        names = sorted({p.name for p in extra})
+        raise RssimError(
+            f"{layout.root}: holds sequences beyond --sequences {settings.sequences} "
+            f"({', '.join(names[:3])}{', ...' if len(names) > 3 else ''}), which would stay "
+            f"outside manifest.json; ask for them, use --overwrite to remove them, or another "
+            f"folder"
+        )
+    busy = live_lock_below(layout.root, f"*/{layout.RENDER}/*")
+    if busy is not None:
+        raise RssimError(
+            f"{layout.root}: cannot --overwrite while {busy[0]} is being written by {holder(busy[1])}"
+        )
+    for p in extra:
+        shutil.rmtree(p)
+    layout.manifest.unlink(missing_ok=True)  # rewritten for the sequences asked for
 
 
 def generate(out: str | Path, settings: GenerateSettings, progress: bool = True) -> Path | None:

@@ -191,3 +191,40 @@ def test_an_exact_estimate_fixes_the_mean_and_an_unconverged_one_leaves_it():
     wild = np.full((48, 64), 10.0, np.float32)
     kept = match_local_mean(off, exact, wild)
     assert abs(kept.mean() / off.mean() - 1) < 0.005
+
+
+BSDF_SAMPLED = """<scene version="3.0.0">
+  <default name="width" value="64"/><default name="height" value="48"/>
+  <integrator type="direct"><integer name="emitter_samples" value="0"/>
+    <integer name="bsdf_samples" value="1"/></integrator>
+  <sensor type="rolling_shutter">
+    <float name="fov" value="50"/>
+    <transform name="to_world"><lookat origin="0, 1.2, -3" target="0, 0.3, 0" up="0, 1, 0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="$width"/><integer name="height" value="$height"/>
+      <rfilter type="box"/></film>
+  </sensor>
+  <shape type="rectangle">
+    <transform name="to_world"><rotate x="1" angle="-90"/><scale value="4"/></transform>
+    <bsdf type="diffuse"><rgb name="reflectance" value="0.5"/></bsdf>
+  </shape>
+  <shape type="sphere"><point name="center" x="0.3" y="1.5" z="0.2"/><float name="radius" value="0.05"/>
+    <emitter type="area"><rgb name="radiance" value="400"/></emitter></shape>
+</scene>"""
+
+
+def test_the_default_image_keeps_the_mean_of_a_heavy_tailed_estimate(variant, tmp_path):
+    """#24 1: a small light reached only by BSDF sampling makes rare bright samples; OIDN
+    alone dropped them and darkened the frame (-19.5 % here, -23 % at 160x120:
+    benchmarks/denoise_bias.py).
+    The default keeps the raw estimate's mean (an unbiased one), from the same samples."""
+    pytest.importorskip("pyoidn")
+    scene = tmp_path / "s.xml"
+    scene.write_text(BSDF_SAMPLED)
+    raw, clean = (
+        render(tmp_path / d, scene, ["gs_sharp"], frame=0, spp=8, denoise=d)["gs_sharp"]
+        for d in ("none", "oidn")
+    )
+    assert raw.mean() > 0
+    # the raw frame mean's own relative error is about 50 %; OIDN alone: -19.5 % here
+    assert abs(clean.mean() / raw.mean() - 1) < 0.1, (clean.mean(), raw.mean())
+    assert np.std(np.diff(clean.mean(-1), axis=1)) < 0.5 * np.std(np.diff(raw.mean(-1), axis=1))

@@ -2,18 +2,18 @@
 
 import pytest
 
-import rssim_testing  # noqa: F401  (puts the repository on sys.path)
+from rssim_testing import VARIANT  # (and the repository on sys.path)
 
 
 @pytest.fixture(scope="session")
 def variant():
-    """A vectorised variant (llvm_ad_rgb, plugins registered); tests needing the renderer
-    skip without one."""
+    """A vectorised variant (`rssim_testing.VARIANT`, plugins registered); tests needing
+    the renderer skip without one."""
     from rssim.errors import RssimError
     from rssim.variant import select_variant
 
     try:
-        v = select_variant("llvm_ad_rgb")
+        v = select_variant(VARIANT)
     except RssimError as e:
-        pytest.skip(f"llvm_ad_rgb unavailable: {e}")
+        pytest.skip(f"{VARIANT} unavailable: {e}")
     return v

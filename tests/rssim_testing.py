@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -10,6 +11,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 EDGE = ROOT / "scenes" / "analytic" / "edge.xml"
+#: the variant every rendering test uses: llvm_ad_rgb, or what RSSIM_TEST_VARIANT names
+#: (benchmarks/gpu_check.py runs the physics tests on cuda_ad_rgb this way)
+VARIANT = os.environ.get("RSSIM_TEST_VARIANT", "llvm_ad_rgb")
 
 
 def render(
@@ -34,7 +38,7 @@ def render(
         spp=spp,
         seed=seed,
         streams=tuple(streams),
-        variant="llvm_ad_rgb",
+        variant=VARIANT,
         denoise=denoise,
         defines=tuple((k, str(v)) for k, v in defines.items()),
     )

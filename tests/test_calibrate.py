@@ -57,6 +57,9 @@ def test_calibrate_recovers_the_ground_truth_displacement(variant, tmp_path):
     for name in ("pairs", "rssim"):
         measured, truth = report[name]["measured"], report[name]["ground_truth"]
         assert measured["frames"] == truth["frames"] == 8
+        image = report[name]["image"]  # the picture figures, set beside real pairs'
+        assert set(image) == {"edge_density", "spectrum_slope", "sharpness_ratio"}
+        assert 0 < image["sharpness_ratio"]["q50"] < 1.5
         assert set(measured["per_frame_p95"]) == {"q5", "q25", "q50", "q75", "q95"}
         assert truth["per_frame_p95"]["q50"] > 8  # clear motion: a pan
         # a smoke test of the pipeline on 160x120, 4-spp frames: DIS reads 0.79 of the truth
@@ -198,3 +201,28 @@ def test_detail_metrics_measure_known_images():
             for s in range(3)
         ]
         assert np.mean(slopes) == pytest.approx(-2 * e, abs=0.15)
+
+
+def test_the_sharpness_ratio_falls_with_motion_blur_and_is_one_without():
+    """#25 4: mean gradient after a 1-px Gaussian, RS over GS, at 320 px width: 1 for the
+    same picture, falling monotonically as the RS frame is box-blurred along x."""
+    from scipy.ndimage import uniform_filter1d
+
+    from rssim.dataset.metrics import image_figures
+
+    rng = np.random.default_rng(2)
+    y, x = np.mgrid[:240, :320]
+    gs = 0.5 + 0.2 * np.sin(x / 3.0) * np.cos(y / 5.0) + 0.05 * rng.standard_normal((240, 320))
+    gs = np.clip(gs, 0, 1)
+    assert image_figures(gs, gs)["sharpness_ratio"] == pytest.approx(1.0)
+    ratios = [
+        image_figures(uniform_filter1d(gs, n, axis=1), gs)["sharpness_ratio"] for n in (1, 3, 6, 12)
+    ]
+    assert ratios[0] == pytest.approx(1.0) and all(a > b for a, b in zip(ratios, ratios[1:]))
+    assert ratios[-1] < 0.5
+    # the figures are taken at 320 px: a 640-px copy of the same picture measures alike
+    import cv2
+
+    big = cv2.resize(gs, (640, 480), interpolation=cv2.INTER_LINEAR)
+    small, large = image_figures(gs, gs), image_figures(big, big)
+    assert large["edge_density"] == pytest.approx(small["edge_density"], rel=0.15)

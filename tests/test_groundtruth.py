@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from rssim_testing import EDGE, ROOT
+from rssim_testing import EDGE, ROOT, VARIANT
 
 
 def _gt(out, kind, k=1):
@@ -28,7 +28,7 @@ def _render_gt(
         start_frame=frame,
         spp=spp,
         streams=tuple(streams),
-        variant="llvm_ad_rgb",
+        variant=VARIANT,
         gt=tuple(kinds),
         defines=tuple((k, str(v)) for k, v in defines.items()),
     )

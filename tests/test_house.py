@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from rssim_testing import ROOT
 
 PACKAGES = ("rssim", "jcd", "strictconf")
@@ -145,3 +147,23 @@ def test_public_names():
     import jcd
 
     assert jcd.JCD.__name__ == "JCD" and jcd.JCDConfig().width == 1.0
+
+
+def test_the_gpu_check_skips_in_one_line_without_cuda():
+    """benchmarks/gpu_check.py (make gpu-check) on a machine without CUDA: one line, exit 0,
+    a JSON last line that says it skipped (where CUDA is usable it runs instead)."""
+    import json
+
+    from rssim.variant import usable_variants
+
+    if "cuda_ad_rgb" in usable_variants():
+        pytest.skip("CUDA is usable here: the check runs rather than skips")
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "gpu_check.py")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert p.returncode == 0
+    assert p.stderr.strip().splitlines() == [p.stderr.strip()] and "skipped" in p.stderr
+    assert json.loads(p.stdout.strip().splitlines()[-1])["skipped"] is True

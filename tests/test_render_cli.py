@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rssim.cli import main
-from rssim_testing import EDGE, ROOT
+from rssim_testing import EDGE, ROOT, VARIANT
 
 ARGS = [
     "--frames",
@@ -17,7 +17,7 @@ ARGS = [
     "4",
     "--no-progress",
     "--variant",
-    "llvm_ad_rgb",
+    VARIANT,
     "-D",
     "width=48",
     "-D",

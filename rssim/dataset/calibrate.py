@@ -227,10 +227,12 @@ def summarize(frames: list[dict]) -> dict:
 
 
 def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
-    """The instrument's figures for ``pairs`` (and the ground truth's, where present)."""
+    """The instrument's figures for ``pairs`` (and the ground truth's, where present), and
+    the pairs' picture figures (`metrics.image_figures`)."""
     from ..io import read_gt
+    from .metrics import image_figures, summarize_figures
 
-    measured, truth = [], []
+    measured, truth, pictures = [], [], []
     for pair in pairs:
         rs, gs = _grey(pair.rs), _grey(pair.gs)
         if rs.shape != gs.shape:
@@ -246,6 +248,7 @@ def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
                 f"the pixels: not a pair of the same view?"
             )
         measured.append(frame_stats(magnitude, rs.shape[1]))
+        pictures.append(image_figures(rs, gs))
         if pair.gt is not None:
             g = read_gt(pair.gt, "rs_to_gs")
             truth.append(frame_stats(np.hypot(g[..., 0], g[..., 1]), rs.shape[1]))
@@ -255,6 +258,7 @@ def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
         "instrument": {"flow": method, "width": WIDTH},
         "measured": summarize(measured),
         "per_frame_measured": measured,
+        "image": summarize_figures(pictures),
     }
     if truth:
         result.update(ground_truth=summarize(truth), per_frame_ground_truth=truth)
@@ -407,7 +411,11 @@ def calibrate(
         if root is None:
             continue
         figures = measure(find_pairs(root, lay), method)
-        report[name] = {"root": str(Path(root).resolve()), "measured": figures["measured"]}
+        report[name] = {
+            "root": str(Path(root).resolve()),
+            "measured": figures["measured"],
+            "image": figures["image"],
+        }
         sets[f"{name} ({method})"] = {"frames": figures["per_frame_measured"]}
         if "ground_truth" in figures:
             report[name]["ground_truth"] = figures["ground_truth"]

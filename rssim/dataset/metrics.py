@@ -112,3 +112,52 @@ def spectrum_slope(image: np.ndarray) -> float:
             centres.append(np.sqrt(lo * hi))
             means.append(power[ring].mean())
     return float(np.polyfit(np.log(centres), np.log(means), 1)[0])
+
+
+#: the width (px) the image figures are measured at, whatever a frame's size: real pairs
+#: (640 px) and generated frames (320 px and up) are set side by side at one scale
+FIGURE_WIDTH = 320
+#: the Gaussian (px at FIGURE_WIDTH) before the sharpness measure: noise of 1 grey level
+#: then adds under 1 % to a street frame's mean gradient
+SHARPNESS_SIGMA = 1.0
+
+
+def at_figure_width(grey: np.ndarray) -> np.ndarray:
+    """(H, W) grey -> (H * 320 / W, 320) by area averaging (the scale of the figures)."""
+    import cv2
+
+    h, w = grey.shape
+    size = (FIGURE_WIDTH, max(1, round(h * FIGURE_WIDTH / w)))
+    return cv2.resize(np.asarray(grey, dtype=np.float64), size, interpolation=cv2.INTER_AREA)
+
+
+def sharpness(grey: np.ndarray) -> float:
+    """(H, W) grey -> the mean gradient magnitude after a `SHARPNESS_SIGMA` Gaussian:
+    motion blur lowers it, noise barely moves it."""
+    from scipy.ndimage import gaussian_filter
+
+    gy, gx = np.gradient(gaussian_filter(np.asarray(grey, dtype=np.float64), SHARPNESS_SIGMA))
+    return float(np.hypot(gx, gy).mean())
+
+
+def image_figures(rs_grey: np.ndarray, gs_grey: np.ndarray) -> dict:
+    """An RS/GS pair's picture figures, both (H, W) grey in [0, 1], at `FIGURE_WIDTH`:
+    the GS frame's ``edge_density`` and ``spectrum_slope`` (how much fine detail a scene
+    has) and the ``sharpness_ratio`` RS over GS (how much more the RS exposure blurs:
+    1.0 for real pairs without blur, below 1 for long exposures)."""
+    rs, gs = at_figure_width(rs_grey), at_figure_width(gs_grey)
+    return {
+        "edge_density": edge_density(gs * 255.0),
+        "spectrum_slope": spectrum_slope(gs),
+        "sharpness_ratio": sharpness(rs) / max(sharpness(gs), 1e-12),
+    }
+
+
+def summarize_figures(frames: list[dict], quantiles=(10, 50, 90)) -> dict:
+    """Quantiles over frames of each `image_figures` value."""
+    return {
+        key: {
+            f"q{q}": round(float(np.percentile([f[key] for f in frames], q)), 4) for q in quantiles
+        }
+        for key in (frames[0] if frames else {})
+    }

@@ -108,11 +108,12 @@ def _calibrate_figures(metas: list[dict]) -> dict:
 
 def dataset_stats(out: Path) -> dict:
     """Per split: median striping index of the rolling and the global PNGs, each against
-    its noise-free reference (`sequence_pngs`), and blur/skew distributions from the
-    sequences' meta.json (also as `rssim calibrate` reports them)."""
+    its noise-free reference (`sequence_pngs`), blur/skew distributions from the
+    sequences' meta.json (also as `rssim calibrate` reports them), and the picture
+    figures of `rssim calibrate` (edge density, spectrum slope, RS/GS sharpness ratio)."""
     from ..errors import RssimError
-    from ..io import read_json
-    from .metrics import striping_index
+    from ..io import read_json, read_png
+    from .metrics import LUMA, image_figures, striping_index, summarize_figures
 
     layout = DatasetLayout(Path(out))
     sequences = layout.complete_sequences()
@@ -123,13 +124,21 @@ def dataset_stats(out: Path) -> dict:
         folder = layout.render_folder(split, name)
         meta_path = folder.meta
         meta = read_json(meta_path, "meta.json")
-        s = per_split.setdefault(split, {"sequences": 0, "rolling": [], "global": [], "metas": []})
+        s = per_split.setdefault(
+            split, {"sequences": 0, "rolling": [], "global": [], "metas": [], "pictures": []}
+        )
         s["sequences"] += 1
         s["metas"].append(meta)
         try:
             for kind in ("rolling", "global"):
                 for k in meta["frames"]:
                     s[kind].append(striping_index(*sequence_pngs(folder.root, meta, kind, k)))
+            for k in meta["frames"]:
+                rs, gs = (
+                    read_png(layout.frame(split, kind, name, k)).astype(np.float64) @ LUMA / 255
+                    for kind in ("rolling", "global")
+                )
+                s["pictures"].append(image_figures(rs, gs))
             motion_values([meta], "blur_px")
         except (KeyError, TypeError) as e:
             raise RssimError(
@@ -146,6 +155,7 @@ def dataset_stats(out: Path) -> dict:
             "blur_px_p95": {"median": float(np.median(blur)), "max": float(blur.max())},
             "skew_px_p95": {"median": float(np.median(skew)), "max": float(skew.max())},
             "rs_to_gs_at_640px": _calibrate_figures(s["metas"]),
+            "image_at_320px": summarize_figures(s["pictures"]),
             "recipe": s["metas"][0]["generator"].get("recipe", "rssim"),
         }
     return report

@@ -545,3 +545,27 @@ def test_a_replaced_sampler_is_a_note_in_meta_json(variant, tmp_path, capsys):
     ]
     assert len(notes) == 1 and "replaced by independent" in notes[0] and "s.xml" in notes[0]
     assert "multijitter" in err
+
+
+def test_mitsuba_errors_name_the_users_file_and_line(variant, tmp_path, capsys):
+    """#24 2: Mitsuba's parser reports lines of the XML rssim hands it (comments dropped,
+    includes inlined, the sensor rewritten); the error names the user's line instead."""
+    text = BASE.replace(
+        '<emitter type="constant">',
+        "<!-- a comment\n     of three\n     lines -->\n"
+        '  <shape type="sphere"><bsdf type="diffuse"/></shape>\n'
+        '  <shape type="cube">\n    <bsdf type="nosuchbsdf"/>\n  </shape>\n'
+        '  <emitter type="constant">',
+    )
+    line = next(i for i, ln in enumerate(text.splitlines(), 1) if "nosuchbsdf" in ln)
+    scene = tmp_path / "s.xml"
+    scene.write_text(text)
+    out = tmp_path / "out"
+    err = one_line_error(
+        capsys,
+        ["render", str(scene), "--out", str(out), "--no-progress"],
+        f"s.xml:{line}: Mitsuba rejected the scene",
+        "nosuchbsdf",
+        out=out,
+    )
+    assert "At string" not in err

@@ -3,12 +3,58 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import mitsuba as mi
 
 from ..description.scene import SceneDesc
 from ..errors import RssimError
 from .mesh_normals import make_normals_deterministic
+
+
+def _signature(text: str) -> str | None:
+    """``<tag type="..." id="..." name="...">``'s identifying part, from the first element
+    that opens in ``text`` (None: none, or a value still holding a $parameter)."""
+    m = re.search(r"<([A-Za-z_][\w.-]*)((?:\s+[\w:.-]+\s*=\s*(?:\"[^\"]*\"|'[^']*'))*)", text)
+    if m is None:
+        return None
+    attrs = dict(re.findall(r"([\w:.-]+)\s*=\s*[\"']([^\"']*)[\"']", m.group(2)))
+    keys = [f'{k}="{attrs[k]}"' for k in ("type", "id", "name") if k in attrs]
+    if any("$" in k for k in keys):
+        return None
+    return " ".join([m.group(1), *keys])
+
+
+def _signatures(text: str) -> list[tuple[int, str]]:
+    """(line, signature) of every element opening in ``text``, in order."""
+    out = []
+    for m in re.finditer(r"<(?![/!?])", text):
+        sig = _signature(text[m.start() : m.start() + 2000])
+        if sig is not None:
+            out.append((text.count("\n", 0, m.start()) + 1, sig))
+    return out
+
+
+def source_line(desc: SceneDesc, generated: str, line: int) -> tuple[Path, int] | None:
+    """The user's (file, line) of the element that opens on ``line`` of the XML rssim gave
+    Mitsuba: the element with the same tag and type/id/name, at the same position among
+    its look-alikes, when the scene's files hold as many of them (None: no sure match)."""
+    lines = generated.splitlines()
+    if not 1 <= line <= len(lines):
+        return None
+    sig = _signature("\n".join(lines[line - 1 :]))
+    if sig is None:
+        return None
+    nth = sum(1 for ln, s in _signatures(generated) if s == sig and ln < line)
+    files = [desc.path, *desc.included]
+    hits = []
+    for f in files:
+        try:
+            hits += [(Path(f), ln) for ln, s in _signatures(Path(f).read_text()) if s == sig]
+        except (OSError, UnicodeDecodeError):
+            return None
+    total = sum(1 for _, s in _signatures(generated) if s == sig)
+    return hits[nth] if len(hits) == total and nth < len(hits) else None
 
 
 def load_mitsuba_scene(
@@ -31,11 +77,18 @@ def load_mitsuba_scene(
             "",
             msg,
         )
-        # Mitsuba's own locations refer to the in-memory string; drop them.
+        # Mitsuba's own locations refer to the in-memory string: name the user's line
+        where = desc.path
+        at = re.search(r"At string \(line (\d+), col (\d+)\): ?", msg)
+        if at is not None:
+            found = source_line(desc, desc.xml if xml is None else xml, int(at.group(1)))
+            msg = msg.replace(at.group(0), "")
+            if found is not None:
+                where = f"{found[0]}:{found[1]}"
         msg = msg.replace("While loading string", "while loading").replace(
             "Error while loading string", "error while loading"
         )
-        raise RssimError(f"{desc.path}: Mitsuba rejected the scene: {msg}")
+        raise RssimError(f"{where}: Mitsuba rejected the scene: {msg}")
     params = mi.traverse(scene)
     if make_normals_deterministic(params):
         params.update()

@@ -78,7 +78,7 @@ def load_mitsuba_scene(
             msg,
         )
         # Mitsuba's own locations refer to the in-memory string: name the user's line
-        where = desc.path
+        where = str(desc.path)
         at = re.search(r"At string \(line (\d+), col (\d+)\): ?", msg)
         if at is not None:
             found = source_line(desc, desc.xml if xml is None else xml, int(at.group(1)))

@@ -7,6 +7,9 @@
   building included (they are part of every sequence's cost).
 * ``scaling_2_workers``: throughput of 2 single-threaded workers over 1 single-threaded
   worker, same sequences (goal >= 1.8).
+* ``stages_seconds_per_pair``: the 1-worker run's seconds per pair in each stage of
+  `rssim.stages` (street, scene_load, trace, kernel, denoise, ground_truth, camera,
+  write) and the rest ("other").  An older ``--before`` tree reports no stages.
 * ``--before CHECKOUT``: the same 1-worker run with another rssim source tree (e.g. a
   ``git worktree`` of an older commit) on ``PYTHONPATH``: seconds per pair before and
   after (the fine structure itself: benchmarks/street_detail.py).
@@ -36,9 +39,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run(out: Path, workers: int, args: list[str], code: Path = ROOT) -> float:
+def run(
+    out: Path, workers: int, args: list[str], code: Path = ROOT, stages: Path | None = None
+) -> float:
     t = time.perf_counter()
     env = {**os.environ, "PYTHONPATH": str(code)}
+    if stages is not None:
+        env["RSSIM_STAGES"] = str(stages)  # rssim.stages: one JSON line per sequence
     subprocess.run(
         [
             sys.executable,
@@ -59,6 +66,19 @@ def run(out: Path, workers: int, args: list[str], code: Path = ROOT) -> float:
         env=env,
     )
     return time.perf_counter() - t
+
+
+def stage_breakdown(path: Path, total: float, pairs: int) -> dict:
+    """Seconds per pair of each `rssim.stages` stage (summed over the run's sequences) and
+    of the rest ("other": process start, imports, set-up, glue)."""
+    sums: dict[str, float] = {}
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            for name, seconds in json.loads(line)["seconds"].items():
+                sums[name] = sums.get(name, 0.0) + seconds
+    out = {k: round(v / pairs, 3) for k, v in sorted(sums.items(), key=lambda kv: -kv[1])}
+    out["other"] = round((total - sum(sums.values())) / pairs, 3)
+    return out
 
 
 def main() -> None:
@@ -93,7 +113,8 @@ def main() -> None:
         # sequences, one frame each.
         warm = [*args[:3], "1", *args[4:]]
         run(tmp / "warm", 2, warm)
-        t1 = run(tmp / "w1", 1, args)
+        t1 = run(tmp / "w1", 1, args, stages=tmp / "stages.jsonl")
+        breakdown = stage_breakdown(tmp / "stages.jsonl", t1, n * frames)
         t2 = None if a.no_scaling else run(tmp / "w2", 2, args)
         extra = {}
         if a.before is not None:
@@ -116,6 +137,8 @@ def main() -> None:
         "seconds_2_workers": t2 and round(t2, 2),
         "pairs_per_min_per_core": round(pairs / (t1 / 60), 3),
         "scaling_2_workers": t2 and round(t1 / t2, 3),
+        "seconds_per_pair_1_worker": round(t1 / pairs, 3),
+        "stages_seconds_per_pair": breakdown,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         **extra,
     }

@@ -33,6 +33,7 @@ from .folder_lock import FolderLock
 from .io import cannot_write, write_exr, write_gt, write_json, write_png, write_text
 from .layout import RenderFolder
 from .memory import check_fits, render_bytes
+from .stages import stage
 from .variant import select_variant
 
 #: samples per pixel when neither --spp nor the scene's sampler says
@@ -247,12 +248,13 @@ def _render(
     variant = select_variant(settings.variant)
     from .backend.renderer import Renderer
 
-    renderer = Renderer(
-        desc,
-        object_tolerance_px=settings.object_tolerance_px,
-        aovs=settings.denoise != "none",
-        object_motion=settings.object_motion,
-    )
+    with stage("scene_load"):
+        renderer = Renderer(
+            desc,
+            object_tolerance_px=settings.object_tolerance_px,
+            aovs=settings.denoise != "none",
+            object_motion=settings.object_motion,
+        )
     truth = None
     if settings.gt:
         from .backend.ground_truth import GroundTruth
@@ -357,10 +359,14 @@ def _render_frame(
         if stats is None:
             with WarningLog(echo=False) as said:
                 res = renderer.render(s, k, record.spp, settings.seed)
-            image = denoise(res.image, res.albedo, res.normal, settings.denoise, res.variance)
+            with stage("denoise"):
+                image = denoise(res.image, res.albedo, res.normal, settings.denoise, res.variance)
             film = renderer.desc.sensor.film
-            write_exr(exr, image, film.pixel_format, film.component_format == "float16", res.alpha)
-            write_png(png, image)
+            with stage("write"):
+                write_exr(
+                    exr, image, film.pixel_format, film.component_format == "float16", res.alpha
+                )
+                write_png(png, image)
             stats = {
                 "passes": res.passes,
                 "object_error_px": res.object_error_px,
@@ -375,10 +381,11 @@ def _render_frame(
         done = folder.progress("gt", k)
         stats = _read_json(done) if resuming and done.is_file() else None
         if stats is None:
-            with WarningLog(echo=False) as said:
+            with WarningLog(echo=False) as said, stage("ground_truth"):
                 fields = truth.frame(k, settings.gt)
-            for kind, values in fields.items():
-                write_gt(folder.gt(kind, k), kind, values)
+            with stage("write"):
+                for kind, values in fields.items():
+                    write_gt(folder.gt(kind, k), kind, values)
             stats = {"gt": list(settings.gt), "warnings": said.lines}
             write_json(done, stats)
         for line in stats.get("warnings", []):

@@ -442,3 +442,26 @@ def test_ray_tasks_exit_when_the_driver_is_killed(variant, tmp_path):
     for pid in ray_pids(b"ray::") - agents:  # Ray's own agents outlive a killed local head
         os.kill(pid, signal.SIGKILL)
     assert not left
+
+
+def test_stage_times_are_reported_per_sequence(variant, tmp_path):
+    """rssim.stages (benchmarks/generate_throughput.py's breakdown): with RSSIM_STAGES set,
+    every sequence appends one JSON line of seconds per stage, each of them spent."""
+    import os
+
+    log = tmp_path / "stages.jsonl"
+    p = subprocess.run(
+        [*RSSIM, "generate", str(tmp_path / "d"), "--config", str(TINY), "--no-progress"]
+        + ["--sequences", "2", "--frames", "1"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={**os.environ, "RSSIM_STAGES": str(log)},
+    )
+    assert p.returncode == 0, p.stderr
+    lines = [json.loads(line) for line in log.read_text().splitlines()]
+    assert sorted(line["label"] for line in lines) == ["0000", "0001"]
+    for line in lines:
+        spent = line["seconds"]
+        expected = {"street", "scene_load", "trace", "kernel", "denoise", "camera", "write"}
+        assert expected <= set(spent) and all(v > 0 for v in spent.values()), spent

@@ -32,6 +32,7 @@ from ..description.scene import SceneDesc, check_object_motion
 from ..description.scene_split import moving_emitters
 from ..description.timing import STREAMS, sample_times
 from ..errors import RssimError, note, warn
+from ..stages import stage
 from .loading import load_mitsuba_scene
 from .object_motion import ObjectMotion, ParameterObjectMotion
 from .object_scenes import ObjectScenes
@@ -289,32 +290,39 @@ class Renderer:
         start = jit_float(pix_start)
         chunk = 1 << (max(1, CHUNK // spp).bit_length() - 1)  # pixels per launch, a power of 2
         for c, (p0, p1, size) in enumerate(wavefronts(npix, chunk)):
-            n = size * spp
-            self.sampler.seed(dr.opaque(mi.UInt32, seed32(*seed_parts, c)), n)
-            idx = dr.arange(mi.UInt32, n)
-            local = idx // spp
-            pixel = dr.minimum(local, dr.opaque(mi.UInt32, p1 - p0 - 1)) + dr.opaque(mi.UInt32, p0)
-            jitter = self.sampler.next_2d()
-            xi = self.sampler.next_1d()
-            aperture = (
-                self.sampler.next_2d() if self.sensor.thin_lens else None
-            )  # pinholes: same draws as ever
-            t = sample_times(
-                dr.gather(mi.Float, start, pixel),
-                dr.opaque(mi.Float, exposure),
-                mi.Float(idx - local * spp),
-                xi,
-                spp,
-            )
-            pos = mi.Point2f(
-                dr.gather(mi.Float, self.px_jit, pixel) + jitter.x,
-                dr.gather(mi.Float, self.py_jit, pixel) + jitter.y,
-            )
-            rows = self._sample_rows(*self._sample(self.sensor.ray_at(pos, t, aperture)))
-            dr.eval(*rows)  # one kernel for the channels, then the per-pixel sums
-            for row, value in enumerate(rows):
-                acc[row, p0:p1] += np.array(dr.block_sum(value, spp), dtype=np.float64)[: p1 - p0]
+            with stage("trace"):
+                rows = self._wavefront(start, exposure, spp, seed32(*seed_parts, c), p0, p1, size)
+            with stage("kernel"):
+                dr.eval(*rows)  # one kernel for the channels, then the per-pixel sums
+                for row, value in enumerate(rows):
+                    sums = np.array(dr.block_sum(value, spp), dtype=np.float64)
+                    acc[row, p0:p1] += sums[: p1 - p0]
         return self._pixels(acc, spp)
+
+    def _wavefront(self, start, exposure: float, spp: int, seed: int, p0: int, p1: int, size: int):
+        """The traced (not yet evaluated) sample rows of pixels p0..p1 (padded to ``size``)."""
+        n = size * spp
+        self.sampler.seed(dr.opaque(mi.UInt32, seed), n)
+        idx = dr.arange(mi.UInt32, n)
+        local = idx // spp
+        pixel = dr.minimum(local, dr.opaque(mi.UInt32, p1 - p0 - 1)) + dr.opaque(mi.UInt32, p0)
+        jitter = self.sampler.next_2d()
+        xi = self.sampler.next_1d()
+        aperture = (
+            self.sampler.next_2d() if self.sensor.thin_lens else None
+        )  # pinholes: same draws as ever
+        t = sample_times(
+            dr.gather(mi.Float, start, pixel),
+            dr.opaque(mi.Float, exposure),
+            mi.Float(idx - local * spp),
+            xi,
+            spp,
+        )
+        pos = mi.Point2f(
+            dr.gather(mi.Float, self.px_jit, pixel) + jitter.x,
+            dr.gather(mi.Float, self.py_jit, pixel) + jitter.y,
+        )
+        return self._sample_rows(*self._sample(self.sensor.ray_at(pos, t, aperture)))
 
     def _render_scalar(
         self, stream_name, sidx, frame, spp, seed, slices: TimeSlices

@@ -17,6 +17,7 @@ import numpy as np
 from ..folder_lock import FolderLock
 from ..io import read_exr, write_exr, write_png8
 from ..layout import DatasetLayout, RenderFolder
+from ..stages import flush, stage
 from .plan import STREAMS, GenerateSettings, SequenceTask, is_complete
 from .rowcopy import rowcopy_frame
 
@@ -31,6 +32,7 @@ def run_sequence(task: SequenceTask, settings: GenerateSettings, on_frame=None) 
         return _summary(task)
     with FolderLock(folder.root):  # the sequence folder is this job's unit (shards, Ray tasks)
         _render_sequence(task, settings, folder, on_frame)
+    flush(task.name)
     return _summary(task)
 
 
@@ -39,8 +41,9 @@ def _render_sequence(task: SequenceTask, settings: GenerateSettings, folder, on_
     from .procedural.street import build_street, write_street
 
     cfg = settings.config
-    scene = build_street(cfg, task.seed)
-    xml = write_street(scene, folder.root)
+    with stage("street"):
+        scene = build_street(cfg, task.seed)
+        xml = write_street(scene, folder.root)
     r = cfg.render
     render = RenderSettings(
         frames=r.frames,
@@ -113,11 +116,13 @@ def write_dataset_frames(task: SequenceTask, settings: GenerateSettings, scene, 
                 write_exr(folder.image("rs_rowcopy", k), copy.radiance)  # noise-free, as all EXRs
                 png = to_uint8(response_curve(copy.sensor, profiles["rs"]))
             else:
-                png = develop(
-                    read_exr(folder.image(stream, k)), profiles[cam], exposure[cam], noise, gain
-                )
-            write_png8(layout.frame(task.split, kind, task.name, k), png)
-        blur, skew = truth.motion_lengths(k)
+                radiance = read_exr(folder.image(stream, k))
+                with stage("camera"):
+                    png = develop(radiance, profiles[cam], exposure[cam], noise, gain)
+            with stage("write"):
+                write_png8(layout.frame(task.split, kind, task.name, k), png)
+        with stage("ground_truth"):
+            blur, skew = truth.motion_lengths(k)
         stats.append({"frame": k, "blur_px": _percentiles(blur), "skew_px": _percentiles(skew)})
     return {
         "dataset_seed": settings.seed,

@@ -32,6 +32,12 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
                lamp_radiance [20, 60])
     [camera]   the camera pipeline (rssim.dataset.camera_pipeline): ``rs`` and ``gs`` profiles
 
+The default camera imitates BS-RSCD's beam-splitter rig (15 fps, RS exposure and readout
+16 ms, GS exposure 2 ms: readout ratio 0.24, long-exposure blur); a Fastec-RS-like camera
+(readout over the whole frame period, no visible blur) is ``jcd/configs/cameras/
+fastec_like.toml``.  `rssim calibrate` reports the RS/GS sharpness ratio that tells the
+two apart (real Fastec-RS and Carla-RS pairs: 1.00).
+
 The motion defaults are calibrated to real RS/GS street pairs (docs/calibration.md,
 `rssim calibrate`): at 640x480 with the 16 ms readout, the per-frame p95 of the ground
 truth |rs_to_gs| has a median of about 17 px and a 95th percentile over frames of about

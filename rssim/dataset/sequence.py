@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..folder_lock import FolderLock
+from ..folder_lock import FolderLock, check_writes
 from ..io import read_exr, write_exr, write_png8
 from ..layout import DatasetLayout, RenderFolder
 from ..stages import flush, stage
@@ -120,6 +120,7 @@ def write_dataset_frames(task: SequenceTask, settings: GenerateSettings, scene, 
                 with stage("camera"):
                     png = develop(radiance, profiles[cam], exposure[cam], noise, gain)
             with stage("write"):
+                check_writes(folder.meta)  # the PNGs lie outside the locked sequence folder
                 write_png8(layout.frame(task.split, kind, task.name, k), png)
         with stage("ground_truth"):
             blur, skew = truth.motion_lengths(k)

@@ -57,6 +57,7 @@ def write_report(study, scores: dict, ablation: Path | None) -> Path:
         f"Every arm: the same model ({_model_line(study)}), {study.cfg.study.steps} steps (finetune arms: "
         f"their own), seed {study.cfg.study.seed}.  Scored with the published protocol (jcd test).",
         "",
+        *_own_tables(study),
     ]
     for key, title, digits in METRICS:
         if all(scores[(a, t.name)][key] is None for a in arms for t in tests):
@@ -111,6 +112,17 @@ def _model_line(study) -> str:
         f"JCD width {m.width:g}{', single warp' if m.single_warp else ''}, {d.crop[0]}x{d.crop[1]} crops, "
         f"batch {d.batch_size}"
     )
+
+
+def _own_tables(study) -> list[str]:
+    """One line per arm whose [[arms]] entry sets its own model or loss keys."""
+    lines = [
+        f"- {a.name}: "
+        + ", ".join(f"{k} = {v}" for table in (a.model, a.loss) for k, v in table.items())
+        for a in study.scored_arms
+        if a.model or a.loss
+    ]
+    return ["Arms with their own model or loss keys:", "", *lines, ""] if lines else []
 
 
 def _plt():

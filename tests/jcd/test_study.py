@@ -216,6 +216,7 @@ def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
     table = (out / "results.md").read_text()
     assert "| identity (input) |" in table and "| rssim |" in table and "| classical |" in table
     assert "Off its own recipe" in table
+    assert "- geometry: geometry = True, max_displacement = 6, displacement_weight = 1.0" in table
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert {(r["arm"], r["test"]) for r in rows} == {
         (a, t)

@@ -253,6 +253,9 @@ class JCDConfig:
     classical_base: each image is the classical unroll (`jcd.unroll`, with each sample's
     readout ratio) of the current frame plus a residual (heads at zero: a fresh model is
     the classical unroll).  Excludes ``geometry``.
+    frame_time: the time map in frame periods, ``readout_ratio x`` the published one, so
+    that a velocity is the motion over one frame period whatever the camera's readout
+    (the published map is normalised over the readout: one camera's units).
     max_displacement: the 1/4-scale cost volume's range in cells (published 4: +-16 px);
     the 1/2-scale one keeps the published 4 (it refines the upsampled coarse field).
     """
@@ -264,6 +267,7 @@ class JCDConfig:
     identity_init: bool = False
     geometry: bool = False
     classical_base: bool = False
+    frame_time: bool = False
     max_displacement: int = MAX_DISP
 
     def problem(self) -> str | None:
@@ -294,7 +298,7 @@ class JCD(nn.Module):
       time_map: (B, 1, H, W) each row's readout time normalised over the full frame,
       ``row / (H_full - 1) - 0.5`` for a top-to-bottom scan, built before cropping;
       readout_ratio: (B,) readout span / frame period of each sample's camera, read only
-      by ``classical_base`` (None: 1.0).
+      by ``classical_base`` and ``frame_time`` (None: 1.0).
     Returns a dict:
       "images": [(B, 3, H, W), (B, 3, H/2, W/2), (B, 3, H/4, W/4)], the GS sharp estimate
       of the current frame, finest first;
@@ -366,15 +370,18 @@ class JCD(nn.Module):
         frames = frames[:, :n]
         f1, f2, f4 = self.encoder(frames.reshape(b * n, 3, h, w))
         f1, f2, f4 = (f.reshape(b, n, *f.shape[1:]) for f in (f1, f2, f4))
+        tm1 = time_map  # the displacements' time; the classical base reads the published map
+        if self.config.frame_time and readout_ratio is not None:
+            tm1 = time_map * readout_ratio.to(time_map).view(-1, 1, 1, 1)
         # the official code resizes the map bilinearly: the same as pooling a linear ramp
-        tm2, tm4 = F.avg_pool2d(time_map, 2), F.avg_pool2d(time_map, 4)
+        tm2, tm4 = F.avg_pool2d(tm1, 2), F.avg_pool2d(tm1, 4)
 
         warps1, warps2, warps4, disps = [], [], [], []
         for a, nb in [(0, 1)] + (
             [] if self.config.single_warp else [(1, 2)]
         ):  # (prev, cur), (cur, next)
             v1, v2, v4 = self.flow(f2[:, a], f2[:, nb], f4[:, a], f4[:, nb])
-            d1, d2, d4 = v1 * time_map, v2 * tm2, v4 * tm4
+            d1, d2, d4 = v1 * tm1, v2 * tm2, v4 * tm4
             warps1.append(forward_warp(f1[:, 1], d1))
             warps2.append(forward_warp(f2[:, 1], d2))
             warps4.append(forward_warp(f4[:, 1], d4))

@@ -165,3 +165,19 @@ def test_bad_geometry_configs_are_one_line_errors(tmp_path, capsys, model, loss,
     assert main(["train", "--config", str(config), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and str(config) in err[0], err
+
+
+def test_frame_time_scales_the_displacement_by_the_readout_ratio():
+    """The same pictures from a camera with half the readout ratio move half as far
+    between its RS lines: with frame_time the field is velocity x r x the time map."""
+    torch.manual_seed(0)
+    model = JCD(width=0.25, single_warp=True, geometry=True, frame_time=True)
+    for head in (model.flow.flow4, model.flow.flow2):
+        torch.nn.init.normal_(head.weight, std=0.05)  # a non-zero field to compare
+    frames, tm = inputs(2, 32, 32)
+    with torch.no_grad():
+        full = model(frames, tm, torch.tensor([1.0, 1.0]))["displacements"]
+        half = model(frames, tm, torch.tensor([0.5, 1.0]))["displacements"]
+    for a, b in zip(full, half):
+        assert float(a.abs().max()) > 0
+        assert torch.allclose(b[0], 0.5 * a[0], atol=1e-6) and torch.allclose(b[1], a[1])

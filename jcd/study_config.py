@@ -221,8 +221,9 @@ def validate(cfg: StudyConfig, where: str) -> None:
             raise ConfigError(f"{at}: steps must be >= 0 (0: [study] steps)")
         if not a.trained and a.kind not in (*GENERATED, "dataset"):
             raise ConfigError(f"{at}: trained = false is for generated or dataset arms (data)")
-        cfg.training_of(a, at).validate(at)
-        if cfg.training_of(a, at).model.single_warp != cfg.training.model.single_warp:
+        own = cfg.training_of(a, at)
+        own.validate(at)
+        if own.model.single_warp != cfg.training.model.single_warp:
             raise ConfigError(f"{at}: single_warp is shared by every arm (one scoring window)")
         names.append(a.name)
     for i, t in enumerate(cfg.tests):

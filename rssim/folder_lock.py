@@ -83,9 +83,11 @@ def holder(record: dict) -> str:
 def check_writes(path: Path) -> None:
     """Raise if ``path`` lies in a folder this process held and has lost (called before
     every rename onto an output file)."""
-    parent = Path(path).resolve().parent
     with _held_guard:
-        locks = [(folder, lk) for folder, lk in _held.items()]
+        locks = list(_held.items())
+    if not locks:  # most writes: no folder held, nothing to resolve
+        return
+    parent = Path(path).resolve().parent
     for folder, lk in locks:
         if parent == folder or folder in parent.parents:
             lk.check()

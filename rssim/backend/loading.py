@@ -45,7 +45,8 @@ def source_line(desc: SceneDesc, generated: str, line: int) -> tuple[Path, int] 
     sig = _signature("\n".join(lines[line - 1 :]))
     if sig is None:
         return None
-    nth = sum(1 for ln, s in _signatures(generated) if s == sig and ln < line)
+    alike = [ln for ln, s in _signatures(generated) if s == sig]
+    nth = sum(1 for ln in alike if ln < line)
     files = [desc.path, *desc.included]
     hits = []
     for f in files:
@@ -53,8 +54,7 @@ def source_line(desc: SceneDesc, generated: str, line: int) -> tuple[Path, int] 
             hits += [(Path(f), ln) for ln, s in _signatures(Path(f).read_text()) if s == sig]
         except (OSError, UnicodeDecodeError):
             return None
-    total = sum(1 for _, s in _signatures(generated) if s == sig)
-    return hits[nth] if len(hits) == total and nth < len(hits) else None
+    return hits[nth] if len(hits) == len(alike) and nth < len(hits) else None
 
 
 def load_mitsuba_scene(

@@ -54,11 +54,7 @@ def _claim(out: Path, settings: GenerateSettings) -> None:
             f"{out}: exists and is not an rssim dataset; use --overwrite or another folder"
         )
     if settings.overwrite and out.is_dir():
-        busy = live_lock_below(out, f"*/{layout.RENDER}/*")
-        if busy is not None:
-            raise RssimError(
-                f"{out}: cannot --overwrite while {busy[0]} is being written by {holder(busy[1])}"
-            )
+        _refuse_while_written(layout)
         for p in layout.top_level():
             if p.is_dir():
                 shutil.rmtree(p)
@@ -69,6 +65,15 @@ def _claim(out: Path, settings: GenerateSettings) -> None:
     except OSError as e:
         raise cannot_write(out, e)
     write_json(ident, mine)
+
+
+def _refuse_while_written(layout: DatasetLayout) -> None:
+    """--overwrite must not remove a sequence another process is writing."""
+    busy = live_lock_below(layout.root, f"*/{layout.RENDER}/*")
+    if busy is not None:
+        raise RssimError(
+            f"{layout.root}: cannot --overwrite while {busy[0]} is being written by {holder(busy[1])}"
+        )
 
 
 def _claim_count(layout: DatasetLayout, settings: GenerateSettings) -> None:
@@ -87,11 +92,7 @@ def _claim_count(layout: DatasetLayout, settings: GenerateSettings) -> None:
             f"outside manifest.json; ask for them, use --overwrite to remove them, or another "
             f"folder"
         )
-    busy = live_lock_below(layout.root, f"*/{layout.RENDER}/*")
-    if busy is not None:
-        raise RssimError(
-            f"{layout.root}: cannot --overwrite while {busy[0]} is being written by {holder(busy[1])}"
-        )
+    _refuse_while_written(layout)
     for p in extra:
         shutil.rmtree(p)
     layout.manifest.unlink(missing_ok=True)  # rewritten for the sequences asked for

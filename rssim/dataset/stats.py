@@ -112,7 +112,7 @@ def dataset_stats(out: Path) -> dict:
     sequences' meta.json (also as `rssim calibrate` reports them), and the picture
     figures of `rssim calibrate` (edge density, spectrum slope, RS/GS sharpness ratio)."""
     from ..errors import RssimError
-    from ..io import read_json, read_png
+    from ..io import read_json
     from .metrics import LUMA, image_figures, striping_index, summarize_figures
 
     layout = DatasetLayout(Path(out))
@@ -130,15 +130,13 @@ def dataset_stats(out: Path) -> dict:
         s["sequences"] += 1
         s["metas"].append(meta)
         try:
-            for kind in ("rolling", "global"):
-                for k in meta["frames"]:
-                    s[kind].append(striping_index(*sequence_pngs(folder.root, meta, kind, k)))
             for k in meta["frames"]:
-                rs, gs = (
-                    read_png(layout.frame(split, kind, name, k)).astype(np.float64) @ LUMA / 255
-                    for kind in ("rolling", "global")
-                )
-                s["pictures"].append(image_figures(rs, gs))
+                grey = {}
+                for kind in ("rolling", "global"):
+                    png, ref = sequence_pngs(folder.root, meta, kind, k)
+                    s[kind].append(striping_index(png, ref))
+                    grey[kind] = png @ LUMA / 255  # each PNG read once for both figures
+                s["pictures"].append(image_figures(grey["rolling"], grey["global"]))
             motion_values([meta], "blur_px")
         except (KeyError, TypeError) as e:
             raise RssimError(

@@ -11,7 +11,7 @@ import torch
 import torch.nn.functional as F
 
 from jcd.cli import main
-from jcd.data import RSCDWindows, scan
+from jcd.data import RSCDWindows, load_png, scan
 from jcd.losses import CHARBONNIER_EPS, JCDLoss, LossConfig, displacement_error
 from jcd.model import JCD, JCDConfig
 from jcd.ops import backward_warp
@@ -43,7 +43,7 @@ def add_ground_truth(root, split="train", ratio=1.0):
         }
         (folder / "meta.json").write_text(json.dumps({"timing": timing}))
         for png in seq.iterdir():
-            h, w = np.asarray(__import__("PIL.Image").Image.open(png)).shape[:2]
+            h, w = load_png(png).shape[1:]
             d = np.zeros((h, w, 2), np.float32)
             d[..., 0] = SHIFT
             write_gt(folder / "gt" / "rs_to_gs" / f"{png.stem}.exr", "rs_to_gs", d)

@@ -3,7 +3,9 @@
     python benchmarks/denoise_quality.py [--quick]
 
 1. **Detail** (demo street, frame 2, ``rs_blur``): the raw estimate and the denoised one
-   at the default spp against the mean of two independent 16x-spp references.  PSNR (sRGB,
+   at the previous default (24 independent samples) and today's (the config's sampler and
+   spp) against the mean of two independent 384-spp references; ``--grid`` runs samplers
+   x spp instead (how the default spp was chosen: the fewest samples at least as good).  PSNR (sRGB,
    the references' own noise subtracted from the MSE) and the high-frequency energy ratio:
    variance of the luminance Laplacian over the textured half of the frame (highest local
    variance of the reference), over the reference's, whose own noise share is estimated
@@ -65,8 +67,14 @@ def _luma(x):
     return _srgb(x) @ np.array(LUMA)
 
 
-def detail(size: tuple[int, int], spp: int) -> dict:
-    """Part 1: PSNR and high-frequency energy of raw and denoised against the reference."""
+#: (sampler, spp) of the defaults before #22: what today's must at least match
+PREVIOUS_DEFAULT = ("independent", 24)
+
+
+def detail(size: tuple[int, int], entries: list[tuple[str, int]], ref_spp: int) -> list[dict]:
+    """Part 1: PSNR and high-frequency energy of raw and denoised renders, one row per
+    (sampler, spp) entry (each the mean over two seeds), against one reference: the mean
+    of two independent ``ref_spp`` renders."""
     from scipy.ndimage import laplace, uniform_filter
 
     from rssim.denoise import denoise
@@ -79,14 +87,8 @@ def detail(size: tuple[int, int], spp: int) -> dict:
     desc = load_scene_description(
         ROOT / "scenes/demo_street/demo_street.xml", {"width": str(size[0]), "height": str(size[1])}
     )
-    guided, plain = Renderer(desc, aovs=True), Renderer(desc)
-    t = time.perf_counter()
-    res = guided.render("rs_blur", 2, spp, 1)
-    t_render = time.perf_counter() - t
-    t = time.perf_counter()
-    clean = denoise(res.image, res.albedo, res.normal, "oidn", res.variance)
-    t_denoise = time.perf_counter() - t
-    r1, r2 = (plain.render("rs_blur", 2, 16 * spp, s).image for s in (101, 102))
+    plain = Renderer(desc)
+    r1, r2 = (plain.render("rs_blur", 2, ref_spp, s).image for s in (101, 102))
     ref = (r1 + r2) / 2
     ref_noise = np.mean((_srgb(r1) - _srgb(r2)) ** 2) / 4
     lum = _luma(ref)
@@ -102,16 +104,30 @@ def detail(size: tuple[int, int], spp: int) -> dict:
     def hf(a):
         return float(np.var(laplace(_luma(a))[mask]) / true_hf)
 
-    return {
-        "size": list(size),
-        "spp": spp,
-        "psnr_raw": round(psnr(res.image), 2),
-        "psnr_denoised": round(psnr(clean), 2),
-        "hf_ratio_raw": round(hf(res.image), 3),
-        "hf_ratio_denoised": round(hf(clean), 3),
-        "render_s": round(t_render, 2),
-        "denoise_s": round(t_denoise, 3),
-    }
+    rows = []
+    for sampler, spp in entries:
+        desc.sensor.sampler = sampler
+        guided = Renderer(desc, aovs=True)
+        runs = []
+        for seed in (1, 2):
+            t = time.perf_counter()
+            res = guided.render("rs_blur", 2, spp, seed)
+            t_render = time.perf_counter() - t
+            clean = denoise(res.image, res.albedo, res.normal, "oidn", res.variance)
+            runs.append((psnr(res.image), psnr(clean), hf(res.image), hf(clean), t_render))
+        m = np.mean(runs, 0)
+        rows.append(
+            {
+                "sampler": sampler,
+                "spp": spp,
+                "psnr_raw": round(m[0], 2),
+                "psnr_denoised": round(m[1], 2),
+                "hf_ratio_raw": round(m[2], 3),
+                "hf_ratio_denoised": round(m[3], 3),
+                "render_s": round(m[4], 2),
+            }
+        )
+    return rows
 
 
 def streets(tmp: Path, size: str, sequences: int, frames: int, before: bool) -> dict:
@@ -158,12 +174,25 @@ def streets(tmp: Path, size: str, sequences: int, frames: int, before: bool) -> 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument(
+        "--grid", action="store_true", help="part 1 only, over samplers x spp (the spp choice)"
+    )
     a = ap.parse_args()
     from rssim.dataset.procedural.config import RenderConfig
 
-    spp = RenderConfig().spp
+    now = (RenderConfig().sampler, RenderConfig().spp)
+    entries = [PREVIOUS_DEFAULT, now]
+    if a.grid:
+        entries = [(s, n) for s in ("independent", "multijitter") for n in (8, 12, 16, 24, 32)]
     size, street = ((64, 48), ("96x72", 1, 2)) if a.quick else ((320, 240), ("640x480", 2, 3))
-    result = {"benchmark": "denoise_quality", "quick": a.quick, "detail": detail(size, spp)}
+    result = {
+        "benchmark": "denoise_quality",
+        "quick": a.quick,
+        "detail": detail(size, entries, 16 * PREVIOUS_DEFAULT[1]),
+    }
+    if a.grid:
+        print(json.dumps(result))
+        return
     with tempfile.TemporaryDirectory(prefix="rssim-bench-") as tmp:
         # the first generate pays drjit's kernel compilation: warm the cache first
         subprocess.run(

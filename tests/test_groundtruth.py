@@ -173,3 +173,20 @@ def test_gt_bad_input(tmp_path):
     )
     assert p.returncode == 2 and "normals" in p.stderr and len(p.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_motion_statistics_match_the_fields(variant):
+    """meta.json's motion statistics (every 8th pixel): skew = |rs_to_gs| there, and a
+    translating camera's blur = u t_e (u = f v / Z)."""
+    from rssim.backend.ground_truth import GroundTruth
+    from rssim.backend.renderer import Renderer
+    from rssim.description.scene import load_scene_description
+
+    desc = load_scene_description(EDGE, {})
+    truth = GroundTruth(Renderer(desc))
+    blur, skew = truth.motion_lengths(1)
+    d = truth.frame(1, ("rs_to_gs",))["rs_to_gs"]
+    np.testing.assert_allclose(skew, np.linalg.norm(d[4::8, 4::8], axis=-1).ravel(), atol=1e-4)
+    u = desc.sensor.K[0][0] * 10.0 / 2.0
+    assert skew.max() > 1.0  # the camera really moves
+    np.testing.assert_allclose(blur, u * desc.sensor.timing.exposure_time, rtol=2e-3)

@@ -194,3 +194,28 @@ def test_every_shipped_scene_checks(variant, tmp_path):
     for s in scenes:
         report = check_scene(s, tmp_path / f"{s.stem}.png")
         assert "frame period" in report
+
+
+def test_multijitter_is_unbiased_and_beats_independent_samples(variant):
+    """A still, slanted edge (16 spp): stratifying each pixel's samples keeps the edge
+    pixels' mean (within 4 standard errors) and cuts their error."""
+    from rssim.backend.renderer import Renderer
+    from rssim.description.scene import load_scene_description
+
+    def image(sampler, spp, seed):
+        desc = load_scene_description(
+            EDGE, {"width": "64", "height": "48", "cam_x0": "0", "cam_x1": "0", "edge_angle": "30"}
+        )
+        desc.sensor.sampler = sampler
+        return Renderer(desc).render("rs_blur", 1, spp, seed).image[..., 0].astype(np.float64)
+
+    ref = image("independent", 1024, 99)
+    ramp = (ref > 0.02) & (ref < 0.98)
+    assert ramp.sum() > 40
+    err = {}
+    for sampler in ("independent", "multijitter"):
+        img = image(sampler, 16, 1)
+        se = np.sqrt(np.mean(img[ramp] * (1 - img[ramp])) / 16 / ramp.sum())
+        assert abs(img[ramp].mean() - ref[ramp].mean()) < 4 * se
+        err[sampler] = np.sqrt(np.mean((img - ref)[ramp] ** 2))
+    assert err["multijitter"] < 0.7 * err["independent"], err

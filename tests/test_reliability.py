@@ -517,11 +517,11 @@ def test_a_writer_that_lost_its_lock_renames_nothing_and_names_the_holder(tmp_pa
 
 
 def test_a_replaced_sampler_is_a_note_in_meta_json(variant, tmp_path, capsys):
-    """#24 2: a scene's stratified sampler becomes independent sampling, and says so."""
+    """#24 2: a sampler rssim does not take becomes multijitter, and says so."""
     import json
 
     scene = tmp_path / "s.xml"
-    scene.write_text(BASE.replace('<sampler type="independent">', '<sampler type="multijitter">'))
+    scene.write_text(BASE.replace('<sampler type="independent">', '<sampler type="ldsampler">'))
     out = tmp_path / "out"
     assert (
         main(
@@ -541,10 +541,10 @@ def test_a_replaced_sampler_is_a_note_in_meta_json(variant, tmp_path, capsys):
     )
     err = capsys.readouterr().err
     notes = [
-        w for w in json.loads((out / "meta.json").read_text())["warnings"] if "multijitter" in w
+        w for w in json.loads((out / "meta.json").read_text())["warnings"] if "ldsampler" in w
     ]
-    assert len(notes) == 1 and "replaced by independent" in notes[0] and "s.xml" in notes[0]
-    assert "multijitter" in err
+    assert len(notes) == 1 and "replaced by multijitter" in notes[0] and "s.xml" in notes[0]
+    assert "ldsampler" in err
 
 
 def test_mitsuba_errors_name_the_users_file_and_line(variant, tmp_path, capsys):

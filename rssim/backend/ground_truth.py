@@ -73,9 +73,11 @@ class GroundTruth:
         self.cy = renderer.py + 0.5
 
     # ---- geometry ---------------------------------------------------------------------
-    def hits(self, times: np.ndarray) -> Hits:
-        """Surface points seen through every pixel centre at ``times`` (npix,) seconds."""
+    def hits(self, times: np.ndarray, index: np.ndarray | None = None) -> Hits:
+        """Surface points seen through every pixel centre (or the pixels ``index``, flat
+        indices) at ``times`` (one per pixel) seconds."""
         times = np.asarray(times, dtype=np.float64)
+        cx, cy = (self.cx, self.cy) if index is None else (self.cx[index], self.cy[index])
         n = len(times)
         t0, t1 = float(times.min()), float(times.max())
         slices = self.r.slices(t0, t1)
@@ -95,7 +97,7 @@ class GroundTruth:
                 when[sel] = centre
             for c0, c1, size in wavefronts(len(sel)):
                 part = sel[np.resize(np.arange(c0, c1), size)]
-                p, o, s = self._cast(self.cx[part], self.cy[part], times[part])
+                p, o, s = self._cast(cx[part], cy[part], times[part])
                 m = c1 - c0
                 point[part[:m]], obj[part[:m]], sky[part[:m]] = p[:m], o[:m], s[:m]
         return Hits(point, obj, sky, when)
@@ -103,14 +105,24 @@ class GroundTruth:
     def _cast(self, x, y, t):
         ray = self.r.sensor.ray_at(mi.Point2f(jit_float(x), jit_float(y)), jit_float(t))
         si = self.r.intersect(ray)
-        valid = np.array(si.is_valid(), dtype=bool)
-        far = ray.o + ray.d * SKY_DISTANCE
-        pos = dr.select(si.is_valid(), si.p, far)
+        valid = si.is_valid()
+        pos = dr.select(valid, si.p, ray.o + ray.d * SKY_DISTANCE)
+        ptrs = (
+            [dr.reinterpret_array(mi.UInt32, p) for p in (si.shape, si.instance)]
+            if self._registry
+            else []
+        )
+        # one kernel: each output read on its own would trace the intersection again
+        dr.eval(valid, pos, *ptrs)
+        valid = np.array(valid, dtype=bool)
         obj = np.zeros(len(valid), dtype=np.int64)
-        if self._registry:  # a hit inside an instance names the instance too
-            for ptrs in (si.shape, si.instance):
-                ptr = np.array(dr.reinterpret_array(mi.UInt32, ptrs), dtype=np.int64)
-                obj = np.maximum(obj, [self._registry.get(int(v), 0) for v in ptr])
+        if ptrs:  # a hit inside an instance names the instance too
+            keys = np.array(sorted(self._registry), dtype=np.int64)
+            ids = np.array([self._registry[k] for k in keys], dtype=np.int64)
+            for p in ptrs:
+                p = np.array(p, dtype=np.int64)
+                at = np.minimum(np.searchsorted(keys, p), len(keys) - 1)
+                obj = np.maximum(obj, np.where(keys[at] == p, ids[at], 0))
         obj[~valid] = 0
         return np.array(pos, dtype=np.float64).T, obj, ~valid
 
@@ -197,8 +209,7 @@ class GroundTruth:
             (np.arange(h)[:, None] % step == step // 2) & (np.arange(w)[None] % step == step // 2)
         ).ravel()
         centres = self.line_centres(frame)[keep]
-        full = self.hits(self.line_centres(frame))  # full grid keeps wavefront sizes shared
-        hits = Hits(full.point[keep], full.obj[keep], full.sky[keep], full.time[keep])
+        hits = self.hits(centres, np.flatnonzero(keep))
         te = timing.exposure_time
         tracks = [
             self.project(

@@ -120,7 +120,9 @@ class Renderer:
                 )
             if self.method == "slices":
                 self.motion = ParameterObjectMotion(self.scene, desc)
+        # the time-slice path traces samples of many pixels mixed: they stay independent
         self.sampler = mi.load_dict({"type": "independent"})
+        self._pixel_samplers: dict[int, mi.Sampler] = {}
         film = desc.sensor.film
         (ox, oy), (cw, ch) = film.crop_offset, film.crop_size
         ys, xs = np.mgrid[oy : oy + ch, ox : ox + cw]
@@ -175,12 +177,21 @@ class Renderer:
             self.scenes.intersect(ray) if self.scenes is not None else self.scene.ray_intersect(ray)
         )
 
-    def _sample(self, ray: mi.Ray3f):
+    def pixel_sampler(self, spp: int) -> mi.Sampler:
+        """The scene's sampler type for wavefronts of ``spp`` contiguous samples per pixel
+        (each pixel's samples stratified together where the type stratifies)."""
+        if spp not in self._pixel_samplers:
+            sampler = mi.load_dict({"type": self.desc.sensor.sampler, "sample_count": spp})
+            sampler.set_samples_per_wavefront(spp)
+            self._pixel_samplers[spp] = sampler
+        return self._pixel_samplers[spp]
+
+    def _sample(self, sampler: mi.Sampler, ray: mi.Ray3f):
         """(radiance, validity, guides: 6 Floats with AOVs, else []) of camera rays."""
         if self.tracer is not None:
-            return self.tracer.sample(self.sampler, ray)
+            return self.tracer.sample(sampler, ray)
         spec, valid, aovs = self.integrator.sample(
-            self.scene, self.sampler, mi.RayDifferential3f(ray), None, True
+            self.scene, sampler, mi.RayDifferential3f(ray), None, True
         )
         return spec, valid, aovs[4:10] if self.aovs else []
 
@@ -302,15 +313,14 @@ class Renderer:
     def _wavefront(self, start, exposure: float, spp: int, seed: int, p0: int, p1: int, size: int):
         """The traced (not yet evaluated) sample rows of pixels p0..p1 (padded to ``size``)."""
         n = size * spp
-        self.sampler.seed(dr.opaque(mi.UInt32, seed), n)
+        sampler = self.pixel_sampler(spp)
+        sampler.seed(dr.opaque(mi.UInt32, seed), n)
         idx = dr.arange(mi.UInt32, n)
         local = idx // spp
         pixel = dr.minimum(local, dr.opaque(mi.UInt32, p1 - p0 - 1)) + dr.opaque(mi.UInt32, p0)
-        jitter = self.sampler.next_2d()
-        xi = self.sampler.next_1d()
-        aperture = (
-            self.sampler.next_2d() if self.sensor.thin_lens else None
-        )  # pinholes: same draws as ever
+        jitter = sampler.next_2d()
+        xi = sampler.next_1d()
+        aperture = sampler.next_2d() if self.sensor.thin_lens else None  # pinholes: as ever
         t = sample_times(
             dr.gather(mi.Float, start, pixel),
             dr.opaque(mi.Float, exposure),
@@ -322,7 +332,7 @@ class Renderer:
             dr.gather(mi.Float, self.px_jit, pixel) + jitter.x,
             dr.gather(mi.Float, self.py_jit, pixel) + jitter.y,
         )
-        return self._sample_rows(*self._sample(self.sensor.ray_at(pos, t, aperture)))
+        return self._sample_rows(*self._sample(sampler, self.sensor.ray_at(pos, t, aperture)))
 
     def _render_scalar(
         self, stream_name, sidx, frame, spp, seed, slices: TimeSlices
@@ -400,5 +410,5 @@ class Renderer:
         self.sampler.seed(dr.opaque(mi.UInt32, seed), n)  # opaque: no recompile per seed
         aperture = self.sampler.next_2d() if self.sensor.thin_lens else None
         ray = self.sensor.ray_at(mi.Point2f(jit_float(x), jit_float(y)), jit_float(t), aperture)
-        rows = self._sample_rows(*self._sample(ray))
+        rows = self._sample_rows(*self._sample(self.sampler, ray))
         return np.stack([np.array(r, dtype=np.float64) for r in rows])

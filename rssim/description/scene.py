@@ -69,6 +69,12 @@ class FilmDesc:
     component_format: str = "float32"
 
 
+#: Mitsuba samplers rssim draws a pixel's samples with: ``independent`` (Mitsuba's default)
+#: or ``multijitter`` (correlated multi-jittered: each pixel's samples stratified in every
+#: dimension, any count; benchmarks/sampler_quality.py measures what it buys)
+SAMPLERS = ("independent", "multijitter")
+
+
 @dataclass
 class SensorDesc:
     """The camera: optics and timing (resolved), film, keyframed camera-to-world motion."""
@@ -78,6 +84,8 @@ class SensorDesc:
     film: FilmDesc
     camera: Track
     spp: int | None
+    #: how each pixel's samples are drawn, one of `SAMPLERS` (the scene's <sampler> type)
+    sampler: str = "independent"
 
     @property
     def timing(self) -> SensorTiming:
@@ -293,12 +301,13 @@ def _read_sensor(root: ET.Element, path: Path) -> tuple[ET.Element, SensorDesc]:
     if spp is not None and spp < 1:
         raise RssimError(f"{describe(path, samplers[0])}: sample_count must be >= 1, got {spp}")
     kind = samplers[0].attrib.get("type", "independent") if samplers else "independent"
-    if kind != "independent":
+    if kind not in SAMPLERS:
         note(
-            f"{describe(path, samplers[0])}: sampler {kind!r} is replaced by independent "
-            f"sampling (rssim draws each pixel's times and positions itself; its sample_count "
-            f"is kept)"
+            f"{describe(path, samplers[0])}: sampler {kind!r} is replaced by multijitter "
+            f"(rssim takes {' and '.join(SAMPLERS)}, which stratify any sample_count; "
+            f"the sample_count is kept)"
         )
+        kind = "multijitter"
     camera = _strip_animation(sensor, path, "sensor")
     if camera is None:
         statics = [c for c in sensor if c.tag == "transform" and c.attrib.get("name") == "to_world"]
@@ -308,7 +317,7 @@ def _read_sensor(root: ET.Element, path: Path) -> tuple[ET.Element, SensorDesc]:
     if not camera.stretch_is_identity():
         raise RssimError(f"{where}: the camera's to_world must be rigid (no scale)")
     _canonical_sensor(sensor, optics)
-    return sensor, SensorDesc(stype, optics, film, camera, spp)
+    return sensor, SensorDesc(stype, optics, film, camera, spp, kind)
 
 
 def _canonical_sensor(sensor: ET.Element, optics: ResolvedSensor) -> None:

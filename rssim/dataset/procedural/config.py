@@ -3,7 +3,8 @@
 Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per sequence):
 
     [render]   frames 50, width 640, height 480, frame_rate 15 (fps), exposure_time 0.016,
-               gs_exposure_time 0.002, readout_time 0.016 (s), spp 24 (then denoised), max_depth 4,
+               gs_exposure_time 0.002, readout_time 0.016 (s), spp 16 (then denoised), sampler
+               "multijitter" (each pixel's samples stratified; or "independent"), max_depth 4,
                fov [60, 80] (degrees, horizontal), lens_k1 [0, 0], lens_k2 [0, 0] (radial
                lens distortion, OpenCV k1 k2, shared by both cameras; e.g. [-0.1, 0] barrel),
                denoise "oidn" (Monte Carlo denoising, rssim.denoise; or "none"),
@@ -55,7 +56,7 @@ from pathlib import Path
 from strictconf import ConfigError, build, check_finite, read_mapping
 
 from ...description.ego_motion import EGO_MODES
-from ...description.scene import check_object_motion
+from ...description.scene import SAMPLERS, check_object_motion
 from ...description.timing import (
     DEFAULT_EXPOSURE_TIME,
     DEFAULT_FRAME_RATE,
@@ -77,7 +78,9 @@ class RenderConfig:
     exposure_time: float = DEFAULT_EXPOSURE_TIME
     gs_exposure_time: float = DEFAULT_GS_EXPOSURE_TIME
     readout_time: float = DEFAULT_READOUT_TIME
-    spp: int = 24
+    #: 16 stratified samples denoise better than 24 independent ones (benchmarks/sampler_quality.py)
+    spp: int = 16
+    sampler: str = "multijitter"
     max_depth: int = 4
     fov: Range = (60.0, 80.0)
     lens_k1: SignedRange = (0.0, 0.0)
@@ -205,6 +208,10 @@ class GenerateConfig:
                 f"config [render] denoise must be oidn or none, got {self.render.denoise!r}"
             )
         check_object_motion(self.render.object_motion, "config [render] object_motion")
+        if self.render.sampler not in SAMPLERS:
+            raise RssimError(
+                f"config [render] sampler must be {' or '.join(SAMPLERS)}, got {self.render.sampler!r}"
+            )
         modes = self.ego.modes
         unknown = set(modes) - set(EGO_MODES)
         if unknown:

@@ -372,7 +372,7 @@ class _Builder:
     <float name="readout_time" value="{r.readout_time:g}"/>
     <string name="readout_direction" value="top_to_bottom"/>
     {animated(self.camera.times, self.camera.matrices)}
-    <sampler type="independent"><integer name="sample_count" value="{r.spp}"/></sampler>
+    <sampler type="{r.sampler}"><integer name="sample_count" value="{r.spp}"/></sampler>
     <film type="hdrfilm">
       <integer name="width" value="$width"/>
       <integer name="height" value="$height"/>

@@ -14,7 +14,7 @@
   ``git worktree`` of an older commit) on ``PYTHONPATH``: seconds per pair before and
   after (the fine structure itself: benchmarks/street_detail.py).
 
-Full run: the default config (640x480, 24 spp, 50 frames), 2 sequences per measurement
+Full run: the default config (640x480, 16 multi-jittered spp, 50 frames), 2 sequences per measurement
 (``--sequences``, ``--frames``, ``--size``, ``--spp`` override it, e.g. 2 x 10 frames).
 ``--quick``: 96x64, 4 spp, 2 frames, 2 sequences (about 90 s on a 2-core VM, over the
 60-s budget: a sequence's set-up is ~15 s); ``--no-scaling`` skips the 2-worker run.  Each measurement is a fresh

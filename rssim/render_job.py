@@ -430,6 +430,7 @@ def build_meta(desc: SceneDesc, settings: RenderSettings, record: JobRecord, out
         "defines": dict(settings.defines),
         "streams": list(settings.streams),
         "spp": {s: record.spp for s in settings.streams},
+        "sampler": desc.sensor.sampler,
         "frames": [settings.start_frame + i for i in range(settings.frames)],
         "timing": sensor.timing.summary(),
         "film": {

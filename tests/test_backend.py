@@ -190,3 +190,16 @@ def test_street_textures_stand_upright(variant, tmp_path):
             out[-12:, -12:].mean(),
         ]
         assert quads[0] > 0.5 > max(quads[1:]), (side, quads)
+
+
+def test_multijitter_counts_are_kept_by_mitsuba(variant):
+    """Each pixel's spp samples come from a multijitter pattern Mitsuba does not round."""
+    import mitsuba as mi
+
+    from rssim.backend.sampling import multijitter_count
+
+    for spp in range(1, 50):
+        count = multijitter_count(spp)
+        assert count % spp == 0
+        assert mi.load_dict({"type": "multijitter", "sample_count": count}).sample_count() == count
+    assert multijitter_count(16) == 16 and multijitter_count(32) == 64

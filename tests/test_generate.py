@@ -76,6 +76,7 @@ def test_layout_manifest_and_reproducible_scene(reference, tmp_path):
     s = manifest["sequences"][0]
     r = out / s["split"] / "rssim" / s["name"]
     meta = json.loads((r / "meta.json").read_text())
+    assert meta["sampler"] == "multijitter"  # the config's default, through scene.xml
     cmd = meta["command"]
     cmd[cmd.index("--out") + 1] = str(tmp_path / "again")
     cmd[2] = str(r / "scene.xml")

@@ -540,9 +540,7 @@ def test_a_replaced_sampler_is_a_note_in_meta_json(variant, tmp_path, capsys):
         == 0
     )
     err = capsys.readouterr().err
-    notes = [
-        w for w in json.loads((out / "meta.json").read_text())["warnings"] if "ldsampler" in w
-    ]
+    notes = [w for w in json.loads((out / "meta.json").read_text())["warnings"] if "ldsampler" in w]
     assert len(notes) == 1 and "replaced by multijitter" in notes[0] and "s.xml" in notes[0]
     assert "ldsampler" in err
 
@@ -569,3 +567,31 @@ def test_mitsuba_errors_name_the_users_file_and_line(variant, tmp_path, capsys):
         out=out,
     )
     assert "At string" not in err
+
+
+def test_one_render_thread_loads_exr_assets(variant, tmp_path):
+    """Mitsuba reads EXRs through drjit's pool: with one thread (``--threads 1``, two
+    workers on two cores) loading an EXR environment map used to wait forever."""
+    import numpy as np
+
+    from rssim.io import write_exr
+
+    write_exr(tmp_path / "sky.exr", np.full((8, 16, 3), 0.5, np.float32))
+    scene = tmp_path / "s.xml"
+    scene.write_text(
+        BASE.replace(
+            '<emitter type="constant"><rgb name="radiance" value="1"/></emitter>',
+            '<emitter type="envmap"><string name="filename" value="sky.exr"/></emitter>',
+        )
+    )
+    code = (
+        "import sys, drjit as dr; from rssim.variant import select_variant; select_variant(); "
+        "dr.set_thread_count(1); from rssim.cli import main; "
+        f"sys.exit(main(['render', {str(scene)!r}, '--out', {str(tmp_path / 'o')!r}, "
+        "'--no-progress', '--frames', '1', '--denoise', 'none']))"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT
+    )
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "o" / "rs_blur" / "00000.exr").is_file()

@@ -52,6 +52,7 @@ def test_layout_and_meta(variant, tmp_path):
     for key in ("versions", "command", "variant", "seed", "spp", "timing", "K", "per_frame"):
         assert key in meta
     assert meta["spp"] == {"rs_blur": 4, "gs_sharp": 4, "gs_sharp_last": 4}
+    assert meta["sampler"] == "independent"  # Mitsuba's default, the scene's own
     t = meta["timing"]
     assert t["num_lines"] == 32 and t["readout_direction"] == "top_to_bottom"
     K = np.array(meta["K"])

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import re
+from contextlib import contextmanager
 from pathlib import Path
 
+import drjit as dr
 import mitsuba as mi
 
 from ..description.scene import SceneDesc
@@ -57,6 +59,18 @@ def source_line(desc: SceneDesc, generated: str, line: int) -> tuple[Path, int] 
     return hits[nth] if len(hits) == len(alike) and nth < len(hits) else None
 
 
+@contextmanager
+def enough_threads_to_load():
+    """Mitsuba reads EXR files through drjit's thread pool; with one thread (``--threads
+    1``, or two workers on two cores) the read waits forever for a worker."""
+    n = dr.thread_count()
+    dr.set_thread_count(max(n, 2))
+    try:
+        yield
+    finally:
+        dr.set_thread_count(n)
+
+
 def load_mitsuba_scene(
     desc: SceneDesc, xml: str | None = None, optimize: bool | None = None
 ) -> mi.Scene:
@@ -67,7 +81,8 @@ def load_mitsuba_scene(
         # one mesh, which would weld a moving object to static (or other moving) ones.
         optimize = not desc.objects
     try:
-        scene = mi.load_string(desc.xml if xml is None else xml, optimize=optimize)
+        with enough_threads_to_load():
+            scene = mi.load_string(desc.xml if xml is None else xml, optimize=optimize)
     except Exception as e:  # Mitsuba raises RuntimeError with multi-line text
         lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
         msg = "; ".join(lines)

@@ -12,6 +12,7 @@ import mitsuba as mi
 import numpy as np
 
 from ..description.scene import SceneDesc
+from .loading import enough_threads_to_load
 
 
 def perspective_xml(desc: SceneDesc, time: float) -> str:
@@ -44,7 +45,8 @@ def perspective_xml(desc: SceneDesc, time: float) -> str:
 
 
 def perspective_scene(desc: SceneDesc, time: float) -> mi.Scene:
-    return mi.load_string(perspective_xml(desc, time), optimize=True)
+    with enough_threads_to_load():
+        return mi.load_string(perspective_xml(desc, time), optimize=True)
 
 
 def render_perspective(scene: mi.Scene, spp: int, seed: int = 0) -> np.ndarray:

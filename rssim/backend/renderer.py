@@ -38,7 +38,7 @@ from .object_motion import ObjectMotion, ParameterObjectMotion
 from .object_scenes import ObjectScenes
 from .path_integrator import PathIntegrator
 from .rolling_shutter import RollingShutterSensor
-from .sampling import BLOCK, CHUNK, TimeSlices, jit_float, seed32, wavefronts
+from .sampling import BLOCK, CHUNK, TimeSlices, jit_float, multijitter_count, seed32, wavefronts
 
 #: accumulated per pixel: R, G, B and the valid-sample count (alpha), then with AOVs the
 #: albedo (3) and shading normal (3) of Mitsuba's aov integrator
@@ -181,7 +181,10 @@ class Renderer:
         """The scene's sampler type for wavefronts of ``spp`` contiguous samples per pixel
         (each pixel's samples stratified together where the type stratifies)."""
         if spp not in self._pixel_samplers:
-            sampler = mi.load_dict({"type": self.desc.sensor.sampler, "sample_count": spp})
+            count = spp
+            if self.desc.sensor.sampler == "multijitter":
+                count = multijitter_count(spp)
+            sampler = mi.load_dict({"type": self.desc.sensor.sampler, "sample_count": count})
             sampler.set_samples_per_wavefront(spp)
             self._pixel_samplers[spp] = sampler
         return self._pixel_samplers[spp]
@@ -279,7 +282,8 @@ class Renderer:
         out = {"image": image(slice(0, 3)), "alpha": mean[3].reshape(self.shape)}
         if self.aovs:
             y = np.tensordot(LUMA, acc[:3] / spp, 1)
-            var = np.maximum(acc[10] / spp - y * y, 0.0) / max(spp - 1, 1)  # of the pixel mean
+            # of the pixel mean; stratified samples (multijitter) make it an upper bound
+            var = np.maximum(acc[10] / spp - y * y, 0.0) / max(spp - 1, 1)
             out.update(
                 albedo=image(slice(4, 7)),
                 normal=image(slice(7, 10)),

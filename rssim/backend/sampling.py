@@ -6,6 +6,7 @@ buffers that keep drjit's kernel cache warm.  The time of each sample is
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mitsuba as mi
@@ -79,6 +80,16 @@ def wavefronts(n: int, chunk: int = CHUNK) -> list[tuple[int, int, int]]:
             out.append((start, stop, bit))
             start, total = stop, total - bit
     return out
+
+
+def multijitter_count(spp: int) -> int:
+    """The sample_count to give Mitsuba's ``multijitter`` for pixels of ``spp`` samples:
+    spp itself where it keeps it (a grid of isqrt(n) x ceil(n / isqrt(n)) cells), else the
+    smallest multiple of spp it keeps (a pixel then takes the first spp of its pattern)."""
+    count = spp
+    while math.isqrt(count) * -(-count // math.isqrt(count)) != count:
+        count += spp
+    return count
 
 
 def jit_float(a: np.ndarray) -> mi.Float:

@@ -203,3 +203,15 @@ def test_multijitter_counts_are_kept_by_mitsuba(variant):
         assert count % spp == 0
         assert mi.load_dict({"type": "multijitter", "sample_count": count}).sample_count() == count
     assert multijitter_count(16) == 16 and multijitter_count(32) == 64
+
+
+@pytest.mark.parametrize("n,chunk", [(76800, 262144), (307200, 262144), (10, 3), (1, 5), (9, 3)])
+def test_wavefronts_cover_once_in_the_fewest_launches_of_one_size(n, chunk):
+    from rssim.backend.sampling import wavefronts
+
+    parts = wavefronts(n, chunk)
+    assert len(parts) == -(-n // chunk)
+    assert len({size for _, _, size in parts}) == 1 and parts[0][2] <= chunk
+    assert [p0 for p0, _, _ in parts[1:]] == [p1 for _, p1, _ in parts[:-1]]
+    assert parts[0][0] == 0 and parts[-1][1] == n
+    assert all(0 < p1 - p0 <= size for p0, p1, size in parts)

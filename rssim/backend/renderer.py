@@ -38,7 +38,15 @@ from .object_motion import ObjectMotion, ParameterObjectMotion
 from .object_scenes import ObjectScenes
 from .path_integrator import PathIntegrator
 from .rolling_shutter import RollingShutterSensor
-from .sampling import BLOCK, CHUNK, TimeSlices, jit_float, multijitter_count, seed32, wavefronts
+from .sampling import (
+    BLOCK,
+    CHUNK,
+    TimeSlices,
+    jit_float,
+    multijitter_count,
+    seed32,
+    wavefronts,
+)
 
 #: accumulated per pixel: R, G, B and the valid-sample count (alpha), then with AOVs the
 #: albedo (3) and shading normal (3) of Mitsuba's aov integrator
@@ -297,14 +305,15 @@ class Renderer:
         """Single time slice: everything per sample happens inside the kernel.
 
         Samples of a pixel are contiguous, ``t = start + (s + xi) / spp * exposure``, and
-        ``dr.block_sum`` adds them per pixel (deterministic, no atomics).  Pixels go in
-        power-of-two groups so kernels are reused.  Returns `_pixels`.
+        ``dr.block_sum`` adds them per pixel (deterministic, no atomics).  Every pass of a
+        render job has the same pixels, so the frame goes in the fewest launches of one
+        size (`wavefronts`): one kernel, traced as few times as possible.  Returns
+        `_pixels`.
         """
         npix = len(self.px)
         acc = np.zeros((self.channels, npix), dtype=np.float64)
         start = jit_float(pix_start)
-        chunk = 1 << (max(1, CHUNK // spp).bit_length() - 1)  # pixels per launch, a power of 2
-        for c, (p0, p1, size) in enumerate(wavefronts(npix, chunk)):
+        for c, (p0, p1, size) in enumerate(wavefronts(npix, max(1, CHUNK // spp))):
             with stage("trace"):
                 rows = self._wavefront(start, exposure, spp, seed32(*seed_parts, c), p0, p1, size)
             with stage("kernel"):

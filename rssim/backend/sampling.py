@@ -1,5 +1,5 @@
 """How a render's samples are drawn and batched (no scene, no integrator): equal time
-slices of a frame's span, power-of-two wavefronts, per-launch seeds and the aligned
+slices of a frame's span, wavefronts, per-launch seeds and the aligned
 buffers that keep drjit's kernel cache warm.  The time of each sample is
 `rssim.description.timing.sample_times`; the estimator that uses all this is
 `rssim.backend.renderer`."""
@@ -15,9 +15,6 @@ import numpy as np
 #: Most rays traced in one wavefront (bounds memory: a few dozen bytes per lane; 640x480
 #: at 16 spp peaked 0.11 GiB higher than with 2^20, and ran 1.2x faster with moving objects).
 CHUNK = 1 << 22
-#: A launch's fixed cost (tracing the sensor and integrator) in traced samples: 0.1 s
-#: (Mitsuba's path) to 0.2 s (rssim's, with moving objects) on two cores, ~2^17 samples.
-LAUNCH_COST = 1 << 17
 #: Most samples binned at once (Npix x samples-per-block); float64 times, 8 B each.
 BLOCK = 1 << 23
 
@@ -48,38 +45,13 @@ class TimeSlices:
 
 
 def wavefronts(n: int, chunk: int = CHUNK) -> list[tuple[int, int, int]]:
-    """Split n samples into (start, stop, padded size) launches of power-of-two sizes.
-
-    Mitsuba's sampler writes the wavefront size into the kernel as a literal, so every
-    distinct size compiles a new kernel; sizes are therefore powers of two (at most
-    CHUNK), reused across passes, streams and frames.  The remainder below CHUNK is
-    padded to its top 1, 2 or 3 binary digits (1 to 3 launches), whichever is cheapest
-    when a launch costs as much as tracing LAUNCH_COST samples.
-    """
-    out, start = [], 0
-    while n - start >= chunk:
-        out.append((start, start + chunk, chunk))
-        start += chunk
-    rest = n - start
-    if not rest:
-        return out
-
-    def padded(bits: int) -> int:
-        quantum = 1 << max(0, rest.bit_length() - bits)
-        return -(-rest // quantum) * quantum
-
-    total = min(
-        (padded(b) for b in (1, 2, 3)),
-        key=lambda p: p * CHUNK // chunk + LAUNCH_COST * bin(p).count("1"),
-    )
-    bit = 1 << total.bit_length()
-    while total:
-        bit >>= 1
-        if total & bit:
-            stop = min(start + bit, n)
-            out.append((start, stop, bit))
-            start, total = stop, total - bit
-    return out
+    """Split n items into the fewest (start, stop, size) launches of at most ``chunk``,
+    all of one size (the last one padded).  Each launch costs a trace of the integrator
+    (~0.1-0.6 s); drjit 1.5 keeps the wavefront size out of the kernel, so any size
+    reuses the compiled kernel."""
+    count = -(-n // chunk)
+    size = -(-n // count)
+    return [(i * size, min((i + 1) * size, n), size) for i in range(count)]
 
 
 def multijitter_count(spp: int) -> int:

@@ -10,6 +10,7 @@ import math
 import sys
 from pathlib import Path
 
+from .dataset.procedural.config import RenderConfig
 from .description.gt_kinds import parse_gt_kinds
 from .description.scene import OBJECT_MOTION
 from .description.timing import DEFAULT_STREAMS, parse_streams
@@ -107,15 +108,19 @@ def _define(text: str) -> tuple[str, str]:
 def _add_generate_flags(g, rowcopy: bool) -> None:
     g.add_argument("out", type=Path)
     g.add_argument("--sequences", type=_positive_int, default=None, help="number of sequences N")
+    r = RenderConfig()
     g.add_argument(
-        "--frames", type=_positive_int, default=None, help="frames per sequence (default 50)"
+        "--frames",
+        type=_positive_int,
+        default=None,
+        help=f"frames per sequence (default {r.frames})",
     )
-    g.add_argument("--size", type=_size, default=None, help="WxH (default 640x480)")
+    g.add_argument("--size", type=_size, default=None, help=f"WxH (default {r.width}x{r.height})")
     g.add_argument(
         "--spp",
         type=_positive_int,
         default=None,
-        help="samples per pixel (default 24, then denoised)",
+        help=f"samples per pixel (default {r.spp} {r.sampler}, then denoised)",
     )
     g.add_argument("--seed", type=_non_negative_int, default=0, help="dataset seed")
     g.add_argument(

@@ -16,7 +16,7 @@
 
 Full run: the default config (640x480, 16 multi-jittered spp, 50 frames), 2 sequences per measurement
 (``--sequences``, ``--frames``, ``--size``, ``--spp`` override it, e.g. 2 x 10 frames).
-``--quick``: 96x64, 4 spp, 2 frames, 2 sequences (about 90 s on a 2-core VM, over the
+``--quick``: 96x64, 4 spp, 2 frames, 2 sequences (about 85 s on a 2-core VM, over the
 60-s budget: a sequence's set-up is ~15 s); ``--no-scaling`` skips the 2-worker run.  Each measurement is a fresh
 `rssim generate` process into an empty folder, after a warm-up that renders one frame of
 each of the same sequences (drjit's on-disk kernel cache).  The last line is one JSON

@@ -246,6 +246,11 @@ def test_bad_cli_input(tmp_path, args, needle):
         ("[render]\nlens_k1 = [0.1, -0.1]\n", "low <= high"),
         ("[lighting]\nnight_probability = 2\n", "night_probability"),
         ("[lighting]\nflicker_depth = [0.5, 1.5]\n", "flicker_depth"),
+        ("[lighting]\nhdri_probability = 0.5\n", "needs hdri_files"),
+        (
+            "[lighting]\nhdri_probability = 1\nhdri_files = ['no/such/sky.exr']\n",
+            "no/such/sky.exr is not an .exr or .hdr file",
+        ),
     ],
 )
 def test_bad_config(tmp_path, text, needle):
@@ -369,6 +374,42 @@ def test_night_streets_have_flickering_lamps(tmp_path):
     assert '<float name="frequency" value="100"/>' in scene.xml
     day = build_street(load_config(TINY), 7)  # the night draws leave the street itself alone
     assert day.summary["ego"] == scene.summary["ego"] and day.summary["lighting"]["kind"] != "night"
+
+
+def test_hdri_sky_is_copied_turned_and_lights_the_street_linearly(tmp_path, variant):
+    """hdri_probability 1: the configured sky file (copied byte for byte into assets/)
+    replaces the drawn daylight, the street's own draws stay as they were, and the render
+    is linear in the sky's scale (all daylight comes from it)."""
+    import dataclasses
+
+    import numpy as np
+
+    from rssim.backend.renderer import Renderer
+    from rssim.dataset.procedural.config import load_config
+    from rssim.dataset.procedural.street import build_street, write_street
+    from rssim.description.scene import load_scene_description
+    from rssim.io import write_exr
+
+    sky = tmp_path / "skies" / "grey.exr"
+    sky.parent.mkdir()
+    write_exr(sky, np.linspace(0.2, 1.5, 8 * 16 * 3, dtype=np.float32).reshape(8, 16, 3))
+    cfg = tmp_path / "hdri.toml"
+    cfg.write_text(
+        TINY.read_text() + f"[lighting]\nhdri_probability = 1.0\nhdri_files = ['{sky.parent}']\n"
+    )
+    scene = build_street(load_config(cfg), 7)
+    light = scene.summary["lighting"]
+    assert light["kind"] == "hdri" and light["file"] == "grey.exr"
+    assert 'type="envmap"' in scene.xml and 'type="sunsky"' not in scene.xml
+    assert build_street(load_config(TINY), 7).summary["ego"] == scene.summary["ego"]
+    images = []
+    for scale in (1.0, 2.0):
+        xml = scene.xml.replace('name="scale" value="1.0000"', f'name="scale" value="{scale}"')
+        path = write_street(dataclasses.replace(scene, xml=xml), tmp_path / str(scale))
+        assert (path.parent / "assets" / "sky.exr").read_bytes() == sky.read_bytes()
+        images.append(Renderer(load_scene_description(path, {})).render("gs_sharp", 1, 4, 5).image)
+    assert images[0].mean() > 0.01
+    np.testing.assert_allclose(images[1], 2 * images[0], rtol=1e-4, atol=1e-6)
 
 
 def test_night_street_rs_frame_bands_at_the_flicker_frequency(tmp_path, variant):

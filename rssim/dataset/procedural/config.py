@@ -30,7 +30,9 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
                cloud_cover [0, 0] (of the sky, a cloud deck 400 m up; opt-in),
                night_probability 0 (night: dim sky, street lamps on AC mains that flicker at
                twice mains_frequency [50, 60] Hz (one drawn), flicker_depth [0.1, 0.8],
-               lamp_radiance [20, 60])
+               lamp_radiance [20, 60]), hdri_files [] (equirectangular EXR/HDR skies or
+               folders of them; Debian's blender-data ships eight CC0 ones), hdri_probability
+               0 (of daylight sequences), hdri_scale [1, 1]
     [camera]   the camera pipeline (rssim.dataset.camera_pipeline): ``rs`` and ``gs`` profiles
 
 The default camera imitates BS-RSCD's beam-splitter rig (15 fps, RS exposure and readout
@@ -155,6 +157,28 @@ class LightingConfig:
     mains_frequency: tuple = (50.0, 60.0)  # one drawn per night sequence; lamps flicker at twice it
     flicker_depth: Range = (0.1, 0.8)
     lamp_radiance: Range = (20.0, 60.0)
+    #: image-based skies: equirectangular EXR/HDR files (or folders of them), one drawn per
+    #: daylight sequence with probability ``hdri_probability`` (own random stream), turned
+    #: about the vertical by a random angle and scaled by ``hdri_scale``; copied into the
+    #: sequence's assets/ so that its scene.xml stands alone
+    hdri_files: tuple = ()
+    hdri_probability: float = 0.0
+    hdri_scale: Range = (1.0, 1.0)
+
+    def hdris(self) -> list[Path]:
+        """``hdri_files`` with each folder replaced by its .exr/.hdr files, sorted."""
+        out: list[Path] = []
+        for f in map(Path, self.hdri_files):
+            out += (
+                sorted(q for q in f.iterdir() if q.suffix.lower() in HDRI_SUFFIXES)
+                if f.is_dir()
+                else [f]
+            )
+        return out
+
+
+#: file kinds `hdri_files` may name (Mitsuba's envmap reads both)
+HDRI_SUFFIXES = (".exr", ".hdr")
 
 
 @dataclass(frozen=True)
@@ -231,10 +255,27 @@ class GenerateConfig:
             raise RssimError(
                 f"config [scenery] shop_probability must be in [0, 1], got {self.scenery.shop_probability}"
             )
-        for name in ("overcast_probability", "night_probability"):
+        for name in ("overcast_probability", "night_probability", "hdri_probability"):
             p = getattr(li, name)
             if not (isinstance(p, (int, float)) and 0 <= p <= 1):
                 raise RssimError(f"config [lighting] {name} must be in [0, 1], got {p}")
+        if not isinstance(li.hdri_files, (list, tuple)) or not all(
+            isinstance(f, str) for f in li.hdri_files
+        ):
+            raise RssimError(
+                f"config [lighting] hdri_files must be a list of paths, got {li.hdri_files!r}"
+            )
+        if li.hdri_probability > 0:
+            files = li.hdris()
+            if not files:
+                raise RssimError(
+                    "config [lighting] hdri_probability > 0 needs hdri_files (EXR/HDR skies)"
+                )
+            for f in files:
+                if f.suffix.lower() not in HDRI_SUFFIXES or not f.is_file():
+                    raise RssimError(
+                        f"config [lighting] hdri_files: {f} is not an .exr or .hdr file"
+                    )
         if li.flicker_depth[1] > 1:
             raise RssimError(
                 f"config [lighting] flicker_depth must lie in [0, 1], got {list(li.flicker_depth)}"

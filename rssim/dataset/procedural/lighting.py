@@ -1,7 +1,8 @@
 """The light of a procedural street (no drjit): day (sun + sky, or overcast) from the
-street's main random stream, night (a dim sky, lamp heads on AC mains that flicker) from a
-stream of its own.  `light` returns the environment emitter's XML, appends the lamps to
-the street's shapes and records what it drew in the summary."""
+street's main random stream, night (a dim sky, lamp heads on AC mains that flicker) and
+image-based skies (the configured HDRIs) from streams of their own.  `light` returns the
+environment emitter's XML, appends the lamps to the street's shapes and records what it
+drew in the summary."""
 
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ def light(street) -> str:
     li = street.cfg.lighting
     rng = np.random.default_rng(np.random.SeedSequence([street.seed, 0x416E7]))
     if not (li.night_probability > 0 and rng.random() < li.night_probability):
-        return day
+        return _image_sky(street) or day
     mains = float(rng.choice(li.mains_frequency))
     depth, level, phase0 = (
         draw(rng, li.flicker_depth),
@@ -55,6 +56,31 @@ def light(street) -> str:
     }
     night = rgb(sky * np.array([0.6, 0.7, 1.0]))
     return f'  <emitter type="constant"><rgb name="radiance" value="{night}"/></emitter>'
+
+
+def _image_sky(street) -> str | None:
+    """With probability ``hdri_probability`` (a stream of its own), one of the configured
+    HDRI skies instead of the drawn daylight: copied into assets/, turned about the
+    vertical (+y) by a random angle and scaled; None otherwise."""
+    li = street.cfg.lighting
+    rng = np.random.default_rng(np.random.SeedSequence([street.seed, 0x4D8121]))
+    if not (li.hdri_probability > 0 and rng.random() < li.hdri_probability):
+        return None
+    files = li.hdris()
+    src = files[int(rng.integers(len(files)))]
+    angle, scale = rng.uniform(0.0, 360.0), draw(rng, li.hdri_scale)
+    name = street.texture(f"sky{src.suffix.lower()}", src.read_bytes(), src.name, "as supplied")
+    street.summary["lighting"] = {
+        "kind": "hdri",
+        "file": src.name,
+        "rotation_deg": round(angle, 3),
+        "scale": round(scale, 3),
+    }
+    return (
+        f'  <emitter type="envmap"><string name="filename" value="assets/{name}"/>'
+        f'<float name="scale" value="{scale:.4f}"/><transform name="to_world">'
+        f'<rotate y="1" angle="{angle:.3f}"/></transform></emitter>'
+    )
 
 
 def _daylight(street) -> str:

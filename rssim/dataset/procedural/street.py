@@ -60,7 +60,7 @@ from .street_parts import EgoCamera, Road
 @dataclass
 class Asset:
     name: str  # file name under assets/
-    data: np.ndarray | trimesh.Trimesh  # (H, W, 3) float image or a mesh
+    data: np.ndarray | trimesh.Trimesh | bytes  # (H, W, 3) float image, a mesh or a file
     source: str
     licence: str
 
@@ -432,6 +432,9 @@ def write_street(scene: StreetScene, folder: Path) -> Path:
         path = folder / "assets" / a.name
         if isinstance(a.data, np.ndarray):
             A.save_png(path, a.data)
+        elif isinstance(a.data, bytes):  # a file copied as it is (an HDRI sky)
+            with atomic_path(path) as tmp:
+                tmp.write_bytes(a.data)
         else:
             A.save_mesh(path, a.data)
     xml_path = RenderFolder(folder).scene

@@ -160,7 +160,8 @@ class LightingConfig:
     #: image-based skies: equirectangular EXR/HDR files (or folders of them), one drawn per
     #: daylight sequence with probability ``hdri_probability`` (own random stream), turned
     #: about the vertical by a random angle and scaled by ``hdri_scale``; copied into the
-    #: sequence's assets/ so that its scene.xml stands alone
+    #: sequence's assets/ so that its scene.xml stands alone (relative paths: from the
+    #: current directory; Ray workers read them on their own machines)
     hdri_files: tuple = ()
     hdri_probability: float = 0.0
     hdri_scale: Range = (1.0, 1.0)
@@ -271,10 +272,10 @@ class GenerateConfig:
                 raise RssimError(
                     "config [lighting] hdri_probability > 0 needs hdri_files (EXR/HDR skies)"
                 )
-            for f in files:
-                if f.suffix.lower() not in HDRI_SUFFIXES or not f.is_file():
+            for sky in files:
+                if sky.suffix.lower() not in HDRI_SUFFIXES or not sky.is_file():
                     raise RssimError(
-                        f"config [lighting] hdri_files: {f} is not an .exr or .hdr file"
+                        f"config [lighting] hdri_files: {sky} is not an .exr or .hdr file"
                     )
         if li.flicker_depth[1] > 1:
             raise RssimError(

@@ -180,7 +180,8 @@ def main() -> None:
     a = ap.parse_args()
     from rssim.dataset.procedural.config import RenderConfig
 
-    now = (RenderConfig().sampler, RenderConfig().spp)
+    r = RenderConfig()
+    now = (r.sampler, r.spp)
     entries = [PREVIOUS_DEFAULT, now]
     if a.grid:
         entries = [(s, n) for s in ("independent", "multijitter") for n in (8, 12, 16, 24, 32)]

@@ -67,7 +67,9 @@ class GroundTruth:
                     registry[int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])] = (
                         1 + self.object_names.index(oid)
                     )
-        self._registry = registry
+        # shape registry ids (sorted) and their object ids, for a vectorised lookup
+        self._shape_keys = np.array(sorted(registry), dtype=np.int64)
+        self._shape_objects = np.array([registry[k] for k in self._shape_keys], dtype=np.int64)
         self.K = self.desc.sensor.K
         self.cx = renderer.px + 0.5  # pixel centres, full-film coordinates
         self.cy = renderer.py + 0.5
@@ -109,7 +111,7 @@ class GroundTruth:
         pos = dr.select(valid, si.p, ray.o + ray.d * SKY_DISTANCE)
         ptrs = (
             [dr.reinterpret_array(mi.UInt32, p) for p in (si.shape, si.instance)]
-            if self._registry
+            if len(self._shape_keys)
             else []
         )
         # one kernel: each output read on its own would trace the intersection again
@@ -117,8 +119,7 @@ class GroundTruth:
         valid = np.array(valid, dtype=bool)
         obj = np.zeros(len(valid), dtype=np.int64)
         if ptrs:  # a hit inside an instance names the instance too
-            keys = np.array(sorted(self._registry), dtype=np.int64)
-            ids = np.array([self._registry[k] for k in keys], dtype=np.int64)
+            keys, ids = self._shape_keys, self._shape_objects
             for p in ptrs:
                 p = np.array(p, dtype=np.int64)
                 at = np.minimum(np.searchsorted(keys, p), len(keys) - 1)

@@ -71,7 +71,7 @@ class FilmDesc:
 
 #: Mitsuba samplers rssim draws a pixel's samples with: ``independent`` (Mitsuba's default)
 #: or ``multijitter`` (correlated multi-jittered: each pixel's samples stratified in every
-#: dimension, any count; benchmarks/sampler_quality.py measures what it buys)
+#: dimension, any count; `benchmarks/denoise_quality.py --grid` measures what it buys)
 SAMPLERS = ("independent", "multijitter")
 
 

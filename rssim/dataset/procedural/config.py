@@ -80,7 +80,7 @@ class RenderConfig:
     exposure_time: float = DEFAULT_EXPOSURE_TIME
     gs_exposure_time: float = DEFAULT_GS_EXPOSURE_TIME
     readout_time: float = DEFAULT_READOUT_TIME
-    #: 16 stratified samples denoise better than 24 independent ones (benchmarks/sampler_quality.py)
+    #: 16 stratified samples denoise better than 24 independent (denoise_quality.py --grid)
     spp: int = 16
     sampler: str = "multijitter"
     max_depth: int = 4

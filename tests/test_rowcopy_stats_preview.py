@@ -161,6 +161,19 @@ def test_rowcopy_static_scene_matches_rs_camera(photo_plane):
             )
 
 
+def test_an_instant_renders_a_strip_of_lines_as_the_whole_frame_does(photo_plane):
+    """A row copy renders only the rows it copies: those rows of a strip render equal the
+    whole frame's within Monte Carlo noise, in the strip's own shape."""
+    make, _, _ = photo_plane
+    r = make()
+    whole = r.render_instant(0.004, 16, 0).image
+    strip = r.render_instant(0.004, 16, 0, (40, 62)).image
+    assert strip.shape == (22, 128, 3)
+    same = np.abs(strip - whole[40:62]).mean()
+    assert same < 0.02 * whole[40:62].mean()
+    assert np.abs(strip - whole[44:66]).mean() > 2 * same  # and they are the right rows
+
+
 @pytest.fixture(scope="module")
 def datasets(tmp_path_factory, variant):
     root = tmp_path_factory.mktemp("recipes")

@@ -284,10 +284,12 @@ class Renderer:
         return rows
 
     def _pixels(self, acc: np.ndarray, spp: int) -> dict:
-        """(channels, npix) per-pixel sums -> StreamResult's image, alpha (and AOV) fields."""
+        """(channels, npix) per-pixel sums of whole crop lines -> StreamResult's image,
+        alpha (and AOV) fields, (npix / W_crop, W_crop, ...)."""
         mean = (acc / spp).astype(np.float32)
-        image = lambda rows: mean[rows].T.reshape(*self.shape, 3)  # noqa: E731
-        out = {"image": image(slice(0, 3)), "alpha": mean[3].reshape(self.shape)}
+        shape = (acc.shape[1] // self.shape[1], self.shape[1])
+        image = lambda rows: mean[rows].T.reshape(*shape, 3)  # noqa: E731
+        out = {"image": image(slice(0, 3)), "alpha": mean[3].reshape(shape)}
         if self.aovs:
             y = np.tensordot(LUMA, acc[:3] / spp, 1)
             # of the pixel mean; stratified samples (multijitter) make it an upper bound
@@ -295,27 +297,36 @@ class Renderer:
             out.update(
                 albedo=image(slice(4, 7)),
                 normal=image(slice(7, 10)),
-                variance=var.astype(np.float32).reshape(self.shape),
+                variance=var.astype(np.float32).reshape(shape),
             )
         return out
 
     def _render_one_pass(
-        self, pix_start: np.ndarray, exposure: float, spp: int, seed_parts
+        self,
+        pix_start: np.ndarray,
+        exposure: float,
+        spp: int,
+        seed_parts,
+        lines: tuple[int, int] | None = None,
     ) -> dict:
         """Single time slice: everything per sample happens inside the kernel.
 
         Samples of a pixel are contiguous, ``t = start + (s + xi) / spp * exposure``, and
         ``dr.block_sum`` adds them per pixel (deterministic, no atomics).  Every pass of a
         render job has the same pixels, so the frame goes in the fewest launches of one
-        size (`wavefronts`): one kernel, traced as few times as possible.  Returns
+        size (`wavefronts`): one kernel, traced as few times as possible.  ``lines``
+        (y0, y1): only the crop's image rows y0..y1-1 (pixels are row-major).  Returns
         `_pixels`.
         """
-        npix = len(self.px)
+        y0, y1 = lines or (0, self.shape[0])
+        first, npix = y0 * self.shape[1], (y1 - y0) * self.shape[1]
         acc = np.zeros((self.channels, npix), dtype=np.float64)
         start = jit_float(pix_start)
         for c, (p0, p1, size) in enumerate(wavefronts(npix, max(1, CHUNK // spp))):
             with stage("trace"):
-                rows = self._wavefront(start, exposure, spp, seed32(*seed_parts, c), p0, p1, size)
+                rows = self._wavefront(
+                    start, exposure, spp, seed32(*seed_parts, c), first + p0, first + p1, size
+                )
             with stage("kernel"):
                 dr.eval(*rows)  # one kernel for the channels, then the per-pixel sums
                 for row, value in enumerate(rows):
@@ -373,12 +384,16 @@ class Renderer:
         self.sensor.set_slice()
         return np.asarray(total, dtype=np.float32), None
 
-    def render_instant(self, time: float, spp: int, seed: int) -> StreamResult:
+    def render_instant(
+        self, time: float, spp: int, seed: int, lines: tuple[int, int] | None = None
+    ) -> StreamResult:
         """A global-shutter image of one instant: camera and objects at ``time``.
 
         The building block of frame-averaging and row-copy baselines (sub-frames of a
         high-speed GS video): a StreamResult (image (H_crop, W_crop, 3) float32 linear
-        RGB, alpha and -- with AOVs -- the guides), one pass, no object error.
+        RGB, alpha and -- with AOVs -- the guides), one pass, no object error.  ``lines``
+        (y0, y1): only the crop's image rows y0..y1-1, (y1 - y0, W_crop, ...) fields (a
+        row copy needs only the rows it copies).
         """
         if self.motion.moving:
             self.motion.pose_at(time)
@@ -388,7 +403,9 @@ class Renderer:
         return StreamResult(
             passes=1,
             object_error_px=0.0,
-            **self._render_one_pass(np.full(len(self.px), time), 0.0, spp, (seed, instant, 0x5EED)),
+            **self._render_one_pass(
+                np.full(len(self.px), time), 0.0, spp, (seed, instant, 0x5EED), lines
+            ),
         )
 
     def _splat(

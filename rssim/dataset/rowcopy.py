@@ -28,6 +28,9 @@ from .camera_pipeline import CameraProfile, expose
 #: Sub-frame rate of the high-speed GS video (fps) and the std of its per-frame gain.
 DEFAULT_FPS = 960.0
 DEFAULT_GAIN_JITTER = 0.03
+#: Image rows rendered around the rows a sub-frame gives (the denoiser's and demosaic's
+#: context); even, so that every strip starts on the CFA's phase.
+STRIP_MARGIN = 16
 
 
 @dataclass
@@ -77,20 +80,25 @@ def rowcopy_frame(
     # The high-speed camera is auto-exposed (aperture opened by t_e * fps) to the electrons,
     # hence the brightness and noise level, of the RS camera's own t_e exposure.
     scale = timing.exposure_time * fps
-    clean, exposed = [], []  # (J, H, W, 3) each, in the order of ``needed``
-    for j in needed:
-        sub = renderer.render_instant(j / fps, spp, seed)
-        clean.append(
-            denoise(sub.image, sub.albedo, sub.normal, denoise_method, sub.variance)
-        )  # a camera's frame: no MC noise
-        jitter = 1.0 + gain_jitter * rng.standard_normal()
-        exposed.append(
-            expose(
-                clean[-1] * (exposure_gain * jitter), video, 1.0 / fps, rng, exposure_gain=scale
-            ).astype(np.float32)
-        )
     h, w = renderer.shape
     line = renderer.pixel_line.reshape(h, w)
+    clean, exposed = [], []  # (J, H, W, 3) each, in the order of ``needed``
+    for j in needed:
+        # only the image rows holding lines that copy from sub-frame j, with a margin: a
+        # sub-frame gives about n / (t_r fps) of a top-to-bottom frame (side scans: all rows)
+        uses = ((first[line] <= j) & (j < first[line] + n)).any(axis=1).nonzero()[0]
+        y0 = max(0, int(uses[0]) - STRIP_MARGIN) // 2 * 2
+        y1 = min(h, int(uses[-1]) + 1 + STRIP_MARGIN)
+        sub = renderer.render_instant(j / fps, spp, seed, (y0, y1))
+        strip = denoise(sub.image, sub.albedo, sub.normal, denoise_method, sub.variance)
+        jitter = 1.0 + gain_jitter * rng.standard_normal()
+        seen = expose(
+            strip * (exposure_gain * jitter), video, 1.0 / fps, rng, exposure_gain=scale
+        ).astype(np.float32)
+        for frames, rows in ((clean, strip), (exposed, seen)):  # a camera's frame: no MC noise
+            full = np.zeros((h, w, 3), np.float32)
+            full[y0:y1] = rows
+            frames.append(full)
     ys, xs = np.mgrid[:h, :w]
     # pixel (y, x) of line i takes its a-th sub-frame from video frame first[i] + a
     picks = [np.searchsorted(needed, first + a)[line] for a in range(n)]

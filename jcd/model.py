@@ -12,8 +12,9 @@ rssim's deviations are named options of `JCDConfig`, off by default: ``identity_
 (each image is a residual on the current RS frame, with the residual heads at zero, so a
 fresh model is the identity), ``width`` (every channel count scaled, for tiny models), and
 the geometry options (``geometry``: each image is a residual on the current frame warped
-by the model's own displacement field; ``classical_base``: on the classical unroll of
-`jcd.unroll`; ``max_displacement``: the cost volumes' range).
+by the model's own displacement field; ``classical_velocity``: that field starts at the
+classical unroll's DIS flow and the network learns its correction; ``classical_base``: on
+the classical unroll of `jcd.unroll`; ``max_displacement``: the cost volumes' range).
 
 Shapes: B batch, H x W the input size (multiples of 4), c = (32, 64, 128) * width.
 """
@@ -111,8 +112,12 @@ class DenseStack(nn.Module):
 class FlowDecoder(nn.Module):
     """Velocity between two frames from cost volumes alone, one module for both neighbours.
 
-    forward(a2, b2, a4, b4): frame a's and b's features at 1/2 (B, c1, H/2, W/2) and 1/4
-    (B, c2, H/4, W/4); the cost volumes correlate b with a shifted.  Returns velocities
+    forward(a2, b2, a4, b4, prior=None): frame a's and b's features at 1/2 (B, c1, H/2, W/2)
+    and 1/4 (B, c2, H/4, W/4); the cost volumes correlate b with a shifted.  ``prior``
+    (geometric only): a full-scale velocity (B, 2, H, W), the flow from b to a, that the
+    decoder refines, as PWC-Net refines a coarser level's: a's features are warped by it
+    before the cost volumes (which then hold the residual motion) and it is added to each
+    output (pooled and scaled to its level), so zero heads return the prior.  Returns velocities
     (B, 2, H, W), (B, 2, H/2, W/2), (B, 2, H/4, W/4) in pixels of their scale per unit of
     the time map, except the full-scale one: as published it is the 1/2-scale field
     upsampled (nearest) and *not* doubled, so it is half the geometric motion at full
@@ -131,14 +136,24 @@ class FlowDecoder(nn.Module):
         self.dense2 = DenseStack((2 * MAX_DISP + 1) ** 2 + 2 + 2, _scaled(FLOW_WIDTHS_2, width))
         self.flow2 = conv(self.dense2.channels, 2)
 
-    def forward(self, a2, b2, a4, b4):
+    def forward(self, a2, b2, a4, b4, prior: torch.Tensor | None = None):
+        if prior is not None and not self.geometric:
+            raise ValueError("a prior velocity needs the geometric decoder")
+        p1: torch.Tensor | float = 0.0
+        p2: torch.Tensor | float = 0.0
+        p4: torch.Tensor | float = 0.0
+        if prior is not None:
+            p1, p2, p4 = prior, F.avg_pool2d(prior, 2) / 2, F.avg_pool2d(prior, 4) / 4
+            # a(x + p) lines up with b(x): backward_warp samples at x - d
+            a2, a4 = backward_warp(a2, -p2), backward_warp(a4, -p4)
         x = self.dense4(_cost(b4, a4, self.max_disp))
         v4 = self.flow4(x)
         up = self.upflow4(v4)
         x = self.dense2(torch.cat([_cost(b2, a2, MAX_DISP), self.upfeat4(x), up], 1))
         v2 = self.flow2(x) + 2.0 * up
         if self.geometric:
-            return 2.0 * F.interpolate(v2, scale_factor=2, mode="bilinear"), v2, v4
+            v1 = 2.0 * F.interpolate(v2, scale_factor=2, mode="bilinear")
+            return v1 + p1, v2 + p2, v4 + p4
         return F.interpolate(v2, scale_factor=2, mode="nearest"), v2, v4
 
     def zero_(self) -> None:
@@ -253,6 +268,11 @@ class JCDConfig:
     classical_base: each image is the classical unroll (`jcd.unroll`, with each sample's
     readout ratio) of the current frame plus a residual (heads at zero: a fresh model is
     the classical unroll).  Excludes ``geometry``.
+    classical_velocity: with ``geometry``, the velocity starts at OpenCV's DIS flow between
+    the frames (`jcd.unroll.flow_batch`, px per frame period, so the time map is in frame
+    periods as with ``frame_time``) and the flow decoder learns its correction on features
+    aligned by it: a fresh model is the classical unroll done by the model's own warp, and
+    the supervision (rs_to_gs) teaches what DIS and constant velocity get wrong.
     frame_time: the time map in frame periods, ``readout_ratio x`` the published one, so
     that a velocity is the motion over one frame period whatever the camera's readout
     (the published map is normalised over the readout: one camera's units).
@@ -267,6 +287,7 @@ class JCDConfig:
     identity_init: bool = False
     geometry: bool = False
     classical_base: bool = False
+    classical_velocity: bool = False
     frame_time: bool = False
     max_displacement: int = MAX_DISP
 
@@ -276,6 +297,8 @@ class JCDConfig:
             return f"width must be in (0, {MAX_WIDTH:g}], got {self.width}"
         if self.geometry and self.classical_base:
             return "geometry and classical_base are two bases: choose one"
+        if self.classical_velocity and not self.geometry:
+            return "classical_velocity refines the geometry option's field: set geometry = true"
         if not 1 <= self.max_displacement <= MAX_DISP_LIMIT:
             return f"max_displacement must be in [1, {MAX_DISP_LIMIT}], got {self.max_displacement}"
         return None
@@ -298,7 +321,7 @@ class JCD(nn.Module):
       time_map: (B, 1, H, W) each row's readout time normalised over the full frame,
       ``row / (H_full - 1) - 0.5`` for a top-to-bottom scan, built before cropping;
       readout_ratio: (B,) readout span / frame period of each sample's camera, read only
-      by ``classical_base`` and ``frame_time`` (None: 1.0).
+      by ``classical_base``, ``classical_velocity`` and ``frame_time`` (None: 1.0).
     Returns a dict:
       "images": [(B, 3, H, W), (B, 3, H/2, W/2), (B, 3, H/4, W/4)], the GS sharp estimate
       of the current frame, finest first;
@@ -370,17 +393,21 @@ class JCD(nn.Module):
         frames = frames[:, :n]
         f1, f2, f4 = self.encoder(frames.reshape(b * n, 3, h, w))
         f1, f2, f4 = (f.reshape(b, n, *f.shape[1:]) for f in (f1, f2, f4))
+        cfg = self.config
         tm1 = time_map  # the displacements' time; the classical base reads the published map
-        if self.config.frame_time and readout_ratio is not None:
+        if (cfg.frame_time or cfg.classical_velocity) and readout_ratio is not None:
             tm1 = time_map * readout_ratio.to(time_map).view(-1, 1, 1, 1)
         # the official code resizes the map bilinearly: the same as pooling a linear ramp
         tm2, tm4 = F.avg_pool2d(tm1, 2), F.avg_pool2d(tm1, 4)
 
         warps1, warps2, warps4, disps = [], [], [], []
-        for a, nb in [(0, 1)] + (
-            [] if self.config.single_warp else [(1, 2)]
-        ):  # (prev, cur), (cur, next)
-            v1, v2, v4 = self.flow(f2[:, a], f2[:, nb], f4[:, a], f4[:, nb])
+        for a, nb in [(0, 1)] + ([] if cfg.single_warp else [(1, 2)]):  # (prev, cur), (cur, next)
+            prior = None
+            if cfg.classical_velocity:
+                from .unroll import flow_batch
+
+                prior = flow_batch(frames[:, nb], frames[:, a])
+            v1, v2, v4 = self.flow(f2[:, a], f2[:, nb], f4[:, a], f4[:, nb], prior)
             d1, d2, d4 = v1 * tm1, v2 * tm2, v4 * tm4
             warps1.append(forward_warp(f1[:, 1], d1))
             warps2.append(forward_warp(f2[:, 1], d2))

@@ -35,6 +35,17 @@ def dis_flow(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return dis.calc(grey[0], grey[1], None)
 
 
+def flow_batch(source: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """`dis_flow` over a batch: source, target (B, 3, H, W) in [0, 1] (read on uint8
+    levels).  Returns (B, 2, H, W) float32, the flow from each source image to its target
+    in pixels, without gradient."""
+    flows = [
+        dis_flow(*(np.ascontiguousarray(to_uint8(x[i].detach())) for x in (source, target)))
+        for i in range(source.shape[0])
+    ]
+    return torch.from_numpy(np.stack(flows)).permute(0, 3, 1, 2).to(source.device)
+
+
 def unroll(
     current: np.ndarray, previous: np.ndarray, time_map: np.ndarray, readout_ratio: float
 ) -> np.ndarray:

@@ -75,6 +75,37 @@ def test_a_fresh_classical_base_model_is_the_classical_unroll():
     assert torch.allclose(zero["images"][0], torch.round(frames[:, 1] * 255) / 255, atol=1e-5)
 
 
+def smooth_pan(b, h, w, shift):
+    """(b, 2, 3, h, w): a smooth random picture (previous) and the same moved ``shift`` px
+    left (current), a texture DIS can follow."""
+    g = torch.Generator().manual_seed(3)
+    coarse = torch.rand(b, 3, h // 4, w // 4, generator=g)
+    big = F.interpolate(coarse, size=(h, w + 16), mode="bicubic", align_corners=False)
+    big = big.clamp(0, 1)
+    prev = big[..., 4 : 4 + w]
+    cur = big[..., 4 + shift : 4 + shift + w]
+    return torch.stack([prev, cur], 1)
+
+
+def test_a_fresh_classical_velocity_model_is_the_classical_unroll():
+    """Its field is DIS flow x r x the time map (the classical unroll's), and its image the
+    current frame warped by it."""
+    from jcd.unroll import flow_batch
+
+    frames = smooth_pan(2, 48, 64, 3)
+    _, tm = inputs(2, 48, 64)
+    ratio = torch.tensor([1.0, 0.5])
+    model = JCD(width=0.25, single_warp=True, geometry=True, classical_velocity=True)
+    with torch.no_grad():
+        out = model(frames, tm, ratio)
+    flow = flow_batch(frames[:, 1], frames[:, 0])
+    assert float(flow[:, 0].median()) == pytest.approx(3.0, abs=0.3)  # cur(x) = prev(x + 3)
+    field = flow * tm * ratio.view(-1, 1, 1, 1)
+    assert torch.allclose(out["displacements"][0], field, atol=1e-5)
+    classical = unroll_batch(frames[:, 0], frames[:, 1], tm, ratio)
+    assert float((out["images"][0] - classical).abs().mean()) < 1.5 / 255
+
+
 def test_backward_warp_fetches_from_x_minus_d():
     img = torch.arange(5 * 7, dtype=torch.float32).view(1, 1, 5, 7)
     d = torch.zeros(1, 2, 5, 7)
@@ -124,12 +155,13 @@ def test_rssim_ground_truth_and_readout_ratio_are_read_and_cropped(tmp_path):
     assert torch.isnan(item["rs_to_gs"]).all() and float(item["readout_ratio"]) == 0.25
 
 
-def test_the_geometry_option_trains_on_ground_truth(tmp_path):
+@pytest.mark.parametrize("option", ["", "classical_velocity = true\n"])
+def test_the_geometry_option_trains_on_ground_truth(tmp_path, option):
     root = add_ground_truth(make_bsrscd(tmp_path / "d", splits=("train",), h=32, w=32))
     config = tmp_path / "c.toml"
     config.write_text(
         TINY_CONFIG.format(root=root)
-        .replace("[model]\n", "[model]\nsingle_warp = true\ngeometry = true\n")
+        .replace("[model]\n", "[model]\nsingle_warp = true\ngeometry = true\n" + option)
         .replace("[loss]\n", "[loss]\ndisplacement_weight = 1.0\n")
     )
     assert (
@@ -140,17 +172,21 @@ def test_the_geometry_option_trains_on_ground_truth(tmp_path):
     from jcd import checkpoint
 
     model = checkpoint.model_from(checkpoint.load(tmp_path / "r" / "checkpoint.pt"))
-    assert model.config.geometry
-    # the field has left zero (the supervision moved it)
+    assert model.config.geometry and model.config.classical_velocity == bool(option)
+    # the field has left zero, or the classical one (the supervision moved it)
     frames, tm = inputs(1, 32, 32)
     with torch.no_grad():
-        assert float(model(frames, tm)["displacements"][1].abs().max()) > 0
+        assert float(model.flow.flow2.weight.abs().max()) > 0
+        field = model(frames, tm)["displacements"][1]
+        fresh = JCD(model.config)(frames, tm)["displacements"][1]
+        assert float((field - fresh).abs().max()) > 0
 
 
 @pytest.mark.parametrize(
     "model, loss, message",
     [
         ("geometry = true\nclassical_base = true\n", "", "two bases"),
+        ("classical_velocity = true\n", "", "set geometry = true"),
         ("max_displacement = 0\n", "", "max_displacement"),
         ("", "displacement_weight = 1.0\n", "model.geometry = true"),
     ],

@@ -5,9 +5,11 @@ and values of the wrong type are one-line errors).
              classical_base, max_displacement (`jcd.model.JCDConfig`)
     [loss]   charbonnier_weight, perceptual_weight, variation_weight, displacement_weight
     [data]   root, layout, split, crop, batch_size, workers
-    [train]  epochs, lr, lr_min, grad_clip, seed, checkpoint_every, log_every, device,
-             init (a checkpoint or weights file whose model weights start the run:
-             pretrain, then fine-tune; the optimiser starts fresh)
+    [train]  epochs, lr, lr_min, warmup_steps (the learning rate rises linearly from
+             lr / warmup_steps to lr over them, then follows the cosine), grad_clip, seed,
+             checkpoint_every, log_every, device, init (a checkpoint or weights file whose
+             model weights start the run: pretrain, then fine-tune; the optimiser starts
+             fresh)
 
 Defaults are the published profile (Adam 3e-4, cosine to 1e-8 over 400 epochs, batch 8,
 256x256 crops, gradient-norm clip 20, seed 39).
@@ -87,6 +89,9 @@ class TrainConfig:
     epochs: int = 400
     lr: float = 3e-4
     lr_min: float = 1e-8
+    #: 0 as published; a model that starts at a good answer (the classical velocity) is
+    #: thrown off it by Adam's first full-size steps, each about lr per weight
+    warmup_steps: int = 0
     grad_clip: float = 20.0
     seed: int = 39
     checkpoint_every: int = 1000
@@ -136,6 +141,7 @@ class Config:
                 self.train.lr > 0 and 0 <= self.train.lr_min <= self.train.lr,
                 "need 0 <= train.lr_min <= train.lr, lr > 0",
             ),
+            (self.train.warmup_steps >= 0, "train.warmup_steps must be >= 0"),
             (self.train.grad_clip > 0, "train.grad_clip must be positive"),
             (0 <= self.train.seed < 2**63, "train.seed must be in [0, 2^63)"),
             (

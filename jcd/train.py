@@ -26,7 +26,7 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, DistributedSampler
 
 from . import checkpoint
-from .config import Config, load_config, resolve_device
+from .config import Config, TrainConfig, load_config, resolve_device
 from .data import Mixture, RSCDWindows, WeightedDistributedSampler, scan
 from .losses import JCDLoss, WeightsUnavailable
 from .model import JCD
@@ -131,6 +131,19 @@ def _start_run_folder(out: Path, config_path: Path, overwrite: bool) -> None:
         csv.writer(table).writerow(SCALARS)
 
 
+def schedule(opt: torch.optim.Optimizer, t: TrainConfig, total: int):
+    """Cosine from lr to lr_min over ``total`` steps, after ``warmup_steps`` of linear rise
+    (from lr / warmup_steps) when there are any."""
+    w = min(t.warmup_steps, max(0, total - 1))
+    lr = torch.optim.lr_scheduler
+    cosine = lr.CosineAnnealingLR(opt, T_max=max(1, total - w), eta_min=t.lr_min)
+    if w == 0:
+        return cosine
+    # steps 0 .. w-1 at lr (k + 1) / w
+    rise = lr.LinearLR(opt, start_factor=1.0 / w, end_factor=1.0, total_iters=max(1, w - 1))
+    return lr.SequentialLR(opt, [rise, cosine], milestones=[w])
+
+
 def _restore(path: Path, model, opt, sched, config_path: Path) -> Position:
     state = checkpoint.load(path)
     if state.get("config") != config_path.read_text():
@@ -216,9 +229,7 @@ def train(
     except WeightsUnavailable as e:
         raise TrainError(str(e))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.train.lr)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(
-        opt, T_max=cfg.train.epochs * steps_per_epoch, eta_min=cfg.train.lr_min
-    )
+    sched = schedule(opt, cfg.train, cfg.train.epochs * steps_per_epoch)
     ckpt_path = out / "checkpoint.pt"
     if resume:
         pos = _restore(ckpt_path, model, opt, sched, config_path)

@@ -92,6 +92,34 @@ def test_killed_and_resumed_run_matches_uninterrupted(tmp_path, tiny_config):
     assert lines[0] == "step,epoch,lr,loss,psnr" and len(lines) > 5
 
 
+def test_warmup_rises_linearly_then_follows_the_cosine_and_resumes():
+    from jcd.config import TrainConfig
+    from jcd.train import schedule
+
+    def lrs(t, total, state=None, steps=None):
+        opt = torch.optim.Adam([torch.zeros(1, requires_grad=True)], lr=t.lr)
+        sched = schedule(opt, t, total)
+        if state:  # as a resumed run restores both
+            opt.load_state_dict(state[0])
+            sched.load_state_dict(state[1])
+        out = []
+        for _ in range(steps or total):
+            out.append(sched.get_last_lr()[0])
+            opt.step()
+            sched.step()
+        return out, (opt.state_dict(), sched.state_dict())
+
+    t = TrainConfig(lr=1e-3, lr_min=1e-5, warmup_steps=4)
+    got, _ = lrs(t, 20)
+    assert got[:5] == pytest.approx([2.5e-4, 5e-4, 7.5e-4, 1e-3, 1e-3])
+    assert all(a >= b for a, b in zip(got[4:], got[5:])) and got[-1] > 1e-5
+    cosine, _ = lrs(TrainConfig(lr=1e-3, lr_min=1e-5), 16)
+    assert got[4:] == pytest.approx(cosine)  # the same cosine over the steps that remain
+    first, state = lrs(t, 20, steps=7)
+    rest, _ = lrs(t, 20, state=state, steps=13)
+    assert first + rest == pytest.approx(got)
+
+
 def test_max_steps_saves_what_it_trained(tmp_path, tiny_config, capsys):
     """--max-steps below checkpoint_every still writes the checkpoint it reports."""
     out = tmp_path / "short"

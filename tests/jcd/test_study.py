@@ -327,6 +327,13 @@ def test_study_profiles_parse():
         assert cfg.training_of(arms["geometry_no_gt"]).loss.displacement_weight == 0
         assert not cfg.training_of(arms["published"]).model.geometry
         assert cfg.training.model.single_warp  # scores pairs too
+        # the row-copy arm trains the candidate's model, so the two differ only in data
+        assert arms["rowcopy_fastec"].kind == "rowcopy"
+        assert (
+            cfg.training_of(arms["rowcopy_fastec"]).model
+            == cfg.training_of(arms["classical_velocity"]).model
+        )
+        assert cfg.training_of(arms["classical_velocity"]).model.classical_velocity
 
 
 def test_checkpoints_of_the_pre_published_architecture_are_refused(tmp_path, capsys):

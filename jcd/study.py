@@ -73,7 +73,7 @@ class Study:
             tool,
             str(out),
             "--sequences",
-            str(g.sequences),
+            str(arm.sequences or g.sequences),
             "--frames",
             str(g.frames),
             "--size",

@@ -297,6 +297,8 @@ def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
         (("max_displacement = 6", "max_displacement = 99"), "max_displacement must be in"),
         (("max_displacement = 6", "max_displacment = 6"), "max_displacment"),
         (("weights = [1.0]\n", "weights = [1.0]\ntrained = false\n"), "trained = false is for"),
+        (("rowcopy_fps = 240\n", "rowcopy_fps = 240\nsequences = -1\n"), "sequences must be"),
+        (('kind = "classical"\n', 'kind = "classical"\nsequences = 2\n'), "for generated arms"),
         (('layout = "pairs"', 'layout = "pairs"\nsplit = "x"'), None),
     ],
 )
@@ -359,6 +361,32 @@ def test_checkpoints_of_the_pre_published_architecture_are_refused(tmp_path, cap
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "retrain" in err[0], err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_generated_arm_may_render_fewer_of_the_same_scenes(tmp_path):
+    """``sequences`` on a generated arm: its command renders the first that many sequences
+    (rssim seeds and splits them by index: the same scenes); the other arms keep theirs."""
+    from jcd.study import Study
+    from jcd.study_config import load_study
+
+    pairs = make_pairs(tmp_path / "pairs")
+    text = TINY_STUDY.format(tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs)
+    config = tmp_path / "study.toml"
+    config.write_text(text)
+    whole = Study(load_study(config), tmp_path / "s")
+    config.write_text(text.replace("rowcopy_fps = 240\n", "rowcopy_fps = 240\nsequences = 1\n"))
+    part = Study(load_study(config), tmp_path / "s")
+
+    def count(study, arm):
+        cmd = study.generate_command(study.cfg.arm(arm), tmp_path / "d")
+        return cmd[cmd.index("--sequences") + 1]
+
+    assert (count(whole, "rowcopy_fastec"), count(part, "rowcopy_fastec")) == ("2", "1")
+    assert count(part, "rssim") == "2"
+    assert part.data_folder(part.cfg.arm("rssim")) == whole.data_folder(whole.cfg.arm("rssim"))
+    assert part.data_folder(part.cfg.arm("rowcopy_fastec")) != whole.data_folder(
+        whole.cfg.arm("rowcopy_fastec")
+    )
 
 
 def test_mixture_and_finetune_arms_parse(tmp_path):

@@ -82,7 +82,9 @@ def rowcopy_frame(
     scale = timing.exposure_time * fps
     h, w = renderer.shape
     line = renderer.pixel_line.reshape(h, w)
-    clean, exposed = [], []  # (J, H, W, 3) each, in the order of ``needed``
+    # (J, H, W, 3) each, in the order of ``needed``
+    clean: list[np.ndarray] = []
+    exposed: list[np.ndarray] = []
     for j in needed:
         # only the image rows holding lines that copy from sub-frame j, with a margin: a
         # sub-frame gives about n / (t_r fps) of a top-to-bottom frame (side scans: all rows)

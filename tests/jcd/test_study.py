@@ -324,10 +324,10 @@ def test_study_profiles_parse():
     for name in ("study_cpu.toml", "study_gpu.toml"):
         cfg = load_study(ROOT / "jcd" / "configs" / name)
         arms = {a.name: a for a in cfg.arms}
-        assert {"classical", "geometry", "geometry_no_gt"} <= set(arms), name
+        assert {"classical", "geometry"} <= set(arms), name
         assert cfg.training_of(arms["geometry"]).loss.displacement_weight > 0
-        assert cfg.training_of(arms["geometry_no_gt"]).loss.displacement_weight == 0
-        if name == "study_gpu.toml":  # the CPU run's is from an earlier run (docs/study.md)
+        if name == "study_gpu.toml":  # the CPU run's are from an earlier run (docs/study.md)
+            assert cfg.training_of(arms["geometry_no_gt"]).loss.displacement_weight == 0
             assert not cfg.training_of(arms["published"]).model.geometry
         assert cfg.training.model.single_warp  # scores pairs too
         # the row-copy arm trains the candidate's model, so the two differ only in data

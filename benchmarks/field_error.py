@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from jcd import checkpoint  # noqa: E402
 from jcd.data import RSCDWindows, scan  # noqa: E402
-from jcd.evaluate import pad_to_multiple  # noqa: E402
+from jcd.evaluate import forward_padded  # noqa: E402
 from jcd.model import JCD  # noqa: E402
 
 
@@ -43,9 +43,9 @@ def end_point_error(field: torch.Tensor, truth: torch.Tensor) -> tuple[float, in
 
 def full_scale_field(model: JCD, item: dict) -> torch.Tensor:
     """The (2, H, W) displacement the model applies to the current frame at full scale."""
-    (fr, size), (tm, _) = pad_to_multiple(item["frames"]), pad_to_multiple(item["time_map"])
-    with torch.no_grad():
-        out = model(fr[None], tm[None], item["readout_ratio"].view(1))
+    out, size = forward_padded(
+        model, item["frames"], item["time_map"], float(item["readout_ratio"])
+    )
     return out["displacements"][0][0, :, : size[0], : size[1]]
 
 
@@ -56,7 +56,6 @@ def main() -> None:
     ap.add_argument("--split", default="test")
     ap.add_argument("--quick", action="store_true")
     a = ap.parse_args()
-    torch.set_grad_enabled(False)
     models: dict[str, JCD] = {
         # a fresh classical_velocity model's field is the classical unroll's (tested)
         "classical": JCD(width=0.25, single_warp=True, geometry=True, classical_velocity=True)

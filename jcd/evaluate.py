@@ -38,15 +38,24 @@ def pad_to_multiple(x: torch.Tensor, m: int = 4) -> tuple[torch.Tensor, tuple[in
     return x, (h, w)
 
 
+def forward_padded(
+    model, frames: torch.Tensor, time_map: torch.Tensor, readout_ratio: float = 1.0
+) -> tuple[dict, tuple[int, int]]:
+    """One window of any H, W through the model, padded to its multiple of 4: (n, 3, H, W)
+    frames (n = model.frames_needed), (1, H, W) time map, the camera's readout ratio ->
+    (the model's outputs for a batch of one, padded; (H, W) to crop them back to)."""
+    (fr, size), (tm, _) = pad_to_multiple(frames), pad_to_multiple(time_map)
+    with torch.no_grad():
+        return model(fr[None], tm[None], torch.tensor([float(readout_ratio)])), size
+
+
 def restore(
     model, frames: torch.Tensor, time_map: torch.Tensor, readout_ratio: float = 1.0
 ) -> torch.Tensor:
     """(n, 3, H, W) frames (n = model.frames_needed), (1, H, W) time map, the camera's
     readout ratio -> (3, H, W) restored current frame, any H, W."""
-    (fr, size), (tm, _) = pad_to_multiple(frames), pad_to_multiple(time_map)
-    with torch.no_grad():
-        out = model(fr[None], tm[None], torch.tensor([float(readout_ratio)]))["images"][0][0]
-    return out[:, : size[0], : size[1]]
+    out, size = forward_padded(model, frames, time_map, readout_ratio)
+    return out["images"][0][0, :, : size[0], : size[1]]
 
 
 def evaluate(

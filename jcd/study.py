@@ -16,7 +16,9 @@ Steps, each resumable (a killed study continues where it stopped with ``--resume
    sheets/<test>.png.
 
 ``DIR/study.toml`` is the study config as given; a second study into the same folder with
-another config is refused unless it is the same config (--resume) or --overwrite.
+another config is refused unless it is the same config (--resume), a config that only adds
+arms or test sets to it (--resume: the new arms are trained and scored, the rest kept), or
+--overwrite.
 """
 
 from __future__ import annotations
@@ -297,11 +299,43 @@ def readout_ratio_of(dataset: Path) -> float:
     return 1.0
 
 
+def growth_refused(held_path: Path, new: StudyConfig) -> str:
+    """Why the study held in ``held_path`` cannot be continued as ``new`` ("" when it can).
+    It can when ``new`` only adds arms or test sets: everything the held study made (data,
+    arm folders, scores, all keyed by name or recipe) then stays what ``new`` would make."""
+    try:
+        held = load_study(held_path)
+    except ConfigError as e:
+        return f"its study.toml no longer loads: {e}"
+    for section in ("study", "generate", "training"):
+        if getattr(held, section) != getattr(new, section):
+            table = "[model], [loss], [data] or [train]" if section == "training" else f"[{section}]"
+            return f"{table} changed"
+    arms = {a.name: a for a in new.arms}
+    for a in held.arms:
+        if a.name not in arms:
+            return f"arm {a.name} removed"
+        if arms[a.name] != a:
+            return f"arm {a.name} changed"
+    tests = {t.name: t for t in new.tests}
+    for t in held.tests:
+        if tests.get(t.name) != t:
+            return f"test set {t.name} {'changed' if t.name in tests else 'removed'}"
+    return ""
+
+
 def prepare_folder(
-    config_path: Path, out: Path, resume: bool, overwrite: bool, tests: tuple[TestSet, ...] = ()
+    config_path: Path,
+    new: StudyConfig,
+    out: Path,
+    resume: bool,
+    overwrite: bool,
+    tests: tuple[TestSet, ...] = (),
 ) -> None:
     """A study folder for this config (and the command line's test sets, kept in the held
-    study.toml as [[tests]] tables): refuse another study's folder unless --overwrite."""
+    study.toml as [[tests]] tables): refuse another study's folder unless --overwrite.
+    ``new`` is this config parsed (with ``tests``): ``--resume`` also continues a held
+    study that it only adds arms or test sets to, and the folder then holds it."""
     held = out / "study.toml"
     text = Path(config_path).read_text()
     if tests:
@@ -312,6 +346,17 @@ def prepare_folder(
         )
     if held.is_file():
         if held.read_text() == text and resume:
+            return
+        if resume and not overwrite:
+            why = growth_refused(held, new)
+            if why:
+                raise StudyError(
+                    f"{out}: holds another study ({why}); --resume continues a study whose "
+                    f"config only gained arms or test sets (--overwrite starts over)"
+                )
+            partial = held.with_name("study.toml.partial")  # a kill leaves the old one whole
+            partial.write_text(text)
+            partial.replace(held)
             return
         if not overwrite:
             what = "this study" if held.read_text() == text else "another study"
@@ -341,5 +386,5 @@ def run_study(
         cfg = load_study(config_path, extra)
     except ConfigError as e:
         raise StudyError(str(e))
-    prepare_folder(config_path, out, resume, overwrite, extra)
+    prepare_folder(config_path, cfg, out, resume, overwrite, extra)
     return Study(cfg, out, log).run()

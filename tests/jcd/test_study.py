@@ -289,6 +289,50 @@ def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
     assert "--resume" in capsys.readouterr().err
 
 
+def test_resume_continues_a_study_that_only_gained_arms_or_test_sets(tmp_path, capsys):
+    """--resume takes a config that adds arms or test sets (what was made stays valid: data,
+    arms and scores are keyed by recipe and name); any other change is a one-line error that
+    leaves the folder as it was."""
+    from jcd.study import StudyError, prepare_folder
+    from jcd.study_config import load_study, parse_test_spec
+
+    pairs = make_pairs(tmp_path / "pairs")
+    text = TINY_STUDY.format(tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs)
+    config = tmp_path / "study.toml"
+    config.write_text(text)
+    out = tmp_path / "s"
+    prepare_folder(config, load_study(config), out, resume=False, overwrite=False)
+    (out / "arms" / "rssim").mkdir(parents=True)  # stands for a trained arm
+    more = text + '\n[[arms]]\nname = "late"\nkind = "mixture"\nparts = ["rssim"]\nweights = [1.0]\n'
+    config.write_text(more)
+    real = parse_test_spec(f"real={pairs}:r=0.5")
+    prepare_folder(config, load_study(config, (real,)), out, True, False, (real,))
+    held = (out / "study.toml").read_text()
+    assert held.startswith(more) and "readout_ratio = 0.5" in held
+    assert (out / "arms" / "rssim").is_dir()
+    with pytest.raises(StudyError, match="another study; use --resume"):  # not without --resume
+        prepare_folder(config, load_study(config), out, False, False)
+
+    for edit, why in [
+        (("steps = 3\n", "steps = 4\n"), r"\[study\] changed"),
+        (("max_displacement = 6", "max_displacement = 5"), "arm geometry changed"),
+    ]:
+        config.write_text(more.replace(*edit))
+        before = (out / "study.toml").read_text()
+        with pytest.raises(StudyError, match=why):
+            prepare_folder(config, load_study(config, (real,)), out, True, False, (real,))
+        assert (out / "study.toml").read_text() == before
+    config.write_text(more)
+    with pytest.raises(StudyError, match="test set real removed"):
+        prepare_folder(config, load_study(config), out, True, False)
+    config.write_text(text)  # an arm taken away: through the command line
+    argv = ["study", str(config), "--out", str(out), "--resume", "--test", f"real={pairs}:r=0.5"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "arm late removed" in err[0], err
+    assert (out / "study.toml").read_text() == held
+
+
 @pytest.mark.parametrize(
     "edit, message",
     [

@@ -309,7 +309,9 @@ def growth_refused(held_path: Path, new: StudyConfig) -> str:
         return f"its study.toml no longer loads: {e}"
     for section in ("study", "generate", "training"):
         if getattr(held, section) != getattr(new, section):
-            table = "[model], [loss], [data] or [train]" if section == "training" else f"[{section}]"
+            table = (
+                "[model], [loss], [data] or [train]" if section == "training" else f"[{section}]"
+            )
             return f"{table} changed"
     arms = {a.name: a for a in new.arms}
     for a in held.arms:

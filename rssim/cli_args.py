@@ -336,7 +336,8 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument(
         "--fit",
         action="store_true",
-        help="also fit the generator's motion ranges to the pairs (probe sequences, a few minutes)",
+        help="also fit the generator's motion ranges and RS exposure to the pairs (probe "
+        "sequences, a few minutes)",
     )
     k.add_argument(
         "--config", type=Path, default=None, help="the generator config to fit (default: defaults)"

@@ -15,11 +15,15 @@ import pytest
 
 from rssim.cli import main
 from rssim.dataset.calibrate import (
+    MIN_EXPOSURE,
     config_toml,
+    fit_exposure,
     fit_motion_scale,
     probe_motion,
+    probe_sharpness,
     scaled_config,
     summarize,
+    with_exposure,
 )
 from rssim.dataset.procedural.config import GenerateConfig, load_config
 from rssim.description.ego_motion import Oscillation
@@ -133,6 +137,64 @@ def test_motion_ranges_round_trip_through_the_fitted_toml(tmp_path):
     loaded = load_config(path)
     assert loaded.ego == fitted.ego and loaded.objects == fitted.objects
     assert loaded.ego.pan_rate == tuple(1.5 * v for v in GenerateConfig().ego.pan_rate)
+
+
+def test_the_fitted_exposure_round_trips_through_the_fitted_toml(tmp_path):
+    fitted = scaled_config(GenerateConfig(), 0.8)
+    path = tmp_path / "calibrated.toml"
+    path.write_text(config_toml(fitted, 0.0042))
+    loaded = load_config(path)
+    assert loaded.render.exposure_time == 0.0042 and loaded.ego == fitted.ego
+    assert loaded.render.gs_exposure_time == fitted.render.gs_exposure_time
+
+
+@pytest.mark.parametrize(
+    "sharpness",
+    [
+        # the fit's own model (k = 150 /s, the default GS exposure of 2 ms)
+        lambda e: math.sqrt((1 + (150 * 0.002) ** 2) / (1 + (150 * e) ** 2)),
+        # another monotone fall, which the model only approximates
+        lambda e: 1.05 * math.exp(-e / 0.03),
+    ],
+)
+def test_the_exposure_fit_lands_on_its_target_within_the_frame_period(monkeypatch, sharpness):
+    """fit_exposure inverts a falling sharpness(exposure) within its tolerance, in few
+    probe rounds, and never leaves [MIN_EXPOSURE, frame period]."""
+    import rssim.dataset.calibrate as cal
+
+    rounds = []
+
+    def probe(config, sequences, size, frames):
+        rounds.append(config.render.exposure_time)
+        return [sharpness(config.render.exposure_time)] * 3
+
+    monkeypatch.setattr(cal, "probe_sharpness", probe)
+    config = GenerateConfig()  # 16 ms at 15 fps
+    for target_exposure in (0.004, 0.04):
+        rounds.clear()
+        target = sharpness(target_exposure)
+        e, ratios = fit_exposure(config, target)
+        assert abs(float(np.median(ratios)) - target) <= 0.02 and len(rounds) <= 4, rounds
+    rounds.clear()
+    e, _ = fit_exposure(config, 1.3)  # sharper than any exposure gives: the shortest one
+    assert e == MIN_EXPOSURE
+    e, _ = fit_exposure(config, 0.01)  # blurrier than a frame-long exposure: the longest one
+    assert e == pytest.approx(1 / 15, rel=1e-4)
+    with pytest.raises(Exception, match="sharpness ratio of 0"):
+        fit_exposure(config, 0.0)
+
+
+@pytest.mark.slow
+def test_rendered_pairs_blur_with_the_rs_exposure(variant):
+    """#25 item 4: probe pairs through the camera pipeline measure a sharpness ratio of about
+    1 with a short RS exposure (equal intensities, the GS frame's own 2 ms of blur) and a
+    clearly lower one with a long exposure, as the fit assumes."""
+    config = _light(GenerateConfig())
+    short, long_ = (
+        float(np.median(probe_sharpness(with_exposure(config, e), 1, (96, 72), 2)))
+        for e in (0.0005, 0.04)
+    )
+    assert 0.95 <= short <= 1.15 and long_ < short - 0.15, (short, long_)
 
 
 def _pairs(root, names, sizes=((32, 24), (32, 24))):

@@ -42,7 +42,7 @@ def test_rs_and_gs_defaults_record_equal_intensities():
     assert p["gs"].electrons_per_unit(0.002) == pytest.approx(
         p["gs"].full_well
     )  # radiance 1 = full well
-    for t_e in (0.004, 0.033):  # the ND filter follows the exposures it equalises
+    for t_e in (0.0005, 0.004, 0.033):  # the filters follow the exposures they equalise
         p = default_profiles(t_e, 0.002)
         assert p["rs"].electrons_per_unit(t_e) == pytest.approx(p["gs"].electrons_per_unit(0.002))
 

@@ -19,6 +19,9 @@ beside it (and blur from ``generator.motion_stats``).
 `fit_motion_scale` turns a target distribution into generator ranges: it probes the
 config's ground-truth motion on small sequences (geometry only, no path tracing) and
 scales every speed-like range so that the median per-frame p95 lands on the target.
+`fit_exposure` then sets the RS exposure of that motion so that rendered probe pairs
+have the pairs' median RS/GS sharpness ratio (`metrics.image_figures`): displacement
+fixes speed x readout, blur fixes speed x exposure.
 """
 
 from __future__ import annotations
@@ -337,9 +340,96 @@ def fit_motion_scale(
     return scale, probes
 
 
-def config_toml(config) -> str:
-    """The [ego] and [objects] motion ranges of ``config`` as a generate config file."""
+#: the shortest RS exposure the blur fit tries (s): below it no street motion blurs visibly
+MIN_EXPOSURE = 2.5e-4
+
+
+def with_exposure(config, exposure: float):
+    """``config`` with the RS exposure time ``exposure`` (s)."""
+    return dataclasses.replace(
+        config, render=dataclasses.replace(config.render, exposure_time=round(exposure, 6))
+    )
+
+
+def probe_sharpness(
+    config, sequences: int, size: tuple[int, int] = (320, 240), frames: int = 2, spp: int = 2
+) -> list[float]:
+    """RS/GS sharpness ratios (`metrics.image_figures`) of every pair of ``sequences`` small
+    sequences rendered from ``config`` through its camera pipeline (no ground truth)."""
+    import tempfile
+
+    from .generate import GenerateSettings, generate
+    from .metrics import image_figures
+
+    r = dataclasses.replace(config.render, frames=frames, width=size[0], height=size[1], spp=spp)
+    settings = GenerateSettings(
+        sequences=sequences,
+        config=dataclasses.replace(config, render=r),
+        splits=(("train", 1.0),),
+        gt=(),
+    )
+    with tempfile.TemporaryDirectory(prefix="rssim-blur-probe-") as tmp:
+        generate(tmp, settings, progress=False)
+        return [
+            image_figures(_grey(p.rs), _grey(p.gs))["sharpness_ratio"]
+            for p in find_pairs(Path(tmp), "bsrscd")
+        ]
+
+
+def fit_exposure(
+    config,
+    target_ratio: float,
+    sequences: int = 6,
+    size: tuple[int, int] = (320, 240),
+    frames: int = 2,
+    rounds: int = 3,
+    tolerance: float = 0.02,
+) -> tuple[float, list[float]]:
+    """The RS exposure (s) whose probe pairs' median sharpness ratio is ``target_ratio``
+    within ``tolerance``, and the probes' ratios at it (at most ``rounds`` + 1 probe rounds).
+
+    Each round reads the ratio S measured at exposure e through a one-parameter model of
+    the mean gradient under motion blur, S = sqrt((1 + (k g)^2) / (1 + (k e)^2)) with g the
+    GS exposure, solves it for k and then for the exposure that gives the target.  Where a
+    probe does not pin k (no blur yet, or S on the wrong side of 1) the exposure moves by 4x.
+    It stays within [`MIN_EXPOSURE`, the frame period]."""
+    if not 0 < target_ratio < 2:
+        raise RssimError(f"cannot fit an exposure to a sharpness ratio of {target_ratio}")
+    period = 1.0 / config.render.frame_rate
+    g = config.render.gs_exposure_time
+    e = min(max(config.render.exposure_time, MIN_EXPOSURE), period)
+    for i in range(rounds + 1):
+        ratios = probe_sharpness(with_exposure(config, e), sequences, size, frames)
+        s = float(np.median(ratios))
+        if abs(s - target_ratio) <= tolerance or i == rounds:
+            break
+        k2 = (1 - s * s) / (s * s * e * e - g * g) if s * s * e * e != g * g else -1.0
+        if k2 > 0 and np.isfinite(k2):
+            nxt = np.sqrt(max((1 + k2 * g * g) / target_ratio**2 - 1, 0.0) / k2)
+        else:
+            nxt = e * 4 if s > target_ratio else e / 4
+        nxt = float(min(max(nxt, MIN_EXPOSURE), period))
+        if nxt == e:  # at a bound, still off: the camera cannot reach the target
+            break
+        e = nxt
+    return round(e, 6), ratios
+
+
+def config_toml(config, exposure: float | None = None) -> str:
+    """The [ego] and [objects] motion ranges of ``config`` (and, given ``exposure``, its
+    [render] timing with that RS exposure) as a generate config file."""
     lines = ["# rssim calibrate: generator motion ranges fitted to the measured distribution", ""]
+    if exposure is not None:
+        r = config.render
+        lines += [
+            "# and the RS exposure fitted to the pairs' RS/GS sharpness ratio",
+            "[render]",
+            f"frame_rate = {r.frame_rate:g}",
+            f"readout_time = {r.readout_time:g}",
+            f"exposure_time = {exposure:g}",
+            f"gs_exposure_time = {r.gs_exposure_time:g}",
+            "",
+        ]
     for section, fields in SPEED_FIELDS.items():
         lines.append(f"[{section}]")
         for f in fields:
@@ -437,7 +527,18 @@ def calibrate(
             "sequences x 3 frames at 160x120, ground truth",
         }
         sets["fitted config (ground truth)"] = {"frames": probes}
-        toml = config_toml(fitted)
+        target_ratio = report["pairs"]["image"]["sharpness_ratio"]["q50"]
+        exposure, ratios = fit_exposure(fitted, target_ratio)
+        report["fit"]["exposure"] = {
+            "target_median_sharpness_ratio": target_ratio,
+            "exposure_time": exposure,
+            "probe_median_sharpness_ratio": round(float(np.median(ratios)), 4),
+            "note": "the RS exposure (s) of the fitted motion whose rendered probes (6 "
+            "sequences x 2 frames at 320x240, 2 spp, through the camera pipeline) have the "
+            "pairs' median RS/GS sharpness ratio; frame rate, readout and GS exposure are "
+            "the config's",
+        }
+        toml = config_toml(fitted, exposure)
     written = [out / "calibration.json", out / "calibration.png"]
     write_json(written[0], report)
     histogram(sets, written[1])

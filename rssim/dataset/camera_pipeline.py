@@ -13,8 +13,9 @@ For a pixel of linear radiance L (the EXR value) and a camera of exposure t (s):
 ``gain`` is the analog gain (ISO): auto-exposure (``exposure_gain``) lowers the light by
 the same factor, so a higher gain means fewer electrons and more relative noise.
 Defaults mimic the BS-RSCD rig: a 50/50 beam splitter (transmission 0.5 for both
-cameras) and an ND filter of t_gs / t_e on the RS camera (1/8 for 16 ms and 2 ms), so
-both record equal intensities; radiance 1 fills the full well.  The sensor has
+cameras) and an ND filter of t_gs / t_e on the RS camera (1/8 for 16 ms and 2 ms; for a
+shorter RS exposure the factor is above 1: the common iris opens and the GS camera's ND
+takes it back), so both record equal intensities; radiance 1 fills the full well.  The sensor has
 ``binning`` x ``binning`` photosites per output pixel and the frame is averaged down to
 the output size, as BS-RSCD's 1280x920 frames were downsampled 2x: noise halves and
 demosaicing artifacts vanish (with the 2x2 Bayer pattern at output resolution, Malvar's
@@ -153,9 +154,11 @@ class CameraProfile:
 def default_profiles(
     rs_exposure: float = DEFAULT_EXPOSURE_TIME, gs_exposure: float = DEFAULT_GS_EXPOSURE_TIME
 ) -> dict[str, CameraProfile]:
-    """BS-RSCD-like pair behind a 50/50 splitter, the RS camera's ND filter equalising
-    intensities: ND gs_exposure / rs_exposure (1/8 for BS-RSCD's 16 ms and 2 ms)."""
-    nd = min(1.0, gs_exposure / rs_exposure) if rs_exposure > 0 else 1.0
+    """BS-RSCD-like pair behind a 50/50 splitter, filters equalising intensities: the RS
+    camera collects gs_exposure / rs_exposure of its light (an ND of 1/8 for BS-RSCD's 16 ms
+    and 2 ms; for a shorter RS exposure the rig's common iris opens by the ratio and an ND
+    on the GS camera takes it back), so both record what the GS camera alone would."""
+    nd = gs_exposure / rs_exposure if rs_exposure > 0 else 1.0
     return {"rs": CameraProfile(transmission=0.5 * nd), "gs": CameraProfile(transmission=0.5)}
 
 

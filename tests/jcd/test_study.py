@@ -303,7 +303,9 @@ def test_resume_continues_a_study_that_only_gained_arms_or_test_sets(tmp_path, c
     out = tmp_path / "s"
     prepare_folder(config, load_study(config), out, resume=False, overwrite=False)
     (out / "arms" / "rssim").mkdir(parents=True)  # stands for a trained arm
-    more = text + '\n[[arms]]\nname = "late"\nkind = "mixture"\nparts = ["rssim"]\nweights = [1.0]\n'
+    more = (
+        text + '\n[[arms]]\nname = "late"\nkind = "mixture"\nparts = ["rssim"]\nweights = [1.0]\n'
+    )
     config.write_text(more)
     real = parse_test_spec(f"real={pairs}:r=0.5")
     prepare_folder(config, load_study(config, (real,)), out, True, False, (real,))

@@ -17,13 +17,14 @@ from rssim.cli import main
 from rssim.dataset.calibrate import (
     MIN_EXPOSURE,
     config_toml,
-    fit_exposure,
     fit_motion_scale,
+    fit_timing,
+    probe_figures,
     probe_motion,
-    probe_sharpness,
+    readout_terms,
     scaled_config,
     summarize,
-    with_exposure,
+    with_timing,
 )
 from rssim.dataset.procedural.config import GenerateConfig, load_config
 from rssim.description.ego_motion import Oscillation
@@ -139,62 +140,95 @@ def test_motion_ranges_round_trip_through_the_fitted_toml(tmp_path):
     assert loaded.ego.pan_rate == tuple(1.5 * v for v in GenerateConfig().ego.pan_rate)
 
 
-def test_the_fitted_exposure_round_trips_through_the_fitted_toml(tmp_path):
-    fitted = scaled_config(GenerateConfig(), 0.8)
+def test_the_fitted_timing_round_trips_through_the_fitted_toml(tmp_path):
+    fitted = scaled_config(with_timing(GenerateConfig(), 0.5, 0.0042), 0.8)
     path = tmp_path / "calibrated.toml"
-    path.write_text(config_toml(fitted, 0.0042))
+    path.write_text(config_toml(fitted, timing=True))
     loaded = load_config(path)
     assert loaded.render.exposure_time == 0.0042 and loaded.ego == fitted.ego
+    assert loaded.render.readout_time * loaded.render.frame_rate == pytest.approx(0.5)
     assert loaded.render.gs_exposure_time == fitted.render.gs_exposure_time
 
 
+def test_the_readout_estimate_is_the_constant_velocity_ratio():
+    """d = r F (y/(H-1) - 1/2) exactly: readout_terms gives back r, whatever F (here a pan
+    and a zoom), and ignores what a validity mask drops."""
+    h, w = 24, 32
+    y, x = np.mgrid[:h, :w].astype(np.float64)
+    f = np.stack([3.0 + 0.1 * (x - w / 2), 0.05 * (y - h / 2)], -1)
+    t = (y / (h - 1) - 0.5)[..., None]
+    valid = np.ones((h, w), bool)
+    for r in (0.24, 1.0):
+        d = r * f * t
+        d_bad = d.copy()
+        d_bad[:4] = 99.0  # dropped by the mask
+        mask = valid.copy()
+        mask[:4] = False
+        a, b = readout_terms(d_bad, mask, f, valid)
+        assert a / b == pytest.approx(r)
+
+
+def _synthetic_instrument(config) -> dict:
+    """Figures of a synthetic camera + instrument: displacement ~ speed x readout ratio,
+    blur ~ speed x exposure, and an instrument that under-reads blurred frames."""
+    speed = config.ego.pan_rate[1] / GenerateConfig().ego.pan_rate[1]
+    r = config.render.readout_time * config.render.frame_rate
+    k = 120.0 * speed
+    sharp = math.sqrt((1 + (k * config.render.gs_exposure_time) ** 2))
+    sharp /= math.sqrt(1 + (k * config.render.exposure_time) ** 2)
+    bias = 0.5 + 0.5 * min(sharp, 1.0)
+    return {"p95": 30.0 * speed * r * bias, "readout_ratio": r * bias, "sharpness_ratio": sharp}
+
+
 @pytest.mark.parametrize(
-    "sharpness",
-    [
-        # the fit's own model (k = 150 /s, the default GS exposure of 2 ms)
-        lambda e: math.sqrt((1 + (150 * 0.002) ** 2) / (1 + (150 * e) ** 2)),
-        # another monotone fall, which the model only approximates
-        lambda e: 1.05 * math.exp(-e / 0.03),
-    ],
+    "truth",
+    [(1.3, 0.24, 0.016), (0.8, 1.0, 0.0005), (2.0, 0.6, 0.04)],  # speed, readout ratio, exposure
 )
-def test_the_exposure_fit_lands_on_its_target_within_the_frame_period(monkeypatch, sharpness):
-    """fit_exposure inverts a falling sharpness(exposure) within its tolerance, in few
-    probe rounds, and never leaves [MIN_EXPOSURE, frame period]."""
-    import rssim.dataset.calibrate as cal
+def test_the_timing_fit_recovers_speed_readout_and_exposure(truth):
+    """fit_timing matches the three figures with the instrument's bias in both the target
+    and the probes, and so recovers the camera that made the target."""
+    speed, r, e = truth
+    camera = scaled_config(with_timing(GenerateConfig(), r, e), speed)
+    target = _synthetic_instrument(camera)
+    for start in (GenerateConfig(), with_timing(GenerateConfig(), 1.0, 0.0005)):
+        fitted, rounds = fit_timing(start, target, probe=_synthetic_instrument)
+        assert len(rounds) <= 5
+        got = rounds[-1]
+        assert got["p95"] == pytest.approx(target["p95"], rel=0.05), rounds
+        assert got["sharpness_ratio"] == pytest.approx(target["sharpness_ratio"], abs=0.02)
+        assert fitted.render.readout_time * fitted.render.frame_rate == pytest.approx(r, rel=0.06)
+        assert fitted.render.exposure_time == pytest.approx(e, rel=0.2), rounds
+        assert fitted.render.frame_rate == start.render.frame_rate
 
-    rounds = []
 
-    def probe(config, sequences, size, frames):
-        rounds.append(config.render.exposure_time)
-        return [sharpness(config.render.exposure_time)] * 3
-
-    monkeypatch.setattr(cal, "probe_sharpness", probe)
-    config = GenerateConfig()  # 16 ms at 15 fps
-    for target_exposure in (0.004, 0.04):
-        rounds.clear()
-        target = sharpness(target_exposure)
-        e, ratios = fit_exposure(config, target)
-        assert abs(float(np.median(ratios)) - target) <= 0.02 and len(rounds) <= 4, rounds
-    rounds.clear()
-    e, _ = fit_exposure(config, 1.3)  # sharper than any exposure gives: the shortest one
-    assert e == MIN_EXPOSURE
-    e, _ = fit_exposure(config, 0.01)  # blurrier than a frame-long exposure: the longest one
-    assert e == pytest.approx(1 / 15, rel=1e-4)
-    with pytest.raises(Exception, match="sharpness ratio of 0"):
-        fit_exposure(config, 0.0)
+def test_the_timing_fit_stays_within_what_the_camera_can_do(tmp_path):
+    config = GenerateConfig()  # 15 fps
+    unblurred = dict(_synthetic_instrument(config), sharpness_ratio=1.5)
+    fitted, _ = fit_timing(config, unblurred, probe=_synthetic_instrument)
+    assert fitted.render.exposure_time == MIN_EXPOSURE
+    smeared = dict(_synthetic_instrument(config), sharpness_ratio=0.01)
+    fitted, _ = fit_timing(config, smeared, probe=_synthetic_instrument)
+    assert fitted.render.exposure_time == pytest.approx(1 / 15, rel=1e-4)
+    path = tmp_path / "calibrated.toml"  # a frame-long exposure and readout still load
+    path.write_text(config_toml(with_timing(fitted, 1.0, 1 / 15), timing=True))
+    assert load_config(path).render.exposure_time == pytest.approx(1 / 15)
+    no_readout = dict(_synthetic_instrument(config), readout_ratio=None)  # pairs without rs_0
+    fitted, _ = fit_timing(config, no_readout, probe=_synthetic_instrument)
+    assert fitted.render.readout_time == config.render.readout_time
 
 
 @pytest.mark.slow
-def test_rendered_pairs_blur_with_the_rs_exposure(variant):
-    """#25 item 4: probe pairs through the camera pipeline measure a sharpness ratio of about
-    1 with a short RS exposure (equal intensities, the GS frame's own 2 ms of blur) and a
-    clearly lower one with a long exposure, as the fit assumes."""
+def test_rendered_probes_blur_with_the_exposure_and_read_their_readout(variant):
+    """#25 item 4, rendered through the camera pipeline and read by the instrument: a short
+    RS exposure measures a sharpness ratio near 1 (equal intensities; the GS frame's own
+    2 ms of blur), a long one clearly less; a full-frame readout reads as a larger readout
+    ratio than BS-RSCD's 0.24."""
     config = _light(GenerateConfig())
-    short, long_ = (
-        float(np.median(probe_sharpness(with_exposure(config, e), 1, (96, 72), 2)))
-        for e in (0.0005, 0.04)
-    )
-    assert 0.95 <= short <= 1.15 and long_ < short - 0.15, (short, long_)
+    short = probe_figures(with_timing(config, 1.0, 0.0005), 1, (96, 72), 3)
+    long_ = probe_figures(with_timing(config, 0.24, 0.04), 1, (96, 72), 3)
+    assert 0.95 <= short["sharpness_ratio"] <= 1.15, short
+    assert long_["sharpness_ratio"] < short["sharpness_ratio"] - 0.15, (short, long_)
+    assert short["readout_ratio"] > 2 * long_["readout_ratio"], (short, long_)
 
 
 def _pairs(root, names, sizes=((32, 24), (32, 24))):

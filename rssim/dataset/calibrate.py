@@ -19,15 +19,17 @@ beside it (and blur from ``generator.motion_stats``).
 `fit_motion_scale` turns a target distribution into generator ranges: it probes the
 config's ground-truth motion on small sequences (geometry only, no path tracing) and
 scales every speed-like range so that the median per-frame p95 lands on the target.
-`fit_exposure` then sets the RS exposure of that motion so that rendered probe pairs
-have the pairs' median RS/GS sharpness ratio (`metrics.image_figures`): displacement
-fixes speed x readout, blur fixes speed x exposure.
+`fit_timing` then renders probe pairs and sets speed, readout ratio and RS exposure
+until the same instrument reads them as it reads the pairs: displacement fixes speed x
+readout, the readout estimate (`readout_terms`) the readout ratio, and blur (the RS/GS
+sharpness ratio, `metrics.image_figures`) speed x exposure.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -65,6 +67,8 @@ class Pair:
     rs: Path
     gs: Path
     gt: Path | None = None
+    #: the RS frame before ``rs`` (the readout-ratio estimate needs it), when there is one
+    prev: Path | None = None
 
 
 # --------------------------------------------------------------------------- reading pairs
@@ -119,7 +123,15 @@ def _bsrscd(root: Path) -> list[Pair]:
             gt_dir = layout.render_folder(split, seq)
             for k in sorted(rs):
                 gt = gt_dir.gt("rs_to_gs", k)
-                pairs.append(Pair(f"{split}/{seq}/{k}", rs[k], gs[k], gt if gt.is_file() else None))
+                pairs.append(
+                    Pair(
+                        f"{split}/{seq}/{k}",
+                        rs[k],
+                        gs[k],
+                        gt if gt.is_file() else None,
+                        rs.get(k - 1),
+                    )
+                )
     return pairs
 
 
@@ -129,7 +141,10 @@ def _fastec(root: Path) -> list[Pair]:
         rs, gs = _frames(seq, "_rolling.png"), _frames(seq, "_global_middle.png")
         if sorted(rs) != sorted(gs):
             raise RssimError(f"{seq}: NNN_rolling.png and NNN_global_middle.png do not pair up")
-        pairs += [Pair(f"{seq.parent.name}/{seq.name}/{k}", rs[k], gs[k]) for k in sorted(rs)]
+        pairs += [
+            Pair(f"{seq.parent.name}/{seq.name}/{k}", rs[k], gs[k], prev=rs.get(k - 1))
+            for k in sorted(rs)
+        ]
     return pairs
 
 
@@ -139,7 +154,8 @@ def _pairs(root: Path) -> list[Pair]:
         rs, gs = seq / "rs_1.png", seq / "gs_1.png"
         if not (rs.is_file() and gs.is_file()):
             raise RssimError(f"{seq}: a pairs sequence needs rs_1.png and gs_1.png")
-        pairs.append(Pair(seq.name, rs, gs))
+        prev = seq / "rs_0.png"
+        pairs.append(Pair(seq.name, rs, gs, prev=prev if prev.is_file() else None))
     return pairs
 
 
@@ -212,6 +228,21 @@ def flow(rs: np.ndarray, gs: np.ndarray, method: str = "dis") -> tuple[np.ndarra
     return fwd.astype(np.float64), valid
 
 
+def readout_terms(
+    d: np.ndarray, d_valid: np.ndarray, f: np.ndarray, f_valid: np.ndarray
+) -> tuple[float, float]:
+    """One pair's least-squares terms (sum d.m, sum m.m) of the readout ratio r in
+    d(p) = r m(p), m(p) = F(p) (y / (H - 1) - 1/2): under constant image velocity the
+    RS->GS displacement d of a row read at r (y / (H - 1) - 1/2) frame periods from the
+    middle line is r times that fraction of the flow F to the previous RS frame (a
+    top-to-bottom scan).  (H, W, 2) fields and (H, W) validity masks."""
+    h = d.shape[0]
+    t = (np.arange(h, dtype=np.float64) / max(h - 1, 1) - 0.5)[:, None, None]
+    m = f * t
+    keep = d_valid & f_valid
+    return float((d * m)[keep].sum()), float((m * m)[keep].sum())
+
+
 def frame_stats(magnitude: np.ndarray, width: int) -> dict:
     """Per-frame p50 and p95 of |d|, scaled to `WIDTH` pixels wide."""
     m = magnitude[np.isfinite(magnitude)] * (WIDTH / width)
@@ -236,6 +267,7 @@ def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
     from .metrics import image_figures, summarize_figures
 
     measured, truth, pictures = [], [], []
+    dm, mm, with_prev = 0.0, 0.0, 0
     for pair in pairs:
         rs, gs = _grey(pair.rs), _grey(pair.gs)
         if rs.shape != gs.shape:
@@ -252,6 +284,11 @@ def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
             )
         measured.append(frame_stats(magnitude, rs.shape[1]))
         pictures.append(image_figures(rs, gs))
+        if pair.prev is not None:
+            prev = _grey(pair.prev)
+            if prev.shape == rs.shape:
+                a, b = readout_terms(d, valid, *flow(rs, prev, method))
+                dm, mm, with_prev = dm + a, mm + b, with_prev + 1
         if pair.gt is not None:
             g = read_gt(pair.gt, "rs_to_gs")
             truth.append(frame_stats(np.hypot(g[..., 0], g[..., 1]), rs.shape[1]))
@@ -265,6 +302,14 @@ def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
     }
     if truth:
         result.update(ground_truth=summarize(truth), per_frame_ground_truth=truth)
+    if with_prev and mm > 0:
+        result["readout_ratio"] = {
+            "estimate": round(dm / mm, 4),
+            "pairs": with_prev,
+            "note": "least squares over every pair with a previous RS frame: RS->GS "
+            "displacement = r x flow to the previous RS frame x (y/(H-1) - 1/2), a "
+            "top-to-bottom scan under constant velocity",
+        }
     return result
 
 
@@ -340,26 +385,43 @@ def fit_motion_scale(
     return scale, probes
 
 
-#: the shortest RS exposure the blur fit tries (s): below it no street motion blurs visibly
+#: the shortest RS exposure the timing fit tries (s): below it no street motion blurs visibly
 MIN_EXPOSURE = 2.5e-4
+#: the smallest readout ratio the timing fit tries (a near-global shutter)
+MIN_READOUT_RATIO = 0.02
+#: when a probe round counts as on target: median p95 within 5 %, readout ratio within
+#: 5 % (absolute 0.02), sharpness ratio within 0.02
+TOLERANCE = {"p95": 0.05, "readout_ratio": 0.05, "sharpness_ratio": 0.02}
 
 
-def with_exposure(config, exposure: float):
-    """``config`` with the RS exposure time ``exposure`` (s)."""
+def with_timing(config, readout_ratio: float, exposure: float):
+    """``config`` with readout time ``readout_ratio`` / frame rate and RS exposure
+    ``exposure`` (s); frame rate and GS exposure stay."""
+    r = config.render
+    ns = lambda t: math.floor(t * 1e9) / 1e9  # noqa: E731  (down: a full frame stays within it)
     return dataclasses.replace(
-        config, render=dataclasses.replace(config.render, exposure_time=round(exposure, 6))
+        config,
+        render=dataclasses.replace(
+            r, readout_time=ns(readout_ratio / r.frame_rate), exposure_time=ns(exposure)
+        ),
     )
 
 
-def probe_sharpness(
-    config, sequences: int, size: tuple[int, int] = (320, 240), frames: int = 2, spp: int = 2
-) -> list[float]:
-    """RS/GS sharpness ratios (`metrics.image_figures`) of every pair of ``sequences`` small
-    sequences rendered from ``config`` through its camera pipeline (no ground truth)."""
+def probe_figures(
+    config,
+    sequences: int = 6,
+    size: tuple[int, int] = (320, 240),
+    frames: int = 3,
+    spp: int = 2,
+    method: str = "dis",
+) -> dict:
+    """The instrument's figures (`measure`) on ``sequences`` small sequences rendered from
+    ``config`` through its camera pipeline: ``p95`` (median per-frame p95 displacement, px
+    at `WIDTH`), ``readout_ratio`` (the estimate; None without it) and ``sharpness_ratio``
+    (median).  What the pairs measure, measured alike, instrument bias included."""
     import tempfile
 
     from .generate import GenerateSettings, generate
-    from .metrics import image_figures
 
     r = dataclasses.replace(config.render, frames=frames, width=size[0], height=size[1], spp=spp)
     settings = GenerateSettings(
@@ -368,66 +430,94 @@ def probe_sharpness(
         splits=(("train", 1.0),),
         gt=(),
     )
-    with tempfile.TemporaryDirectory(prefix="rssim-blur-probe-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="rssim-timing-probe-") as tmp:
         generate(tmp, settings, progress=False)
-        return [
-            image_figures(_grey(p.rs), _grey(p.gs))["sharpness_ratio"]
-            for p in find_pairs(Path(tmp), "bsrscd")
-        ]
+        return figures_of(measure(find_pairs(Path(tmp), "bsrscd"), method))
 
 
-def fit_exposure(
-    config,
-    target_ratio: float,
-    sequences: int = 6,
-    size: tuple[int, int] = (320, 240),
-    frames: int = 2,
-    rounds: int = 3,
-    tolerance: float = 0.02,
-) -> tuple[float, list[float]]:
-    """The RS exposure (s) whose probe pairs' median sharpness ratio is ``target_ratio``
-    within ``tolerance``, and the probes' ratios at it (at most ``rounds`` + 1 probe rounds).
+def figures_of(measured: dict) -> dict:
+    """`measure`'s result -> the three figures the timing fit matches."""
+    return {
+        "p95": measured["measured"]["per_frame_p95"]["q50"],
+        "readout_ratio": measured.get("readout_ratio", {}).get("estimate"),
+        "sharpness_ratio": measured["image"]["sharpness_ratio"]["q50"],
+    }
 
-    Each round reads the ratio S measured at exposure e through a one-parameter model of
-    the mean gradient under motion blur, S = sqrt((1 + (k g)^2) / (1 + (k e)^2)) with g the
-    GS exposure, solves it for k and then for the exposure that gives the target.  Where a
-    probe does not pin k (no blur yet, or S on the wrong side of 1) the exposure moves by 4x.
-    It stays within [`MIN_EXPOSURE`, the frame period]."""
-    if not 0 < target_ratio < 2:
-        raise RssimError(f"cannot fit an exposure to a sharpness ratio of {target_ratio}")
+
+def _exposure_for(s: float, e: float, g: float, target: float, speed: float) -> float | None:
+    """The RS exposure that gives sharpness ratio ``target`` after the image speed is
+    multiplied by ``speed``, from ``s`` measured at exposure ``e`` (GS exposure ``g``),
+    through S = sqrt((1 + (k g)^2) / (1 + (k e)^2)), k proportional to the speed (a box
+    blur's toll on the mean gradient); None where ``s`` does not pin k."""
+    den = s * s * e * e - g * g
+    k2 = (1 - s * s) / den if den != 0 else -1.0
+    if not (k2 > 0 and np.isfinite(k2)):
+        return None
+    k2 *= speed * speed
+    return float(np.sqrt(max((1 + k2 * g * g) / target**2 - 1, 0.0) / k2))
+
+
+def fit_timing(config, target: dict, rounds: int = 4, probe=None) -> tuple[object, list[dict]]:
+    """``config`` with its speeds (`scaled_config`), readout ratio and RS exposure set so
+    that rendered probes (`probe_figures`) measure the pairs' ``target`` figures, and each
+    round's figures (with the speed scale, readout ratio and exposure it probed).  The
+    instrument reads probes and pairs alike, so its biases (flow under-reads blurred
+    frames) cancel.  Per round, from the figures' physics: the
+    readout estimate is about proportional to the readout ratio, the displacement to
+    speed x readout ratio, and the blur to speed x exposure (`_exposure_for`).  A target
+    figure that is None is not fitted (pairs without a previous RS frame give no readout
+    estimate).  Frame rate and GS exposure stay the config's."""
+    probe = probe or probe_figures
     period = 1.0 / config.render.frame_rate
     g = config.render.gs_exposure_time
-    e = min(max(config.render.exposure_time, MIN_EXPOSURE), period)
+    history: list[dict] = []
+    cfg, total = config, 1.0
     for i in range(rounds + 1):
-        ratios = probe_sharpness(with_exposure(config, e), sequences, size, frames)
-        s = float(np.median(ratios))
-        if abs(s - target_ratio) <= tolerance or i == rounds:
+        got = probe(cfg)
+        r_now = cfg.render.readout_time * cfg.render.frame_rate
+        e_now = cfg.render.exposure_time
+        history.append(
+            {
+                "speed_scale_set": round(total, 4),
+                "readout_ratio_set": round(r_now, 4),
+                "exposure_time_set": e_now,
+                **got,
+            }
+        )
+        off = {
+            k: abs(got[k] - target[k]) / (target[k] if k == "p95" else 1.0)
+            for k in TOLERANCE
+            if target.get(k) is not None and got.get(k) is not None
+        }
+        on = all(v <= TOLERANCE[k] or (k == "readout_ratio" and v <= 0.02) for k, v in off.items())
+        if on or i == rounds:
             break
-        k2 = (1 - s * s) / (s * s * e * e - g * g) if s * s * e * e != g * g else -1.0
-        if k2 > 0 and np.isfinite(k2):
-            nxt = np.sqrt(max((1 + k2 * g * g) / target_ratio**2 - 1, 0.0) / k2)
-        else:
-            nxt = e * 4 if s > target_ratio else e / 4
-        nxt = float(min(max(nxt, MIN_EXPOSURE), period))
-        if nxt == e:  # at a bound, still off: the camera cannot reach the target
-            break
-        e = nxt
-    return round(e, 6), ratios
+        r_new = r_now
+        if "readout_ratio" in off and got["readout_ratio"] > 0:
+            r_new = r_now * target["readout_ratio"] / got["readout_ratio"]
+            r_new = float(min(max(r_new, MIN_READOUT_RATIO), 1.0))
+        speed = target["p95"] / got["p95"] * r_now / r_new if got["p95"] > 0 else 1.0
+        e_new = _exposure_for(got["sharpness_ratio"], e_now, g, target["sharpness_ratio"], speed)
+        if e_new is None:
+            e_new = e_now * 4 if got["sharpness_ratio"] > target["sharpness_ratio"] else e_now / 4
+        e_new = float(min(max(e_new, MIN_EXPOSURE), period))
+        cfg, total = scaled_config(with_timing(cfg, r_new, e_new), speed), total * speed
+    return cfg, history
 
 
-def config_toml(config, exposure: float | None = None) -> str:
-    """The [ego] and [objects] motion ranges of ``config`` (and, given ``exposure``, its
-    [render] timing with that RS exposure) as a generate config file."""
+def config_toml(config, timing: bool = False) -> str:
+    """The [ego] and [objects] motion ranges of ``config`` (with ``timing``, its [render]
+    frame rate, readout and exposures too) as a generate config file."""
     lines = ["# rssim calibrate: generator motion ranges fitted to the measured distribution", ""]
-    if exposure is not None:
+    if timing:
         r = config.render
         lines += [
-            "# and the RS exposure fitted to the pairs' RS/GS sharpness ratio",
+            "# and the camera's timing fitted to the pairs' readout and blur figures",
             "[render]",
-            f"frame_rate = {r.frame_rate:g}",
-            f"readout_time = {r.readout_time:g}",
-            f"exposure_time = {exposure:g}",
-            f"gs_exposure_time = {r.gs_exposure_time:g}",
+            f"frame_rate = {r.frame_rate!r}",
+            f"readout_time = {r.readout_time:.9g}",
+            f"exposure_time = {r.exposure_time:.9g}",
+            f"gs_exposure_time = {r.gs_exposure_time!r}",
             "",
         ]
     for section, fields in SPEED_FIELDS.items():
@@ -485,8 +575,8 @@ def calibrate(
     out: Path = Path("calibration"),
 ) -> list[Path]:
     """`rssim calibrate`: figures of the pairs (and of an rssim dataset, with the same
-    instrument and its ground truth); with ``fit`` a config whose motion reproduces the
-    pairs.  Everything is validated and measured before the first file is written."""
+    instrument and its ground truth); with ``fit`` a config whose motion and timing
+    reproduce the pairs.  Everything is validated and measured before the first file is written."""
     from ..io import write_json, write_text
     from ..render_job import check_path
     from .procedural.config import load_config
@@ -506,6 +596,8 @@ def calibrate(
             "measured": figures["measured"],
             "image": figures["image"],
         }
+        if "readout_ratio" in figures:
+            report[name]["readout_ratio"] = figures["readout_ratio"]
         sets[f"{name} ({method})"] = {"frames": figures["per_frame_measured"]}
         if "ground_truth" in figures:
             report[name]["ground_truth"] = figures["ground_truth"]
@@ -526,19 +618,30 @@ def calibrate(
             "note": "every speed-like range of [ego] and [objects] times scale; probes: 16 "
             "sequences x 3 frames at 160x120, ground truth",
         }
-        sets["fitted config (ground truth)"] = {"frames": probes}
-        target_ratio = report["pairs"]["image"]["sharpness_ratio"]["q50"]
-        exposure, ratios = fit_exposure(fitted, target_ratio)
-        report["fit"]["exposure"] = {
-            "target_median_sharpness_ratio": target_ratio,
-            "exposure_time": exposure,
-            "probe_median_sharpness_ratio": round(float(np.median(ratios)), 4),
-            "note": "the RS exposure (s) of the fitted motion whose rendered probes (6 "
-            "sequences x 2 frames at 320x240, 2 spp, through the camera pipeline) have the "
-            "pairs' median RS/GS sharpness ratio; frame rate, readout and GS exposure are "
-            "the config's",
+        sets["motion fit, first stage (ground truth)"] = {"frames": probes}
+        pairs = report["pairs"]
+        wanted = {
+            "p95": target,
+            "readout_ratio": pairs.get("readout_ratio", {}).get("estimate"),
+            "sharpness_ratio": pairs["image"]["sharpness_ratio"]["q50"],
         }
-        toml = config_toml(fitted, exposure)
+        fitted, rounds = fit_timing(fitted, wanted)
+        r = fitted.render
+        report["fit"]["timing"] = {
+            "target": wanted,
+            "rounds": rounds,
+            "readout_ratio": round(r.readout_time * r.frame_rate, 4),
+            "readout_time": r.readout_time,
+            "exposure_time": r.exposure_time,
+            "speed_scale": round(scale * rounds[-1]["speed_scale_set"], 4),
+            "note": "second stage: rendered probes (6 sequences x 3 frames at 320x240, 2 "
+            "spp, through the camera pipeline) measured by the same instrument as the "
+            "pairs; speeds, readout ratio (when the pairs give an estimate) and RS "
+            "exposure set until the probes measure the pairs' median p95 displacement, "
+            "readout-ratio estimate and median RS/GS sharpness ratio; frame rate and GS "
+            "exposure are the config's",
+        }
+        toml = config_toml(fitted, timing=True)
     written = [out / "calibration.json", out / "calibration.png"]
     write_json(written[0], report)
     histogram(sets, written[1])

@@ -366,10 +366,10 @@ class _Builder:
         return f'''  <sensor type="rolling_shutter">
     <float name="fov" value="{self.camera.fov:.4f}"/>
     <string name="fov_axis" value="x"/>{self._lens_xml()}
-    <float name="frame_rate" value="{r.frame_rate:g}"/>
-    <float name="exposure_time" value="{r.exposure_time:g}"/>
-    <float name="gs_exposure_time" value="{r.gs_exposure_time:g}"/>
-    <float name="readout_time" value="{r.readout_time:g}"/>
+    <float name="frame_rate" value="{_exact(r.frame_rate)}"/>
+    <float name="exposure_time" value="{_exact(r.exposure_time)}"/>
+    <float name="gs_exposure_time" value="{_exact(r.gs_exposure_time)}"/>
+    <float name="readout_time" value="{_exact(r.readout_time)}"/>
     <string name="readout_direction" value="top_to_bottom"/>
     {animated(self.camera.times, self.camera.matrices)}
     <sampler type="{r.sampler}"><integer name="sample_count" value="{r.spp}"/></sampler>
@@ -416,6 +416,13 @@ class _Builder:
             + "\n</scene>\n"
         )
         return StreetScene(xml, self.assets, self.summary)
+
+
+def _exact(value: float) -> str:
+    """A timing value as short as ``:g`` writes it where that is exact, else to the last
+    digit (a frame-long readout at 15 fps must not round past the frame period)."""
+    short = f"{value:g}"
+    return short if float(short) == value else repr(float(value))
 
 
 def build_street(cfg: GenerateConfig, seed: int) -> StreetScene:

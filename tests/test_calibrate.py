@@ -174,7 +174,7 @@ def _synthetic_instrument(config) -> dict:
     speed = config.ego.pan_rate[1] / GenerateConfig().ego.pan_rate[1]
     r = config.render.readout_time * config.render.frame_rate
     k = 120.0 * speed
-    sharp = math.sqrt((1 + (k * config.render.gs_exposure_time) ** 2))
+    sharp = math.sqrt(1 + (k * config.render.gs_exposure_time) ** 2)
     sharp /= math.sqrt(1 + (k * config.render.exposure_time) ** 2)
     bias = 0.5 + 0.5 * min(sharp, 1.0)
     return {"p95": 30.0 * speed * r * bias, "readout_ratio": r * bias, "sharpness_ratio": sharp}

@@ -32,12 +32,16 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..colour import LUMA
 from ..errors import RssimError
 from ..layout import SPLITS, DatasetLayout
+
+if TYPE_CHECKING:
+    from .procedural.config import GenerateConfig
 
 WIDTH = 640  # displacements are reported as if the frames were this wide
 QUANTILES = (5, 25, 50, 75, 95)
@@ -457,7 +461,9 @@ def _exposure_for(s: float, e: float, g: float, target: float, speed: float) -> 
     return float(np.sqrt(max((1 + k2 * g * g) / target**2 - 1, 0.0) / k2))
 
 
-def fit_timing(config, target: dict, rounds: int = 4, probe=None) -> tuple[object, list[dict]]:
+def fit_timing(
+    config: GenerateConfig, target: dict, rounds: int = 4, probe=None
+) -> tuple[GenerateConfig, list[dict]]:
     """``config`` with its speeds (`scaled_config`), readout ratio and RS exposure set so
     that rendered probes (`probe_figures`) measure the pairs' ``target`` figures, and each
     round's figures (with the speed scale, readout ratio and exposure it probed).  The

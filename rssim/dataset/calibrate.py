@@ -393,9 +393,9 @@ def fit_motion_scale(
 MIN_EXPOSURE = 2.5e-4
 #: the smallest readout ratio the timing fit tries (a near-global shutter)
 MIN_READOUT_RATIO = 0.02
-#: when a probe round counts as on target: median p95 within 5 %, readout ratio within
-#: 5 % (absolute 0.02), sharpness ratio within 0.02
-TOLERANCE = {"p95": 0.05, "readout_ratio": 0.05, "sharpness_ratio": 0.02}
+#: when a probe round counts as on target: median p95 within 5 %, the readout-ratio
+#: estimate within 0.03 and the sharpness ratio within 0.02 of the pairs'
+TOLERANCE = {"p95": 0.05, "readout_ratio": 0.03, "sharpness_ratio": 0.02}
 
 
 def with_timing(config, readout_ratio: float, exposure: float):
@@ -495,7 +495,18 @@ def fit_timing(
             for k in TOLERANCE
             if target.get(k) is not None and got.get(k) is not None
         }
-        on = all(v <= TOLERANCE[k] or (k == "readout_ratio" and v <= 0.02) for k, v in off.items())
+        # a figure the camera cannot reach (its setting at a bound, the target beyond) is done
+        short = {k: got[k] < target[k] for k in off}
+        beyond = {
+            "p95": False,
+            "readout_ratio": r_now >= 1.0
+            if short.get("readout_ratio")
+            else r_now <= MIN_READOUT_RATIO,
+            "sharpness_ratio": e_now <= MIN_EXPOSURE
+            if short.get("sharpness_ratio")
+            else e_now >= period,
+        }
+        on = all(v <= TOLERANCE[k] or beyond[k] for k, v in off.items())
         if on or i == rounds:
             break
         r_new = r_now

@@ -608,6 +608,8 @@ def calibrate(
         if root is None:
             continue
         figures = measure(find_pairs(root, lay), method)
+        if name == "pairs":
+            wanted = figures_of(figures)  # what the timing fit matches
         report[name] = {
             "root": str(Path(root).resolve()),
             "measured": figures["measured"],
@@ -636,12 +638,6 @@ def calibrate(
             "sequences x 3 frames at 160x120, ground truth",
         }
         sets["motion fit, first stage (ground truth)"] = {"frames": probes}
-        pairs = report["pairs"]
-        wanted = {
-            "p95": target,
-            "readout_ratio": pairs.get("readout_ratio", {}).get("estimate"),
-            "sharpness_ratio": pairs["image"]["sharpness_ratio"]["q50"],
-        }
         fitted, rounds = fit_timing(fitted, wanted)
         r = fitted.render
         report["fit"]["timing"] = {

@@ -124,6 +124,19 @@ class Study:
                 f"{' '.join(cmd[len(RSSIM) - 1 : len(RSSIM) + 1])} for arm {arm.name} failed: {last}"
             )
 
+    def check_splits(self, arm: Arm) -> None:
+        """Refuse, before any training, a generated arm whose sequences left its train or
+        test split empty (rssim assigns splits by sequence index: a small ``sequences``
+        may give no test sequence)."""
+        folder = self.data_folder(arm)
+        for split in ("train", "test"):
+            if not (folder / split / "rolling").is_dir():
+                raise StudyError(
+                    f"arm {arm.name}: its {arm.sequences or self.cfg.generate.sequences} "
+                    f"sequences give no {split} sequence under splits "
+                    f"{self.cfg.generate.splits!r} (raise sequences)"
+                )
+
     def sources(self, arm: Arm) -> list[tuple[str, str, float]]:
         """(root, layout, weight) of an arm's training data."""
         if arm.kind in GENERATED:
@@ -266,6 +279,7 @@ class Study:
         for arm in self.cfg.arms:
             if arm.kind in GENERATED:
                 self.ensure_data(arm)
+                self.check_splits(arm)
         weights: dict[str, Path | None] = {}
         for arm in self.scored_arms:
             weights[arm.name] = (

@@ -436,6 +436,25 @@ def test_a_generated_arm_may_render_fewer_of_the_same_scenes(tmp_path):
     )
 
 
+def test_an_arm_whose_sequences_leave_a_split_empty_is_refused_before_training(tmp_path):
+    from jcd.study import Study, StudyError
+    from jcd.study_config import load_study
+
+    pairs = make_pairs(tmp_path / "pairs")
+    config = tmp_path / "study.toml"
+    config.write_text(
+        TINY_STUDY.format(tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs)
+    )
+    study = Study(load_study(config), tmp_path / "s")
+    arm = study.cfg.arm("rowcopy_fastec")
+    folder = study.data_folder(arm)
+    (folder / "train" / "rolling" / "0000").mkdir(parents=True)  # as if rendered: no test split
+    with pytest.raises(StudyError, match="rowcopy_fastec: its 2 sequences give no test sequence"):
+        study.check_splits(arm)
+    (folder / "test" / "rolling" / "0001").mkdir(parents=True)
+    study.check_splits(arm)
+
+
 def test_mixture_and_finetune_arms_parse(tmp_path):
     """[[arms]] lists (parts, weights) have any length; crop/size keep theirs."""
     from jcd.study_config import load_study

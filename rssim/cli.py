@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
 
             print(json.dumps(dataset_stats(args.out), indent=2))
         elif args.command == "calibrate":
-            from .dataset.calibrate import calibrate
+            from .dataset.calibration_fit import calibrate
 
             for path in calibrate(
                 args.pairs, args.layout, args.rssim, args.flow, args.fit, args.config, args.out

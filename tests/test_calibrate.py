@@ -14,16 +14,15 @@ import numpy as np
 import pytest
 
 from rssim.cli import main
-from rssim.dataset.calibrate import (
+from rssim.dataset.calibrate import readout_terms, summarize
+from rssim.dataset.calibration_fit import (
     MIN_EXPOSURE,
     config_toml,
     fit_motion_scale,
     fit_timing,
     probe_figures,
     probe_motion,
-    readout_terms,
     scaled_config,
-    summarize,
     with_timing,
 )
 from rssim.dataset.procedural.config import GenerateConfig, load_config

@@ -352,7 +352,7 @@ def calibrate(
             sets[f"{name} (ground truth)"]["blur"] = blur_values(root)
     toml = None
     if fit:
-        target = report["pairs"]["measured"]["per_frame_p95"]["q50"]
+        target = wanted["p95"]
         scale, probes = fit_motion_scale(config, target, seeds=list(range(16)))
         fitted = scaled_config(config, scale)
         report["fit"] = {

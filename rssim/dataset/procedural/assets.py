@@ -61,6 +61,34 @@ def _smooth(a: np.ndarray, r: int) -> np.ndarray:
     return out
 
 
+def fractal(
+    rng: np.random.Generator, shape: tuple[int, int], exponent: float, cutoff: float = 0.5
+) -> np.ndarray:
+    """(h, w) tileable noise of zero mean and unit deviation whose amplitude spectrum falls as
+    k**-exponent up to ``cutoff`` cycles per texel: structure at every scale, as weathering
+    and dirt have (white grain averages away over a distant pixel's texels; this does not)."""
+    h, w = shape
+    k = np.hypot(np.fft.fftfreq(h)[:, None], np.fft.fftfreq(w)[None, :])
+    k[0, 0] = 1.0
+    field = np.real(
+        np.fft.ifft2(np.fft.fft2(rng.standard_normal((h, w))) * k**-exponent * (k < cutoff))
+    )
+    return (field - field.mean()) / field.std()
+
+
+def cracks(rng: np.random.Generator, shape: tuple[int, int], count: int, length: int) -> np.ndarray:
+    """(h, w) bool: ``count`` thin wandering cracks of about ``length`` texels (random walks
+    whose heading drifts), wrapping at the tile's edges."""
+    h, w = shape
+    out = np.zeros((h, w), dtype=bool)
+    for _ in range(count):
+        heading = rng.uniform(0, 2 * np.pi) + np.cumsum(rng.normal(0, 0.25, length))
+        y = rng.uniform(0, h) + np.cumsum(np.sin(heading))
+        x = rng.uniform(0, w) + np.cumsum(np.cos(heading))
+        out[y.astype(int) % h, x.astype(int) % w] = True
+    return out
+
+
 def photo(name: str, size: int = 256, tint: np.ndarray | None = None) -> np.ndarray:
     """A scikit-image photo, centre-cropped square, resized to size x size, in [0, 1]."""
     import skimage.data
@@ -85,13 +113,21 @@ def photo(name: str, size: int = 256, tint: np.ndarray | None = None) -> np.ndar
 ASPHALT_TILE = (512, 1024)
 
 
-def asphalt(rng: np.random.Generator, lanes: int, lane_fraction: float) -> np.ndarray:
+def asphalt(
+    rng: np.random.Generator, lanes: int, lane_fraction: float, wear: np.random.Generator
+) -> np.ndarray:
     """(1024, 512) road across x, along y: grain, lane dashes, a double centre line and edge
-    lines where the lanes end (``lane_fraction`` of the half width; parking strips beyond)."""
+    lines where the lanes end (``lane_fraction`` of the half width; parking strips beyond).
+    From ``wear`` (a stream of its own): light aggregate and dark voids, patches of newer
+    and older binder, cracks and worn paint."""
     w, h = ASPHALT_TILE
     grain = _smooth(rng.random((h, w)), 1) * 0.10 + rng.random((h, w)) * 0.05
     tone = rng.uniform(0.12, 0.2)
-    img = np.stack([tone + grain] * 3, -1) * np.array([1.0, 1.0, rng.uniform(1.0, 1.06)])
+    speck = wear.random((h, w))
+    grain = grain + 0.14 * (speck > 0.9) - 0.05 * (speck < 0.1)  # stones, voids
+    grain = (tone + grain) * (1 + 0.22 * fractal(wear, (h, w), 1.3, 0.2))  # patches, repairs
+    grain[cracks(wear, (h, w), int(wear.integers(6, 16)), 300)] *= 0.45
+    img = np.stack([grain] * 3, -1) * np.array([1.0, 1.0, rng.uniform(1.0, 1.06)])
     paint = np.array([0.85, 0.85, 0.8])
     centre = w // 2
     edge = int(round(centre * lane_fraction))
@@ -109,36 +145,55 @@ def asphalt(rng: np.random.Generator, lanes: int, lane_fraction: float) -> np.nd
     bays = (np.arange(h) % 160) < 3  # parking bay separators
     for x0, x1 in ((0, centre - edge), (centre + edge, w)):
         img[bays, x0:x1] = paint * 0.9
+    worn = np.clip(0.5 + 0.5 * fractal(wear, (h, w), 1.0, 0.25), 0, 1)[..., None]
+    img = np.where(img > 0.5, img * (1 - 0.45 * worn) + 0.45 * worn * tone, img)  # worn paint
     return np.clip(img, 0, 1)
 
 
-def pavement(rng: np.random.Generator) -> tuple[np.ndarray, float]:
+def pavement(rng: np.random.Generator, wear: np.random.Generator) -> tuple[np.ndarray, float]:
     """(256, 256, 3) paving slabs and the tile's size in metres (4 x 4 or 8 x 8 slabs of
-    0.6 or 0.4 m)."""
+    0.6 or 0.4 m).  From ``wear``: concrete speckle, dirt and stains at every scale, darker
+    worn slab edges and a few cracks."""
     n, slab = 256, int(rng.choice([32, 64]))
     y, x = np.mgrid[:n, :n]
     joints = ((x % slab) < 2) | ((y % slab) < 2)
     k = n // slab
     tone = rng.uniform(0.38, 0.55) + 0.06 * rng.random((k, k))[y // slab, x // slab]
     img = tone + _smooth(rng.random((n, n)), 1) * 0.08
+    edge = np.minimum(
+        np.minimum(x % slab, slab - 1 - x % slab), np.minimum(y % slab, slab - 1 - y % slab)
+    )
+    img = img * (1 + 0.22 * (wear.random((n, n)) - 0.5))  # speckle of the aggregate
+    img = img * (1 + 0.14 * fractal(wear, (n, n), 1.2, 0.3)) * np.where(edge < 4, 0.88, 1.0)
+    img[cracks(wear, (n, n), int(wear.integers(1, 5)), 60)] *= 0.55
     img[joints] *= 0.5
     warm = rng.uniform(0.9, 1.0)
     metres = k * (0.6 if slab == 64 else 0.4)
     return np.clip(np.stack([img, img * warm, img * warm**2], -1), 0, 1), metres
 
 
-def facade(rng: np.random.Generator, wall: np.ndarray, rows: int = 4, cols: int = 4) -> np.ndarray:
+def facade(
+    rng: np.random.Generator,
+    wall: np.ndarray,
+    wear: np.random.Generator,
+    rows: int = 4,
+    cols: int = 4,
+) -> np.ndarray:
     """(1024, 1024) tile of rows x cols windows (one storey a row): plaster with stains and
     grain, a string course at each floor, windows with frame, mullion, transom, lintel and a
     sill with its shadow; lit, dark (sky reflected towards the top) and slatted-blind glass.
 
     The small features are the edges a real facade shows at 1-2 cm a pixel; 1024 px keeps
-    them under about 1.5 cm a texel for the widest tile (4 bays of 3.5 m)."""
+    them under about 1.5 cm a texel for the widest tile (4 bays of 3.5 m).  From ``wear``:
+    grime at every scale, and rain streaks running down from the sills."""
     n = 1024
     local = np.random.default_rng(rng.integers(2**63))
     stains = (_smooth(local.random((n // 16, n // 16)), 2) - 0.5).repeat(16, 0).repeat(16, 1)
     grain = local.random((n, n)) - 0.5
     img = wall * (1 + 0.25 * stains[..., None] + 0.12 * grain[..., None])
+    img = img * (1 + 0.12 * fractal(wear, (n, n), 1.1, 0.3))[..., None]  # grime
+    # rain streaks: column noise, strongest just under each sill, fading down the wall
+    streaks = np.clip(_smooth(wear.random((1, n)), 2)[0] * 2 - 0.8, 0, 1)
     ch, cw = n // rows, n // cols
     hue = rng.uniform(0.2, 0.9, 3)
     frame = 0.75 * hue.mean() + 0.25 * hue  # painted white, grey, brown: mostly unsaturated
@@ -154,6 +209,12 @@ def facade(rng: np.random.Generator, wall: np.ndarray, rows: int = 4, cols: int 
             img[y0 - 16 : y0 - 8, x0 - 10 : x1 + 10] = wall * 0.8  # lintel
             img[y1 + 8 : y1 + 18, x0 - 14 : x1 + 14] = np.minimum(wall * 1.3, 1)  # sill
             img[y1 + 18 : y1 + 24, x0 - 14 : x1 + 14] = wall * 0.45  # its shadow
+            run = min(ch // 2, n - y1 - 24)
+            fade = (
+                np.linspace(1, 0, max(run, 0))[:, None, None]
+                * streaks[None, x0 - 14 : x1 + 14, None]
+            )
+            img[y1 + 24 : y1 + 24 + run, x0 - 14 : x1 + 14] *= 1 - 0.35 * fade
             img[y0 - 8 : y1 + 8, x0 - 8 : x1 + 8] = frame
             state = rng.random()
             if state < 0.15:  # lit
@@ -255,11 +316,7 @@ def clouds(rng: np.random.Generator, cover: float, n: int = 512) -> tuple[np.nda
     """(RGB, opacity), each (n, n, 3) in [0, 1], of a tileable cloud layer: fractal noise
     (octaves of smoothed noise, FFT-filtered so the tile wraps) thresholded so that about
     ``cover`` of it is cloud, with soft edges and darker, denser cores."""
-    f = np.fft.fftfreq(n)
-    k = np.hypot(f[:, None], f[None, :])
-    k[0, 0] = 1.0
-    field = np.real(np.fft.ifft2(np.fft.fft2(rng.standard_normal((n, n))) * k**-1.6 * (k < 0.25)))
-    field = (field - field.mean()) / field.std()
+    field = fractal(rng, (n, n), 1.6, 0.25)
     level = np.quantile(field, 1 - cover) if cover > 0 else np.inf
     opacity = np.clip((field - level) / 0.6, 0, 1)
     grey = 0.95 - 0.25 * np.clip((field - level) / 2.5, 0, 1)

@@ -7,6 +7,9 @@ Right-hand traffic: lanes towards +z lie at x < 0.  `build_street(config, seed)`
   cross street, buildings whose street walls carry brick or windows at their real size,
   shop fascias with lettering, posters (scikit-image photographs), poles with lamps and
   signs, clutter (bins, bollards, crates);
+* weathering (`assets`, each texture from a stream of its own): aggregate, patches, cracks
+  and worn paint on the road, speckle, dirt, stains and worn edges on the paving slabs,
+  grime and rain streaks on the facades;
 * fine structure (`scenery`): trees of alpha-cut leaf cards, railings, picket fences,
   bollard rows, overhead cables, parked cars, a cloud deck;
 * motion: the ego camera (handheld shake, walking with gait bob, panning, driving with
@@ -24,6 +27,7 @@ It returns the scene XML and its assets; `write_street` puts both in a folder so
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -141,6 +145,13 @@ class _Builder:
         )
         return name
 
+    def wear(self, name: str) -> np.random.Generator:
+        """The stream of a texture's weathering (``name``'s own): it leaves every other
+        draw of the street alone, so the layout, motion and light do not move with it."""
+        return np.random.default_rng(
+            np.random.SeedSequence([self.seed, 0x3EA2, zlib.crc32(name.encode())])
+        )
+
     def photo(self, key: str, name: str, tint=None) -> str:
         src = A.PHOTOS[key]
         return self.texture(name, A.photo(key, tint=tint), src[1], src[2])
@@ -158,7 +169,12 @@ class _Builder:
         self._road = Road(lanes, PARKING, half, z_cross, LANE_WIDTH * rng.integers(1, 3))
         road = self.road
         road, tile = (
-            A.asphalt(rng, self.road.lanes, self.road.lanes * LANE_WIDTH / self.road.half),
+            A.asphalt(
+                rng,
+                self.road.lanes,
+                self.road.lanes * LANE_WIDTH / self.road.half,
+                self.wear("asphalt.png"),
+            ),
             A.ASPHALT_TILE,
         )
         # the texture spans the road's width; repeated along it so that its pixels are square
@@ -193,7 +209,7 @@ class _Builder:
                 textured(ground, 150, 150),
             )
         )  # a 4 m photo tile
-        pav, slab = A.pavement(rng)
+        pav, slab = A.pavement(rng, self.wear("pavement.png"))
         for side in (-1, 1):
             x = side * (self.road.half + SIDEWALK / 2)
             self.shapes.append(
@@ -221,7 +237,9 @@ class _Builder:
         facades = []
         for i, w in enumerate(walls):
             rows, cols = int(rng.integers(2, 5)), int(rng.integers(2, 5))
-            name = self.texture(f"facade_{i}.png", A.facade(rng, w, rows, cols))
+            name = self.texture(
+                f"facade_{i}.png", A.facade(rng, w, self.wear(f"facade_{i}.png"), rows, cols)
+            )
             facades.append((name, w, (cols * rng.uniform(2.5, 3.5), rows * STOREY)))
         brick_tint = rng.uniform(0.6, 1.0, 3) * np.array([1.0, 0.75, 0.6])
         src = A.PHOTOS["brick"]

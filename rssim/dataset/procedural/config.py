@@ -20,7 +20,10 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
     [objects]  vehicles [1, 4], pedestrians [1, 5], cyclists [0, 3], spinners [0, 2] (counts),
                vehicle_speed [5, 20] m/s, pedestrian_speed [0.6, 1.8] m/s, cyclist_speed
                [4, 9] m/s,
-               turn_rate [0, 20] deg/s, spin_rate [30, 240] deg/s
+               turn_rate [0, 20] deg/s, spin_rate [30, 240] deg/s, articulated false
+               (true: pedestrians' legs and arms swing with the gait and cyclists' spoked
+               wheels roll, each part a moving object of its own, exact; false: they are
+               posed once and move with their body, as one object)
     [scenery]  lanes [1, 2] per direction (plus a parking strip), building_width [6, 16] m,
                building_height [6, 30] m, trees [4, 12] (alpha-cut leaf cards), poles
                [3, 8], signs [1, 4], clutter [2, 10], railings [1, 4], fences [0, 3],
@@ -123,6 +126,9 @@ class ObjectsConfig:
     cyclist_speed: Range = (4.0, 9.0)
     turn_rate: Range = (0.0, 20.0)
     spin_rate: Range = (30.0, 240.0)
+    #: limbs and wheels on tracks of their own: about 1.8x the cost per pair at the
+    #: default counts (benchmarks/README.md), so off by default
+    articulated: bool = False
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,10 @@
 * `ego`: the camera's keyframes -- handheld shake, walking with gait bob, panning, driving
   with vibration; 6-DoF rotation shake in every mode;
 * `vehicles`, `cyclists`, `pedestrians`, `spinners`: independently moving objects, each a keyframed
-  ``<animation name="to_world">`` shared by its parts (`mover`).
+  ``<animation name="to_world">`` shared by its parts (`mover`); with ``[objects]
+  articulated`` a walker's legs and arms and a cyclist's wheels are rigid parts on tracks
+  of their own (the body's pose times the joint's turn: swinging with the gait, rolling
+  with the distance).
 
 Each function takes the street builder (`street._Builder`), draws from its random stream
 and appends to its shapes and summary.
@@ -40,6 +43,8 @@ from .street_parts import EgoCamera
 #: Keyframe spacing (s): camera vibration up to ~20-25 Hz, objects turn slowly.
 CAMERA_KEY_DT = 1 / 240
 OBJECT_KEY_DT = 1 / 30
+#: a walker's step (m): the gait's phase advances by pi a step
+STEP_LENGTH = 0.75
 
 
 def ego(street) -> EgoCamera:
@@ -122,15 +127,23 @@ def mover(
     spin_rate: float = 0.0,
     scale=(1.0, 1.0, 1.0),
     clearance: float = 3.0,
+    limbs=(),
+    gait_phase: float = 0.0,
 ) -> bool:
     """Place one object made of ``parts`` on a track; False (nothing placed) when it would
     pass within ``clearance`` of the camera.
 
     Keyframes: heading(t) = heading0 + turn (t - t_mid); position integrates the
-    velocity from ``start`` at t_mid; optional gait bob and a spin about spin_axis.
+    velocity from ``start`` at t_mid; optional gait bob and a spin about spin_axis.  The
+    gait's phase is pi * (distance walked) / STEP_LENGTH + ``gait_phase``: the body is
+    highest (by ``bob``) over each stance leg, legs vertical.
 
     parts: (bsdf, file name, trimesh) per mesh shape, or (bsdf, None, None) for a
-    Mitsuba cube; meshes become assets only when the object is placed."""
+    Mitsuba cube; limbs: (bsdf, file name, `structures.Limb`), with ``[objects]
+    articulated`` each on a track of its own (the body's pose times its joint's turn), so
+    that every part is rigid and exact; without, posed at the gait's phase at the
+    sequence's middle and merged into the part of the same material (one object, as
+    cheap as before).  Meshes become assets only when the object is placed."""
     times = street.times(OBJECT_KEY_DT)
     headings = heading0 + turn * (times - street.t_mid)
     vel = speed * np.stack([np.sin(headings), np.zeros_like(headings), np.cos(headings)], 1)
@@ -148,17 +161,34 @@ def mover(
     )
     if np.min(np.linalg.norm((pos - cam)[:, [0, 2]], axis=1)) < clearance:
         return False  # would pass through or brush the camera
+    travelled = speed * times
+    gait = np.pi * travelled / STEP_LENGTH + gait_phase
     mats = []
-    for t, hd, p in zip(times, headings, pos):
+    for t, hd, p, g in zip(times, headings, pos, gait):
         rot = rot_y(hd)
         if spin_axis is not None:
             rot = rot @ {"y": rot_y, "z": rot_z, "x": rot_x}[spin_axis](spin_rate * t)
-        q = p + [0, bob * abs(math.sin(np.pi * speed / 0.75 * t)), 0]
-        mats.append(pose(rot, q, scale))
+        mats.append(pose(rot, p + [0, bob * abs(math.cos(g)), 0], scale))
     anim = animated(times, mats)
+    articulated = street.cfg.objects.articulated
+    if not articulated:  # each limb posed once, merged into the body part of its material
+        mid = np.pi * speed * street.t_mid / STEP_LENGTH + gait_phase
+        parts = [list(p) for p in parts]
+        for bsdf, _, limb in limbs:
+            posed = limb.mesh.copy().apply_transform(
+                pose(rot_x(limb.swing * np.sin(mid)), limb.pivot)
+            )
+            host = next(p for p in parts if p[0] == bsdf and p[2] is not None)
+            host[2] = S.merge([host[2], posed])
+        limbs = ()
     for k, (bsdf, name, mesh) in enumerate(parts):
         kind, extra = ("obj", street.mesh(name, mesh)) if mesh is not None else ("cube", "")
         street.shapes.append(shape(kind, anim, bsdf, sid=f"{oid}_{k}", extra=extra))
+    for j, (bsdf, name, limb) in enumerate(limbs):
+        turns = limb.swing * np.sin(gait) + limb.roll * travelled
+        track = animated(times, [m @ pose(rot_x(a), limb.pivot) for m, a in zip(mats, turns)])
+        sid = f"{oid}_{len(parts) + j}"
+        street.shapes.append(shape("obj", track, bsdf, sid=sid, extra=street.mesh(name, limb.mesh)))
     return True
 
 
@@ -224,7 +254,8 @@ def pedestrians(street):
     rng, ob = street.rng, street.cfg.objects
     out = []
     for k in range(draw_count(rng, ob.pedestrians)):
-        clothes, skin, _ = S.pedestrian(rng, phase=rng.uniform(0, 2 * np.pi))
+        phase = rng.uniform(0, 2 * np.pi)
+        body, skin, limbs, _ = S.pedestrian(rng)
         speed = draw(rng, ob.pedestrian_speed)
         if rng.random() < 0.3:  # crossing the road
             heading = rng.choice([np.pi / 2, -np.pi / 2])
@@ -243,11 +274,12 @@ def pedestrians(street):
             ]
         oid = f"pedestrian{k}"
         turn = math.radians(rng.uniform(-10, 10))
+        clothes = diffuse(rng.uniform(0.05, 0.7, 3))
         placed_ok = mover(
             street,
             oid,
             [
-                (diffuse(rng.uniform(0.05, 0.7, 3)), f"{oid}_clothes.obj", clothes),
+                (clothes, f"{oid}_clothes.obj", body),
                 (
                     diffuse(np.array([0.8, 0.6, 0.5]) * rng.uniform(0.3, 1.0)),
                     f"{oid}_skin.obj",
@@ -260,6 +292,8 @@ def pedestrians(street):
             start,
             bob=0.03,
             clearance=2.0,
+            limbs=[(clothes, f"{oid}_limb{j}.obj", limb) for j, limb in enumerate(limbs)],
+            gait_phase=phase,
         )
         if placed_ok:
             out.append({"id": oid, "speed_mps": round(speed, 3)})
@@ -271,7 +305,7 @@ def cyclists(street):
     rng, ob = street.rng, street.cfg.objects
     out = []
     for k in range(draw_count(rng, ob.cyclists)):
-        bike, rider, _ = S.cyclist(rng)
+        bike, rider, wheels, _ = S.cyclist(rng)
         side = rng.choice([-1, 1])  # right-hand traffic: towards +z at x < 0
         heading = 0.0 if side < 0 else np.pi
         x = side * (street.road.lanes * LANE_WIDTH - rng.uniform(0.6, 1.0))
@@ -290,6 +324,7 @@ def cyclists(street):
             math.radians(rng.uniform(-2, 2)),
             start,
             clearance=2.5,
+            limbs=[(metal("Al", 0.25), f"{oid}_wheel{j}.obj", w) for j, w in enumerate(wheels)],
         ):
             out.append({"id": oid, "speed_mps": round(speed, 3)})
     street.summary["cyclists"] = out

@@ -14,8 +14,10 @@ Right-hand traffic: lanes towards +z lie at x < 0.  `build_street(config, seed)`
   bollard rows, overhead cables, parked cars, a cloud deck;
 * motion: the ego camera (handheld shake, walking with gait bob, panning, driving with
   vibration; 6-DoF rotation shake in every mode), vehicles on lanes and on the cross
-  street (yaw-rate turns), cyclists, pedestrians on sidewalks and crossings (gait bob),
-  spinning signs; every moving thing is a keyframed ``<animation name="to_world">``;
+  street (yaw-rate turns), cyclists on spoked wheels, pedestrians on sidewalks and
+  crossings (gait bob), spinning signs; with ``[objects] articulated`` the wheels roll and
+  the legs and arms swing, each part on a track of its own; every moving thing is a
+  keyframed ``<animation name="to_world">``;
 * lighting: sun + sky (``sunsky``; elevation, azimuth, turbidity) under clouds, an
   overcast sky, or night: a dim sky and the lamp poles' heads as area lights on AC mains
   (``flicker``);

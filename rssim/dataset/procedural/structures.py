@@ -8,6 +8,8 @@ merged into one mesh per object, so a dense street stays a few hundred shapes.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import trimesh
 
@@ -161,44 +163,69 @@ def car(rng: np.random.Generator) -> tuple[trimesh.Trimesh, trimesh.Trimesh, tri
     )
 
 
+@dataclass(frozen=True)
+class Limb:
+    """A part that turns about its own joint as its owner moves: about the body's lateral
+    axis through ``pivot`` (body frame, m), by ``swing`` * sin(gait phase) (rad; legs and
+    arms in opposite senses) plus ``roll`` rad per metre travelled (a wheel: 1 / radius).
+    ``mesh`` is in the joint's frame (the pivot at its origin): its keyframes then lerp
+    the joint's position with the body and slerp the turn, which is exact for a wheel."""
+
+    mesh: trimesh.Trimesh
+    pivot: tuple[float, float, float]
+    swing: float = 0.0
+    roll: float = 0.0
+
+
 def pedestrian(
-    rng: np.random.Generator, phase: float = 0.0
-) -> tuple[trimesh.Trimesh, trimesh.Trimesh, dict]:
-    """(clothes, skin, dims) of a walking person: capsule legs in stride, torso, arms,
-    head; origin on the ground between the feet, facing +z."""
+    rng: np.random.Generator,
+) -> tuple[trimesh.Trimesh, trimesh.Trimesh, list[Limb], dict]:
+    """(clothes, skin, limbs, dims) of a walking person: torso and head, and legs (with
+    feet) and arms hanging from hip and shoulder, each a `Limb` that swings with the gait
+    (an arm against the leg on its side); origin on the ground between the feet, facing +z."""
     height = rng.uniform(1.55, 1.9)
     s = height / 1.75
     leg, torso = 0.85 * s, 0.55 * s
-    stride = rng.uniform(0.15, 0.35) * np.sin(phase)
-    parts = []
-    for side, swing in ((-1, stride), (1, -stride)):
+    swing = float(np.arctan(rng.uniform(0.15, 0.35)))  # the foot's reach: 8.5-19 deg
+    limbs = []
+    for side in (-1, 1):
         hip = np.array([side * 0.1 * s, leg, 0.0])
-        foot = np.array([side * 0.1 * s, 0.08, swing * leg])
-        parts.append(rod(hip, foot, 0.065 * s, 10))
-        parts.append(box([0.1 * s, 0.08, 0.25 * s], foot * [1, 0, 1] + [0, 0.04, 0.05]))
+        foot = np.array([side * 0.1 * s, 0.08, 0.0])
+        shoe = box([0.1 * s, 0.08, 0.25 * s], foot * [1, 0, 1] + [0, 0.04, 0.05])
+        leg_mesh = merge([rod(hip, foot, 0.065 * s, 10), shoe]).apply_translation(-hip)
+        limbs.append(Limb(leg_mesh, tuple(hip), side * swing))
         shoulder = np.array([side * 0.22 * s, leg + torso * 0.92, 0.0])
-        hand = shoulder + [side * 0.03, -0.6 * s, -swing * 0.5]
-        parts.append(rod(shoulder, hand, 0.045 * s, 8))
-    parts.append(
-        trimesh.creation.capsule(
-            height=torso * 0.6, radius=0.17 * s, count=[10, 10]
-        ).apply_translation([0, leg + torso / 2, 0])
-    )
+        hand = shoulder + [side * 0.03, -0.6 * s, 0.0]
+        arm = rod(shoulder, hand, 0.045 * s, 8).apply_translation(-shoulder)
+        limbs.append(Limb(arm, tuple(shoulder), -side * swing))
+    body = trimesh.creation.capsule(height=torso * 0.6, radius=0.17 * s, count=[10, 10])
+    body.apply_translation([0, leg + torso / 2, 0])
     head = trimesh.creation.icosphere(subdivisions=2, radius=0.11 * s)
     head.apply_translation([0, leg + torso + 0.14 * s, 0])
-    return merge(parts), head, {"height": height}
+    return body, head, limbs, {"height": height}
 
 
-def cyclist(rng: np.random.Generator) -> tuple[trimesh.Trimesh, trimesh.Trimesh, dict]:
-    """(bicycle, rider, dims): two thin wheels and a frame, a seated rider; facing +z."""
+def wheel(radius: float, spokes: int = 12) -> trimesh.Trimesh:
+    """A bicycle wheel in the y-z plane about the origin: a thin rim, a hub and ``spokes``
+    rods (what shows a wheel turning, and bends under a rolling shutter)."""
+    rim = trimesh.creation.annulus(r_min=radius - 0.035, r_max=radius, height=0.04, sections=28)
+    rim.apply_transform(T.rotation_matrix(np.pi / 2, [0, 1, 0]))
+    parts = [rim, rod([-0.04, 0, 0], [0.04, 0, 0], 0.03)]
+    for a in np.arange(spokes) * 2 * np.pi / spokes:
+        parts.append(
+            rod([0, 0, 0], (radius - 0.03) * np.array([0, np.cos(a), np.sin(a)]), 0.004, 4)
+        )
+    return merge(parts)
+
+
+def cyclist(
+    rng: np.random.Generator,
+) -> tuple[trimesh.Trimesh, trimesh.Trimesh, list[Limb], dict]:
+    """(frame, rider, wheels, dims): a frame, a seated rider and two spoked wheels that
+    roll with the distance travelled (`Limb`); facing +z."""
     r = rng.uniform(0.33, 0.36)
     base = 1.05
-    wheels = []
-    for z in (-base / 2, base / 2):
-        w = trimesh.creation.annulus(r_min=r - 0.035, r_max=r, height=0.04, sections=28)
-        w.apply_transform(T.rotation_matrix(np.pi / 2, [0, 1, 0]))
-        w.apply_translation([0, r, z])
-        wheels.append(w)
+    wheels = [Limb(wheel(r), (0.0, r, z), roll=1 / r) for z in (-base / 2, base / 2)]
     seat, bar = np.array([0, r + 0.55, -0.15]), np.array([0, r + 0.6, 0.35])
     crank = np.array([0, r, 0.0])
     frame = [
@@ -209,7 +236,7 @@ def cyclist(rng: np.random.Generator) -> tuple[trimesh.Trimesh, trimesh.Trimesh,
         rod(seat, bar, 0.018),
         rod(bar - [0.25, 0, 0], bar + [0.25, 0, 0], 0.012),
     ]
-    bike = merge(wheels + frame)
+    bike = merge(frame)
     rider_parts = [
         rod(seat + [0, 0.05, 0], seat + [0, 0.6, 0.25], 0.15, 10),  # torso leaning forward
         rod(seat + [0.1, 0, 0], crank + [0.12, 0.1, 0.1], 0.06, 8),
@@ -220,4 +247,4 @@ def cyclist(rng: np.random.Generator) -> tuple[trimesh.Trimesh, trimesh.Trimesh,
     head = trimesh.creation.icosphere(subdivisions=2, radius=0.11).apply_translation(
         seat + [0, 0.78, 0.33]
     )
-    return bike, merge(rider_parts + [head]), {"height": float(seat[1] + 0.9)}
+    return bike, merge(rider_parts + [head]), wheels, {"height": float(seat[1] + 0.9)}

@@ -162,7 +162,8 @@ def mover(
     if np.min(np.linalg.norm((pos - cam)[:, [0, 2]], axis=1)) < clearance:
         return False  # would pass through or brush the camera
     travelled = speed * times
-    gait = np.pi * travelled / STEP_LENGTH + gait_phase
+    gait_at = lambda t: np.pi * speed * t / STEP_LENGTH + gait_phase  # noqa: E731
+    gait = gait_at(times)
     mats = []
     for t, hd, p, g in zip(times, headings, pos, gait):
         rot = rot_y(hd)
@@ -172,12 +173,10 @@ def mover(
     anim = animated(times, mats)
     articulated = street.cfg.objects.articulated
     if not articulated:  # each limb posed once, merged into the body part of its material
-        mid = np.pi * speed * street.t_mid / STEP_LENGTH + gait_phase
+        mid = gait_at(street.t_mid)
         parts = [list(p) for p in parts]
         for bsdf, _, limb in limbs:
-            posed = limb.mesh.copy().apply_transform(
-                pose(rot_x(limb.swing * np.sin(mid)), limb.pivot)
-            )
+            posed = limb.mesh.copy().apply_transform(limb.joint(limb.swing * np.sin(mid)))
             host = next(p for p in parts if p[0] == bsdf and p[2] is not None)
             host[2] = S.merge([host[2], posed])
         limbs = ()
@@ -186,7 +185,7 @@ def mover(
         street.shapes.append(shape(kind, anim, bsdf, sid=f"{oid}_{k}", extra=extra))
     for j, (bsdf, name, limb) in enumerate(limbs):
         turns = limb.swing * np.sin(gait) + limb.roll * travelled
-        track = animated(times, [m @ pose(rot_x(a), limb.pivot) for m, a in zip(mats, turns)])
+        track = animated(times, [m @ limb.joint(a) for m, a in zip(mats, turns)])
         sid = f"{oid}_{len(parts) + j}"
         street.shapes.append(shape("obj", track, bsdf, sid=sid, extra=street.mesh(name, limb.mesh)))
     return True

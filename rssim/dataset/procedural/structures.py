@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from .geometry import pose, rot_x
+
 T = trimesh.transformations
 
 
@@ -175,6 +177,10 @@ class Limb:
     pivot: tuple[float, float, float]
     swing: float = 0.0
     roll: float = 0.0
+
+    def joint(self, turn: float) -> np.ndarray:
+        """4x4: the mesh's pose in its body's frame, turned by ``turn`` rad about x."""
+        return pose(rot_x(turn), self.pivot)
 
 
 def pedestrian(

@@ -3,9 +3,10 @@
     python benchmarks/denoise_quality.py [--quick]
 
 1. **Detail** (demo street, frame 2, ``rs_blur``): the raw estimate and the denoised one
-   at the previous default (24 independent samples) and today's (the config's sampler and
-   spp) against the mean of two independent 384-spp references; ``--grid`` runs samplers
-   x spp instead (how the default spp was chosen: the fewest samples at least as good).  PSNR (sRGB,
+   at the previous default (24 independent samples, no Russian roulette) and today's (the
+   config's sampler, spp and rr_depth) against the mean of two independent 384-spp
+   references; ``--grid`` runs samplers x spp x rr_depth instead (how the defaults were
+   chosen: the cheapest at least as good as the previous default).  PSNR (sRGB,
    the references' own noise subtracted from the MSE) and the high-frequency energy ratio:
    variance of the luminance Laplacian over the textured half of the frame (highest local
    variance of the reference), over the reference's, whose own noise share is estimated
@@ -44,6 +45,8 @@ from rssim.io import srgb_encode  # noqa: E402
 BEFORE = """[render]
 denoise = "none"
 spp = 32
+sampler = "independent"
+rr_depth = 5
 [camera.rs]
 full_well = 4000.0
 quantum_scale = 4000000.0
@@ -67,14 +70,17 @@ def _luma(x):
     return _srgb(x) @ np.array(LUMA)
 
 
-#: (sampler, spp) of the defaults before #22: what today's must at least match
-PREVIOUS_DEFAULT = ("independent", 24)
+#: (sampler, spp, rr_depth) of the defaults before #22: what today's must at least match
+#: (Mitsuba's rr_depth 5 never applied at max_depth 4)
+PREVIOUS_DEFAULT = ("independent", 24, 5)
 
 
-def detail(size: tuple[int, int], entries: list[tuple[str, int]], ref_spp: int) -> list[dict]:
+def detail(size: tuple[int, int], entries: list[tuple[str, int, int]], ref_spp: int) -> list[dict]:
     """Part 1: PSNR and high-frequency energy of raw and denoised renders, one row per
-    (sampler, spp) entry (each the mean over two seeds), against one reference: the mean
-    of two independent ``ref_spp`` renders."""
+    (sampler, spp, rr_depth) entry (each the mean over two seeds), against one reference:
+    the mean of two independent ``ref_spp`` renders without Russian roulette."""
+    import dataclasses
+
     from scipy.ndimage import laplace, uniform_filter
 
     from rssim.denoise import denoise
@@ -105,9 +111,12 @@ def detail(size: tuple[int, int], entries: list[tuple[str, int]], ref_spp: int) 
         return float(np.var(laplace(_luma(a))[mask]) / true_hf)
 
     rows = []
-    for sampler, spp in entries:
+    for sampler, spp, rr_depth in entries:
         desc.sensor.sampler = sampler
-        guided = Renderer(desc, aovs=True)
+        entry = dataclasses.replace(
+            desc, integrator=dataclasses.replace(desc.integrator, rr_depth=rr_depth)
+        )
+        guided = Renderer(entry, aovs=True)
         runs = []
         for seed in (1, 2):
             t = time.perf_counter()
@@ -120,6 +129,7 @@ def detail(size: tuple[int, int], entries: list[tuple[str, int]], ref_spp: int) 
             {
                 "sampler": sampler,
                 "spp": spp,
+                "rr_depth": rr_depth,
                 "psnr_raw": round(m[0], 2),
                 "psnr_denoised": round(m[1], 2),
                 "hf_ratio_raw": round(m[2], 3),
@@ -181,10 +191,11 @@ def main() -> None:
     from rssim.dataset.procedural.config import RenderConfig
 
     r = RenderConfig()
-    now = (r.sampler, r.spp)
+    now = (r.sampler, r.spp, r.rr_depth)
     entries = [PREVIOUS_DEFAULT, now]
     if a.grid:
-        entries = [(s, n) for s in ("independent", "multijitter") for n in (8, 12, 16, 24, 32)]
+        entries = [(s, n, 5) for s in ("independent", "multijitter") for n in (8, 12, 16, 24, 32)]
+        entries += [("multijitter", n, rr) for rr in (3, 2) for n in (12, 16, 20, 24)]
     size, street = ((64, 48), ("96x72", 1, 2)) if a.quick else ((320, 240), ("640x480", 2, 3))
     result = {
         "benchmark": "denoise_quality",

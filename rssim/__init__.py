@@ -16,4 +16,4 @@ checks the import graph):
 * at the top: `rssim.cli` and `rssim.check`.
 """
 
-__version__ = "0.5.3"  # the one home of the version (pyproject.toml reads it)
+__version__ = "0.5.4"  # the one home of the version (pyproject.toml reads it)

@@ -116,6 +116,22 @@ def test_rssim_integrator_honours_path_parameters(variant):
     assert np.all(res.image == 0) and np.allclose(res.alpha, 1 - share[..., 0], atol=1e-6)
 
 
+def test_russian_roulette_from_the_first_bounce_is_unbiased(variant):
+    """rr_depth 1 (paths stop at random, survivors reweighted) has the mean of no
+    roulette at all; the check has teeth: cutting the same paths (max_depth 2) is darker."""
+    from rssim.backend.renderer import Renderer
+
+    desc = _still(ROOT / "scenes" / "demo_street" / "demo_street.xml", width=64, height=48)
+
+    def render(seed, **integrator):
+        d = dataclasses.replace(desc, integrator=dataclasses.replace(desc.integrator, **integrator))
+        return Renderer(d, object_motion="exact").render("gs_sharp", 0, 16, seed).image
+
+    full = render(1, rr_depth=100)
+    assert np.all(np.abs(_z(full, render(2, rr_depth=1))) < 3)
+    assert np.all(_z(full, render(2, max_depth=2)) > 3)
+
+
 def test_rssim_guides_match_mitsuba_aov(variant):
     """The denoiser's albedo and normal guides: the first hit's, as Mitsuba's aov gives them."""
     from rssim.backend.renderer import Renderer

@@ -77,6 +77,14 @@ def test_layout_manifest_and_reproducible_scene(reference, tmp_path):
     r = out / s["split"] / "rssim" / s["name"]
     meta = json.loads((r / "meta.json").read_text())
     assert meta["sampler"] == "multijitter"  # the config's default, through scene.xml
+    from rssim.dataset.procedural.config import RenderConfig
+    from rssim.description.scene import load_scene_description
+
+    integrator = load_scene_description(r / "scene.xml").integrator
+    assert (integrator.max_depth, integrator.rr_depth) == (
+        RenderConfig.max_depth,
+        RenderConfig.rr_depth,
+    )
     cmd = meta["command"]
     cmd[cmd.index("--out") + 1] = str(tmp_path / "again")
     cmd[2] = str(r / "scene.xml")
@@ -234,6 +242,7 @@ def test_bad_cli_input(tmp_path, args, needle):
         ("[objects]\nvehicle_speed = [-1, 3]\n", "negative"),
         ("[objects]\nvehicle_speed = [5, 3]\n", "low 5"),
         ("[render]\nframes = 0\n", "frames must be >= 1"),
+        ("[render]\nrr_depth = 0\n", "rr_depth must be >= 1"),
         (
             '[render]\nobject_motion = "sometimes"\n',
             "object_motion must be one of auto, exact, slices",

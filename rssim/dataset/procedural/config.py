@@ -5,7 +5,8 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
     [render]   frames 50, width 640, height 480, frame_rate 15 (fps), exposure_time 0.016,
                gs_exposure_time 0.002, readout_time 0.016 (s), spp 16 (then denoised), sampler
                "multijitter" (each pixel's samples stratified; or "independent"), max_depth 4,
-               fov [60, 80] (degrees, horizontal), lens_k1 [0, 0], lens_k2 [0, 0] (radial
+               rr_depth 2 (Russian roulette from the second bounce: unbiased, a third
+               cheaper than none), fov [60, 80] (degrees, horizontal), lens_k1 [0, 0], lens_k2 [0, 0] (radial
                lens distortion, OpenCV k1 k2, shared by both cameras; e.g. [-0.1, 0] barrel),
                denoise "oidn" (Monte Carlo denoising, rssim.denoise; or "none"),
                object_motion "auto" (moving objects exact per ray; or "exact", "slices")
@@ -87,6 +88,10 @@ class RenderConfig:
     spp: int = 16
     sampler: str = "multijitter"
     max_depth: int = 4
+    #: Russian roulette from this path vertex on (Mitsuba's rr_depth; its default 5 never
+    #: applies at max_depth 4).  2 keeps the denoised quality above the 24-spp default of
+    #: #22 at 2/3 of the kernel time (benchmarks/README.md, denoise_quality.py --grid).
+    rr_depth: int = 2
     fov: Range = (60.0, 80.0)
     lens_k1: SignedRange = (0.0, 0.0)
     lens_k2: SignedRange = (0.0, 0.0)
@@ -205,7 +210,7 @@ class GenerateConfig:
         except ConfigError as e:
             raise RssimError(str(e)) from None
         r = self.render
-        for name in ("frames", "width", "height", "spp", "max_depth"):
+        for name in ("frames", "width", "height", "spp", "max_depth", "rr_depth"):
             if int(getattr(r, name)) < 1:
                 raise RssimError(f"config [render] {name} must be >= 1, got {getattr(r, name)}")
         for name in ("frame_rate", "exposure_time", "gs_exposure_time"):

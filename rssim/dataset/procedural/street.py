@@ -427,7 +427,8 @@ class _Builder:
         xml = (
             head + '<scene version="3.0.0">\n'
             f'  <default name="width" value="{r.width}"/>\n  <default name="height" value="{r.height}"/>\n'
-            f'  <integrator type="path"><integer name="max_depth" value="{r.max_depth}"/></integrator>\n'
+            f'  <integrator type="path"><integer name="max_depth" value="{r.max_depth}"/>'
+            f'<integer name="rr_depth" value="{r.rr_depth}"/></integrator>\n'
             + self.sensor()
             + "\n"
             + light

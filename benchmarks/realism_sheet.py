@@ -4,11 +4,11 @@
 
 Every set is a folder of RS/GS pairs in any layout ``rssim calibrate`` reads (BS-RSCD /
 rssim datasets, Fastec-RS, pairs).  Per set: the picture figures of `rssim calibrate`
-(`rssim.dataset.metrics.image_figures`, at 320 px: the GS frames' edge density and
-spectrum slope, the RS/GS sharpness ratio), medians over its pairs, and a row of the sheet:
-the GS frames of up to six pairs, spread over the set, 320 px wide, labelled with the
-set's figures.  Real pairs: the ``demo/`` folder of the public DeepUnrollNet repository
-(Fastec-RS and Carla-RS, pairs layout).  The last line is one JSON object.
+(`rssim.dataset.metrics.image_figures`, at 320 px: the GS frames' edge density,
+spectrum slope, brightness and colourfulness, the RS/GS sharpness ratio), medians over
+its pairs, and a row of the sheet: the GS frames of up to six pairs, spread over the
+set, 320 px wide, labelled with the set's figures.  Real pairs: the ``demo/`` folder of
+the public DeepUnrollNet repository (Fastec-RS and Carla-RS, pairs layout).  The last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -27,12 +27,12 @@ TILES = 6
 
 
 def figures_and_tiles(root: Path) -> tuple[dict, list[np.ndarray]]:
-    from rssim.dataset.calibrate import _grey, find_pairs
+    from rssim.dataset.calibrate import _frame, _grey, find_pairs
     from rssim.dataset.metrics import FIGURE_WIDTH, image_figures, summarize_figures
     from rssim.io import read_png
 
     pairs = find_pairs(root)
-    figures = [image_figures(_grey(p.rs), _grey(p.gs)) for p in pairs]
+    figures = [image_figures(_grey(p.rs), _frame(p.gs)) for p in pairs]
     pick = np.linspace(0, len(pairs) - 1, min(TILES, len(pairs))).round().astype(int)
     tiles = []
     for i in pick:
@@ -57,7 +57,8 @@ def sheet(rows: dict[str, tuple[dict, list[np.ndarray]]], out: Path) -> None:
         draw.text(
             (4, y + 2),
             f"{name}: edge density {fig['edge_density']:.3f}, spectrum slope "
-            f"{fig['spectrum_slope']:.2f}, RS/GS sharpness {fig['sharpness_ratio']:.2f} "
+            f"{fig['spectrum_slope']:.2f}, RS/GS sharpness {fig['sharpness_ratio']:.2f}, "
+            f"brightness {fig['brightness']:.0f}, colourfulness {fig['colourfulness']:.1f} "
             f"(medians of {fig['pairs']} pairs)",
             fill="black",
         )

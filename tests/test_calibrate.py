@@ -20,11 +20,15 @@ from rssim.dataset.calibration_fit import (
     config_toml,
     fit_motion_scale,
     fit_timing,
+    fit_tone,
     probe_figures,
     probe_motion,
     scaled_config,
+    tone_of,
     with_timing,
+    with_tone,
 )
+from rssim.dataset.camera_pipeline import AUTO_EXPOSURE_TARGET
 from rssim.dataset.procedural.config import GenerateConfig, load_config
 from rssim.description.ego_motion import Oscillation
 from rssim_testing import ROOT
@@ -62,7 +66,13 @@ def test_calibrate_recovers_the_ground_truth_displacement(variant, tmp_path):
         measured, truth = report[name]["measured"], report[name]["ground_truth"]
         assert measured["frames"] == truth["frames"] == 8
         image = report[name]["image"]  # the picture figures, set beside real pairs'
-        assert set(image) == {"edge_density", "spectrum_slope", "sharpness_ratio"}
+        assert set(image) == {
+            "edge_density",
+            "spectrum_slope",
+            "sharpness_ratio",
+            "brightness",
+            "colourfulness",
+        }
         assert 0 < image["sharpness_ratio"]["q50"] < 1.5
         assert set(measured["per_frame_p95"]) == {"q5", "q25", "q50", "q75", "q95"}
         assert truth["per_frame_p95"]["q50"] > 8  # clear motion: a pan
@@ -149,6 +159,37 @@ def test_the_fitted_timing_round_trips_through_the_fitted_toml(tmp_path):
     assert loaded.render.gs_exposure_time == fitted.render.gs_exposure_time
 
 
+def test_the_fitted_tone_round_trips_through_the_fitted_toml(tmp_path):
+    fitted = with_tone(with_timing(GenerateConfig(), 0.5, 0.0042), 0.37, 0.62)
+    path = tmp_path / "calibrated.toml"
+    path.write_text(config_toml(fitted, timing=True, tone=True))
+    loaded = load_config(path)
+    assert tone_of(loaded) == pytest.approx((0.37, 0.62))
+    assert loaded.render.exposure_time == 0.0042
+
+
+def _synthetic_tone(config) -> dict:
+    """Tone figures of a synthetic camera: encoded brightness as a gamma-2.2 curve of the
+    metering target that clips, colourfulness proportional to saturation."""
+    target, saturation = tone_of(config)
+    return {
+        "brightness": 255 * min(1.0, 0.15 * target) ** (1 / 2.4),
+        "colourfulness": 31 * saturation,
+    }
+
+
+@pytest.mark.parametrize("truth", [(0.35, 0.6), (2.0, 1.3), (0.8, 1.0)])
+def test_the_tone_fit_recovers_the_metering_and_saturation(truth):
+    target = _synthetic_tone(with_tone(GenerateConfig(), *truth))
+    fitted, rounds = fit_tone(GenerateConfig(), target, probe=_synthetic_tone)
+    assert len(rounds) <= 5
+    assert rounds[-1]["brightness"] == pytest.approx(target["brightness"], abs=3.0), rounds
+    assert tone_of(fitted) == pytest.approx(truth, rel=0.08), rounds
+    grey = dict(target, colourfulness=None)  # pairs without colour: brightness only
+    fitted, _ = fit_tone(GenerateConfig(), grey, probe=_synthetic_tone)
+    assert tone_of(fitted)[1] == tone_of(GenerateConfig())[1]
+
+
 def test_the_readout_estimate_is_the_constant_velocity_ratio():
     """d = r F (y/(H-1) - 1/2) exactly: readout_terms gives back r, whatever F (here a pan
     and a zoom), and ignores what a validity mask drops."""
@@ -221,13 +262,17 @@ def test_rendered_probes_blur_with_the_exposure_and_read_their_readout(variant):
     """#25 item 4, rendered through the camera pipeline and read by the instrument: a short
     RS exposure measures a sharpness ratio near 1 (equal intensities; the GS frame's own
     2 ms of blur), a long one clearly less; a full-frame readout reads as a larger readout
-    ratio than BS-RSCD's 0.24."""
+    ratio than BS-RSCD's 0.24; a lower metering target reads darker, a grey ISP grey."""
     config = _light(GenerateConfig())
-    short = probe_figures(with_timing(config, 1.0, 0.0005), 1, (96, 72), 3)
+    # the short probe also meters at half the default target through a grey ISP (the tone fit's settings)
+    half = AUTO_EXPOSURE_TARGET / 2
+    short = probe_figures(with_tone(with_timing(config, 1.0, 0.0005), half, 0.0), 1, (96, 72), 3)
     long_ = probe_figures(with_timing(config, 0.24, 0.04), 1, (96, 72), 3)
     assert 0.95 <= short["sharpness_ratio"] <= 1.15, short
     assert long_["sharpness_ratio"] < short["sharpness_ratio"] - 0.15, (short, long_)
     assert short["readout_ratio"] > 2 * long_["readout_ratio"], (short, long_)
+    assert short["colourfulness"] < 0.5 < 3 < long_["colourfulness"], (short, long_)
+    assert short["brightness"] < 0.85 * long_["brightness"], (short, long_)
 
 
 def _pairs(root, names, sizes=((32, 24), (32, 24))):
@@ -296,6 +341,24 @@ def test_detail_metrics_measure_known_images():
             for s in range(3)
         ]
         assert np.mean(slopes) == pytest.approx(-2 * e, abs=0.15)
+
+
+def test_brightness_and_colourfulness_measure_known_images():
+    """Hasler-Suesstrunk colourfulness: 0 for grey, the closed form for two flat colours
+    side by side; brightness is the mean grey level (8-bit) of the GS frame."""
+    from rssim.dataset.metrics import colourfulness, image_figures
+
+    texture = 0.4 + 0.1 * np.random.default_rng(0).standard_normal((240, 320))
+    grey = np.repeat(texture[..., None], 3, -1)
+    figures = image_figures(texture, grey)
+    assert figures["colourfulness"] == pytest.approx(0, abs=1e-9)
+    assert figures["brightness"] == pytest.approx(255 * texture.mean())
+    two = np.zeros((10, 10, 3))
+    two[:, :5] = (200, 100, 50)  # rg 100, yb 100
+    two[:, 5:] = (100, 100, 100)  # rg 0, yb 0
+    sd, mean = np.hypot(50, 50), np.hypot(50, 50)
+    assert colourfulness(two) == pytest.approx(sd + 0.3 * mean)
+    assert "colourfulness" not in image_figures(grey[..., 0], grey[..., 0])
 
 
 def test_the_sharpness_ratio_falls_with_motion_blur_and_is_one_without():

@@ -245,7 +245,13 @@ def test_stats_reports_per_split(datasets):
     ((split, s),) = rep.items()
     assert s["recipe"] == "rowcopy" and s["frames"] == 3
     assert s["striping_index_rolling"] > 0 and s["blur_px_p95"]["max"] >= s["blur_px_p95"]["median"]
-    assert set(s["image_at_320px"]) == {"edge_density", "spectrum_slope", "sharpness_ratio"}
+    assert set(s["image_at_320px"]) == {
+        "edge_density",
+        "spectrum_slope",
+        "sharpness_ratio",
+        "brightness",
+        "colourfulness",
+    }
 
 
 @pytest.mark.slow

@@ -7,13 +7,17 @@ import dataclasses
 import numpy as np
 import pytest
 
+from rssim.colour import LUMA
 from rssim.dataset.camera_pipeline import (
+    AUTO_EXPOSURE_TARGET,
     CameraProfile,
+    auto_exposure,
     camera_profiles,
     default_profiles,
     develop,
     draw_profiles,
     expose,
+    exposure_target,
     misalign,
 )
 from rssim.errors import RssimError
@@ -23,8 +27,13 @@ from rssim.io import srgb_encode, to_uint8
 @pytest.mark.parametrize("binning", [1, 2])
 @pytest.mark.parametrize("level,gain,read", [(0.05, 1.0, 3.0), (0.3, 1.0, 0.0), (0.2, 4.0, 6.0)])
 def test_mean_and_variance_follow_poisson_plus_read_noise(level, gain, read, binning):
-    gs = dataclasses.replace(
-        default_profiles()["gs"], cfa="none", gain=gain, read_noise=read, binning=binning
+    gs = dataclasses.replace(  # the sensor alone: the ISP's colour would mix the channels' noise
+        default_profiles()["gs"],
+        cfa="none",
+        gain=gain,
+        read_noise=read,
+        binning=binning,
+        saturation=1.0,
     )
     flat = np.full((300, 300, 3), level)
     v = expose(flat, gs, 0.002, np.random.default_rng(0))
@@ -55,9 +64,38 @@ def test_noiseless_profile_is_plain_srgb():
         np.testing.assert_array_equal(got, to_uint8(srgb_encode(img)))
 
 
+def test_saturation_scales_colour_about_the_luminance_and_keeps_it():
+    """v' = Y + s (v - Y): 0 leaves grey frames of the same luminance, 0.5 halves every
+    pixel's chroma against 1 (as rendered)."""
+    rng = np.random.default_rng(3)
+    img = rng.random((16, 20, 3)) * 0.6
+    base = dataclasses.replace(default_profiles()["gs"], cfa="none", shot_noise=False, read_noise=0)
+
+    def v(s):
+        return expose(img, dataclasses.replace(base, saturation=s), 0.002, np.random.default_rng(0))
+
+    grey, half, full = v(0.0), v(0.5), v(1.0)
+    np.testing.assert_allclose(grey, np.repeat(grey[..., :1], 3, -1), atol=1e-12)
+    np.testing.assert_allclose(grey @ LUMA, full @ LUMA, atol=1e-12)
+    y = (full @ LUMA)[..., None]
+    np.testing.assert_allclose(half - y, 0.5 * (full - y), atol=1e-12)
+    vivid = v(2.0)
+    assert vivid.min() >= 0 and vivid.max() <= 1  # clipped to the full well
+
+
+def test_auto_exposure_puts_the_percentile_at_the_configured_target():
+    rng = np.random.default_rng(4)
+    img = rng.random((40, 40, 3))
+    lum = img @ LUMA
+    for target in (AUTO_EXPOSURE_TARGET, 0.3, 1.6):
+        gain = auto_exposure(img, exposure_target({"auto_exposure": target}))
+        assert np.percentile(lum * gain, 99) == pytest.approx(target)
+    assert exposure_target({}) == AUTO_EXPOSURE_TARGET
+
+
 def test_cfa_and_demosaic_keep_a_flat_colour():
     p = dataclasses.replace(
-        default_profiles()["gs"], shot_noise=False, read_noise=0, response="gamma"
+        default_profiles()["gs"], shot_noise=False, read_noise=0, response="gamma", saturation=1.0
     )
     colour = np.array([0.6, 0.3, 0.1])
     out = expose(np.broadcast_to(colour, (32, 32, 3)), p, 0.002, np.random.default_rng(0))
@@ -100,6 +138,9 @@ def test_draw_profiles_deterministic_and_in_range():
         ({"rs": {"colour": 1}}, "unknown key"),
         ({"random": {"gain": [3, 1]}}, "low <= high"),
         ({"lens": {}}, "unknown key"),
+        ({"gs": {"saturation": -0.1}}, "saturation must be in"),
+        ({"auto_exposure": 0}, "auto_exposure must be in"),
+        ({"auto_exposure": "bright"}, "auto_exposure must be in"),
     ],
 )
 def test_bad_parameters(section, needle):

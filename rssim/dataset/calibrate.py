@@ -143,6 +143,16 @@ MIN_SIDE = 16
 
 
 def _grey(path: Path) -> np.ndarray:
+    """(H, W) grey in [0, 1] of a PNG frame."""
+    return _to_grey(_frame(path))
+
+
+def _to_grey(a: np.ndarray) -> np.ndarray:
+    return a[..., :3] @ np.array(LUMA) if a.ndim == 3 else a
+
+
+def _frame(path: Path) -> np.ndarray:
+    """A PNG frame as read, (H, W) or (H, W, C), encoded values in [0, 1] by bit depth."""
     from ..io import read_png
 
     raw = read_png(path)
@@ -150,12 +160,9 @@ def _grey(path: Path) -> np.ndarray:
         raise RssimError(
             f"{path}: {raw.shape[1]}x{raw.shape[0]} px: calibrate needs frames of at least {MIN_SIDE} px a side"
         )
-    a = raw.astype(np.float64) / (
+    return raw.astype(np.float64) / (
         65535.0 if raw.dtype == np.uint16 else 255.0
     )  # by bit depth, not content
-    if a.ndim == 3:
-        a = a[..., :3] @ np.array(LUMA)
-    return a
 
 
 #: forward-backward consistency: a pixel's flow counts when the flow back from where it
@@ -247,7 +254,8 @@ def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
     measured, truth, pictures = [], [], []
     dm, mm, with_prev = 0.0, 0.0, 0
     for pair in pairs:
-        rs, gs = _grey(pair.rs), _grey(pair.gs)
+        rs, gs_frame = _grey(pair.rs), _frame(pair.gs)
+        gs = _to_grey(gs_frame)
         if rs.shape != gs.shape:
             raise RssimError(
                 f"{pair.rs}: {rs.shape[1]}x{rs.shape[0]}, but its GS frame {pair.gs} is "
@@ -261,7 +269,7 @@ def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
                 f"the pixels: not a pair of the same view?"
             )
         measured.append(frame_stats(magnitude, rs.shape[1]))
-        pictures.append(image_figures(rs, gs))
+        pictures.append(image_figures(rs, gs_frame))
         if pair.prev is not None:
             prev = _grey(pair.prev)
             if prev.shape == rs.shape:

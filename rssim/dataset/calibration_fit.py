@@ -7,7 +7,9 @@ scales every speed-like range so that the median per-frame p95 lands on the targ
 `fit_timing` then renders probe pairs and sets speed, readout ratio and RS exposure
 until the same instrument reads them as it reads the pairs: displacement fixes speed x
 readout, the readout estimate (`readout_terms`) the readout ratio, and blur (the RS/GS
-sharpness ratio, `metrics.image_figures`) speed x exposure.
+sharpness ratio, `metrics.image_figures`) speed x exposure.  `fit_tone` last sets the
+camera pipeline's metering target and saturation until the probes' brightness and
+colourfulness are the pairs'.
 
 This module sits above `rssim.dataset.generate` (the timing fit renders probes), which
 itself reads `rssim.dataset.calibrate`'s figures; the instrument stays below both.
@@ -165,11 +167,15 @@ def probe_figures(
 
 
 def figures_of(measured: dict) -> dict:
-    """`measure`'s result -> the three figures the timing fit matches."""
+    """`measure`'s result -> the figures the timing and tone fits match (medians; a
+    readout estimate or colourfulness the pairs do not give is None)."""
+    image = measured["image"]
     return {
         "p95": measured["measured"]["per_frame_p95"]["q50"],
         "readout_ratio": measured.get("readout_ratio", {}).get("estimate"),
-        "sharpness_ratio": measured["image"]["sharpness_ratio"]["q50"],
+        "sharpness_ratio": image["sharpness_ratio"]["q50"],
+        "brightness": image["brightness"]["q50"],
+        "colourfulness": image.get("colourfulness", {}).get("q50"),
     }
 
 
@@ -247,9 +253,85 @@ def fit_timing(
     return cfg, history
 
 
-def config_toml(config, timing: bool = False) -> str:
+#: how close the tone fit brings the probes' median brightness (grey levels) and
+#: colourfulness (Hasler-Suesstrunk units) to the pairs'
+TONE_TOLERANCE = {"brightness": 3.0, "colourfulness": 1.0}
+#: the bounds of the fitted settings (`camera_pipeline.exposure_target`, the profiles' saturation)
+TONE_BOUNDS = {"auto_exposure": (0.05, 4.0), "saturation": (0.0, 2.0)}
+
+
+def tone_of(config) -> tuple[float, float]:
+    """(the [camera] auto_exposure target, the cameras' saturation) of ``config``."""
+    from .camera_pipeline import camera_profiles, exposure_target
+
+    profiles, _ = camera_profiles(config.camera)
+    return exposure_target(config.camera), profiles["gs"].saturation
+
+
+def with_tone(config, target: float, saturation: float):
+    """``config`` with the rig's metering target and both cameras' saturation."""
+    camera = dict(config.camera)
+    camera["auto_exposure"] = float(target)
+    for c in ("rs", "gs"):
+        camera[c] = {**dict(camera.get(c, {})), "saturation": float(saturation)}
+    return dataclasses.replace(config, camera=camera)
+
+
+def tone_probe(config) -> dict:
+    """`probe_figures` as the tone fit reads them: 12 streets of one frame (320x240, 2
+    spp).  Tone differs far more between streets than between a street's frames or with
+    the probes' size: nearly the same camera read colourfulness 21.5 and 21.1 on the same
+    six streets at 320x240, 2 spp and at 640x480, 16 spp, and 14.5 on six others
+    (docs/calibration.md), so the probes spend their frames on streets."""
+    return probe_figures(config, 12, (320, 240), 1, 2)
+
+
+def fit_tone(
+    config: GenerateConfig, target: dict, rounds: int = 4, probe=None
+) -> tuple[GenerateConfig, list[dict]]:
+    """``config`` with its metering target (``[camera] auto_exposure``) and the cameras'
+    saturation set so that rendered probes (`tone_probe`) measure the pairs' median
+    ``brightness`` and ``colourfulness``, and each round's figures.  Per round: encoded
+    brightness goes about as exposure^(1/2.2) (the response's gamma; clipping and the
+    filmic shoulder make it less, and the next round corrects), colourfulness about as
+    the saturation.  Geometry and light stay: only the camera pipeline changes."""
+    probe = probe or tone_probe
+    history: list[dict] = []
+    cfg = config
+    for i in range(rounds + 1):
+        got = probe(cfg)
+        t_now, s_now = tone_of(cfg)
+        history.append(
+            {
+                "auto_exposure_set": round(t_now, 4),
+                "saturation_set": round(s_now, 4),
+                **{k: got[k] for k in TONE_TOLERANCE},
+            }
+        )
+        t_new, s_new = t_now, s_now
+        done = True
+        if abs(got["brightness"] - target["brightness"]) > TONE_TOLERANCE["brightness"]:
+            t_new = t_now * (target["brightness"] / max(got["brightness"], 1.0)) ** 2.2
+            done = False
+        if (
+            target.get("colourfulness") is not None
+            and abs(got["colourfulness"] - target["colourfulness"])
+            > TONE_TOLERANCE["colourfulness"]
+        ):
+            s_new = s_now * target["colourfulness"] / max(got["colourfulness"], 0.1)
+            done = False
+        t_new = float(np.clip(t_new, *TONE_BOUNDS["auto_exposure"]))
+        s_new = float(np.clip(s_new, *TONE_BOUNDS["saturation"]))
+        if done or i == rounds or (t_new, s_new) == (t_now, s_now):  # on target, or at a bound
+            break
+        cfg = with_tone(cfg, t_new, s_new)
+    return cfg, history
+
+
+def config_toml(config, timing: bool = False, tone: bool = False) -> str:
     """The [ego] and [objects] motion ranges of ``config`` (with ``timing``, its [render]
-    frame rate, readout and exposures too) as a generate config file."""
+    frame rate, readout and exposures too; with ``tone``, its [camera] metering target and
+    saturation) as a generate config file."""
     lines = ["# rssim calibrate: generator motion ranges fitted to the measured distribution", ""]
     if timing:
         r = config.render
@@ -260,6 +342,16 @@ def config_toml(config, timing: bool = False) -> str:
             f"readout_time = {r.readout_time:.9g}",
             f"exposure_time = {r.exposure_time:.9g}",
             f"gs_exposure_time = {r.gs_exposure_time!r}",
+            "",
+        ]
+    if tone:
+        target, saturation = tone_of(config)
+        lines += [
+            "# and the camera's metering and colour fitted to the pairs' brightness and colourfulness",
+            "[camera]",
+            f"auto_exposure = {target:.4g}",
+            f"rs = {{ saturation = {saturation:.4g} }}",
+            f"gs = {{ saturation = {saturation:.4g} }}",
             "",
         ]
     for section, fields in SPEED_FIELDS.items():
@@ -379,7 +471,20 @@ def calibrate(
             "readout-ratio estimate and median RS/GS sharpness ratio; frame rate and GS "
             "exposure are the config's",
         }
-        toml = config_toml(fitted, timing=True)
+        fitted, tone_rounds = fit_tone(fitted, wanted)
+        target_ae, saturation = tone_of(fitted)
+        report["fit"]["tone"] = {
+            "target": {k: wanted[k] for k in TONE_TOLERANCE},
+            "rounds": tone_rounds,
+            "auto_exposure": target_ae,
+            "saturation": saturation,
+            "note": "third stage: rendered probes (12 sequences x 1 frame at 320x240, 2 "
+            "spp, through the camera pipeline) read by the same instrument; the "
+            "rig's metering target and both cameras' saturation set until the probes "
+            "measure the pairs' median brightness and colourfulness (grey pairs: "
+            "brightness only)",
+        }
+        toml = config_toml(fitted, timing=True, tone=True)
     written = [out / "calibration.json", out / "calibration.png"]
     write_json(written[0], report)
     histogram(sets, written[1])

@@ -7,7 +7,8 @@ For a pixel of linear radiance L (the EXR value) and a camera of exposure t (s):
     read noise        e'' = e' + N(0, read_noise^2)         (electrons)
     full well         v  = clip(e'' * gain / full_well, 0, 1)
     CFA (optional)    keep one colour per photosite (``cfa``), demosaic (colour-demosaicing)
-    response          y  = CRF(v)  (``response``: srgb, gamma, filmic)
+    ISP colour        v' = Y + saturation (v - Y), Y the pixel's luminance
+    response          y  = CRF(v')  (``response``: srgb, gamma, filmic)
     quantisation      round(255 y)
 
 ``gain`` is the analog gain (ISO): auto-exposure (``exposure_gain``) lowers the light by
@@ -45,8 +46,15 @@ Parameters of `CameraProfile` (one per camera):
 | misalign_deg | float | degrees | 0 |
 | psf_px | float | px (Gaussian sigma) | 0 |
 | binning | int | photosites per pixel side | 2 |
+| saturation | float | - | 0.64 (the ISP's colour: 0 grey, 1 as rendered) |
 
 `[camera]` in the generate config: ``rs = {...}`` and ``gs = {...}`` override fields;
+``auto_exposure = 0.34`` is the rig's metering: the first GS frame's 99th-percentile
+luminance lands at that fraction of full well (`auto_exposure`; above 1 the brightest
+percent clips, as a camera metering for mid-tones does).  The metering and the
+saturation are fitted to real street footage's brightness and colourfulness (`rssim
+calibrate --fit`, docs/calibration.md: 0.8 and 1 read 146 grey levels and 34.5 where six
+Fastec-RS pairs read 105 and 20.9);
 ``random = {gain = [1, 1.8], read_noise = [2, 6], gamma = [2.0, 2.4], misalign_px = [0, 0.25],
 misalign_deg = [0, 0.05], psf_px = [0.4, 0.8]}`` are ranges drawn per sequence
 (misalign_px is the shift's length, in a random direction).  ``psf_px`` is the lens's
@@ -92,16 +100,21 @@ class CameraProfile:
     misalign_deg: float = 0.0
     psf_px: float = 0.0
     binning: int = 2
+    #: fitted with the metering target (`AUTO_EXPOSURE_TARGET`) by `rssim calibrate`'s
+    #: tone stage to real Fastec-RS pairs (docs/calibration.md)
+    saturation: float = 0.64
 
     def noiseless(self) -> CameraProfile:
-        """The same camera without noise, CFA, lens blur or misalignment and with the sRGB curve: for
-        the default profiles (radiance 1 fills the full well) this is plain sRGB encoding."""
+        """The same camera without noise, CFA, lens blur, misalignment or ISP colour and with
+        the sRGB curve: for the default profiles (radiance 1 fills the full well) this is
+        plain sRGB encoding."""
         return dataclasses.replace(
             self,
             read_noise=0.0,
             shot_noise=False,
             cfa="none",
             response="srgb",
+            saturation=1.0,
             misalign_px=(0.0, 0.0),
             misalign_deg=0.0,
             psf_px=0.0,
@@ -133,6 +146,8 @@ class CameraProfile:
             )
         if not (isinstance(self.binning, int) and 1 <= self.binning <= 4):
             raise RssimError(f"{where}: binning must be an integer in [1, 4], got {self.binning!r}")
+        if not (isinstance(self.saturation, (int, float)) and 0 <= self.saturation <= 2):
+            raise RssimError(f"{where}: saturation must be in [0, 2], got {self.saturation!r}")
         if not (isinstance(self.psf_px, (int, float)) and 0 <= self.psf_px <= 5):
             raise RssimError(f"{where}: psf_px must be in [0, 5] px, got {self.psf_px!r}")
         if (
@@ -178,8 +193,9 @@ def _profile(base: CameraProfile, overrides: dict, where: str) -> CameraProfile:
 
 
 def profile_from_record(record: dict, where: str) -> CameraProfile:
-    """A meta.json ``generator.camera_pipeline`` entry -> CameraProfile (validated)."""
-    return _profile(CameraProfile(), record, where)
+    """A meta.json ``generator.camera_pipeline`` entry -> CameraProfile (validated); records
+    written before the ISP's saturation existed (version 0.5.3 and older) had none: 1."""
+    return _profile(CameraProfile(), {"saturation": 1.0, **record}, where)
 
 
 def camera_profiles(
@@ -189,11 +205,13 @@ def camera_profiles(
     """The ``[camera]`` config section -> ({"rs", "gs"} profiles, random ranges), validated;
     ``exposures`` (RS t_e, GS t_gs in s) set the default ND filter (`default_profiles`)."""
     section = dict(section or {})
-    unknown = set(section) - {"rs", "gs", "random"}
+    unknown = set(section) - {"rs", "gs", "random", "auto_exposure"}
     if unknown:
         raise RssimError(
-            f"config [camera]: unknown key {sorted(unknown)[0]!r} (expected rs, gs, random)"
+            f"config [camera]: unknown key {sorted(unknown)[0]!r} "
+            f"(expected rs, gs, random, auto_exposure)"
         )
+    exposure_target(section)
     base = default_profiles(*exposures)
     profiles = {
         c: _profile(base[c], section.get(c, {}), f"config [camera.{c}]") for c in ("rs", "gs")
@@ -331,7 +349,8 @@ def expose(
 ) -> np.ndarray:
     """Linear (H, W, 3) radiance -> normalised sensor values v (H, W, 3) float64 in [0, 1]
     (before the response curve): lens blur, misalignment, electrons, noise, full well,
-    CFA + demosaic on ``binning`` x ``binning`` photosites per pixel, averaged back."""
+    CFA + demosaic on ``binning`` x ``binning`` photosites per pixel, averaged back, and
+    the ISP's ``saturation``."""
     img = misalign(lens_blur(np.asarray(linear, dtype=np.float64), profile), profile)
     b = profile.binning
     if b > 1:  # each photosite of a pixel sees the pixel's (area-averaged) radiance
@@ -351,6 +370,9 @@ def expose(
         h, w = v.shape[0] // b, v.shape[1] // b
         v = v.reshape(h, b, w, b, -1).mean((1, 3))
         v = v[..., 0] if np.ndim(linear) == 2 else v
+    if profile.saturation != 1.0 and v.ndim == 3:  # the ISP's colour, about each pixel's luminance
+        y = (v @ LUMA)[..., None]
+        v = np.clip(y + profile.saturation * (v - y), 0.0, 1.0)
     return v
 
 
@@ -365,7 +387,22 @@ def develop(
     return to_uint8(response_curve(expose(linear, profile, exposure, rng, exposure_gain), profile))
 
 
-def auto_exposure(linear: np.ndarray, target: float = 0.8, percentile: float = 99.0) -> float:
+#: the default metering: the 99th-percentile luminance at this fraction of full well
+#: (fitted with the profiles' saturation; 0.8 before, which read 40 grey levels bright)
+AUTO_EXPOSURE_TARGET = 0.34
+
+
+def exposure_target(section: dict | None) -> float:
+    """The ``[camera] auto_exposure`` target of a config section (validated)."""
+    v = (section or {}).get("auto_exposure", AUTO_EXPOSURE_TARGET)
+    if isinstance(v, bool) or not (isinstance(v, (int, float)) and 0 < v <= 4):
+        raise RssimError(f"config [camera] auto_exposure must be in (0, 4], got {v!r}")
+    return float(v)
+
+
+def auto_exposure(
+    linear: np.ndarray, target: float = AUTO_EXPOSURE_TARGET, percentile: float = 99.0
+) -> float:
     """Scene-level exposure factor mapping the ``percentile`` luminance to ``target`` of full
     well (an iris/ND common to both cameras of the rig, as a rig operator would set)."""
     lum = np.asarray(linear, dtype=np.float64) @ np.array(LUMA)

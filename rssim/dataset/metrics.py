@@ -140,17 +140,36 @@ def sharpness(grey: np.ndarray) -> float:
     return float(np.hypot(gx, gy).mean())
 
 
-def image_figures(rs_grey: np.ndarray, gs_grey: np.ndarray) -> dict:
-    """An RS/GS pair's picture figures, both (H, W) grey in [0, 1], at `FIGURE_WIDTH`:
-    the GS frame's ``edge_density`` and ``spectrum_slope`` (how much fine detail a scene
-    has) and the ``sharpness_ratio`` RS over GS (how much more the RS exposure blurs:
-    1.0 for real pairs without blur, below 1 for long exposures)."""
-    rs, gs = at_figure_width(rs_grey), at_figure_width(gs_grey)
-    return {
-        "edge_density": edge_density(gs * 255.0),
-        "spectrum_slope": spectrum_slope(gs),
-        "sharpness_ratio": sharpness(rs) / max(sharpness(gs), 1e-12),
+def colourfulness(rgb: np.ndarray) -> float:
+    """(H, W, 3) encoded RGB in 8-bit levels -> Hasler and Suesstrunk's colourfulness
+    (2003): sqrt(sd(rg)^2 + sd(yb)^2) + 0.3 sqrt(mean(rg)^2 + mean(yb)^2) with
+    rg = R - G, yb = (R + G) / 2 - B.  0 for a grey frame; they rate 15 "slightly", 33
+    "moderately" and 45 "averagely" colourful."""
+    a = np.asarray(rgb, dtype=np.float64)
+    rg, yb = a[..., 0] - a[..., 1], (a[..., 0] + a[..., 1]) / 2 - a[..., 2]
+    return float(np.hypot(rg.std(), yb.std()) + 0.3 * np.hypot(rg.mean(), yb.mean()))
+
+
+def image_figures(rs_grey: np.ndarray, gs: np.ndarray) -> dict:
+    """An RS/GS pair's picture figures at `FIGURE_WIDTH`; ``rs_grey`` (H, W) grey and
+    ``gs`` (H, W) grey or (H, W, 3) colour, encoded values in [0, 1]: the GS frame's
+    ``edge_density`` and ``spectrum_slope`` (how much fine detail a scene has), its
+    ``brightness`` (mean grey level, 8-bit: where the camera's exposure put the scene)
+    and, for colour frames, its `colourfulness`; and the ``sharpness_ratio`` RS over GS
+    (how much more the RS exposure blurs: 1.0 for real pairs without blur, below 1 for
+    long exposures)."""
+    gs = np.asarray(gs, dtype=np.float64)
+    gs_grey = gs[..., :3] @ LUMA if gs.ndim == 3 else gs
+    rs, grey = at_figure_width(rs_grey), at_figure_width(gs_grey)
+    figures = {
+        "edge_density": edge_density(grey * 255.0),
+        "spectrum_slope": spectrum_slope(grey),
+        "sharpness_ratio": sharpness(rs) / max(sharpness(grey), 1e-12),
+        "brightness": float(grey.mean() * 255.0),
     }
+    if gs.ndim == 3:
+        figures["colourfulness"] = colourfulness(gs[..., :3] * 255.0)
+    return figures
 
 
 def summarize_figures(frames: list[dict], quantiles=(10, 50, 90)) -> dict:

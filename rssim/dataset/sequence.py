@@ -76,7 +76,13 @@ def write_dataset_frames(task: SequenceTask, settings: GenerateSettings, scene, 
     ``generator`` record of meta.json (camera profiles, motion statistics, assets)."""
     from ..backend.ground_truth import GroundTruth
     from ..io import to_uint8
-    from .camera_pipeline import auto_exposure, develop, draw_profiles, response_curve
+    from .camera_pipeline import (
+        auto_exposure,
+        develop,
+        draw_profiles,
+        exposure_target,
+        response_curve,
+    )
 
     cfg = settings.config
     folder = task.render_folder()
@@ -85,7 +91,7 @@ def write_dataset_frames(task: SequenceTask, settings: GenerateSettings, scene, 
     profiles = draw_profiles(
         cfg.camera, rng, (cfg.render.exposure_time, cfg.render.gs_exposure_time)
     )
-    gain = auto_exposure(read_exr(folder.image("gs_sharp", 0)))
+    gain = auto_exposure(read_exr(folder.image("gs_sharp", 0)), exposure_target(cfg.camera))
     timing = renderer.desc.sensor.timing
     exposure = {"rs": timing.exposure_time, "gs": timing.gs_exposure_time}
     truth = GroundTruth(renderer)

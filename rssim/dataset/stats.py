@@ -110,7 +110,8 @@ def dataset_stats(out: Path) -> dict:
     """Per split: median striping index of the rolling and the global PNGs, each against
     its noise-free reference (`sequence_pngs`), blur/skew distributions from the
     sequences' meta.json (also as `rssim calibrate` reports them), and the picture
-    figures of `rssim calibrate` (edge density, spectrum slope, RS/GS sharpness ratio)."""
+    figures of `rssim calibrate` (edge density, spectrum slope, brightness, colourfulness,
+    RS/GS sharpness ratio)."""
     from ..errors import RssimError
     from ..io import read_json
     from .metrics import LUMA, image_figures, striping_index, summarize_figures
@@ -131,12 +132,12 @@ def dataset_stats(out: Path) -> dict:
         s["metas"].append(meta)
         try:
             for k in meta["frames"]:
-                grey = {}
+                frame = {}
                 for kind in ("rolling", "global"):
                     png, ref = sequence_pngs(folder.root, meta, kind, k)
                     s[kind].append(striping_index(png, ref))
-                    grey[kind] = png @ LUMA / 255  # each PNG read once for both figures
-                s["pictures"].append(image_figures(grey["rolling"], grey["global"]))
+                    frame[kind] = png / 255  # each PNG read once for both figures
+                s["pictures"].append(image_figures(frame["rolling"] @ LUMA, frame["global"]))
             motion_values([meta], "blur_px")
         except (KeyError, TypeError) as e:
             raise RssimError(

@@ -54,7 +54,7 @@ luminance lands at that fraction of full well (`auto_exposure`; above 1 the brig
 percent clips, as a camera metering for mid-tones does).  The metering and the
 saturation are fitted to real street footage's brightness and colourfulness (`rssim
 calibrate --fit`, docs/calibration.md: 0.8 and 1 read 146 grey levels and 34.5 where six
-Fastec-RS pairs read 105 and 20.9);
+Fastec-RS pairs read 105 and 20.7);
 ``random = {gain = [1, 1.8], read_noise = [2, 6], gamma = [2.0, 2.4], misalign_px = [0, 0.25],
 misalign_deg = [0, 0.05], psf_px = [0.4, 0.8]}`` are ranges drawn per sequence
 (misalign_px is the shift's length, in a random direction).  ``psf_px`` is the lens's

@@ -168,7 +168,8 @@ def image_figures(rs_grey: np.ndarray, gs: np.ndarray) -> dict:
         "brightness": float(grey.mean() * 255.0),
     }
     if gs.ndim == 3:
-        figures["colourfulness"] = colourfulness(gs[..., :3] * 255.0)
+        colour = np.stack([at_figure_width(gs[..., c]) for c in range(3)], -1)
+        figures["colourfulness"] = colourfulness(colour * 255.0)
     return figures
 
 

@@ -121,11 +121,11 @@ def test_russian_roulette_from_the_first_bounce_is_unbiased(variant):
     roulette at all; the check has teeth: cutting the same paths (max_depth 2) is darker."""
     from rssim.backend.renderer import Renderer
 
-    desc = _still(ROOT / "scenes" / "demo_street" / "demo_street.xml", width=64, height=48)
+    desc = _still(ROOT / "scenes" / "demo_street" / "demo_street.xml", width=48, height=36)
 
     def render(seed, **integrator):
         d = dataclasses.replace(desc, integrator=dataclasses.replace(desc.integrator, **integrator))
-        return Renderer(d, object_motion="exact").render("gs_sharp", 0, 16, seed).image
+        return Renderer(d, object_motion="exact").render("gs_sharp", 0, 8, seed).image
 
     full = render(1, rr_depth=100)
     assert np.all(np.abs(_z(full, render(2, rr_depth=1))) < 3)

@@ -77,14 +77,11 @@ def test_layout_manifest_and_reproducible_scene(reference, tmp_path):
     r = out / s["split"] / "rssim" / s["name"]
     meta = json.loads((r / "meta.json").read_text())
     assert meta["sampler"] == "multijitter"  # the config's default, through scene.xml
-    from rssim.dataset.procedural.config import RenderConfig
     from rssim.description.scene import load_scene_description
 
     integrator = load_scene_description(r / "scene.xml").integrator
-    assert (integrator.max_depth, integrator.rr_depth) == (
-        RenderConfig.max_depth,
-        RenderConfig.rr_depth,
-    )
+    render = manifest["config"]["render"]  # the config it was generated with, depths included
+    assert (integrator.max_depth, integrator.rr_depth) == (render["max_depth"], render["rr_depth"])
     cmd = meta["command"]
     cmd[cmd.index("--out") + 1] = str(tmp_path / "again")
     cmd[2] = str(r / "scene.xml")

@@ -159,16 +159,20 @@ def image_figures(rs_grey: np.ndarray, gs: np.ndarray) -> dict:
     (how much more the RS exposure blurs: 1.0 for real pairs without blur, below 1 for
     long exposures)."""
     gs = np.asarray(gs, dtype=np.float64)
-    gs_grey = gs[..., :3] @ LUMA if gs.ndim == 3 else gs
-    rs, grey = at_figure_width(rs_grey), at_figure_width(gs_grey)
+    colour = None
+    if gs.ndim == 3:  # area averaging is linear: the resampled colour's grey is the resampled grey
+        colour = np.stack([at_figure_width(gs[..., c]) for c in range(3)], -1)
+        grey = colour @ LUMA
+    else:
+        grey = at_figure_width(gs)
+    rs = at_figure_width(rs_grey)
     figures = {
         "edge_density": edge_density(grey * 255.0),
         "spectrum_slope": spectrum_slope(grey),
         "sharpness_ratio": sharpness(rs) / max(sharpness(grey), 1e-12),
         "brightness": float(grey.mean() * 255.0),
     }
-    if gs.ndim == 3:
-        colour = np.stack([at_figure_width(gs[..., c]) for c in range(3)], -1)
+    if colour is not None:
         figures["colourfulness"] = colourfulness(colour * 255.0)
     return figures
 

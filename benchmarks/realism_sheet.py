@@ -8,7 +8,8 @@ rssim datasets, Fastec-RS, pairs).  Per set: the picture figures of `rssim calib
 spectrum slope, brightness and colourfulness, the RS/GS sharpness ratio), medians over
 its pairs, and a row of the sheet: the GS frames of up to six pairs, spread over the
 set, 320 px wide, labelled with the set's figures.  Real pairs: the ``demo/`` folder of
-the public DeepUnrollNet repository (Fastec-RS and Carla-RS, pairs layout).  The last line is one JSON object.
+the public DeepUnrollNet repository (Fastec-RS and Carla-RS, pairs layout).  The last
+line is one JSON object.
 """
 
 from __future__ import annotations

@@ -5,9 +5,9 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
     [render]   frames 50, width 640, height 480, frame_rate 15 (fps), exposure_time 0.016,
                gs_exposure_time 0.002, readout_time 0.016 (s), spp 16 (then denoised), sampler
                "multijitter" (each pixel's samples stratified; or "independent"), max_depth 4,
-               rr_depth 2 (Russian roulette from the second bounce: unbiased, a third
-               cheaper than none), fov [60, 80] (degrees, horizontal), lens_k1 [0, 0], lens_k2 [0, 0] (radial
-               lens distortion, OpenCV k1 k2, shared by both cameras; e.g. [-0.1, 0] barrel),
+               rr_depth 2 (Russian roulette from the second bounce: unbiased, 5-28 % off
+               a pair), fov [60, 80] (degrees, horizontal), lens_k1 [0, 0], lens_k2 [0, 0]
+               (radial lens distortion, OpenCV k1 k2, shared by both cameras; e.g. [-0.1, 0] barrel),
                denoise "oidn" (Monte Carlo denoising, rssim.denoise; or "none"),
                object_motion "auto" (moving objects exact per ray; or "exact", "slices")
     [ego]      modes {handheld 1, walking 1, panning 1, driving 1} (weights),
@@ -92,7 +92,7 @@ class RenderConfig:
     max_depth: int = 4
     #: Russian roulette from this path vertex on (Mitsuba's rr_depth; its default 5 never
     #: applies at max_depth 4).  2 keeps the denoised quality above the 24-spp default of
-    #: #22 at 2/3 of the kernel time (benchmarks/README.md, denoise_quality.py --grid).
+    #: #22 and takes 14-40 % off the kernel (benchmarks/README.md, denoise_quality.py --grid).
     rr_depth: int = 2
     fov: Range = (60.0, 80.0)
     lens_k1: SignedRange = (0.0, 0.0)

@@ -12,9 +12,11 @@ from rssim_testing import ROOT
 TINY = ROOT / "tests" / "data" / "tiny_generate.toml"
 
 
-def _street(tmp_path, seed: int, frames: int = 3, articulated: bool = True, **objects):
-    """The tiny config's street (``frames`` long) with ``objects`` counts, written and
-    read back as `rssim render` reads it: (description, summary)."""
+def _street(
+    tmp_path, seed: int, frames: int = 3, articulated: bool = True, scenery=None, **objects
+):
+    """The tiny config's street (``frames`` long) with ``objects`` counts and ``scenery``
+    settings, written and read back as `rssim render` reads it: (description, summary)."""
     from rssim.dataset.procedural.config import load_config
     from rssim.dataset.procedural.street import build_street, write_street
     from rssim.description.scene import load_scene_description
@@ -24,6 +26,7 @@ def _street(tmp_path, seed: int, frames: int = 3, articulated: bool = True, **ob
     cfg = dataclasses.replace(
         cfg,
         objects=dataclasses.replace(cfg.objects, articulated=articulated, **counts),
+        scenery=dataclasses.replace(cfg.scenery, **(scenery or {})),
         render=dataclasses.replace(cfg.render, frames=frames),
     )
     scene = build_street(cfg, seed)
@@ -43,7 +46,8 @@ def test_limbs_swing_about_hip_and_shoulder_against_each_other(tmp_path):
     walkers = [p["id"] for p in summary["pedestrians"]]
     assert walkers
     oid = walkers[0]
-    body, limbs = f"{oid}_0", [f"{oid}_{k}" for k in range(2, 6)]  # clothes, skin, then limbs
+    # jacket, skin, trousers, hair, then the limbs
+    body, limbs = f"{oid}_0", [f"{oid}_{k}" for k in range(4, 8)]
     assert all(k in desc.objects for k in limbs)
     t0, t1 = desc.objects[body].span
     angles = []
@@ -73,7 +77,7 @@ def test_wheels_roll_without_slipping(tmp_path):
     assert riders
     oid, speed = riders[0]["id"], riders[0]["speed_mps"]
     frame = desc.objects[f"{oid}_0"]
-    for wheel in (f"{oid}_2", f"{oid}_3"):
+    for wheel in (f"{oid}_3", f"{oid}_4"):  # after the frame, the rider and the head
         track = desc.objects[wheel]
         t0, t1 = track.span
         for t in np.linspace(t0 + 0.01, t1 - 0.01, 7):
@@ -108,11 +112,117 @@ def test_without_articulation_each_walker_and_cyclist_is_one_object(tmp_path):
     assert owners
     groups = object_groups(still)
     for oid in owners:
-        body = [f"{oid}_0", f"{oid}_1"]  # clothes and skin, frame and rider
+        walker = oid.startswith("pedestrian")
+        # jacket, skin, trousers, hair; frame, rider and head
+        body = [f"{oid}_{k}" for k in range(4 if walker else 3)]
         assert sorted(k for k in still.objects if k.startswith(f"{oid}_")) == body
         assert body in groups
-        extra = 4 if oid.startswith("pedestrian") else 2
-        assert len([k for k in moving.objects if k.startswith(f"{oid}_")]) == 2 + extra
+        extra = 4 if walker else 2
+        assert len([k for k in moving.objects if k.startswith(f"{oid}_")]) == len(body) + extra
         np.testing.assert_array_equal(
             still.objects[body[1]].matrices, moving.objects[body[1]].matrices
         )
+
+
+def _tilt(m: np.ndarray) -> float:
+    """A rotation's angle (rad) between its image of +y and +y: how far a crown leans."""
+    return float(np.arccos(np.clip(m[1, 1], -1, 1)))
+
+
+def test_crowns_sway_about_their_base_in_the_wind(tmp_path):
+    """In a wind each tree's branches and leaves are one rigid object (one track for both
+    parts) turning about the crown's base: the base stays put, the lean stays within the
+    drawn amplitude (at most 1.2 x 4/3 of the street's), swings both ways over a sway
+    period and is never a turn about the vertical; the trunk below stands still."""
+    from rssim.description.scene_split import object_groups
+
+    everyone = dict(trees=(6.0, 6.0), swaying_trees=6)
+    desc, summary = _street(
+        tmp_path, 3, 30, scenery=everyone, pedestrians=0, vehicles=0, cyclists=0, spinners=0
+    )
+    amplitude = np.radians(summary["wind"]["sway_deg"])
+    assert amplitude > 0
+    crowns = [g for g in object_groups(desc) if g[0].startswith("tree")]
+    assert len(crowns) == summary["wind"]["swaying_trees"] >= 2
+    assert all(len(g) == 2 for g in crowns)
+    for wood, _ in crowns:
+        track = desc.objects[wood]
+        base = track.matrices[0][:3, 3]
+        t0, t1 = track.span
+        tilts, leans = [], []
+        for t in np.linspace(t0, t1, 41):
+            m = track.matrix_at(t)
+            np.testing.assert_allclose(m[:3, 3], base, atol=1e-6)  # the base does not move
+            np.testing.assert_allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-5)
+            tilts.append(_tilt(m))
+            leans.append(m[:3, 1])  # where the crown's up axis points
+        assert max(tilts) <= amplitude * 1.2 * (1 + 1 / 3) + 1e-4
+        assert max(tilts) > 0.2 * amplitude
+        lean = np.array(leans)[:, [0, 2]]
+        assert np.ptp(lean, axis=0).max() > 0.3 * amplitude  # it moves, not only leans
+    statics = [k for k in desc.objects if k.startswith("tree") and k.endswith("_trunk")]
+    assert not statics
+
+
+def test_only_the_nearest_trees_ahead_sway(tmp_path):
+    """``swaying_trees`` 1: one crown moves, the one nearest the camera of those ahead of
+    it at the sequence's middle; every other tree is static."""
+    desc, summary = _street(
+        tmp_path,
+        3,
+        scenery=dict(trees=(8.0, 8.0), swaying_trees=1),
+        pedestrians=0,
+        vehicles=0,
+        cyclists=0,
+        spinners=0,
+    )
+    import trimesh
+
+    crowns = sorted({k.split("_")[0] for k in desc.objects if k.startswith("tree")})
+    assert len(crowns) == summary["wind"]["swaying_trees"] == 1
+    cam_track = desc.sensor.camera
+    cam = cam_track.matrix_at(sum(cam_track.span) / 2)[:3, 3]
+    feet = {}  # each tree's foot (x, z): the mean of its trunk's ground vertices
+    for f in sorted((tmp_path / "3" / "assets").glob("tree_*_*.obj")):
+        if f.stem.endswith(("_wood", "_trunk")) and f.stem.split("_")[1] not in feet:
+            v = trimesh.load(f, process=False).vertices
+            if f.stem.endswith("_wood") and f"tree{f.stem.split('_')[1]}_0" in desc.objects:
+                continue  # the swaying crown's wood, in its own frame
+            feet[f.stem.split("_")[1]] = v[v[:, 1] < 1e-6][:, [0, 2]].mean(0)
+    ahead = {i: np.hypot(*(p - cam[[0, 2]])) for i, p in feet.items() if p[1] > cam[2]}
+    assert len(feet) >= 2 and ahead
+    assert crowns == [f"tree{min(ahead, key=ahead.get)}"]
+
+
+def test_a_calm_street_has_static_trees_and_the_same_everything_else(tmp_path):
+    """wind_sway [0, 0] with swaying_trees 2: no tree moves (static crowns), and the wind's
+    own random stream leaves every other draw alone: the same movers on the same tracks."""
+    import dataclasses as dc
+
+    from rssim.dataset.procedural.config import load_config
+    from rssim.dataset.procedural.street import build_street
+
+    cfg = load_config(TINY)
+    cfg = dc.replace(cfg, scenery=dc.replace(cfg.scenery, swaying_trees=2))
+    calm_cfg = dc.replace(cfg, scenery=dc.replace(cfg.scenery, wind_sway=(0.0, 0.0)))
+    windy, calm = build_street(cfg, 11), build_street(calm_cfg, 11)
+    assert windy.summary["wind"]["sway_deg"] > 0 and calm.summary["wind"]["sway_deg"] == 0
+    assert {k: v for k, v in windy.summary.items() if k != "wind"} == {
+        k: v for k, v in calm.summary.items() if k != "wind"
+    }
+    assert 'id="tree' in windy.xml and 'id="tree' not in calm.xml
+    assert 'id="tree' not in build_street(load_config(TINY), 11).xml  # the default: none sway
+    trees = lambda xml: [s for s in xml.split("<shape") if "tree" not in s]  # noqa: E731
+    assert trees(windy.xml) == trees(calm.xml)
+
+
+def test_wind_settings_are_checked(tmp_path):
+    import pytest
+
+    from rssim.dataset.procedural.config import config_from_dict
+    from rssim.errors import RssimError
+
+    with pytest.raises(RssimError, match="wind_sway"):
+        config_from_dict({"scenery": {"wind_sway": [0, 30]}})
+    with pytest.raises(RssimError, match="sway_frequency"):
+        config_from_dict({"scenery": {"sway_frequency": [0, 1]}})

@@ -29,7 +29,11 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
                building_height [6, 30] m, trees [4, 12] (alpha-cut leaf cards), poles
                [3, 8], signs [1, 4], clutter [2, 10], railings [1, 4], fences [0, 3],
                bollard_rows [1, 3], cross_wires [1, 4] (plus cables between poles),
-               parked_cars [2, 8], shop_probability 0.5 (a lettered fascia per building)
+               parked_cars [2, 8], shop_probability 0.5 (a lettered fascia per building),
+               swaying_trees 0 (how many of the trees nearest ahead of the camera sway
+               in the wind, each crown a rigid moving object, exact), wind_sway [0.5, 2]
+               deg (their sway about the crown's base; [0, 0]: calm), sway_frequency
+               [0.3, 1] Hz
     [lighting] sun_elevation [8, 70] deg, turbidity [2, 6], overcast_probability 0.2,
                cloud_cover [0, 0] (of the sky, a cloud deck 400 m up; opt-in),
                night_probability 0 (night: dim sky, street lamps on AC mains that flicker at
@@ -153,6 +157,15 @@ class SceneryConfig:
     cross_wires: Range = (1, 4)
     parked_cars: Range = (2, 8)
     shop_probability: float = 0.5
+    #: how many trees sway in the wind: those nearest the camera ahead of it, each crown a
+    #: rigid moving object (exact).  0 by default: two cost about 1.5x a pair
+    #: (benchmarks/README.md) for sub-pixel motion within a frame
+    swaying_trees: int = 0
+    #: their crowns' sway (degrees of amplitude about the crown's base; one strength a
+    #: street, each tree 0.6-1.2x it); [0, 0] is calm
+    wind_sway: Range = (0.5, 2.0)
+    #: a crown's first sway mode (Hz); its second, across the wind, 1.2-1.6x faster
+    sway_frequency: Range = (0.3, 1.0)
 
 
 @dataclass(frozen=True)
@@ -190,6 +203,9 @@ class LightingConfig:
             )
         return out
 
+
+#: the strongest crown sway a config may ask for (degrees): a rigid crown bends no branch
+MAX_SWAY_DEG = 10.0
 
 #: file kinds `hdri_files` may name (Mitsuba's envmap reads both)
 HDRI_SUFFIXES = (".exr", ".hdr")
@@ -265,6 +281,19 @@ class GenerateConfig:
                 f"config [ego] modes: weights must be >= 0 with a positive sum, got {modes}"
             )
         li = self.lighting
+        if self.scenery.wind_sway[1] > MAX_SWAY_DEG:
+            raise RssimError(
+                f"config [scenery] wind_sway must lie in [0, {MAX_SWAY_DEG}] degrees (a crown is "
+                f"rigid), got {list(self.scenery.wind_sway)}"
+            )
+        if not (isinstance(self.scenery.swaying_trees, int) and self.scenery.swaying_trees >= 0):
+            raise RssimError(
+                f"config [scenery] swaying_trees must be a count >= 0, got {self.scenery.swaying_trees!r}"
+            )
+        if not self.scenery.sway_frequency[0] > 0:
+            raise RssimError(
+                f"config [scenery] sway_frequency must be positive Hz, got {list(self.scenery.sway_frequency)}"
+            )
         if not 0 <= self.scenery.shop_probability <= 1:
             raise RssimError(
                 f"config [scenery] shop_probability must be in [0, 1], got {self.scenery.shop_probability}"

@@ -38,6 +38,7 @@ from .geometry import (
     shape,
     static,
 )
+from .palette import CAR_PAINT, CLOTHES, HAIR, STREET_PAINT, pick
 from .street_parts import EgoCamera
 
 #: Keyframe spacing (s): camera vibration up to ~20-25 Hz, objects turn slowly.
@@ -191,6 +192,11 @@ def mover(
     return True
 
 
+def skin_tone(rng) -> str:
+    """A skin's diffuse BSDF: one hue, light to dark (one draw)."""
+    return diffuse(np.array([0.8, 0.6, 0.5]) * rng.uniform(0.3, 1.0))
+
+
 def vehicles(street):
     rng, ob = street.rng, street.cfg.objects
     n = draw_count(rng, ob.vehicles)
@@ -207,7 +213,7 @@ def vehicles(street):
     out = []
     for v in range(n):
         body, glass, wheels, dims = S.car(rng)
-        paint = rng.uniform(0.03, 0.9, 3)
+        paint = pick(CAR_PAINT, rng.random(3))
         turn = math.radians(draw(rng, ob.turn_rate)) * rng.choice([-1, 1])
         if rng.random() < 0.3:  # on the cross street, along x
             heading = rng.choice([np.pi / 2, -np.pi / 2])
@@ -254,7 +260,7 @@ def pedestrians(street):
     out = []
     for k in range(draw_count(rng, ob.pedestrians)):
         phase = rng.uniform(0, 2 * np.pi)
-        body, skin, limbs, _ = S.pedestrian(rng)
+        body, limbs, _ = S.pedestrian(rng)
         speed = draw(rng, ob.pedestrian_speed)
         if rng.random() < 0.3:  # crossing the road
             heading = rng.choice([np.pi / 2, -np.pi / 2])
@@ -273,17 +279,19 @@ def pedestrians(street):
             ]
         oid = f"pedestrian{k}"
         turn = math.radians(rng.uniform(-10, 10))
-        clothes = diffuse(rng.uniform(0.05, 0.7, 3))
+        jacket = diffuse(pick(CLOTHES, rng.random(3)))
+        skin = skin_tone(rng)
+        looks = np.random.default_rng(np.random.SeedSequence([street.seed, 0x7A11, k]))
+        trousers = diffuse(pick(CLOTHES, looks.random(3)))
+        hair = diffuse(pick(HAIR, looks.random(3)))
         placed_ok = mover(
             street,
             oid,
             [
-                (clothes, f"{oid}_clothes.obj", body),
-                (
-                    diffuse(np.array([0.8, 0.6, 0.5]) * rng.uniform(0.3, 1.0)),
-                    f"{oid}_skin.obj",
-                    skin,
-                ),
+                (jacket, f"{oid}_jacket.obj", body["jacket"]),
+                (skin, f"{oid}_skin.obj", body["skin"]),
+                (trousers, f"{oid}_trousers.obj", body["trousers"]),
+                (hair, f"{oid}_hair.obj", body["hair"]),
             ],
             heading,
             speed,
@@ -291,7 +299,10 @@ def pedestrians(street):
             start,
             bob=0.03,
             clearance=2.0,
-            limbs=[(clothes, f"{oid}_limb{j}.obj", limb) for j, limb in enumerate(limbs)],
+            limbs=[  # legs with the trousers, arms with the jacket
+                (trousers if j % 2 == 0 else jacket, f"{oid}_limb{j}.obj", limb)
+                for j, limb in enumerate(limbs)
+            ],
             gait_phase=phase,
         )
         if placed_ok:
@@ -304,7 +315,7 @@ def cyclists(street):
     rng, ob = street.rng, street.cfg.objects
     out = []
     for k in range(draw_count(rng, ob.cyclists)):
-        bike, rider, wheels, _ = S.cyclist(rng)
+        bike, rider, head, wheels, _ = S.cyclist(rng)
         side = rng.choice([-1, 1])  # right-hand traffic: towards +z at x < 0
         heading = 0.0 if side < 0 else np.pi
         x = side * (street.road.lanes * LANE_WIDTH - rng.uniform(0.6, 1.0))
@@ -316,7 +327,14 @@ def cyclists(street):
             oid,
             [
                 (metal("Al", 0.25), f"{oid}_bike.obj", bike),
-                (diffuse(rng.uniform(0.05, 0.8, 3)), f"{oid}_rider.obj", rider),
+                (diffuse(pick(CLOTHES, rng.random(3))), f"{oid}_rider.obj", rider),
+                (
+                    skin_tone(
+                        np.random.default_rng(np.random.SeedSequence([street.seed, 0xC7C1, k]))
+                    ),
+                    f"{oid}_head.obj",
+                    head,
+                ),
             ],
             heading,
             speed,
@@ -349,7 +367,7 @@ def spinners(street):
         rate = math.radians(draw(rng, ob.spin_rate)) * rng.choice([-1, 1])
         axis = str(rng.choice(["y", "z"]))  # a rotating sign box, or a board turning like a fan
         size = [0.6, 0.6, 0.08] if axis == "z" else [0.5, 0.35, 0.5]
-        colour = rng.uniform(0.1, 0.9, 3)
+        colour = pick(STREET_PAINT, rng.random(3))
         oid = f"spinner{k}"
         if not mover(
             street,

@@ -17,17 +17,21 @@ from .geometry import (
     CURB,
     SIDEWALK,
     alpha_cut,
+    animated,
     diffuse,
+    draw,
     draw_count,
     glossy,
     metal,
     pose,
     rot_x,
     rot_y,
+    rot_z,
     shape,
     static,
     textured,
 )
+from .palette import CAR_PAINT, STREET_PAINT, pick
 
 IDENTITY = static(np.eye(4))
 
@@ -85,7 +89,9 @@ def bollard_rows(street) -> None:
             S.rod([x, CURB, z0 + k * step], [x, CURB + height, z0 + k * step], r, 10)
             for k in range(n)
         )
-        _mesh_shape(street, f"bollards_{i}.obj", mesh, glossy(rng.uniform(0.05, 0.9, 3), 0.2))
+        _mesh_shape(
+            street, f"bollards_{i}.obj", mesh, glossy(pick(STREET_PAINT, rng.random(3)), 0.2)
+        )
 
 
 def overhead_wires(street) -> None:
@@ -118,24 +124,68 @@ def overhead_wires(street) -> None:
         _mesh_shape(street, "wires.obj", S.merge(parts), diffuse([0.03, 0.03, 0.03]))
 
 
+#: keyframe spacing (s) of a crown's sway: 20 keys a cycle at its fastest component (1.5 Hz)
+SWAY_KEY_DT = 1 / 30
+
+
+def wind(street) -> dict:
+    """The street's wind (own random stream, so the layout keeps its draws): the crowns'
+    sway amplitude in degrees (``[scenery] wind_sway``), its direction and the sway
+    frequencies' range; recorded in the summary."""
+    rng = np.random.default_rng(np.random.SeedSequence([street.seed, 0x5741D]))
+    sc = street.cfg.scenery
+    sway, heading = draw(rng, sc.wind_sway), float(rng.uniform(0, 2 * np.pi))
+    street.summary["wind"] = {
+        "sway_deg": round(sway, 3),
+        "heading_deg": round(float(np.degrees(heading)), 1),
+    }
+    return {"rng": rng, "sway": np.radians(sway), "heading": heading}
+
+
+def sway(times: np.ndarray, amplitude: float, heading: float, freqs, phases) -> list[np.ndarray]:
+    """3x3 rotations of a crown about its base at ``times``: along the wind (``heading``,
+    radians about +y) ``amplitude`` * sin(2 pi f0 t + p0), across it a third of that at f1
+    (a tree's first two sway modes: an elliptic wander, not a pendulum)."""
+    f0, f1 = freqs
+    p0, p1 = phases
+    turn = rot_y(heading)
+    return [
+        turn
+        @ rot_x(amplitude * np.sin(2 * np.pi * f0 * t + p0))
+        @ rot_z(amplitude / 3 * np.sin(2 * np.pi * f1 * t + p1))
+        @ turn.T
+        for t in times
+    ]
+
+
 def trees(street) -> None:
-    """Trees: a trunk, a few branches and a crown of alpha-cut leaf cards."""
+    """Trees: a trunk, a few branches and a crown of alpha-cut leaf cards.  In a wind
+    (`wind`), the crowns of the ``[scenery] swaying_trees`` trees nearest the camera ahead
+    of it at the sequence's middle -- each crown's branches, the trunk above the lowest of
+    them and its leaves -- are rigid objects swaying about that base on tracks of their
+    own (`sway`), so that the renderer stays exact; their trunks below stand still.  Each
+    moving object costs every frame (benchmarks/README.md), and a far crown's sway moves
+    it by a fraction of a pixel, so the other trees stand still."""
     rng, sc = street.rng, street.cfg.scenery
+    air = wind(street)
     rgb, alpha = A.leaf_atlas(rng)
     street.texture("leaves.png", rgb)
     street.texture("leaves_alpha.png", alpha)
     leaves = alpha_cut("leaves.png", "leaves_alpha.png")
+    bark = diffuse([0.16, 0.11, 0.07])
     kerb = street.road.half + 0.5
+    built = []
     for i in range(draw_count(rng, sc.trees)):
         x, z = rng.choice([-1, 1]) * (kerb + rng.uniform(0, 1.5)), rng.uniform(-10, 120)
         h, r = rng.uniform(3.0, 6.0), rng.uniform(1.2, 2.4)
         if street.blocks_camera(x, z):
             continue
         top = np.array([x, h, z])
-        wood = [S.rod([x, 0, z], top, rng.uniform(0.1, 0.2), 10)]
+        trunk_r = rng.uniform(0.1, 0.2)
+        branches = []
         for _ in range(int(rng.integers(3, 7))):
             d = rng.normal(size=3) * [1, 0.4, 1] + [0, 0.8, 0]
-            wood.append(
+            branches.append(
                 S.rod(
                     top - [0, rng.uniform(0, 1.0), 0],
                     top + d / np.linalg.norm(d) * r * 0.8,
@@ -143,11 +193,55 @@ def trees(street) -> None:
                     6,
                 )
             )
-        _mesh_shape(street, f"tree_{i}_wood.obj", S.merge(wood), diffuse([0.16, 0.11, 0.07]))
         crown = S.leaf_cards(
             top + [0, r * 0.4, 0], r, int(rng.integers(250, 450)), rng.uniform(0.35, 0.6), rng
         )
-        _mesh_shape(street, f"tree_{i}_leaves.obj", crown, leaves)
+        built.append((i, top, trunk_r, branches, crown))
+    swaying = _nearest_ahead(
+        street, [t[1] for t in built], sc.swaying_trees if air["sway"] > 0 else 0
+    )
+    for k, (i, top, trunk_r, branches, crown) in enumerate(built):
+        foot = top * [1, 0, 1]
+        if k not in swaying:  # one static trunk and crown
+            wood = S.merge([S.rod(foot, top, trunk_r, 10)] + branches)
+            _mesh_shape(street, f"tree_{i}_wood.obj", wood, bark)
+            _mesh_shape(street, f"tree_{i}_leaves.obj", crown, leaves)
+            continue
+        base = top - [0, 1.0, 0]  # no branch starts lower
+        _mesh_shape(street, f"tree_{i}_trunk.obj", S.rod(foot, base, trunk_r, 10), bark)
+        wr = air["rng"]
+        f0 = draw(wr, sc.sway_frequency)
+        times = street.times(SWAY_KEY_DT)
+        rots = sway(
+            times,
+            air["sway"] * wr.uniform(0.6, 1.2),
+            air["heading"],
+            (f0, f0 * wr.uniform(1.2, 1.6)),
+            wr.uniform(0, 2 * np.pi, 2),
+        )
+        track = animated(times, [pose(m, base) for m in rots])
+        upper = S.merge([S.rod(base, top, trunk_r, 10)] + branches)
+        for j, (name, mesh, bsdf) in enumerate(
+            ((f"tree_{i}_wood.obj", upper, bark), (f"tree_{i}_leaves.obj", crown, leaves))
+        ):
+            mesh.apply_translation(-base)  # the crown's frame: the track's translation is its base
+            street.shapes.append(
+                shape("obj", track, bsdf, sid=f"tree{i}_{j}", extra=street.mesh(name, mesh))
+            )
+    street.summary["wind"]["swaying_trees"] = len(swaying)
+
+
+def _nearest_ahead(street, tops, count: int) -> set[int]:
+    """Indices of the ``count`` points nearest the camera (along the ground) at the
+    sequence's middle among those ahead of it (larger z), nearest first."""
+    at = np.array(
+        [
+            np.interp(street.t_mid, street.camera.times, [m[c, 3] for m in street.camera.matrices])
+            for c in (0, 2)
+        ]
+    )
+    ahead = [(float(np.hypot(*(t[[0, 2]] - at))), k) for k, t in enumerate(tops) if t[2] > at[1]]
+    return {k for _, k in sorted(ahead)[:count]}
 
 
 def parked_cars(street) -> None:
@@ -162,7 +256,7 @@ def parked_cars(street) -> None:
             continue
         for part in (body, glass, wheels):
             part.apply_transform(m)
-        paint = rng.uniform(0.03, 0.9, 3)
+        paint = pick(CAR_PAINT, rng.random(3))
         for name, part, bsdf in (
             (f"parked_{i}_body.obj", body, glossy(paint, None if rng.random() < 0.6 else 0.15)),
             (f"parked_{i}_glass.obj", glass, glossy([0.02, 0.025, 0.03], 0.05)),

@@ -39,14 +39,13 @@ import trimesh
 from ...description.motion import keyframe_times
 from ...description.timing import SensorTiming
 from . import assets as A
-from . import lighting, movers, scenery
+from . import buildings, lighting, movers, scenery
 from .config import GenerateConfig
 from .geometry import (
     CURB,
     LANE_WIDTH,
     PARKING,
     SIDEWALK,
-    STOREY,
     animated,
     diffuse,
     draw,
@@ -60,6 +59,7 @@ from .geometry import (
     static,
     textured,
 )
+from .palette import GROUND, STREET_PAINT, pick
 from .street_parts import EgoCamera, Road
 
 
@@ -201,9 +201,8 @@ class _Builder:
                 diffuse(np.full(3, rng.uniform(0.12, 0.2))),
             )
         )
-        ground = self.photo(
-            str(rng.choice(["gravel", "grass"])), "ground.png", tint=rng.uniform(0.5, 0.9, 3)
-        )
+        kind = str(rng.choice(["gravel", "grass"]))
+        ground = self.photo(kind, "ground.png", tint=pick(GROUND[kind], rng.random(3)))
         self.shapes.append(
             shape(
                 "rectangle",
@@ -228,76 +227,6 @@ class _Builder:
         self.summary.update(
             lanes_per_direction=self.road.lanes, cross_street_z=round(float(self.road.z_cross), 3)
         )
-
-    def buildings(self):
-        """Blocks along both sidewalks; each street-facing wall a rectangle textured at its
-        real size: brick (0.215 x 0.065 m bricks) or storeys of windows (3.2 m a storey,
-        2.5-3.5 m a bay), some with a lettered shop fascia and a poster."""
-        rng, sc = self.rng, self.cfg.scenery
-        # plaster, stone and painted walls: a grey level with a mild tint
-        walls = [rng.uniform(0.3, 0.8) * (1 + rng.uniform(-0.15, 0.15, 3)) for _ in range(3)]
-        facades = []
-        for i, w in enumerate(walls):
-            rows, cols = int(rng.integers(2, 5)), int(rng.integers(2, 5))
-            name = self.texture(
-                f"facade_{i}.png", A.facade(rng, w, self.wear(f"facade_{i}.png"), rows, cols)
-            )
-            facades.append((name, w, (cols * rng.uniform(2.5, 3.5), rows * STOREY)))
-        brick_tint = rng.uniform(0.6, 1.0, 3) * np.array([1.0, 0.75, 0.6])
-        src = A.PHOTOS["brick"]
-        brick = (
-            self.texture("brick.png", A.brick_wall(brick_tint), src[1], src[2]),
-            brick_tint * 0.5,
-            A.brick_tile_metres(),
-        )
-        posters = [
-            self.photo(k, f"poster_{k}.png") for k in ("astronaut", "chelsea", "coffee", "rocket")
-        ]
-        count = 0
-        for side in (-1, 1):
-            z = -40.0
-            while z < 160:
-                w = draw(rng, sc.building_width)
-                if abs(z + w / 2 - self.road.z_cross) < self.road.cross_half + w / 2 + 2:
-                    z = self.road.z_cross + self.road.cross_half + 2
-                    continue
-                h, d = draw(rng, sc.building_height), rng.uniform(8, 16)
-                x = side * (self.road.half + SIDEWALK + rng.uniform(0.0, 3.0) + d / 2)
-                texture, wall, tile = (
-                    brick if rng.random() < 0.25 else facades[int(rng.integers(len(facades)))]
-                )
-                self.shapes.append(
-                    shape(
-                        "cube",
-                        static(pose(np.eye(3), [x, h / 2, z + w / 2], [d / 2, h / 2, w / 2])),
-                        diffuse(wall),
-                    )
-                )
-                front = x - side * (d / 2 + 0.01)
-                scenery.facade(
-                    self, front, z + w / 2, w, h, side, scenery.facade_bsdf(texture, w, h, tile)
-                )
-                if rng.random() < sc.shop_probability:
-                    scenery.shop_signs(self, front - side * 0.03, z + w / 2, w, side, count)
-                if rng.random() < 0.2:  # a poster on the street-facing wall
-                    size = rng.uniform(1.0, 2.5)
-                    rot = rot_y(-side * np.pi / 2)
-                    self.shapes.append(
-                        shape(
-                            "rectangle",
-                            static(
-                                pose(
-                                    rot,
-                                    [front - side * 0.02, rng.uniform(1.5, 4), z + w / 2],
-                                    [size, size, 1],
-                                )
-                            ),
-                            textured(str(rng.choice(posters))),
-                        )
-                    )
-                count += 1
-                z += w + rng.uniform(0.0, 4.0)
-        self.summary["buildings"] = count
 
     def street_furniture(self):
         rng, sc = self.rng, self.cfg.scenery
@@ -349,7 +278,7 @@ class _Builder:
             side = rng.choice([-1, 1])
             x, z = side * (self.road.half + rng.uniform(0.4, SIDEWALK - 0.3)), rng.uniform(-5, 100)
             kind = rng.random()
-            colour = rng.uniform(0.05, 0.8, 3)
+            colour = pick(STREET_PAINT, rng.random(3))
             mat = [
                 diffuse(colour),
                 glossy(colour, rng.uniform(0.05, 0.4)),
@@ -403,7 +332,7 @@ class _Builder:
     def build(self, seed: int) -> StreetScene:
         self.layout()
         self._camera = movers.ego(self)
-        self.buildings()
+        buildings.blocks(self)
         self.street_furniture()
         for add in (
             scenery.railings,

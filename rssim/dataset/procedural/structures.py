@@ -119,6 +119,19 @@ def leaf_cards(
     return mesh
 
 
+def gable_roof(depth: float, width: float, rise: float) -> trimesh.Trimesh:
+    """A pitched roof: a prism ``depth`` m across x, ``width`` m along z (its ridge, over
+    x = 0, ``rise`` m up), its eaves at y = 0."""
+    x, z = depth / 2, width / 2
+    verts = np.array(
+        [[-x, 0, -z], [x, 0, -z], [0, rise, -z], [-x, 0, z], [x, 0, z], [0, rise, z]], float
+    )
+    faces = [[0, 2, 1], [3, 4, 5], [0, 3, 5], [0, 5, 2], [1, 2, 5], [1, 5, 4], [0, 1, 4], [0, 4, 3]]
+    mesh = trimesh.Trimesh(verts, np.array(faces), process=True)
+    mesh.fix_normals()
+    return mesh
+
+
 # --------------------------------------------------------------------------- vehicles and people
 def car(rng: np.random.Generator) -> tuple[trimesh.Trimesh, trimesh.Trimesh, trimesh.Trimesh, dict]:
     """(body, glass, wheels and tyres, dims) of a saloon/hatchback/van silhouette: a side
@@ -185,10 +198,13 @@ class Limb:
 
 def pedestrian(
     rng: np.random.Generator,
-) -> tuple[trimesh.Trimesh, trimesh.Trimesh, list[Limb], dict]:
-    """(clothes, skin, limbs, dims) of a walking person: torso and head, and legs (with
-    feet) and arms hanging from hip and shoulder, each a `Limb` that swings with the gait
-    (an arm against the leg on its side); origin on the ground between the feet, facing +z."""
+) -> tuple[dict[str, trimesh.Trimesh], list[Limb], dict]:
+    """(parts, limbs, dims) of a walking person, origin on the ground between the feet,
+    facing +z.  parts: ``jacket`` (a torso wider than deep, shoulders to hips), ``trousers``
+    (the hips), ``skin`` (head and neck) and ``hair`` (a cap over the back of the head);
+    limbs: left leg, left arm, right leg, right arm, each a `Limb` hanging from hip or
+    shoulder that swings with the gait (an arm against the leg on its side).  The legs
+    belong with the trousers, the arms with the jacket."""
     height = rng.uniform(1.55, 1.9)
     s = height / 1.75
     leg, torso = 0.85 * s, 0.55 * s
@@ -200,15 +216,32 @@ def pedestrian(
         shoe = box([0.1 * s, 0.08, 0.25 * s], foot * [1, 0, 1] + [0, 0.04, 0.05])
         leg_mesh = merge([rod(hip, foot, 0.065 * s, 10), shoe]).apply_translation(-hip)
         limbs.append(Limb(leg_mesh, tuple(hip), side * swing))
-        shoulder = np.array([side * 0.22 * s, leg + torso * 0.92, 0.0])
+        shoulder = np.array([side * 0.2 * s, leg + torso * 0.92, 0.0])
         hand = shoulder + [side * 0.03, -0.6 * s, 0.0]
         arm = rod(shoulder, hand, 0.045 * s, 8).apply_translation(-shoulder)
         limbs.append(Limb(arm, tuple(shoulder), -side * swing))
-    body = trimesh.creation.capsule(height=torso * 0.6, radius=0.17 * s, count=[10, 10])
-    body.apply_translation([0, leg + torso / 2, 0])
+    top = leg + torso * 0.92  # the shoulders' height
+    chest = rod([0, leg + 0.05 * s, 0], [0, top, 0], 0.15 * s, 16)
+    chest.apply_scale([1.2, 1.0, 0.7])  # wider than deep (the scale keeps its axis at x = z = 0)
+    shoulders = trimesh.creation.capsule(height=0.4 * s, radius=0.065 * s, count=[10, 8])
+    shoulders.apply_transform(T.rotation_matrix(np.pi / 2, [0, 1, 0]))  # along x
+    shoulders.apply_scale([1.0, 1.0, 0.9]).apply_translation([0, top, 0])
+    chest = merge([chest, shoulders])
+    hips = trimesh.creation.capsule(height=0.12 * s, radius=0.14 * s, count=[12, 8])
+    hips.apply_transform(T.rotation_matrix(np.pi / 2, [1, 0, 0]))  # trimesh's axis is z: up
+    hips.apply_scale([1.15, 1.0, 0.75])
+    hips.apply_translation([0, leg + 0.02 * s, 0])
+    head_at = np.array([0, leg + torso + 0.14 * s, 0])
     head = trimesh.creation.icosphere(subdivisions=2, radius=0.11 * s)
-    head.apply_translation([0, leg + torso + 0.14 * s, 0])
-    return body, head, limbs, {"height": height}
+    head.apply_scale([0.85, 1.0, 1.0]).apply_translation(head_at)
+    neck = rod([0, top, 0], head_at, 0.05 * s, 8)
+    hair = trimesh.creation.icosphere(subdivisions=2, radius=0.118 * s)
+    hair.apply_scale([0.88, 1.0, 1.02]).apply_translation(head_at + [0, 0.015 * s, -0.012 * s])
+    hair.update_faces(hair.triangles_center[:, 2] < head_at[2] + 0.03 * s)  # the back and top
+    hair.update_faces(hair.triangles_center[:, 1] > head_at[1] - 0.06 * s)
+    hair.remove_unreferenced_vertices()
+    parts = {"jacket": chest, "trousers": hips, "skin": merge([head, neck]), "hair": hair}
+    return parts, limbs, {"height": height}
 
 
 def wheel(radius: float, spokes: int = 12) -> trimesh.Trimesh:
@@ -226,9 +259,9 @@ def wheel(radius: float, spokes: int = 12) -> trimesh.Trimesh:
 
 def cyclist(
     rng: np.random.Generator,
-) -> tuple[trimesh.Trimesh, trimesh.Trimesh, list[Limb], dict]:
-    """(frame, rider, wheels, dims): a frame, a seated rider and two spoked wheels that
-    roll with the distance travelled (`Limb`); facing +z."""
+) -> tuple[trimesh.Trimesh, trimesh.Trimesh, trimesh.Trimesh, list[Limb], dict]:
+    """(frame, rider, head, wheels, dims): a frame, a seated rider (clothes), the rider's
+    head and two spoked wheels that roll with the distance travelled (`Limb`); facing +z."""
     r = rng.uniform(0.33, 0.36)
     base = 1.05
     wheels = [Limb(wheel(r), (0.0, r, z), roll=1 / r) for z in (-base / 2, base / 2)]
@@ -253,4 +286,4 @@ def cyclist(
     head = trimesh.creation.icosphere(subdivisions=2, radius=0.11).apply_translation(
         seat + [0, 0.78, 0.33]
     )
-    return bike, merge(rider_parts + [head]), wheels, {"height": float(seat[1] + 0.9)}
+    return bike, merge(rider_parts), head, wheels, {"height": float(seat[1] + 0.9)}

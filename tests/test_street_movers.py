@@ -226,3 +226,53 @@ def test_wind_settings_are_checked(tmp_path):
         config_from_dict({"scenery": {"wind_sway": [0, 30]}})
     with pytest.raises(RssimError, match="sway_frequency"):
         config_from_dict({"scenery": {"sway_frequency": [0, 1]}})
+
+
+def test_twigs_fork_thinner_and_shorter_from_each_tip():
+    """`twigs`: every branch but the first starts at another's end, 2-3 from each tip;
+    each is 0.6x as thick and 0.55-0.7x as long as its parent, turned 20-45 degrees off
+    it before the slight upward lean (so 10-55 after it), down to no thinner than 6 mm."""
+    from rssim.dataset.procedural.structures import twigs
+
+    segs = twigs(np.random.default_rng(2), [0.0, 4.0, 0.0], [0.5, 5.5, 0.2], 0.08)
+    assert 40 < len(segs) < 400
+    children: dict[int, int] = {}
+    for a, b, r in segs[1:]:
+        parents = [j for j, s in enumerate(segs) if np.array_equal(s[1], a)]
+        assert len(parents) == 1
+        j = parents[0]
+        children[j] = children.get(j, 0) + 1
+        pa, pb, pr = segs[j]
+        assert np.isclose(r, 0.6 * pr) and r >= 0.006
+        ratio = np.linalg.norm(b - a) / np.linalg.norm(pb - pa)
+        assert 0.55 - 1e-9 <= ratio <= 0.7 + 1e-9
+        cos = np.dot(b - a, pb - pa) / np.linalg.norm(b - a) / np.linalg.norm(pb - pa)
+        assert 10 <= np.degrees(np.arccos(np.clip(cos, -1, 1))) <= 55
+    assert set(children.values()) <= {2, 3}
+    assert np.isclose(min(r for *_, r in segs), 0.08 * 0.6**4)  # four levels deep
+    thin = twigs(np.random.default_rng(2), [0.0, 4.0, 0.0], [0.5, 5.5, 0.2], 0.02)
+    assert 0.006 <= min(r for *_, r in thin) < 0.01  # cut at 6 mm, before four levels
+
+
+def test_a_leafless_street_has_twigs_and_no_leaves_and_the_same_layout(tmp_path):
+    """leafless_probability 1: no leaf cards, each tree's wood many times its leafy
+    branches, and the season's own stream leaves every other draw of the street alone."""
+    import dataclasses as dc
+
+    from rssim.dataset.procedural.config import load_config
+    from rssim.dataset.procedural.street import build_street
+
+    cfg = load_config(TINY)
+    cfg = dc.replace(cfg, scenery=dc.replace(cfg.scenery, trees=(3.0, 3.0)))
+    bare_cfg = dc.replace(cfg, scenery=dc.replace(cfg.scenery, leafless_probability=1.0))
+    leafy_cfg = dc.replace(cfg, scenery=dc.replace(cfg.scenery, leafless_probability=0.0))
+    bare, leafy = build_street(bare_cfg, 4), build_street(leafy_cfg, 4)
+    assert bare.summary.pop("leafless_trees") and not leafy.summary.pop("leafless_trees")
+    assert bare.summary == leafy.summary
+    assert not any(a.name.endswith("_leaves.obj") for a in bare.assets)
+    wood = {a.name: len(a.data.faces) for a in bare.assets if a.name.endswith("_wood.obj")}
+    leafy_wood = {a.name: len(a.data.faces) for a in leafy.assets if a.name.endswith("_wood.obj")}
+    assert wood and wood.keys() == leafy_wood.keys()
+    assert all(wood[k] > 8 * leafy_wood[k] for k in wood)
+    others = lambda xml: [s for s in xml.split("<shape") if "tree_" not in s]  # noqa: E731
+    assert others(bare.xml) == others(leafy.xml)

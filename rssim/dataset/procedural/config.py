@@ -30,7 +30,8 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
                [3, 8], signs [1, 4], clutter [2, 10], railings [1, 4], fences [0, 3],
                bollard_rows [1, 3], cross_wires [1, 4] (plus cables between poles),
                parked_cars [2, 8], shop_probability 0.5 (a lettered fascia per building),
-               swaying_trees 0 (how many of the trees nearest ahead of the camera sway
+               leafless_probability 0.3 (of streets whose trees are bare, forking into
+               twigs), swaying_trees 0 (how many of the trees nearest ahead of the camera sway
                in the wind, each crown a rigid moving object, exact), wind_sway [0.5, 2]
                deg (their sway about the crown's base; [0, 0]: calm), sway_frequency
                [0.3, 1] Hz
@@ -157,6 +158,9 @@ class SceneryConfig:
     cross_wires: Range = (1, 4)
     parked_cars: Range = (2, 8)
     shop_probability: float = 0.5
+    #: the share of streets whose trees stand leafless, forking into twigs (winter): rssim's
+    #: estimate of a temperate year, deciduous street trees bare from November to March
+    leafless_probability: float = 0.3
     #: how many trees sway in the wind: those nearest the camera ahead of it, each crown a
     #: rigid moving object (exact).  0 by default: two cost about 1.5x a pair
     #: (benchmarks/README.md) for sub-pixel motion within a frame
@@ -293,6 +297,10 @@ class GenerateConfig:
         if not self.scenery.sway_frequency[0] > 0:
             raise RssimError(
                 f"config [scenery] sway_frequency must be positive Hz, got {list(self.scenery.sway_frequency)}"
+            )
+        if not 0 <= self.scenery.leafless_probability <= 1:
+            raise RssimError(
+                f"config [scenery] leafless_probability must be in [0, 1], got {self.scenery.leafless_probability}"
             )
         if not 0 <= self.scenery.shop_probability <= 1:
             raise RssimError(

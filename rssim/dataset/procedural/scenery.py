@@ -142,6 +142,16 @@ def wind(street) -> dict:
     return {"rng": rng, "sway": np.radians(sway), "heading": heading}
 
 
+def season(street) -> np.random.Generator | None:
+    """Whether the street's trees stand leafless (``[scenery] leafless_probability``, a
+    draw of its own stream): then the stream their twigs are drawn from (`S.twigs`), else
+    None.  Recorded in the summary."""
+    rng = np.random.default_rng(np.random.SeedSequence([street.seed, 0x1EAF]))
+    bare = bool(rng.random() < street.cfg.scenery.leafless_probability)
+    street.summary["leafless_trees"] = bare
+    return rng if bare else None
+
+
 def sway(times: np.ndarray, amplitude: float, heading: float, freqs, phases) -> list[np.ndarray]:
     """3x3 rotations of a crown about its base at ``times``: along the wind (``heading``,
     radians about +y) ``amplitude`` * sin(2 pi f0 t + p0), across it a third of that at f1
@@ -168,6 +178,7 @@ def trees(street) -> None:
     it by a fraction of a pixel, so the other trees stand still."""
     rng, sc = street.rng, street.cfg.scenery
     air = wind(street)
+    bare = season(street)
     rgb, alpha = A.leaf_atlas(rng)
     street.texture("leaves.png", rgb)
     street.texture("leaves_alpha.png", alpha)
@@ -185,18 +196,19 @@ def trees(street) -> None:
         branches = []
         for _ in range(int(rng.integers(3, 7))):
             d = rng.normal(size=3) * [1, 0.4, 1] + [0, 0.8, 0]
-            branches.append(
-                S.rod(
-                    top - [0, rng.uniform(0, 1.0), 0],
-                    top + d / np.linalg.norm(d) * r * 0.8,
-                    rng.uniform(0.03, 0.07),
-                    6,
-                )
-            )
+            limb = (top - [0, rng.uniform(0, 1.0), 0], top + d / np.linalg.norm(d) * r * 0.8)
+            thick = rng.uniform(0.03, 0.07)
+            if bare is None:
+                branches.append(S.rod(*limb, thick, 6))
+            else:  # forking into twigs, coarser meshes for the thin ones
+                branches += [
+                    S.rod(a, b, w, 6 if w > 0.02 else 4)
+                    for a, b, w in S.twigs(bare, *limb, thick * 1.6)
+                ]
         crown = S.leaf_cards(
             top + [0, r * 0.4, 0], r, int(rng.integers(250, 450)), rng.uniform(0.35, 0.6), rng
         )
-        built.append((i, top, trunk_r, branches, crown))
+        built.append((i, top, trunk_r, branches, None if bare is not None else crown))
     swaying = _nearest_ahead(
         street, [t[1] for t in built], sc.swaying_trees if air["sway"] > 0 else 0
     )
@@ -205,7 +217,8 @@ def trees(street) -> None:
         if k not in swaying:  # one static trunk and crown
             wood = S.merge([S.rod(foot, top, trunk_r, 10)] + branches)
             _mesh_shape(street, f"tree_{i}_wood.obj", wood, bark)
-            _mesh_shape(street, f"tree_{i}_leaves.obj", crown, leaves)
+            if crown is not None:
+                _mesh_shape(street, f"tree_{i}_leaves.obj", crown, leaves)
             continue
         base = top - [0, 1.0, 0]  # no branch starts lower
         _mesh_shape(street, f"tree_{i}_trunk.obj", S.rod(foot, base, trunk_r, 10), bark)
@@ -221,9 +234,8 @@ def trees(street) -> None:
         )
         track = animated(times, [pose(m, base) for m in rots])
         upper = S.merge([S.rod(base, top, trunk_r, 10)] + branches)
-        for j, (name, mesh, bsdf) in enumerate(
-            ((f"tree_{i}_wood.obj", upper, bark), (f"tree_{i}_leaves.obj", crown, leaves))
-        ):
+        parts = [(f"tree_{i}_wood.obj", upper, bark), (f"tree_{i}_leaves.obj", crown, leaves)]
+        for j, (name, mesh, bsdf) in enumerate(p for p in parts if p[1] is not None):
             mesh.apply_translation(-base)  # the crown's frame: the track's translation is its base
             street.shapes.append(
                 shape("obj", track, bsdf, sid=f"tree{i}_{j}", extra=street.mesh(name, mesh))

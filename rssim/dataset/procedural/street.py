@@ -4,14 +4,16 @@ World axes are Mitsuba's (y up); the street runs along +z, a cross street along 
 Right-hand traffic: lanes towards +z lie at x < 0.  `build_street(config, seed)` draws
 
 * layout: 1-2 lanes per direction with markings, parking strips, sidewalks and curbs, a
-  cross street, buildings whose street walls carry brick or windows at their real size,
-  shop fascias with lettering, posters (scikit-image photographs), poles with lamps and
-  signs, clutter (bins, bollards, crates);
+  cross street, buildings (`buildings`: walls of brick or windows at their real size,
+  cornices, ledges, pitched roofs, a second row behind), shop fascias with lettering,
+  posters (scikit-image photographs), poles with lamps and signs, clutter (bins,
+  bollards, crates); colours from real palettes (`palette`);
 * weathering (`assets`, each texture from a stream of its own): aggregate, patches, cracks
   and worn paint on the road, speckle, dirt, stains and worn edges on the paving slabs,
   grime and rain streaks on the facades;
-* fine structure (`scenery`): trees of alpha-cut leaf cards, railings, picket fences,
-  bollard rows, overhead cables, parked cars, a cloud deck;
+* fine structure (`scenery`): trees of alpha-cut leaf cards (with ``[scenery]
+  swaying_trees``, the nearest crowns sway in the wind, each on a track of its own),
+  railings, picket fences, bollard rows, overhead cables, parked cars, a cloud deck;
 * motion: the ego camera (handheld shake, walking with gait bob, panning, driving with
   vibration; 6-DoF rotation shake in every mode), vehicles on lanes and on the cross
   street (yaw-rate turns), cyclists on spoked wheels, pedestrians on sidewalks and

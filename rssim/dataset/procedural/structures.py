@@ -89,6 +89,30 @@ def wire(a, b, sag: float, radius: float = 0.012, segments: int = 8) -> trimesh.
     return merge(rod(pts[i], pts[i + 1], radius, 5) for i in range(segments))
 
 
+def twigs(
+    rng: np.random.Generator, start, end, radius: float, levels: int = 4
+) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """(start, end, radius) of a branch from ``start`` to ``end`` and, ``levels`` deep, of
+    the 2-3 thinner, shorter branches each of its tips forks into (0.6x as thick,
+    0.55-0.7x as long, turned 20-45 degrees off it, then leaning a little upwards): the
+    tracery of a leafless crown.  Twigs stop at 6 mm."""
+    start, end = np.asarray(start, float), np.asarray(end, float)
+    out = [(start, end, radius)]
+    if levels <= 0 or radius * 0.6 < 0.006:
+        return out
+    axis = end - start
+    length = np.linalg.norm(axis)
+    axis /= length
+    for _ in range(int(rng.integers(2, 4))):
+        side = np.cross(axis, rng.normal(size=3))
+        side /= np.linalg.norm(side)
+        turn = np.radians(rng.uniform(20, 45))
+        d = np.cos(turn) * axis + np.sin(turn) * side + [0, 0.15, 0]
+        d /= np.linalg.norm(d)
+        out += twigs(rng, end, end + d * length * rng.uniform(0.55, 0.7), radius * 0.6, levels - 1)
+    return out
+
+
 def leaf_cards(
     centre, radius: float, cards: int, size: float, rng: np.random.Generator
 ) -> trimesh.Trimesh:

@@ -276,3 +276,29 @@ def test_a_leafless_street_has_twigs_and_no_leaves_and_the_same_layout(tmp_path)
     assert all(wood[k] > 8 * leafy_wood[k] for k in wood)
     others = lambda xml: [s for s in xml.split("<shape") if "tree_" not in s]  # noqa: E731
     assert others(bare.xml) == others(leafy.xml)
+
+
+def test_a_walker_stands_upright_in_one_piece():
+    """The walker's parts at mid-stride: the torso taller than wide and wider than deep
+    (trimesh's capsules lie along z: an unturned one was a ball seen from behind), the
+    arms and legs touching it, the head on the neck, the whole 1.55-1.9 m tall."""
+    import trimesh
+    from scipy.spatial import cKDTree
+
+    from rssim.dataset.procedural.structures import merge, pedestrian
+
+    for seed in range(4):
+        parts, limbs, dims = pedestrian(np.random.default_rng(seed))
+        extent = parts["jacket"].extents
+        assert extent[1] > extent[0] > extent[2]
+        assert parts["trousers"].extents[1] > 0.2
+        posed = [limb.mesh.copy().apply_transform(limb.joint(0.0)) for limb in limbs]
+        body = merge([parts["jacket"], parts["trousers"]])
+        near = cKDTree(trimesh.sample.sample_surface(body, 40000, seed=seed)[0])
+        for limb in posed:
+            gap = near.query(limb.vertices)[0].min()
+            assert gap < 0.015, gap  # a vertex within 1.5 cm of the body's surface
+        head = parts["skin"]
+        assert head.bounds[0][1] <= parts["jacket"].bounds[1][1] + 1e-6  # the neck meets it
+        everything = merge([*parts.values(), *posed])
+        np.testing.assert_allclose(everything.bounds[1][1], dims["height"], rtol=0.06)

@@ -247,7 +247,7 @@ def pedestrian(
     top = leg + torso * 0.92  # the shoulders' height
     chest = rod([0, leg + 0.05 * s, 0], [0, top, 0], 0.15 * s, 16)
     chest.apply_scale([1.2, 1.0, 0.7])  # wider than deep (the scale keeps its axis at x = z = 0)
-    shoulders = trimesh.creation.capsule(height=0.4 * s, radius=0.065 * s, count=[10, 8])
+    shoulders = trimesh.creation.capsule(height=0.32 * s, radius=0.065 * s, count=[10, 8])
     shoulders.apply_transform(T.rotation_matrix(np.pi / 2, [0, 1, 0]))  # along x
     shoulders.apply_scale([1.0, 1.0, 0.9]).apply_translation([0, top, 0])
     chest = merge([chest, shoulders])

@@ -46,10 +46,10 @@ Parameters of `CameraProfile` (one per camera):
 | misalign_deg | float | degrees | 0 |
 | psf_px | float | px (Gaussian sigma) | 0 |
 | binning | int | photosites per pixel side | 2 |
-| saturation | float | - | 0.64 (the ISP's colour: 0 grey, 1 as rendered) |
+| saturation | float | - | 0.68 (the ISP's colour: 0 grey, 1 as rendered) |
 
 `[camera]` in the generate config: ``rs = {...}`` and ``gs = {...}`` override fields;
-``auto_exposure = 0.34`` is the rig's metering: the first GS frame's 99th-percentile
+``auto_exposure = 0.47`` is the rig's metering: the first GS frame's 99th-percentile
 luminance lands at that fraction of full well (`auto_exposure`; above 1 the brightest
 percent clips, as a camera metering for mid-tones does).  The metering and the
 saturation are fitted to real street footage's brightness and colourfulness (`rssim
@@ -102,7 +102,7 @@ class CameraProfile:
     binning: int = 2
     #: fitted with the metering target (`AUTO_EXPOSURE_TARGET`) by `rssim calibrate`'s
     #: tone stage to real Fastec-RS pairs (docs/calibration.md)
-    saturation: float = 0.64
+    saturation: float = 0.68
 
     def noiseless(self) -> CameraProfile:
         """The same camera without noise, CFA, lens blur, misalignment or ISP colour and with
@@ -389,7 +389,7 @@ def develop(
 
 #: the default metering: the 99th-percentile luminance at this fraction of full well
 #: (fitted with the profiles' saturation; 0.8 before, which read 40 grey levels bright)
-AUTO_EXPOSURE_TARGET = 0.34
+AUTO_EXPOSURE_TARGET = 0.47
 
 
 def exposure_target(section: dict | None) -> float:

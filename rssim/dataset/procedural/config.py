@@ -43,7 +43,7 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
                folders of them; Debian's blender-data ships eight CC0 ones), hdri_probability
                0 (of daylight sequences), hdri_scale [1, 1]
     [camera]   the camera pipeline (rssim.dataset.camera_pipeline): ``rs`` and ``gs`` profiles
-               (saturation 0.64 each), ``random`` ranges, auto_exposure 0.34 (the rig's
+               (saturation 0.68 each), ``random`` ranges, auto_exposure 0.47 (the rig's
                metering; both fitted to real Fastec-RS pairs' brightness and colourfulness)
 
 The default camera imitates BS-RSCD's beam-splitter rig (15 fps, RS exposure and readout

@@ -130,8 +130,8 @@ SWAY_KEY_DT = 1 / 30
 
 def wind(street) -> dict:
     """The street's wind (own random stream, so the layout keeps its draws): the crowns'
-    sway amplitude in degrees (``[scenery] wind_sway``), its direction and the sway
-    frequencies' range; recorded in the summary."""
+    sway amplitude (radians; drawn from ``[scenery] wind_sway`` degrees), its heading and
+    the stream each swaying tree's own draws come from; recorded in the summary."""
     rng = np.random.default_rng(np.random.SeedSequence([street.seed, 0x5741D]))
     sc = street.cfg.scenery
     sway, heading = draw(rng, sc.wind_sway), float(rng.uniform(0, 2 * np.pi))
@@ -169,7 +169,8 @@ def sway(times: np.ndarray, amplitude: float, heading: float, freqs, phases) -> 
 
 
 def trees(street) -> None:
-    """Trees: a trunk, a few branches and a crown of alpha-cut leaf cards.  In a wind
+    """Trees: a trunk, a few branches and a crown of alpha-cut leaf cards, or in a
+    leafless street (`season`) branches forking into twigs and no leaves.  In a wind
     (`wind`), the crowns of the ``[scenery] swaying_trees`` trees nearest the camera ahead
     of it at the sequence's middle -- each crown's branches, the trunk above the lowest of
     them and its leaves -- are rigid objects swaying about that base on tracks of their

@@ -1,8 +1,9 @@
 """The street's buildings (no drjit): blocks along both sidewalks and a row behind them.
 
-Each block's street wall and both end walls are rectangles textured at their real size
--- brick (0.215 x 0.065 m bricks) or storeys of windows (3.2 m a storey, 2.5-3.5 m a
-bay) -- some with a lettered shop fascia and a poster.  The block's shape is drawn from
+Each block's street wall and both end walls are textured at their real size -- brick
+(0.215 x 0.065 m bricks) or storeys of windows (3.2 m a storey, 2.5-3.5 m a bay) -- some
+with a lettered shop fascia and a poster; walls, boxes, trims and roofs are gathered
+into one mesh per material (`Batches`).  The block's shape is drawn from
 the street's main stream (so the layout keeps its draws); what breaks the box -- a
 cornice along the top, a ledge over the ground floor, a pitched roof on low blocks --
 and the second row that fills the gaps between blocks come from streams of their own.
@@ -12,11 +13,14 @@ A bare box with flat grey end walls over an empty plain was what gave a frame aw
 from __future__ import annotations
 
 import numpy as np
+import trimesh
 
 from . import assets as A
 from . import scenery
 from . import structures as S
 from .geometry import SIDEWALK, STOREY, diffuse, draw, pose, rot_y, shape, static, textured
+
+IDENTITY = static(np.eye(4))
 
 #: roof colours (linear RGB): clay tiles, weathered tiles, slate, zinc
 ROOFS = ([0.28, 0.09, 0.05], [0.20, 0.11, 0.08], [0.09, 0.09, 0.1], [0.32, 0.33, 0.34])
@@ -50,61 +54,63 @@ def _facades(street) -> list[tuple[str, np.ndarray, tuple[float, float]]]:
     return facades + [brick]
 
 
-def wall(street, centre, width: float, height: float, facing: float, look) -> None:
-    """A wall rectangle ``width`` x ``height`` m about ``centre`` (x, z on the ground),
-    its normal turned ``facing`` rad about +y from +z, textured with ``look``'s tile."""
-    texture, _, tile = look
-    street.shapes.append(
-        shape(
-            "rectangle",
-            static(
-                pose(rot_y(facing), [centre[0], height / 2, centre[1]], [width / 2, height / 2, 1])
-            ),
-            scenery.facade_bsdf(texture, width, height, tile),
-        )
-    )
+class Batches:
+    """The blocks' meshes gathered by material, so that a street has one shape and one
+    BSDF per facade look, trim colour and roof colour, not one per wall and per block.
+    Each BSDF instance is a function the renderer's kernel dispatches to (and a texture it
+    loads): per-wall rectangles doubled a street's BSDFs and cost about a third more a
+    pair (benchmarks/README.md).  ``walls``: textured quads whose uvs repeat the look's
+    tile at its real size; ``solids``: box and roof meshes under one diffuse colour."""
+
+    def __init__(self):
+        self.walls: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+        self.solids: dict[tuple, list] = {}
+
+    def wall(self, centre, width: float, height: float, facing: float, look) -> None:
+        """A wall ``width`` x ``height`` m standing on the ground about ``centre`` (x, z),
+        its normal turned ``facing`` rad about +y from +z, textured with ``look``'s tile:
+        the uvs a Mitsuba rectangle has under ``textured(texture, width / tile[0],
+        height / tile[1])``, written as an OBJ's (whose v Mitsuba flips)."""
+        texture, _, tile = look
+        m = pose(rot_y(facing), [centre[0], height / 2, centre[1]], [width / 2, height / 2, 1])
+        local = np.array([[-1, -1, 0, 1], [1, -1, 0, 1], [1, 1, 0, 1], [-1, 1, 0, 1]], float)
+        su, sv = width / tile[0], height / tile[1]
+        uv = np.stack([su * (local[:, 0] + 1) / 2, 1 - sv * (local[:, 1] + 1) / 2], 1)
+        self.walls.setdefault(texture, []).append(((local @ m.T)[:, :3], uv))
+
+    def solid(self, colour, mesh) -> None:
+        self.solids.setdefault(tuple(np.round(colour, 4)), []).append(mesh)
+
+    def emit(self, street) -> None:
+        """One flat-shaded OBJ shape per material, in the order the materials came."""
+        flat = '<boolean name="face_normals" value="true"/>'
+        for k, (texture, quads) in enumerate(self.walls.items()):
+            verts = np.concatenate([q for q, _ in quads])
+            base = 4 * np.arange(len(quads))[:, None]
+            faces = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]], 1).reshape(-1, 3)
+            mesh = trimesh.Trimesh(verts, faces, process=False)
+            mesh.visual = trimesh.visual.TextureVisuals(uv=np.concatenate([u for _, u in quads]))
+            extra = street.mesh(f"walls_{k}.obj", mesh) + flat
+            street.shapes.append(shape("obj", IDENTITY, textured(texture), extra=extra))
+        for k, (colour, meshes) in enumerate(self.solids.items()):
+            extra = street.mesh(f"blocks_{k}.obj", S.merge(meshes)) + flat
+            street.shapes.append(shape("obj", IDENTITY, diffuse(colour), extra=extra))
 
 
-def _relief(street, rng, x, z, w, d, h, side: int, albedo, index: int) -> None:
+def _relief(batch: Batches, rng, x, z, w, d, h, side: int, albedo) -> None:
     """What breaks a block's box: a cornice along its street wall's top, sometimes a
     ledge over the ground floor, and on low blocks sometimes a pitched roof."""
     front = x - side * d / 2
-    trim = diffuse(np.clip(albedo * rng.uniform(0.7, 1.1), 0, 1))
+    trim = np.clip(albedo * 0.8, 0, 1)  # one trim colour a look: one BSDF
     if rng.random() < 0.7:
         depth, tall = rng.uniform(0.15, 0.45), rng.uniform(0.2, 0.5)
-        street.shapes.append(
-            shape(
-                "cube",
-                static(
-                    pose(
-                        np.eye(3),
-                        [front - side * depth / 2, h - tall / 2, z],
-                        [depth / 2, tall / 2, w / 2 + depth],
-                    )
-                ),
-                trim,
-            )
-        )
+        centre = [front - side * depth / 2, h - tall / 2, z]
+        batch.solid(trim, S.box([depth, tall, w + 2 * depth], centre))
     if rng.random() < 0.4:
-        street.shapes.append(
-            shape(
-                "cube",
-                static(pose(np.eye(3), [front - side * 0.08, STOREY + 0.6, z], [0.08, 0.1, w / 2])),
-                trim,
-            )
-        )
+        batch.solid(trim, S.box([0.16, 0.2, w], [front - side * 0.08, STOREY + 0.6, z]))
     if h < PITCHED_BELOW and rng.random() < 0.6:
         roof = S.gable_roof(d + 0.6, w + 0.4, rng.uniform(0.25, 0.6) * d)
-        roof.apply_translation([x, h, z])
-        colour = np.array(ROOFS[int(rng.integers(len(ROOFS)))]) * rng.uniform(0.8, 1.2)
-        street.shapes.append(
-            shape(
-                "obj",
-                static(np.eye(4)),
-                diffuse(np.clip(colour, 0, 1)),
-                extra=street.mesh(f"roof_{index}.obj", roof),
-            )
-        )
+        batch.solid(ROOFS[int(rng.integers(len(ROOFS)))], roof.apply_translation([x, h, z]))
 
 
 def blocks(street) -> None:
@@ -116,6 +122,7 @@ def blocks(street) -> None:
         street.photo(k, f"poster_{k}.png") for k in ("astronaut", "chelsea", "coffee", "rocket")
     ]
     relief = np.random.default_rng(np.random.SeedSequence([street.seed, 0xB10C]))
+    batch = Batches()
     count = 0
     road = street.road
     for side in (-1, 1):
@@ -129,19 +136,11 @@ def blocks(street) -> None:
             x = side * (road.half + SIDEWALK + rng.uniform(0.0, 3.0) + d / 2)
             look = brick if rng.random() < 0.25 else facades[int(rng.integers(len(facades)))]
             mid = z + w / 2
-            street.shapes.append(
-                shape(
-                    "cube",
-                    static(pose(np.eye(3), [x, h / 2, mid], [d / 2, h / 2, w / 2])),
-                    diffuse(look[1]),
-                )
-            )
+            batch.solid(look[1], S.box([d, h, w], [x, h / 2, mid]))
             front = x - side * (d / 2 + 0.01)
-            scenery.facade(
-                street, front, mid, w, h, side, scenery.facade_bsdf(look[0], w, h, look[2])
-            )
+            batch.wall((front, mid), w, h, -side * np.pi / 2, look)  # the street wall
             for end, facing in ((z - 0.01, np.pi), (z + w + 0.01, 0.0)):  # the end walls
-                wall(street, (x, end), d, h, facing, look)
+                batch.wall((x, end), d, h, facing, look)
             if rng.random() < sc.shop_probability:
                 scenery.shop_signs(street, front - side * 0.03, mid, w, side, count)
             if rng.random() < 0.2:  # a poster on the street-facing wall
@@ -159,14 +158,15 @@ def blocks(street) -> None:
                         textured(str(rng.choice(posters))),
                     )
                 )
-            _relief(street, relief, x, mid, w, d, h, side, look[1], count)
+            _relief(batch, relief, x, mid, w, d, h, side, look[1])
             count += 1
             z += w + rng.uniform(0.0, 4.0)
     street.summary["buildings"] = count
-    back_row(street, looks)
+    back_row(street, batch, looks)
+    batch.emit(street)
 
 
-def back_row(street, looks) -> None:
+def back_row(street, batch: Batches, looks) -> None:
     """Taller blocks behind the street's (own stream), so that its gaps and ends show
     buildings, not an empty plain; only their street walls are textured."""
     rng = np.random.default_rng(np.random.SeedSequence([street.seed, 0xBAC4]))
@@ -177,12 +177,6 @@ def back_row(street, looks) -> None:
             x = side * (street.road.half + SIDEWALK + BACK_ROW + rng.uniform(0, 8) + d / 2)
             look = looks[int(rng.integers(len(looks)))]
             mid = z + w / 2
-            street.shapes.append(
-                shape(
-                    "cube",
-                    static(pose(np.eye(3), [x, h / 2, mid], [d / 2, h / 2, w / 2])),
-                    diffuse(look[1]),
-                )
-            )
-            wall(street, (x - side * (d / 2 + 0.01), mid), w, h, -side * np.pi / 2, look)
+            batch.solid(look[1], S.box([d, h, w], [x, h / 2, mid]))
+            batch.wall((x - side * (d / 2 + 0.01), mid), w, h, -side * np.pi / 2, look)
             z += w + rng.uniform(0.0, 3.0)

@@ -293,21 +293,6 @@ def shop_signs(street, x: float, z: float, width: float, side: int, index: int) 
     )
 
 
-def facade_bsdf(texture: str, width: float, height: float, tile: tuple[float, float]) -> str:
-    """A facade texture repeated at its real size (``tile`` metres wide and high) over a
-    ``width`` x ``height`` m wall (rectangle uv span [0, 1] x [0, 1])."""
-    return textured(texture, width / tile[0], height / tile[1])
-
-
-def facade(street, x: float, z: float, width: float, height: float, side: int, bsdf: str) -> None:
-    """The street-facing wall of a building as its own rectangle, so its uv axes are the
-    wall's width and height (a cube face's are not)."""
-    face = rot_y(-side * np.pi / 2)
-    street.shapes.append(
-        shape("rectangle", static(pose(face, [x, height / 2, z], [width / 2, height / 2, 1])), bsdf)
-    )
-
-
 CLOUD_HEIGHT, CLOUD_TILE = 400.0, 1500.0  # metres: the deck's height, one texture tile
 
 

@@ -162,7 +162,7 @@ class SceneryConfig:
     #: estimate of a temperate year, deciduous street trees bare from November to March
     leafless_probability: float = 0.3
     #: how many trees sway in the wind: those nearest the camera ahead of it, each crown a
-    #: rigid moving object (exact).  0 by default: two cost about 1.5x a pair
+    #: rigid moving object (exact).  0 by default: two cost 1.21x a pair
     #: (benchmarks/README.md) for sub-pixel motion within a frame
     swaying_trees: int = 0
     #: their crowns' sway (degrees of amplitude about the crown's base; one strength a

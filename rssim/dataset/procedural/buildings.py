@@ -121,7 +121,7 @@ def blocks(street) -> None:
     posters = [
         street.photo(k, f"poster_{k}.png") for k in ("astronaut", "chelsea", "coffee", "rocket")
     ]
-    relief = np.random.default_rng(np.random.SeedSequence([street.seed, 0xB10C]))
+    relief = street.stream(0xB10C)
     batch = Batches()
     count = 0
     road = street.road
@@ -169,7 +169,7 @@ def blocks(street) -> None:
 def back_row(street, batch: Batches, looks) -> None:
     """Taller blocks behind the street's (own stream), so that its gaps and ends show
     buildings, not an empty plain; only their street walls are textured."""
-    rng = np.random.default_rng(np.random.SeedSequence([street.seed, 0xBAC4]))
+    rng = street.stream(0xBAC4)
     for side in (-1, 1):
         z = -60.0
         while z < 200:

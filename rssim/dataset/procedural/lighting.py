@@ -18,7 +18,7 @@ def light(street) -> str:
     (own stream) a dim sky and the street lamps as flickering area lights instead."""
     day = _daylight(street)
     li = street.cfg.lighting
-    rng = np.random.default_rng(np.random.SeedSequence([street.seed, 0x416E7]))
+    rng = street.stream(0x416E7)
     if not (li.night_probability > 0 and rng.random() < li.night_probability):
         return _image_sky(street) or day
     mains = float(rng.choice(li.mains_frequency))
@@ -63,7 +63,7 @@ def _image_sky(street) -> str | None:
     HDRI skies instead of the drawn daylight: copied into assets/, turned about the
     vertical (+y) by a random angle and scaled; None otherwise."""
     li = street.cfg.lighting
-    rng = np.random.default_rng(np.random.SeedSequence([street.seed, 0x4D8121]))
+    rng = street.stream(0x4D8121)
     if not (li.hdri_probability > 0 and rng.random() < li.hdri_probability):
         return None
     files = li.hdris()

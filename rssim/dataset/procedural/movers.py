@@ -281,7 +281,7 @@ def pedestrians(street):
         turn = math.radians(rng.uniform(-10, 10))
         jacket = diffuse(pick(CLOTHES, rng.random(3)))
         skin = skin_tone(rng)
-        looks = np.random.default_rng(np.random.SeedSequence([street.seed, 0x7A11, k]))
+        looks = street.stream(0x7A11, k)
         trousers = diffuse(pick(CLOTHES, looks.random(3)))
         hair = diffuse(pick(HAIR, looks.random(3)))
         placed_ok = mover(
@@ -329,9 +329,7 @@ def cyclists(street):
                 (metal("Al", 0.25), f"{oid}_bike.obj", bike),
                 (diffuse(pick(CLOTHES, rng.random(3))), f"{oid}_rider.obj", rider),
                 (
-                    skin_tone(
-                        np.random.default_rng(np.random.SeedSequence([street.seed, 0xC7C1, k]))
-                    ),
+                    skin_tone(street.stream(0xC7C1, k)),
                     f"{oid}_head.obj",
                     head,
                 ),

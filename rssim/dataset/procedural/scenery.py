@@ -132,7 +132,7 @@ def wind(street) -> dict:
     """The street's wind (own random stream, so the layout keeps its draws): the crowns'
     sway amplitude (radians; drawn from ``[scenery] wind_sway`` degrees), its heading and
     the stream each swaying tree's own draws come from; recorded in the summary."""
-    rng = np.random.default_rng(np.random.SeedSequence([street.seed, 0x5741D]))
+    rng = street.stream(0x5741D)
     sc = street.cfg.scenery
     sway, heading = draw(rng, sc.wind_sway), float(rng.uniform(0, 2 * np.pi))
     street.summary["wind"] = {
@@ -146,7 +146,7 @@ def season(street) -> np.random.Generator | None:
     """Whether the street's trees stand leafless (``[scenery] leafless_probability``, a
     draw of its own stream): then the stream their twigs are drawn from (`S.twigs`), else
     None.  Recorded in the summary."""
-    rng = np.random.default_rng(np.random.SeedSequence([street.seed, 0x1EAF]))
+    rng = street.stream(0x1EAF)
     bare = bool(rng.random() < street.cfg.scenery.leafless_probability)
     street.summary["leafless_trees"] = bare
     return rng if bare else None

@@ -149,12 +149,15 @@ class _Builder:
         )
         return name
 
+    def stream(self, *key: int) -> np.random.Generator:
+        """A random stream of the street's own for one kind of draw (``key``: a tag, then
+        any indices): what it draws leaves the main stream -- and so the layout, motion and
+        light -- where they were."""
+        return np.random.default_rng(np.random.SeedSequence([self.seed, *key]))
+
     def wear(self, name: str) -> np.random.Generator:
-        """The stream of a texture's weathering (``name``'s own): it leaves every other
-        draw of the street alone, so the layout, motion and light do not move with it."""
-        return np.random.default_rng(
-            np.random.SeedSequence([self.seed, 0x3EA2, zlib.crc32(name.encode())])
-        )
+        """The stream of a texture's weathering (``name``'s own)."""
+        return self.stream(0x3EA2, zlib.crc32(name.encode()))
 
     def photo(self, key: str, name: str, tint=None) -> str:
         src = A.PHOTOS[key]

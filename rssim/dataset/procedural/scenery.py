@@ -206,10 +206,10 @@ def trees(street) -> None:
                     S.rod(a, b, w, 6 if w > 0.02 else 4)
                     for a, b, w in S.twigs(bare, *limb, thick * 1.6)
                 ]
-        crown = S.leaf_cards(
+        leafy = S.leaf_cards(  # drawn in a leafless street too: the main stream keeps its place
             top + [0, r * 0.4, 0], r, int(rng.integers(250, 450)), rng.uniform(0.35, 0.6), rng
         )
-        built.append((i, top, trunk_r, branches, None if bare is not None else crown))
+        built.append((i, top, trunk_r, branches, None if bare is not None else leafy))
     swaying = _nearest_ahead(
         street, [t[1] for t in built], sc.swaying_trees if air["sway"] > 0 else 0
     )
@@ -235,8 +235,10 @@ def trees(street) -> None:
         )
         track = animated(times, [pose(m, base) for m in rots])
         upper = S.merge([S.rod(base, top, trunk_r, 10)] + branches)
-        parts = [(f"tree_{i}_wood.obj", upper, bark), (f"tree_{i}_leaves.obj", crown, leaves)]
-        for j, (name, mesh, bsdf) in enumerate(p for p in parts if p[1] is not None):
+        parts = [(f"tree_{i}_wood.obj", upper, bark)]
+        if crown is not None:
+            parts.append((f"tree_{i}_leaves.obj", crown, leaves))
+        for j, (name, mesh, bsdf) in enumerate(parts):
             mesh.apply_translation(-base)  # the crown's frame: the track's translation is its base
             street.shapes.append(
                 shape("obj", track, bsdf, sid=f"tree{i}_{j}", extra=street.mesh(name, mesh))

@@ -27,7 +27,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..colour import LUMA
 from ..errors import RssimError
 from ..layout import SPLITS, DatasetLayout
 
@@ -144,11 +143,9 @@ MIN_SIDE = 16
 
 def _grey(path: Path) -> np.ndarray:
     """(H, W) grey in [0, 1] of a PNG frame."""
-    return _to_grey(_frame(path))
+    from .metrics import to_grey
 
-
-def _to_grey(a: np.ndarray) -> np.ndarray:
-    return a[..., :3] @ np.array(LUMA) if a.ndim == 3 else a
+    return to_grey(_frame(path))
 
 
 def _frame(path: Path) -> np.ndarray:
@@ -249,13 +246,13 @@ def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
     """The instrument's figures for ``pairs`` (and the ground truth's, where present), and
     the pairs' picture figures (`metrics.image_figures`)."""
     from ..io import read_gt
-    from .metrics import image_figures, summarize_figures
+    from .metrics import image_figures, summarize_figures, to_grey
 
     measured, truth, pictures = [], [], []
     dm, mm, with_prev = 0.0, 0.0, 0
     for pair in pairs:
         rs, gs_frame = _grey(pair.rs), _frame(pair.gs)
-        gs = _to_grey(gs_frame)
+        gs = to_grey(gs_frame)
         if rs.shape != gs.shape:
             raise RssimError(
                 f"{pair.rs}: {rs.shape[1]}x{rs.shape[0]}, but its GS frame {pair.gs} is "

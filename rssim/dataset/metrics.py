@@ -39,13 +39,20 @@ from .camera_pipeline import CameraProfile, develop
 LUMA = np.array(colour.LUMA)
 
 
+def to_grey(image: np.ndarray) -> np.ndarray:
+    """(H, W, C >= 3) or (H, W) -> (H, W) float64: the luminance of the first three
+    channels, or the grey frame as it is."""
+    a = np.asarray(image, dtype=np.float64)
+    return a[..., :3] @ LUMA if a.ndim == 3 else a
+
+
 def striping_index(image: np.ndarray, reference: np.ndarray, axis: int = 0) -> float:
     """image, reference: (H, W, 3) or (H, W), any range (same for both) -> S (float)."""
     a = np.asarray(image, dtype=np.float64)
     b = np.asarray(reference, dtype=np.float64)
     if a.shape != b.shape:
         raise ValueError(f"striping_index: shapes differ {a.shape} vs {b.shape}")
-    r = (a @ LUMA - b @ LUMA) if a.ndim == 3 else a - b
+    r = to_grey(a) - to_grey(b)
     if axis == 1:
         r = r.T
     h, w = r.shape
@@ -68,8 +75,7 @@ def noise_sigma(image: np.ndarray) -> float:
     """image: (H, W, 3) or (H, W) in 8-bit levels (uint8 or float) -> Immerkaer's sigma."""
     from scipy.signal import convolve2d
 
-    a = np.asarray(image, dtype=np.float64)
-    grey = a @ LUMA if a.ndim == 3 else a
+    grey = to_grey(image)
     kernel = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], dtype=np.float64)
     response = convolve2d(grey, kernel, mode="valid")
     return float(np.sqrt(np.pi / 2) / 6 * np.abs(response).mean())
@@ -86,8 +92,7 @@ def edge_density(image: np.ndarray, threshold: float = EDGE_THRESHOLD) -> float:
     a million."""
     from skimage.filters import sobel
 
-    a = np.asarray(image, dtype=np.float64)
-    grey = a @ LUMA if a.ndim == 3 else a
+    grey = to_grey(image)
     # skimage's sobel is normalised so that a unit step gives 1/4 per axis: x4 for levels/px
     return float((sobel(grey) * 4 > threshold)[1:-1, 1:-1].mean())
 
@@ -97,8 +102,7 @@ def spectrum_slope(image: np.ndarray) -> float:
     frequency (Hann-windowed grey image, from 10 cycles per image to 0.3 cycles per
     pixel).  Natural images are near -2; flatter (closer to 0) means more fine detail,
     steeper means smoother."""
-    a = np.asarray(image, dtype=np.float64)
-    grey = a @ LUMA if a.ndim == 3 else a
+    grey = to_grey(image)
     h, w = grey.shape
     win = np.outer(np.hanning(h), np.hanning(w))
     power = np.abs(np.fft.fft2((grey - grey.mean()) * win)) ** 2
@@ -162,7 +166,7 @@ def image_figures(rs_grey: np.ndarray, gs: np.ndarray) -> dict:
     colour = None
     if gs.ndim == 3:  # area averaging is linear: the resampled colour's grey is the resampled grey
         colour = np.stack([at_figure_width(gs[..., c]) for c in range(3)], -1)
-        grey = colour @ LUMA
+        grey = to_grey(colour)
     else:
         grey = at_figure_width(gs)
     rs = at_figure_width(rs_grey)

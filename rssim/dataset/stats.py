@@ -114,7 +114,7 @@ def dataset_stats(out: Path) -> dict:
     RS/GS sharpness ratio)."""
     from ..errors import RssimError
     from ..io import read_json
-    from .metrics import LUMA, image_figures, striping_index, summarize_figures
+    from .metrics import image_figures, striping_index, summarize_figures, to_grey
 
     layout = DatasetLayout(Path(out))
     sequences = layout.complete_sequences()
@@ -137,7 +137,7 @@ def dataset_stats(out: Path) -> dict:
                     png, ref = sequence_pngs(folder.root, meta, kind, k)
                     s[kind].append(striping_index(png, ref))
                     frame[kind] = png / 255  # each PNG read once for both figures
-                s["pictures"].append(image_figures(frame["rolling"] @ LUMA, frame["global"]))
+                s["pictures"].append(image_figures(to_grey(frame["rolling"]), frame["global"]))
             motion_values([meta], "blur_px")
         except (KeyError, TypeError) as e:
             raise RssimError(

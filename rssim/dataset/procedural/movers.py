@@ -153,13 +153,7 @@ def mover(
     pos[1:] = np.cumsum((vel[1:] + vel[:-1]) / 2 * dt[:, None], 0)
     pos -= np.array([np.interp(street.t_mid, times, pos[:, c]) for c in range(3)])
     pos += start
-    cam = np.stack(
-        [
-            np.interp(times, street.camera.times, [m[c, 3] for m in street.camera.matrices])
-            for c in range(3)
-        ],
-        1,
-    )
+    cam = street.camera.positions(times)
     if np.min(np.linalg.norm((pos - cam)[:, [0, 2]], axis=1)) < clearance:
         return False  # would pass through or brush the camera
     travelled = speed * times

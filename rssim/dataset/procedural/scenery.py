@@ -249,12 +249,7 @@ def trees(street) -> None:
 def _nearest_ahead(street, tops, count: int) -> set[int]:
     """Indices of the ``count`` points nearest the camera (along the ground) at the
     sequence's middle among those ahead of it (larger z), nearest first."""
-    at = np.array(
-        [
-            np.interp(street.t_mid, street.camera.times, [m[c, 3] for m in street.camera.matrices])
-            for c in (0, 2)
-        ]
-    )
+    at = street.camera.positions(street.t_mid)[0, [0, 2]]
     ahead = [(float(np.hypot(*(t[[0, 2]] - at))), k) for k, t in enumerate(tops) if t[2] > at[1]]
     return {k for _, k in sorted(ahead)[:count]}
 

@@ -38,3 +38,10 @@ class EgoCamera:
 
     def z_at(self, t: float) -> float:
         return self.z0 + self.speed * (t - self.t_mid)
+
+    def positions(self, times) -> np.ndarray:
+        """(N, 3) world positions at ``times`` (N,), lerped between the keyframes."""
+        times = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        return np.stack(
+            [np.interp(times, self.times, [m[c, 3] for m in self.matrices]) for c in range(3)], 1
+        )

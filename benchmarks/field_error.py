@@ -1,4 +1,4 @@
-"""Field error: how far a geometry model's RS->GS field is from rssim's exact ``rs_to_gs``.
+"""Field error: how far a warped-base corrector's RS->GS field is from rssim's exact ``rs_to_gs``.
 
     python benchmarks/field_error.py --data ROOT [--split test] [--quick] [WEIGHTS ...]
 
@@ -8,8 +8,9 @@ the mean end-point error in pixels of three or more full-scale fields against th
 - ``zero``: no correction (the input);
 - ``classical``: the classical unroll's field (`jcd.unroll`'s DIS flow from the current
   frame to the previous one x the time map in frame periods x the readout ratio), which is
-  where a ``classical_velocity`` model starts;
-- each WEIGHTS file (a jcd checkpoint or weights file of a ``geometry`` model): its field.
+  where an ``unroll_velocity`` corrector starts;
+- each WEIGHTS file (a jcd checkpoint or weights file of a warped-base corrector,
+  ``own_warp`` or ``unroll_velocity``): its field.
 
 Pixels whose truth is unknown (NaN) are left out.  The study reports it beside PSNR because
 the image score mixes geometry with colour: a field closer to the truth is the part of a
@@ -29,9 +30,10 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from jcd import checkpoint  # noqa: E402
+from jcd.correctors import CorrectorConfig, OwnWarpResidual, build_model  # noqa: E402
 from jcd.data import RSCDWindows, scan  # noqa: E402
 from jcd.evaluate import forward_padded  # noqa: E402
-from jcd.model import JCD  # noqa: E402
+from jcd.model import JCD, JCDConfig  # noqa: E402
 
 
 def end_point_error(field: torch.Tensor, truth: torch.Tensor) -> tuple[float, int]:
@@ -57,13 +59,15 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     a = ap.parse_args()
     models: dict[str, JCD] = {
-        # a fresh classical_velocity model's field is the classical unroll's (tested)
-        "classical": JCD(width=0.25, single_warp=True, geometry=True, classical_velocity=True)
+        # a fresh unroll_velocity corrector's field is the classical unroll's (tested)
+        "classical": build_model(
+            JCDConfig(width=0.25, single_warp=True), CorrectorConfig(base="unroll_velocity")
+        )
     }
     for w in a.weights:
         m = checkpoint.model_from(checkpoint.load(w), w)
-        if not m.config.geometry:
-            sys.exit(f"{w}: not a geometry model (it has no field to score)")
+        if not isinstance(m, OwnWarpResidual):
+            sys.exit(f"{w}: not a warped-base corrector (it has no field to score)")
         models[w.stem] = m.eval()
     windows = RSCDWindows(scan(a.data, a.split, "bsrscd"), frames=2)
     n = min(len(windows), 4) if a.quick else len(windows)

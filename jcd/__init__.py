@@ -4,6 +4,7 @@ Public names (``from jcd import JCD``), loaded on first use so that ``jcd --help
 not import torch:
 
 * model: `JCD`, `JCDConfig`, `parameter_count`; operators `correlation`, `forward_warp`
+* rssim's correctors around it: `CorrectorConfig`, `build_model`
 * training: `load_config`, `Config`; losses `JCDLoss`, `LossConfig`
 * data: `scan`, `RSCDWindows`, `time_map`
 * metrics: `psnr`, `ssim`, `LPIPS`, `to_uint8`
@@ -27,6 +28,8 @@ _EXPORTS = {
     "JCD": "model",
     "JCDConfig": "model",
     "parameter_count": "model",
+    "CorrectorConfig": "correctors",
+    "build_model": "correctors",
     "correlation": "ops",
     "forward_warp": "ops",
     "load_config": "config",

@@ -1,14 +1,17 @@
 """Checkpoints: atomic writes and architecture checks.
 
 A checkpoint is a ``torch.save`` dict: {"format": "jcd-2", "model_config" (the JCDConfig
-fields), "model" (the state dict of `jcd.model.JCD`, rssim's own parameter names),
+fields), "corrector" (the CorrectorConfig fields; absent: JCD as published), "model" (the
+state dict of `jcd.model.JCD`, rssim's own parameter names; a corrector's is the same),
 "optimizer", "scheduler", "step", "epoch", "batch_in_epoch", "config" (the training
 config's text)}.  No RNG state is stored: data order and crops are functions of
 (seed, epoch, item) and the model has no stochastic layers (jcd.train).  A weights file
 (`save_weights`) holds only "model_config" and "model", in half precision (or float32, as
 `jcd.official` writes converted official weights).  "jcd-1" files come from rssim < 0.3, whose
 ``JCD`` was another network (two flow estimators, other widths and decoder); they are
-refused with a line that says so.
+refused with a line that says so.  "jcd-2" files of rssim <= 0.5 hold the correctors in
+"model_config" (``geometry``, ``identity_init``, ...): they load as the corrector they were
+(`jcd.correctors.split_old_model_config`).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import torch
 
 from strictconf import ConfigError, build
 
+from .correctors import CorrectorConfig, build_model, corrector_of, split_old_model_config
 from .model import JCD, JCDConfig
 
 FORMAT = "jcd-2"
@@ -94,13 +98,22 @@ def load(path: str | Path) -> dict:
 
 def model_from(state: dict, path: str | Path = "checkpoint") -> JCD:
     """Rebuild the model a checkpoint was trained with and load its weights."""
+    model_config, corrector = state["model_config"], state.get("corrector", {})
+    old = "corrector" not in state  # rssim <= 0.5 kept the correctors in model_config
+    if old:
+        model_config, corrector = split_old_model_config(model_config)
+    if not isinstance(corrector, dict):
+        raise CheckpointError(f"{path}: not a complete jcd checkpoint ('corrector' is no table)")
     try:  # checked before anything is built: a file's width could ask for petabytes
-        cfg = build(JCDConfig, state["model_config"], f"{path} model_config")
+        cfg = build(JCDConfig, model_config, f"{path} model_config")
+        options = build(CorrectorConfig, corrector, f"{path} corrector")
     except ConfigError as e:
         raise CheckpointError(str(e))
-    if cfg.problem():
-        raise CheckpointError(f"{path} model_config: {cfg.problem()}")
-    model = JCD(cfg)
+    for table, problem in (("model_config", cfg.problem()), ("corrector", options.problem())):
+        if problem:
+            retrain = " (written by rssim <= 0.5 with switches no corrector has: retrain it)"
+            raise CheckpointError(f"{path} {table}: {problem}{retrain if old else ''}")
+    model = build_model(cfg, options)
     load_weights(model, state["model"], path)
     return model
 
@@ -123,7 +136,7 @@ def save_weights(path: Path, model: JCD, dtype: torch.dtype = torch.float16) -> 
     save(
         path,
         {
-            "model_config": model_config_dict(model),
+            **architecture(model),
             "model": {
                 k: v.detach().to(dtype) if v.is_floating_point() else v
                 for k, v in model.state_dict().items()
@@ -132,5 +145,9 @@ def save_weights(path: Path, model: JCD, dtype: torch.dtype = torch.float16) -> 
     )
 
 
-def model_config_dict(model: JCD) -> dict:
-    return dataclasses.asdict(model.config)
+def architecture(model: JCD) -> dict:
+    """What rebuilds ``model`` (`model_from`): its "model_config" and "corrector" tables."""
+    return {
+        "model_config": dataclasses.asdict(model.config),
+        "corrector": dataclasses.asdict(corrector_of(model)),
+    }

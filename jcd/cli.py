@@ -19,6 +19,11 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+#: `jcd.correctors.readout_ratio_readers()`, written out so that --help does not import
+#: torch (a test checks that the two agree)
+READOUT_RATIO_READERS = "base = unroll, base = unroll_velocity, time_in_frame_periods"
+
+
 def _readout_ratio(text: str) -> float:
     """Readout span over frame period: a finite number in [0, 2]."""
     try:
@@ -67,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=1.0,
         metavar="R",
         help="readout span / frame period of sequences without meta.json (default 1.0; "
-        "read by models with classical_base)",
+        f"read by the correctors {READOUT_RATIO_READERS})",
     )
     s = sub.add_parser(
         "study", help="train arms alike on different data, score every arm on every test set"
@@ -98,8 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=_readout_ratio,
         default=1.0,
         metavar="R",
-        help="readout span / frame period of the camera (default 1.0; read by models "
-        "with classical_base)",
+        help="readout span / frame period of the camera (default 1.0; read by the "
+        f"correctors {READOUT_RATIO_READERS})",
     )
     i.add_argument("--no-progress", action="store_true")
     u = sub.add_parser(

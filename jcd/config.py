@@ -1,9 +1,11 @@
 """Typed training configuration, read from TOML, YAML or JSON by `strictconf` (unknown keys
 and values of the wrong type are one-line errors).
 
-    [model]  width, no_middle_stream, no_dcn, single_warp, identity_init, geometry,
-             classical_base, max_displacement (`jcd.model.JCDConfig`)
-    [loss]   charbonnier_weight, perceptual_weight, variation_weight, displacement_weight
+    [model]  width, no_middle_stream, no_dcn, single_warp (`jcd.model.JCDConfig`: the
+             published JCD and its ablations)
+    [corrector]  base, max_displacement, time_in_frame_periods, displacement_weight
+             (`jcd.correctors.CorrectorConfig`: rssim's correctors around it)
+    [loss]   charbonnier_weight, perceptual_weight, variation_weight
     [data]   root, layout, split, crop, batch_size, workers
     [train]  epochs, lr, lr_min, warmup_steps (the learning rate rises linearly from
              lr / warmup_steps to lr over them, then follows the cosine), grad_clip, seed,
@@ -25,6 +27,7 @@ from pathlib import Path
 from strictconf import ConfigError, build, read_mapping
 
 from .conventions import LAYOUTS
+from .correctors import CorrectorConfig, moved_key
 from .losses import LossConfig
 from .model import JCDConfig
 
@@ -103,6 +106,7 @@ class TrainConfig:
 @dataclass(frozen=True)
 class Config:
     model: JCDConfig = field(default_factory=JCDConfig)
+    corrector: CorrectorConfig = field(default_factory=CorrectorConfig)
     loss: LossConfig = field(default_factory=LossConfig)
     data: DataConfig = field(default_factory=DataConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
@@ -110,11 +114,7 @@ class Config:
     def validate(self, where: str) -> None:
         checks = [
             (not self.model.problem(), f"model: {self.model.problem()}"),
-            (
-                self.loss.displacement_weight == 0 or self.model.geometry,
-                "loss.displacement_weight supervises the geometry option's field: set "
-                "model.geometry = true or the weight to 0",
-            ),
+            (not self.corrector.problem(), f"corrector: {self.corrector.problem()}"),
             (
                 all(src.layout in LAYOUTS for src in self.data.source_list()),
                 f"data layouts must be one of {', '.join(LAYOUTS)}",
@@ -160,7 +160,10 @@ class Config:
 
 
 def load_config(path: str | Path) -> Config:
-    cfg = build(Config, read_mapping(path), str(path))
+    tables = read_mapping(path)
+    if moved_key(tables):
+        raise ConfigError(f"{path}: {moved_key(tables)}")
+    cfg = build(Config, tables, str(path))
     cfg.validate(str(path))
     return cfg
 

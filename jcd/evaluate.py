@@ -75,7 +75,7 @@ def evaluate(
     (`jcd.unroll`, scored on ``unroll_window``-frame windows as a model of that many frames
     would be) -- on ``data``; writes results.md and results.csv into ``out``.
     ``readout_direction``, ``readout_ratio``: for sequences whose files record none
-    (Fastec-RS, pairs; the ratio reaches models with ``classical_base``)."""
+    (Fastec-RS, pairs; the ratio reaches the correctors that read it, `jcd.correctors`)."""
     device = resolve_device(device)
     model, name = corrector(ckpt, unroll_ratio, device, unroll_window)
     dataset = RSCDWindows(

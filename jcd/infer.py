@@ -89,7 +89,7 @@ def infer(
 ) -> list[Path]:
     """Restore every frame of ``src`` with ``ckpt``'s model (or, with ``unroll_ratio``,
     the classical unroll) into ``out``; ``readout_ratio``: the camera's (models with
-    ``classical_base`` read it)."""
+    correctors read it, `jcd.correctors`)."""
     from tqdm import tqdm
 
     device = resolve_device(device)

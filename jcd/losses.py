@@ -9,8 +9,9 @@
 
 and rssim's term, off by default: ``displacement_weight`` x the Charbonnier distance
 between each displacement field and rssim's ``rs_to_gs`` ground truth at its scale
-(average-pooled, divided by the scale), over the pixels where the ground truth is known
-(the geometry option, whose fields are geometric at every scale).
+(average-pooled, divided by the scale), over the pixels where the ground truth is known.
+Its weight is a corrector option (`jcd.correctors`: only warped bases' fields are
+geometric at every scale).
 
 coarse targets by 2x2 average pooling.  VGG19 weights come from torchvision's local
 cache only; without them `VGGPerceptual` raises `WeightsUnavailable` and the config must
@@ -93,16 +94,16 @@ class LossConfig:
     charbonnier_weight: float = 10.0
     perceptual_weight: float = 1.0
     variation_weight: float = 0.1
-    displacement_weight: float = 0.0
 
 
 class JCDLoss(nn.Module):
     """outputs: the model's dict; target: (B, 3, H, W); rs_to_gs: (B, 2, H, W) or None.
+    ``displacement_weight``: the corrector's (`jcd.correctors.CorrectorConfig`).
     Returns (total, parts dict)."""
 
-    def __init__(self, cfg: LossConfig = LossConfig()):
+    def __init__(self, cfg: LossConfig = LossConfig(), displacement_weight: float = 0.0):
         super().__init__()
-        self.cfg = cfg
+        self.cfg, self.displacement_weight = cfg, displacement_weight
         self.perceptual = VGGPerceptual() if cfg.perceptual_weight > 0 else None
 
     def forward(self, outputs: dict, target: torch.Tensor, rs_to_gs: torch.Tensor | None = None):
@@ -121,12 +122,12 @@ class JCDLoss(nn.Module):
                 parts["perceptual"] = parts["perceptual"] + self.perceptual(img, t)
         for d in outputs["displacements"]:
             parts["variation"] = parts["variation"] + variation(d)
-            if self.cfg.displacement_weight > 0 and rs_to_gs is not None:
+            if self.displacement_weight > 0 and rs_to_gs is not None:
                 parts["displacement"] = parts["displacement"] + displacement_error(d, rs_to_gs)
         total = (
             self.cfg.charbonnier_weight * parts["charbonnier"]
             + self.cfg.perceptual_weight * parts["perceptual"]
             + self.cfg.variation_weight * parts["variation"]
-            + self.cfg.displacement_weight * parts["displacement"]
+            + self.displacement_weight * parts["displacement"]
         )
         return total, {k: float(v.detach() if torch.is_tensor(v) else v) for k, v in parts.items()}

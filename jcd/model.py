@@ -8,13 +8,11 @@ splatting; a residual-dense deblurring stream on the current frame; deformable-a
 fusion and a coarse-to-fine decoder with images at 1/4, 1/2 and full scale.  Parameter
 shapes equal the official ones (`jcd.official` converts its checkpoints).
 
-rssim's deviations are named options of `JCDConfig`, off by default: ``identity_init``
-(each image is a residual on the current RS frame, with the residual heads at zero, so a
-fresh model is the identity), ``width`` (every channel count scaled, for tiny models), and
-the geometry options (``geometry``: each image is a residual on the current frame warped
-by the model's own displacement field; ``classical_velocity``: that field starts at the
-classical unroll's DIS flow and the network learns its correction; ``classical_base``: on
-the classical unroll of `jcd.unroll`; ``max_displacement``: the cost volumes' range).
+`JCDConfig` holds the paper's three ablations and ``width`` (every channel count scaled,
+for tiny models; 1 is published).  rssim's correctors (a residual on a base image, a
+field that starts at the classical unroll, ...) are subclasses in `jcd.correctors`; they
+change the three methods marked "corrector hook" and nothing else, so this module reads
+line by line against the authors' ``model/JCD.py``.
 
 Shapes: B batch, H x W the input size (multiples of 4), c = (32, 64, 128) * width.
 """
@@ -28,13 +26,11 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from .ops import backward_warp, correlation, deform_conv3x3, forward_warp
+from .ops import correlation, deform_conv3x3, forward_warp
 
 M = TypeVar("M", bound=nn.Module)
 
 MAX_DISP = 4
-#: the widest cost volume jcd builds ((2 * 16 + 1)^2 channels)
-MAX_DISP_LIMIT = 16
 DCN_GROUPS = 8
 #: the widest model jcd builds (4x the published channels, ~120 M parameters)
 MAX_WIDTH = 4.0
@@ -112,55 +108,37 @@ class DenseStack(nn.Module):
 class FlowDecoder(nn.Module):
     """Velocity between two frames from cost volumes alone, one module for both neighbours.
 
-    forward(a2, b2, a4, b4, prior=None): frame a's and b's features at 1/2 (B, c1, H/2, W/2)
-    and 1/4 (B, c2, H/4, W/4); the cost volumes correlate b with a shifted.  ``prior``
-    (geometric only): a full-scale velocity (B, 2, H, W), the flow from b to a, that the
-    decoder refines, as PWC-Net refines a coarser level's: a's features are warped by it
-    before the cost volumes (which then hold the residual motion) and it is added to each
-    output (pooled and scaled to its level), so zero heads return the prior.  Returns velocities
+    forward(a2, b2, a4, b4): frame a's and b's features at 1/2 (B, c1, H/2, W/2) and 1/4
+    (B, c2, H/4, W/4); the cost volumes correlate b with a shifted.  Returns velocities
     (B, 2, H, W), (B, 2, H/2, W/2), (B, 2, H/4, W/4) in pixels of their scale per unit of
     the time map, except the full-scale one: as published it is the 1/2-scale field
     upsampled (nearest) and *not* doubled, so it is half the geometric motion at full
-    scale; the network learns its warps with that field.  ``geometric`` (the geometry
-    option, whose base image is warped by it) upsamples bilinearly and doubles it.
+    scale; the network learns its warps with that field.  ``max_disp``: the 1/4-scale cost
+    volume's range in cells (published 4: +-16 px); the 1/2 level keeps the published 4
+    (it refines the upsampled coarse field locally).
     """
 
-    def __init__(self, width: float, max_disp: int = MAX_DISP, geometric: bool = False):
+    def __init__(self, width: float, max_disp: int = MAX_DISP):
         super().__init__()
-        self.max_disp, self.geometric = max_disp, geometric
+        self.max_disp = max_disp
         self.dense4 = DenseStack((2 * max_disp + 1) ** 2, _scaled(FLOW_WIDTHS_4, width))
         self.flow4 = conv(self.dense4.channels, 2)
         self.upflow4 = nn.ConvTranspose2d(2, 2, 4, 2, 1)
         self.upfeat4 = nn.ConvTranspose2d(self.dense4.channels, 2, 4, 2, 1)
-        # the 1/2 level refines the upsampled coarse field locally: the published range
         self.dense2 = DenseStack((2 * MAX_DISP + 1) ** 2 + 2 + 2, _scaled(FLOW_WIDTHS_2, width))
         self.flow2 = conv(self.dense2.channels, 2)
 
-    def forward(self, a2, b2, a4, b4, prior: torch.Tensor | None = None):
-        if prior is not None and not self.geometric:
-            raise ValueError("a prior velocity needs the geometric decoder")
-        p1: torch.Tensor | float = 0.0
-        p2: torch.Tensor | float = 0.0
-        p4: torch.Tensor | float = 0.0
-        if prior is not None:
-            p1, p2, p4 = prior, F.avg_pool2d(prior, 2) / 2, F.avg_pool2d(prior, 4) / 4
-            # a(x + p) lines up with b(x): backward_warp samples at x - d
-            a2, a4 = backward_warp(a2, -p2), backward_warp(a4, -p4)
+    def forward(self, a2, b2, a4, b4):
+        v2, v4 = self.half_and_quarter(a2, b2, a4, b4)
+        return F.interpolate(v2, scale_factor=2, mode="nearest"), v2, v4
+
+    def half_and_quarter(self, a2, b2, a4, b4) -> tuple[torch.Tensor, torch.Tensor]:
+        """The 1/4 level's velocity, then the 1/2 level's refinement of it upsampled."""
         x = self.dense4(_cost(b4, a4, self.max_disp))
         v4 = self.flow4(x)
         up = self.upflow4(v4)
         x = self.dense2(torch.cat([_cost(b2, a2, MAX_DISP), self.upfeat4(x), up], 1))
-        v2 = self.flow2(x) + 2.0 * up
-        if self.geometric:
-            v1 = 2.0 * F.interpolate(v2, scale_factor=2, mode="bilinear")
-            return v1 + p1, v2 + p2, v4 + p4
-        return F.interpolate(v2, scale_factor=2, mode="nearest"), v2, v4
-
-    def zero_(self) -> None:
-        """Zero the velocity heads: a zero field until training moves them."""
-        for head in (self.flow4, self.flow2, self.upflow4):
-            nn.init.zeros_(head.weight)
-            nn.init.zeros_(head.bias)  # type: ignore[arg-type]  # all three have one
+        return self.flow2(x) + 2.0 * up, v4
 
 
 def _cost(a: torch.Tensor, b: torch.Tensor, max_disp: int) -> torch.Tensor:
@@ -257,50 +235,18 @@ class JCDConfig:
     """Architecture switches.  ``JCDConfig()`` is the published model.
 
     no_middle_stream, no_dcn, single_warp: the paper's ablations (w/o ms, w/o dcn, w/o bs).
-    identity_init: rssim's option; each image is the current RS frame (average-pooled to
-    its scale) plus a residual whose head starts at zero, so a fresh model returns its
-    input (a fresh published model starts several dB below the identity).
-    geometry: rssim's geometry option; each image is the current RS frame (pooled to its
-    scale) backward-warped by the model's displacement field (the mean over neighbours;
-    full scale: the 1/2 field upsampled bilinearly and doubled), plus a residual.  The
-    velocity and residual heads start at zero, so a fresh model is the identity; the
-    field can be supervised by rssim's ``rs_to_gs`` (loss.displacement_weight).
-    classical_base: each image is the classical unroll (`jcd.unroll`, with each sample's
-    readout ratio) of the current frame plus a residual (heads at zero: a fresh model is
-    the classical unroll).  Excludes ``geometry``.
-    classical_velocity: with ``geometry``, the velocity starts at OpenCV's DIS flow between
-    the frames (`jcd.unroll.flow_batch`, px per frame period, so the time map is in frame
-    periods as with ``frame_time``) and the flow decoder learns its correction on features
-    aligned by it: a fresh model is the classical unroll done by the model's own warp, and
-    the supervision (rs_to_gs) teaches what DIS and constant velocity get wrong.
-    frame_time: the time map in frame periods, ``readout_ratio x`` the published one, so
-    that a velocity is the motion over one frame period whatever the camera's readout
-    (the published map is normalised over the readout: one camera's units).
-    max_displacement: the 1/4-scale cost volume's range in cells (published 4: +-16 px);
-    the 1/2-scale one keeps the published 4 (it refines the upsampled coarse field).
+    width: every channel count scaled (1: published).
     """
 
     width: float = 1.0
     no_middle_stream: bool = False
     no_dcn: bool = False
     single_warp: bool = False
-    identity_init: bool = False
-    geometry: bool = False
-    classical_base: bool = False
-    classical_velocity: bool = False
-    frame_time: bool = False
-    max_displacement: int = MAX_DISP
 
     def problem(self) -> str | None:
         """What makes this config unbuildable (checked before any layer is built), or None."""
         if not 0 < self.width <= MAX_WIDTH:
             return f"width must be in (0, {MAX_WIDTH:g}], got {self.width}"
-        if self.geometry and self.classical_base:
-            return "geometry and classical_base are two bases: choose one"
-        if self.classical_velocity and not self.geometry:
-            return "classical_velocity refines the geometry option's field: set geometry = true"
-        if not 1 <= self.max_displacement <= MAX_DISP_LIMIT:
-            return f"max_displacement must be in [1, {MAX_DISP_LIMIT}], got {self.max_displacement}"
         return None
 
     def channels(self) -> tuple[int, int, int]:
@@ -315,13 +261,13 @@ class JCDConfig:
 class JCD(nn.Module):
     """Joint RS correction and deblurring.
 
-    forward(frames, time_map):
+    forward(frames, time_map, readout_ratio=None):
       frames: (B, 3, 3, H, W) RS frames (previous, current, next), RGB in [0, 1]; with
       ``single_warp`` also (B, 2, 3, H, W) (previous, current): the next frame is unused;
       time_map: (B, 1, H, W) each row's readout time normalised over the full frame,
       ``row / (H_full - 1) - 0.5`` for a top-to-bottom scan, built before cropping;
-      readout_ratio: (B,) readout span / frame period of each sample's camera, read only
-      by ``classical_base``, ``classical_velocity`` and ``frame_time`` (None: 1.0).
+      readout_ratio: (B,) readout span / frame period of each sample's camera; the
+      published model ignores it (some correctors read it; None: 1.0).
     Returns a dict:
       "images": [(B, 3, H, W), (B, 3, H/2, W/2), (B, 3, H/4, W/4)], the GS sharp estimate
       of the current frame, finest first;
@@ -338,9 +284,7 @@ class JCD(nn.Module):
         c = cfg.channels()
         self.streams = 2 if cfg.single_warp else 3
         self.encoder = Encoder(c)
-        self.flow = FlowDecoder(cfg.width, cfg.max_displacement, geometric=cfg.geometry)
-        if cfg.geometry:
-            self.flow.zero_()
+        self.flow = self.flow_decoder()
         self.deblur = (
             None if cfg.no_middle_stream else DeblurStream(c[2], max(8, int(round(64 * cfg.width))))
         )
@@ -360,16 +304,6 @@ class JCD(nn.Module):
         )
         self.dec1 = res_stack(c[0] + 3)
         self.out1 = conv(c[0] + 3, 3)
-        if self.residual_base:
-            for head in (self.out4, self.out2, self.out1):
-                nn.init.zeros_(head.weight)
-                nn.init.zeros_(head.bias)  # type: ignore[arg-type]  # conv() always has one
-
-    @property
-    def residual_base(self) -> bool:
-        """Whether each image is a residual on a base image (heads start at zero)."""
-        c = self.config
-        return c.identity_init or c.geometry or c.classical_base
 
     @property
     def frames_needed(self) -> int:
@@ -393,28 +327,21 @@ class JCD(nn.Module):
         frames = frames[:, :n]
         f1, f2, f4 = self.encoder(frames.reshape(b * n, 3, h, w))
         f1, f2, f4 = (f.reshape(b, n, *f.shape[1:]) for f in (f1, f2, f4))
-        cfg = self.config
-        tm1 = time_map  # the displacements' time; the classical base reads the published map
-        if (cfg.frame_time or cfg.classical_velocity) and readout_ratio is not None:
-            tm1 = time_map * readout_ratio.to(time_map).view(-1, 1, 1, 1)
+        tm1 = self.displacement_time(time_map, readout_ratio)
         # the official code resizes the map bilinearly: the same as pooling a linear ramp
         tm2, tm4 = F.avg_pool2d(tm1, 2), F.avg_pool2d(tm1, 4)
 
         warps1, warps2, warps4, disps = [], [], [], []
-        for a, nb in [(0, 1)] + ([] if cfg.single_warp else [(1, 2)]):  # (prev, cur), (cur, next)
-            prior = None
-            if cfg.classical_velocity:
-                from .unroll import flow_batch
-
-                prior = flow_batch(frames[:, nb], frames[:, a])
-            v1, v2, v4 = self.flow(f2[:, a], f2[:, nb], f4[:, a], f4[:, nb], prior)
+        for a, nb in [(0, 1)] + ([] if self.config.single_warp else [(1, 2)]):
+            # (prev, cur), (cur, next)
+            v1, v2, v4 = self.velocities(frames, f2, f4, a, nb)
             d1, d2, d4 = v1 * tm1, v2 * tm2, v4 * tm4
             warps1.append(forward_warp(f1[:, 1], d1))
             warps2.append(forward_warp(f2[:, 1], d2))
             warps4.append(forward_warp(f4[:, 1], d4))
             disps += [d1, d2, d4]
 
-        base = self._base(frames, time_map, disps, readout_ratio)
+        base = self.base_images(frames, time_map, disps, readout_ratio)
         middle4 = f4[:, 1] if self.deblur is None else self.deblur(f4[:, 1])
         x4 = self.dec4(self.fuse4(_streams(warps4, middle4)))
         img4 = base[2] + self.out4(x4)
@@ -426,20 +353,23 @@ class JCD(nn.Module):
         img1 = base[0] + self.out1(x1)
         return {"images": [img1, img2, img4], "displacements": disps}
 
-    def _base(self, frames, time_map, disps, readout_ratio) -> tuple:
-        """The images the residual heads add to, finest first (zeros as published)."""
-        cfg, cur = self.config, frames[:, 1]
-        if cfg.classical_base:
-            from .unroll import unroll_batch
+    # -- corrector hooks: published behaviour here, rssim's correctors override them --
 
-            cur = unroll_batch(frames[:, 0], cur, time_map, readout_ratio)
-        if cfg.geometry:
-            per_scale = len(disps) // 3
-            fields = [sum(disps[k::3]) / per_scale for k in range(3)]  # neighbours' mean
-            pooled = (cur, F.avg_pool2d(cur, 2), F.avg_pool2d(cur, 4))
-            return tuple(backward_warp(img, d) for img, d in zip(pooled, fields))
-        if self.residual_base:
-            return cur, F.avg_pool2d(cur, 2), F.avg_pool2d(cur, 4)
+    def flow_decoder(self) -> FlowDecoder:
+        """The flow decoder, built between the encoder and the deblurring stream (the
+        parameters' init order, so the same seed gives the same weights)."""
+        return FlowDecoder(self.config.width)
+
+    def displacement_time(self, time_map: torch.Tensor, readout_ratio) -> torch.Tensor:
+        """The time a velocity is multiplied by: (B, 1, H, W), the published map."""
+        return time_map
+
+    def velocities(self, frames, f2, f4, a: int, nb: int) -> tuple:
+        """Velocities (finest first) between frame ``a`` and its neighbour ``nb``."""
+        return self.flow(f2[:, a], f2[:, nb], f4[:, a], f4[:, nb])
+
+    def base_images(self, frames, time_map, disps, readout_ratio) -> tuple:
+        """The images the output heads add to, finest first: none as published."""
         return 0, 0, 0
 
 

@@ -164,7 +164,7 @@ class Study:
         return self.out / "arms" / arm.name
 
     def train_arm(
-        self, arm: Arm, steps: int, folder: Path, model_overrides: dict | None = None
+        self, arm: Arm, steps: int, folder: Path, corrector_overrides: dict | None = None
     ) -> Path:
         """Train ``arm`` for ``steps`` into ``folder`` (resuming a partial run); returns weights.pt."""
         import dataclasses
@@ -194,8 +194,9 @@ class Study:
         cfg = dataclasses.replace(
             cfg, train=dataclasses.replace(cfg.train, seed=self.cfg.study.seed)
         )
-        if model_overrides:
-            cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, **model_overrides))
+        if corrector_overrides:
+            corrector = dataclasses.replace(cfg.corrector, **corrector_overrides)
+            cfg = dataclasses.replace(cfg, corrector=corrector)
         folder.mkdir(parents=True, exist_ok=True)
         config_path = (
             folder.parent / f"{folder.name}.toml"
@@ -292,7 +293,7 @@ class Study:
             first = self.scored_arms[0]
             ablation = self.out / "arms" / f"{first.name}__default_init"
             self.train_arm(
-                first, self.cfg.study.identity_ablation_steps, ablation, {"identity_init": False}
+                first, self.cfg.study.identity_ablation_steps, ablation, {"base": "published"}
             )
         scores = {
             (a, t.name): self.score(a, w, t)

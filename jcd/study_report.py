@@ -108,21 +108,22 @@ def write_report(study, scores: dict, ablation: Path | None) -> Path:
 
 def _model_line(study) -> str:
     m, d = study.cfg.training.model, study.cfg.training.data
+    base = study.cfg.training.corrector.base
     return (
-        f"JCD width {m.width:g}{', single warp' if m.single_warp else ''}, {d.crop[0]}x{d.crop[1]} crops, "
-        f"batch {d.batch_size}"
+        f"JCD width {m.width:g}{', single warp' if m.single_warp else ''}, corrector base {base}, "
+        f"{d.crop[0]}x{d.crop[1]} crops, batch {d.batch_size}"
     )
 
 
 def _own_tables(study) -> list[str]:
-    """One line per arm whose [[arms]] entry sets its own model or loss keys."""
+    """One line per arm whose [[arms]] entry sets its own model, corrector or loss keys."""
     lines = [
         f"- {a.name}: "
-        + ", ".join(f"{k} = {v}" for table in (a.model, a.loss) for k, v in table.items())
+        + ", ".join(f"{k} = {v}" for table in a.own_tables().values() for k, v in table.items())
         for a in study.scored_arms
-        if a.model or a.loss
+        if any(a.own_tables().values())
     ]
-    return ["Arms with their own model or loss keys:", "", *lines, ""] if lines else []
+    return ["Arms with their own model, corrector or loss keys:", "", *lines, ""] if lines else []
 
 
 def _plt():

@@ -27,9 +27,9 @@ from torch.utils.data import DataLoader, DistributedSampler
 
 from . import checkpoint
 from .config import Config, TrainConfig, load_config, resolve_device
+from .correctors import build_model
 from .data import Mixture, RSCDWindows, WeightedDistributedSampler, scan
 from .losses import JCDLoss, WeightsUnavailable
-from .model import JCD
 
 SCALARS = ("step", "epoch", "lr", "loss", "psnr")
 
@@ -169,7 +169,7 @@ def _save(path: Path, model, opt, sched, pos: Position, config_path: Path) -> No
     checkpoint.save(
         path,
         {
-            "model_config": checkpoint.model_config_dict(model),
+            **checkpoint.architecture(model),
             "model": model.state_dict(),
             "optimizer": opt.state_dict(),
             "scheduler": sched.state_dict(),
@@ -214,7 +214,7 @@ def train(
     dataset, sampler, loader = build_loader(cfg, rank, world)
     steps_per_epoch = len(loader)
 
-    model = JCD(cfg.model)
+    model = build_model(cfg.model, cfg.corrector)
     if cfg.train.init and not resume:
         init = Path(cfg.train.init)
         checkpoint.load_weights(
@@ -225,7 +225,7 @@ def train(
         )
     model = model.to(device)
     try:
-        criterion = JCDLoss(cfg.loss).to(device)
+        criterion = JCDLoss(cfg.loss, cfg.corrector.displacement_weight).to(device)
     except WeightsUnavailable as e:
         raise TrainError(str(e))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.train.lr)

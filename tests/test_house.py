@@ -167,3 +167,17 @@ def test_the_gpu_check_skips_in_one_line_without_cuda():
     assert p.returncode == 0
     assert p.stderr.strip().splitlines() == [p.stderr.strip()] and "skipped" in p.stderr
     assert json.loads(p.stdout.strip().splitlines()[-1])["skipped"] is True
+
+
+def test_the_published_model_imports_no_corrector():
+    """jcd/model.py is JCD as published: neither it nor anything it imports, at any depth,
+    is the correctors' module (they build on it, never the other way)."""
+    modules = _modules()
+    seen: set[str] = set()
+    todo = ["jcd.model"]
+    while todo:
+        name = todo.pop()
+        if name not in seen:
+            seen.add(name)
+            todo += _imports(name, modules[name], modules)
+    assert "jcd.correctors" not in seen, sorted(seen)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import shutil
 from pathlib import Path
 
@@ -13,6 +14,7 @@ from PIL import Image
 
 from jcd import checkpoint
 from jcd.cli import main
+from jcd.correctors import CorrectorConfig, build_model
 from jcd.data import RSCDWindows, scan
 from jcd.model import JCD, JCDConfig
 from jcd.train import train
@@ -33,7 +35,7 @@ def make_pairs(root: Path, seqs: int = 3, h: int = 32, w: int = 32) -> Path:
 
 def test_single_warp_forward_on_two_frames_equals_any_third():
     torch.manual_seed(0)
-    model = JCD(JCDConfig(width=0.25, single_warp=True, identity_init=False)).eval()
+    model = JCD(JCDConfig(width=0.25, single_warp=True)).eval()
     frames = torch.rand(1, 3, 3, 32, 32)
     tm = torch.linspace(-0.5, 0.5, 32).view(1, 1, 32, 1).expand(1, 1, 32, 32)
     with torch.no_grad():
@@ -47,12 +49,13 @@ def test_single_warp_forward_on_two_frames_equals_any_third():
 
 
 def test_a_fresh_model_returns_its_input():
-    """identity_init: residual heads start at zero, so the untrained model is the identity at
-    every scale; the published model (the default) is not."""
+    """The identity corrector: residual heads start at zero, so the untrained model is the
+    identity at every scale; the published model (the default) is not."""
     torch.manual_seed(0)
     frames = torch.rand(2, 3, 3, 32, 32)
     tm = torch.zeros(2, 1, 32, 32)
-    images = JCD(JCDConfig(width=0.25, identity_init=True))(frames, tm)["images"]
+    identity = build_model(JCDConfig(width=0.25), CorrectorConfig(base="identity"))
+    images = identity(frames, tm)["images"]
     cur = frames[:, 1]
     assert torch.equal(images[0], cur)
     assert torch.allclose(images[1], torch.nn.functional.avg_pool2d(cur, 2))
@@ -70,7 +73,9 @@ def test_pairs_layout_is_read_and_scored(tmp_path, capsys):
         0.5
     )  # bottom_to_top: the top line is read last
     two = tmp_path / "two.pt"
-    checkpoint.save_weights(two, JCD(JCDConfig(width=0.25, single_warp=True, identity_init=True)))
+    checkpoint.save_weights(
+        two, build_model(JCDConfig(width=0.25, single_warp=True), CorrectorConfig(base="identity"))
+    )
     assert (
         main(
             [
@@ -155,7 +160,9 @@ config = "{tiny}"
 [model]
 width = 0.25
 single_warp = true
-identity_init = true
+
+[corrector]
+base = "identity"
 
 [loss]
 perceptual_weight = 0.0
@@ -185,12 +192,11 @@ name = "classical"
 kind = "classical"
 
 [[arms]]
-name = "geometry"   # rssim's data again, with its own model and loss tables
+name = "geometry"   # rssim's data again, with its own corrector table
 kind = "mixture"
 parts = ["rssim"]
 weights = [1.0]
-model = {{ geometry = true, max_displacement = 6 }}
-loss = {{ displacement_weight = 1.0 }}
+corrector = {{ base = "own_warp", max_displacement = 6, displacement_weight = 1.0 }}
 
 [[tests]]
 name = "pairs"
@@ -216,7 +222,7 @@ def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
     table = (out / "results.md").read_text()
     assert "| identity (input) |" in table and "| rssim |" in table and "| classical |" in table
     assert "Off its own recipe" in table
-    assert "- geometry: geometry = True, max_displacement = 6, displacement_weight = 1.0" in table
+    assert "- geometry: base = own_warp, max_displacement = 6, displacement_weight = 1.0" in table
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert {(r["arm"], r["test"]) for r in rows} == {
         (a, t)
@@ -227,8 +233,8 @@ def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
     from jcd.config import load_config
 
     geometry = load_config(out / "arms" / "geometry.toml")
-    assert geometry.model.geometry and geometry.loss.displacement_weight == 1.0
-    assert not load_config(out / "arms" / "rssim.toml").model.geometry
+    assert geometry.corrector.base == "own_warp" and geometry.corrector.displacement_weight == 1.0
+    assert load_config(out / "arms" / "rssim.toml").corrector.base == "identity"
     assert list((Path(geometry.data.sources[0].root)).glob("train/rssim/*/gt/rs_to_gs/*.exr"))
     # the classical arm trains nothing and is scored with each set's readout ratio
     assert not (out / "arms" / "classical").exists()
@@ -371,18 +377,20 @@ def test_study_profiles_parse():
         cfg = load_study(ROOT / "jcd" / "configs" / name)
         arms = {a.name: a for a in cfg.arms}
         assert {"classical", "geometry"} <= set(arms), name
-        assert cfg.training_of(arms["geometry"]).loss.displacement_weight > 0
+        assert cfg.training_of(arms["geometry"]).corrector.displacement_weight > 0
         if name == "study_gpu.toml":  # the CPU run's are from an earlier run (docs/study.md)
-            assert cfg.training_of(arms["geometry_no_gt"]).loss.displacement_weight == 0
-            assert not cfg.training_of(arms["published"]).model.geometry
+            assert cfg.training_of(arms["geometry_no_gt"]).corrector.displacement_weight == 0
+            assert cfg.training_of(arms["published"]).corrector.base == "identity"
         assert cfg.training.model.single_warp  # scores pairs too
         # the row-copy arm trains the candidate's model, so the two differ only in data
         assert arms["rowcopy_fastec"].kind == "rowcopy"
-        assert (
-            cfg.training_of(arms["rowcopy_fastec"]).model
-            == cfg.training_of(arms["classical_velocity"]).model
+        rowcopy, rssim = (
+            cfg.training_of(arms[n]) for n in ("rowcopy_fastec", "classical_velocity")
         )
-        assert cfg.training_of(arms["classical_velocity"]).model.classical_velocity
+        assert rowcopy.model == rssim.model
+        # the same corrector; only rssim's data has the ground truth to weigh
+        assert rowcopy.corrector == dataclasses.replace(rssim.corrector, displacement_weight=0.0)
+        assert rssim.corrector.base == "unroll_velocity"
 
 
 def test_checkpoints_of_the_pre_published_architecture_are_refused(tmp_path, capsys):

@@ -1,5 +1,7 @@
-"""The geometry options (#21): an image-level warp base, the classical unroll as a base,
-displacement supervision from rssim's rs_to_gs, and the study's per-arm tables."""
+"""rssim's correctors around the published JCD (`jcd.correctors`): the identity, the
+classical unroll and the model's own warp as bases, a field that starts at the unroll,
+displacement supervision from rssim's rs_to_gs; old configs and checkpoints; the option
+list against the docs and the CLI help."""
 
 from __future__ import annotations
 
@@ -11,6 +13,15 @@ import torch
 import torch.nn.functional as F
 
 from jcd.cli import main
+from jcd.correctors import (
+    BASES,
+    MOVED_KEYS,
+    OPTIONS,
+    CorrectorConfig,
+    OwnWarpResidual,
+    build_model,
+    readout_ratio_readers,
+)
 from jcd.data import RSCDWindows, load_png, scan
 from jcd.losses import CHARBONNIER_EPS, JCDLoss, LossConfig, displacement_error
 from jcd.model import JCD, JCDConfig
@@ -50,28 +61,44 @@ def add_ground_truth(root, split="train", ratio=1.0):
     return root
 
 
+TINY = JCDConfig(width=0.25, single_warp=True)
+
+
+def corrector(base: str, model: JCDConfig = TINY, **options) -> JCD:
+    return build_model(model, CorrectorConfig(base=base, **options))
+
+
 @pytest.mark.parametrize(
-    "cfg",
+    "model, options",
     [
-        JCDConfig(width=0.25, single_warp=True, geometry=True, max_displacement=6),
-        JCDConfig(width=0.25, geometry=True),
+        (TINY, {"max_displacement": 6}),
+        (JCDConfig(width=0.25), {}),
     ],
 )
-def test_a_fresh_geometry_model_is_the_identity(cfg):
+def test_a_fresh_own_warp_corrector_is_the_identity(model, options):
     frames, tm = inputs(2, 24, 32, n=3)
-    out = JCD(cfg)(frames, tm)
+    out = corrector("own_warp", model, **options)(frames, tm)
     assert torch.allclose(out["images"][0], frames[:, 1], atol=1e-5)
     assert all(float(d.detach().abs().max()) == 0 for d in out["displacements"])
 
 
-def test_a_fresh_classical_base_model_is_the_classical_unroll():
+def test_a_fresh_identity_corrector_is_the_identity():
+    frames, tm = inputs(2, 24, 32, n=3)
+    images = corrector("identity", JCDConfig(width=0.25))(frames, tm)["images"]
+    for img in images:
+        s = frames.shape[-1] // img.shape[-1]
+        expected = F.avg_pool2d(frames[:, 1], s) if s > 1 else frames[:, 1]
+        assert torch.allclose(img, expected, atol=1e-6)
+
+
+def test_a_fresh_unroll_corrector_is_the_classical_unroll():
     frames, tm = inputs(2, 32, 32)
     ratio = torch.tensor([1.0, 0.5])
-    out = JCD(width=0.25, single_warp=True, classical_base=True)(frames, tm, ratio)
+    out = corrector("unroll")(frames, tm, ratio)
     expected = unroll_batch(frames[:, 0], frames[:, 1], tm, ratio)
     assert torch.allclose(out["images"][0], expected, atol=1e-5)
     # and the ratio reaches it: r = 0 is the identity (on uint8 levels)
-    zero = JCD(width=0.25, single_warp=True, classical_base=True)(frames, tm, torch.zeros(2))
+    zero = corrector("unroll")(frames, tm, torch.zeros(2))
     assert torch.allclose(zero["images"][0], torch.round(frames[:, 1] * 255) / 255, atol=1e-5)
 
 
@@ -87,7 +114,7 @@ def smooth_pan(b, h, w, shift):
     return torch.stack([prev, cur], 1)
 
 
-def test_a_fresh_classical_velocity_model_is_the_classical_unroll():
+def test_a_fresh_unroll_velocity_corrector_is_the_classical_unroll():
     """Its field is DIS flow x r x the time map (the classical unroll's), and its image the
     current frame warped by it."""
     from jcd.unroll import flow_batch
@@ -95,7 +122,7 @@ def test_a_fresh_classical_velocity_model_is_the_classical_unroll():
     frames = smooth_pan(2, 48, 64, 3)
     _, tm = inputs(2, 48, 64)
     ratio = torch.tensor([1.0, 0.5])
-    model = JCD(width=0.25, single_warp=True, geometry=True, classical_velocity=True)
+    model = corrector("unroll_velocity")
     with torch.no_grad():
         out = model(frames, tm, ratio)
     flow = flow_batch(frames[:, 1], frames[:, 0])
@@ -135,9 +162,7 @@ def test_the_displacement_loss_is_zero_on_the_ground_truth():
     target = torch.zeros(2, 3, 16, 24)
     cfg = LossConfig(perceptual_weight=0.0, variation_weight=0.0, charbonnier_weight=0.0)
     for weight in (0.0, 2.0):
-        total, parts = JCDLoss(cfg.__class__(**{**cfg.__dict__, "displacement_weight": weight}))(
-            out, target, truth
-        )
+        total, parts = JCDLoss(cfg, displacement_weight=weight)(out, target, truth)
         assert float(total) == pytest.approx(weight * parts["displacement"])
 
 
@@ -155,14 +180,13 @@ def test_rssim_ground_truth_and_readout_ratio_are_read_and_cropped(tmp_path):
     assert torch.isnan(item["rs_to_gs"]).all() and float(item["readout_ratio"]) == 0.25
 
 
-@pytest.mark.parametrize("option", ["", "classical_velocity = true\n"])
-def test_the_geometry_option_trains_on_ground_truth(tmp_path, option):
+@pytest.mark.parametrize("base", ["own_warp", "unroll_velocity"])
+def test_a_warped_base_trains_on_ground_truth(tmp_path, base):
     root = add_ground_truth(make_bsrscd(tmp_path / "d", splits=("train",), h=32, w=32))
     config = tmp_path / "c.toml"
     config.write_text(
-        TINY_CONFIG.format(root=root)
-        .replace("[model]\n", "[model]\nsingle_warp = true\ngeometry = true\n" + option)
-        .replace("[loss]\n", "[loss]\ndisplacement_weight = 1.0\n")
+        TINY_CONFIG.format(root=root).replace("[model]\n", "[model]\nsingle_warp = true\n")
+        + f'\n[corrector]\nbase = "{base}"\ndisplacement_weight = 1.0\n'
     )
     assert (
         main(["train", "--config", str(config), "--out", str(tmp_path / "r"), "--no-progress"]) == 0
@@ -172,42 +196,49 @@ def test_the_geometry_option_trains_on_ground_truth(tmp_path, option):
     from jcd import checkpoint
 
     model = checkpoint.model_from(checkpoint.load(tmp_path / "r" / "checkpoint.pt"))
-    assert model.config.geometry and model.config.classical_velocity == bool(option)
+    assert isinstance(model, BASES[base]) and model.options.displacement_weight == 1.0
     # the field has left zero, or the classical one (the supervision moved it)
     frames, tm = inputs(1, 32, 32)
     with torch.no_grad():
         assert float(model.flow.flow2.weight.abs().max()) > 0
         field = model(frames, tm)["displacements"][1]
-        fresh = JCD(model.config)(frames, tm)["displacements"][1]
+        fresh = build_model(model.config, model.options)(frames, tm)["displacements"][1]
         assert float((field - fresh).abs().max()) > 0
 
 
 @pytest.mark.parametrize(
-    "model, loss, message",
+    "model, corrector_table, message",
     [
-        ("geometry = true\nclassical_base = true\n", "", "two bases"),
-        ("classical_velocity = true\n", "", "set geometry = true"),
-        ("max_displacement = 0\n", "", "max_displacement"),
-        ("", "displacement_weight = 1.0\n", "model.geometry = true"),
+        ("", 'base = "warp"\n', "base 'warp': choose one of published, identity"),
+        ("", 'base = "own_warp"\nmax_displacement = 0\n', "max_displacement"),
+        ("", "max_displacement = 8\n", 'need a base other than "published"'),
+        ("", 'base = "unroll"\ndisplacement_weight = 1.0\n', "own_warp, unroll_velocity"),
+        # rssim <= 0.5's keys name where they went
+        ("geometry = true\n", "", '[model] geometry is now corrector.base = "own_warp"'),
+        ("classical_base = true\n", "", 'corrector.base = "unroll"'),
     ],
 )
-def test_bad_geometry_configs_are_one_line_errors(tmp_path, capsys, model, loss, message):
+def test_bad_corrector_configs_are_one_line_errors(
+    tmp_path, capsys, model, corrector_table, message
+):
     config = tmp_path / "c.toml"
     config.write_text(
-        TINY_CONFIG.format(root=make_bsrscd(tmp_path / "d"))
-        .replace("[model]\n", "[model]\n" + model)
-        .replace("[loss]\n", "[loss]\n" + loss)
+        TINY_CONFIG.format(root=make_bsrscd(tmp_path / "d")).replace(
+            "[model]\n", "[model]\n" + model
+        )
+        + "\n[corrector]\n"
+        + corrector_table
     )
     assert main(["train", "--config", str(config), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and str(config) in err[0], err
 
 
-def test_frame_time_scales_the_displacement_by_the_readout_ratio():
+def test_time_in_frame_periods_scales_the_displacement_by_the_readout_ratio():
     """The same pictures from a camera with half the readout ratio move half as far
-    between its RS lines: with frame_time the field is velocity x r x the time map."""
+    between its RS lines: in frame periods the field is velocity x r x the time map."""
     torch.manual_seed(0)
-    model = JCD(width=0.25, single_warp=True, geometry=True, frame_time=True)
+    model = corrector("own_warp", time_in_frame_periods=True)
     for head in (model.flow.flow4, model.flow.flow2):
         torch.nn.init.normal_(head.weight, std=0.05)  # a non-zero field to compare
     frames, tm = inputs(2, 32, 32)
@@ -217,3 +248,69 @@ def test_frame_time_scales_the_displacement_by_the_readout_ratio():
     for a, b in zip(full, half):
         assert float(a.abs().max()) > 0
         assert torch.allclose(b[0], 0.5 * a[0], atol=1e-6) and torch.allclose(b[1], a[1])
+
+
+def test_weights_of_rssim_0_5_load_as_the_corrector_they_were(tmp_path):
+    """rssim <= 0.5 kept the correctors in model_config: such a file loads as its corrector
+    with the same weights; one whose switches no corrector has is refused with "retrain"."""
+    from jcd import checkpoint
+
+    fresh = corrector("own_warp", max_displacement=6)
+    old = {"width": 0.25, "single_warp": True, "identity_init": True, "geometry": True}
+    checkpoint.save(
+        tmp_path / "old.pt",
+        {"model_config": {**old, "max_displacement": 6}, "model": fresh.state_dict()},
+    )
+    model = checkpoint.model_from(checkpoint.load(tmp_path / "old.pt"))
+    assert type(model) is OwnWarpResidual and model.options.max_displacement == 6
+    assert all(torch.equal(v, fresh.state_dict()[k]) for k, v in model.state_dict().items())
+    # a published model with the frame-time switch: no corrector is that
+    published = JCD(TINY)
+    checkpoint.save(
+        tmp_path / "odd.pt",
+        {
+            "model_config": {"width": 0.25, "single_warp": True, "frame_time": True},
+            "model": published.state_dict(),
+        },
+    )
+    with pytest.raises(checkpoint.CheckpointError, match="retrain it"):
+        checkpoint.model_from(checkpoint.load(tmp_path / "odd.pt"), tmp_path / "odd.pt")
+    # and today's files keep their corrector
+    checkpoint.save_weights(tmp_path / "new.pt", corrector("unroll"))
+    assert type(checkpoint.model_from(checkpoint.load(tmp_path / "new.pt"))) is BASES["unroll"]
+
+
+def test_the_published_model_names_no_corrector():
+    """jcd/model.py is JCD as published: it names none of the correctors' options, old or
+    new (tests/test_house.py checks that it imports none)."""
+    import re
+    from pathlib import Path
+
+    import jcd.model
+
+    source = Path(jcd.model.__file__).read_text()
+    # the option keys, old and new (a base's one-word name is plain English there)
+    names = {*OPTIONS, *(k.split(".")[1] for k in MOVED_KEYS)} - {"base"}
+    named = [n for n in names if re.search(rf"\b{n}\b", source)]
+    assert not named, f"model.py names corrector options: {named}"
+
+
+def test_the_corrector_options_match_the_docs_and_the_cli_help(capsys):
+    """docs/jcd.md has a row for every [corrector] option and base and for no other; the
+    readout ratio's help names exactly the correctors that read it."""
+    import re
+    from pathlib import Path
+
+    from jcd import cli
+
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "jcd.md").read_text()
+    rows = set(re.findall(r"^\| `\[corrector\] ([a-z_]+)", docs, re.M))
+    assert rows == set(OPTIONS), rows ^ set(OPTIONS)
+    documented_bases = set(re.findall(r'^\| `base = "([a-z_]+)"`', docs, re.M))
+    assert documented_bases == {"published", *BASES}, documented_bases
+    assert cli.READOUT_RATIO_READERS == readout_ratio_readers()
+    for command in ("test", "infer"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        help_text = " ".join(capsys.readouterr().out.split())
+        assert f"read by the correctors {readout_ratio_readers()}" in help_text, command

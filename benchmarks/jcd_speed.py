@@ -6,7 +6,7 @@
 * training steps/s at batch 2 x 128^2 (published model; quick: width 0.5, 64^2), with
   jcd's deformable convolution and, in the same run, with torchvision's
   ``deform_conv2d`` in its place (the speed-up the rewrite bought);
-* training steps/s of the study's CPU profile (jcd/configs/study_cpu.toml: its model,
+* training steps/s of the study's CPU profile (configs/study/cpu.toml: its model,
   crop and batch; quick: 64^2);
 * inference seconds per 640x480 frame (quick: 320x240), CPU, and CUDA when available;
 * `forward_warp` throughput against a naive per-pixel Python loop (the same maths),
@@ -151,7 +151,7 @@ def main() -> None:
     from jcd.model import JCDConfig
 
     study = tomllib.loads(
-        (Path(__file__).resolve().parents[1] / "jcd" / "configs" / "study_cpu.toml").read_text()
+        (Path(__file__).resolve().parents[1] / "configs" / "study" / "cpu.toml").read_text()
     )
     crop = 64 if q else study["data"]["crop"][0]
     study_model = JCD(JCDConfig(**study["model"]))

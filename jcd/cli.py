@@ -80,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument(
         "config",
         type=Path,
-        help="study config (jcd/study_config.py; e.g. jcd/configs/study_cpu.toml)",
+        help="study config (jcd/study_config.py; e.g. configs/study/cpu.toml)",
     )
     s.add_argument("--out", type=Path, required=True, help="study folder")
     s.add_argument("--resume", action="store_true", help="continue the study already in --out")

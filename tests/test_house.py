@@ -137,10 +137,12 @@ def test_modules_readable_in_one_sitting():
     assert not too_long, too_long
 
 
-def test_readme_sensor_table_is_the_schema():
+def test_docs_sensor_table_is_the_schema():
     from rssim.description.sensor_params import markdown_table
 
-    assert markdown_table() in (ROOT / "README.md").read_text(), "run tools/update_readme_table.py"
+    assert markdown_table() in (ROOT / "docs" / "rendering.md").read_text(), (
+        "run tools/update_sensor_table.py"
+    )
 
 
 def test_public_names():
@@ -181,3 +183,63 @@ def test_the_published_model_imports_no_corrector():
             seen.add(name)
             todo += _imports(name, modules[name], modules)
     assert "jcd.correctors" not in seen, sorted(seen)
+
+
+def test_docs_hold_text_and_pictures_only():
+    """Study outputs (tables, weights) live in experiments/, configs in configs/: docs/ is
+    the write-ups and their pictures."""
+    other = [
+        str(p.relative_to(ROOT))
+        for p in (ROOT / "docs").rglob("*")
+        if p.is_file() and p.suffix not in (".md", ".png", ".jpg", ".svg")
+    ]
+    assert not other, other
+
+
+def _readme_examples() -> list[str]:
+    """Every `rssim ...` / `jcd ...` command line the README shows, in code blocks
+    (continued lines joined) or inline with arguments, its ``[optional]`` parts left out
+    (a synopsis's required part must parse too)."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    found = []
+    for block in re.findall(r"```\n(.*?)```", text, re.S):
+        joined = re.sub(r"\\\n\s*|\n(?=\s{2,}\S)", " ", block)
+        found += [ln.split("  #")[0].strip() for ln in joined.splitlines()]
+    found += re.findall(r"`((?:rssim|jcd) [^`]+)`", re.sub(r"\s*\n\s*", " ", text))
+    commands = [re.sub(r"\s*\[[^\]]*\]", "", c).strip() for c in found]
+    return [c for c in commands if c.split(" ")[0] in ("rssim", "jcd") and len(c.split()) > 2]
+
+
+def test_every_readme_command_example_parses():
+    """What a newcomer copies from the README is a command line each CLI accepts."""
+    import shlex
+
+    from jcd.cli import build_parser as jcd_parser
+    from rssim.cli_args import build_parser as rssim_parser
+
+    examples = _readme_examples()
+    assert len(examples) >= 6, examples
+    for command in examples:
+        prog, *argv = shlex.split(command)
+        parser = rssim_parser() if prog == "rssim" else jcd_parser()
+        try:
+            parser.parse_args(argv)
+        except SystemExit:
+            pytest.fail(f"README: {command!r} does not parse")
+
+
+def test_relative_links_of_the_docs_resolve():
+    """README, docs/, benchmarks/ and experiments/ pages link to files that exist."""
+    import re
+
+    pages = [ROOT / "README.md", ROOT / "benchmarks" / "README.md"]
+    pages += [*(ROOT / "docs").glob("*.md"), *(ROOT / "experiments").rglob("*.md")]
+    broken = [
+        f"{page.relative_to(ROOT)}: {link}"
+        for page in pages
+        for link in re.findall(r"\]\(([^)#\s]+)", page.read_text())
+        if not link.startswith("http") and not (page.parent / link).exists()
+    ]
+    assert not broken, broken

@@ -373,12 +373,12 @@ def test_bad_study_configs_are_one_line_errors(tmp_path, capsys, edit, message):
 def test_study_profiles_parse():
     from jcd.study_config import load_study
 
-    for name in ("study_cpu.toml", "study_gpu.toml"):
-        cfg = load_study(ROOT / "jcd" / "configs" / name)
+    for name in ("cpu.toml", "gpu.toml"):
+        cfg = load_study(ROOT / "configs" / "study" / name)
         arms = {a.name: a for a in cfg.arms}
         assert {"classical", "geometry"} <= set(arms), name
         assert cfg.training_of(arms["geometry"]).corrector.displacement_weight > 0
-        if name == "study_gpu.toml":  # the CPU run's are from an earlier run (docs/study.md)
+        if name == "gpu.toml":  # the CPU run's are from an earlier run (docs/study.md)
             assert cfg.training_of(arms["geometry_no_gt"]).corrector.displacement_weight == 0
             assert cfg.training_of(arms["published"]).corrector.base == "identity"
         assert cfg.training.model.single_warp  # scores pairs too
@@ -494,14 +494,14 @@ def test_test_sets_from_the_command_line(tmp_path, capsys):
         "auto",
     )
     assert parse_test_spec(f"carla={real}").readout_ratio == 1.0
-    cfg = load_study(ROOT / "jcd" / "configs" / "study_cpu.toml", (spec,))
+    cfg = load_study(ROOT / "configs" / "study" / "cpu.toml", (spec,))
     assert cfg.tests[-1] == spec
     for bad in ("fastec", f"={real}", f"x={real}:r=9", f"x={real}:r=abc"):
         assert (
             main(
                 [
                     "study",
-                    str(ROOT / "jcd" / "configs" / "study_cpu.toml"),
+                    str(ROOT / "configs" / "study" / "cpu.toml"),
                     "--out",
                     str(tmp_path / "s"),
                     "--test",

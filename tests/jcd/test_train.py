@@ -319,9 +319,9 @@ device = "cpu"
 
 def test_example_configs_parse():
     for name in ("published.toml", "cpu_mixture.toml"):
-        cfg = load_config(ROOT / "jcd" / "configs" / name)
+        cfg = load_config(ROOT / "configs" / "train" / name)
         assert cfg.train.seed == 39
-    assert load_config(ROOT / "jcd" / "configs" / "published.toml").data.batch_size == 8
+    assert load_config(ROOT / "configs" / "train" / "published.toml").data.batch_size == 8
 
 
 def test_infer_on_a_video(tmp_path, tiny_config):

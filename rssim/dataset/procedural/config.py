@@ -48,7 +48,7 @@ Sections and their defaults (ranges are ``[low, high]``, drawn uniformly per seq
 
 The default camera imitates BS-RSCD's beam-splitter rig (15 fps, RS exposure and readout
 16 ms, GS exposure 2 ms: readout ratio 0.24, long-exposure blur); a Fastec-RS-like camera
-(readout over the whole frame period, no visible blur) is ``jcd/configs/cameras/
+(readout over the whole frame period, no visible blur) is ``configs/generate/
 fastec_like.toml``.  `rssim calibrate` reports the RS/GS sharpness ratio that tells the
 two apart (real Fastec-RS and Carla-RS pairs: 1.00).
 

@@ -1,4 +1,4 @@
-"""Rewrite the README's rolling_shutter parameter table from its one home,
+"""Rewrite docs/rendering.md's rolling_shutter parameter table from its one home,
 rssim/description/sensor_params.py (tests/test_house.py checks they agree)."""
 
 import sys
@@ -8,7 +8,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from rssim.description.sensor_params import markdown_table  # noqa: E402
 
-readme = ROOT / "README.md"
+readme = ROOT / "docs" / "rendering.md"
 text = readme.read_text()
 start = text.index("| name | type | unit | default | meaning |")
 end = text.index("\n\n", start)

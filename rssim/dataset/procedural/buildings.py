@@ -59,7 +59,7 @@ class Batches:
     BSDF per facade look, trim colour and roof colour, not one per wall and per block.
     Each BSDF instance is a function the renderer's kernel dispatches to (and a texture it
     loads): per-wall rectangles doubled a street's BSDFs and cost 1.48x a
-    pair (benchmarks/README.md).  ``walls``: textured quads whose uvs repeat the look's
+    pair (benchmarks/HISTORY.md).  ``walls``: textured quads whose uvs repeat the look's
     tile at its real size; ``solids``: box and roof meshes under one diffuse colour."""
 
     def __init__(self):

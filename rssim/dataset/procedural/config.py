@@ -97,7 +97,7 @@ class RenderConfig:
     max_depth: int = 4
     #: Russian roulette from this path vertex on (Mitsuba's rr_depth; its default 5 never
     #: applies at max_depth 4).  2 keeps the denoised quality above the 24-spp default of
-    #: #22 and takes 14-40 % off the kernel (benchmarks/README.md, denoise_quality.py --grid).
+    #: #22 and takes 14-40 % off the kernel (benchmarks/HISTORY.md, denoise_quality.py --grid).
     rr_depth: int = 2
     fov: Range = (60.0, 80.0)
     lens_k1: SignedRange = (0.0, 0.0)
@@ -139,7 +139,7 @@ class ObjectsConfig:
     turn_rate: Range = (0.0, 20.0)
     spin_rate: Range = (30.0, 240.0)
     #: limbs and wheels on tracks of their own: about 1.8x the cost per pair at the
-    #: default counts (benchmarks/README.md), so off by default
+    #: default counts (benchmarks/HISTORY.md), so off by default
     articulated: bool = False
 
 
@@ -163,7 +163,7 @@ class SceneryConfig:
     leafless_probability: float = 0.3
     #: how many trees sway in the wind: those nearest the camera ahead of it, each crown a
     #: rigid moving object (exact).  0 by default: two cost 1.21x a pair
-    #: (benchmarks/README.md) for sub-pixel motion within a frame
+    #: (benchmarks/HISTORY.md) for sub-pixel motion within a frame
     swaying_trees: int = 0
     #: their crowns' sway (degrees of amplitude about the crown's base; one strength a
     #: street, each tree 0.6-1.2x it); [0, 0] is calm

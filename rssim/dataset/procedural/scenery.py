@@ -175,7 +175,7 @@ def trees(street) -> None:
     of it at the sequence's middle -- each crown's branches, the trunk above the lowest of
     them and its leaves -- are rigid objects swaying about that base on tracks of their
     own (`sway`), so that the renderer stays exact; their trunks below stand still.  Each
-    moving object costs every frame (benchmarks/README.md), and a far crown's sway moves
+    moving object costs every frame (benchmarks/HISTORY.md), and a far crown's sway moves
     it by a fraction of a pixel, so the other trees stand still."""
     rng, sc = street.rng, street.cfg.scenery
     air = wind(street)

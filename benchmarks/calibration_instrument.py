@@ -4,7 +4,7 @@ ground truth, and at what cost.
     python benchmarks/calibration_instrument.py [--quick] [--dataset DIR]
 
 Generates rssim streets (or measures ``--dataset``) with ground truth, then measures every
-RS/GS pair with each instrument of `rssim.dataset.calibrate.FLOW_METHODS` and reports, per
+RS/GS pair with each instrument of `rssim.dataset.measure.instrument.FLOW_METHODS` and reports, per
 instrument, the measured over the true median per-frame p95 |rs_to_gs| (1 is right), the
 same for the per-frame median, the mean per-frame |error| of the p95, and seconds per pair.
 
@@ -66,7 +66,7 @@ def main() -> None:
         "--dataset", type=Path, default=None, help="an rssim dataset with rs_to_gs ground truth"
     )
     args = ap.parse_args()
-    from rssim.dataset.calibrate import FLOW_METHODS, find_pairs, measure
+    from rssim.dataset.measure.instrument import FLOW_METHODS, find_pairs, measure
 
     with tempfile.TemporaryDirectory(prefix="rssim-cal-") as tmp:
         data = args.dataset

@@ -12,7 +12,7 @@
    variance of the reference), over the reference's, whose own noise share is estimated
    from the difference of the two references and removed.  Goal: within 15 % of 1.
 2. **Noise and cost** (generated streets, ``rssim generate``): Immerkaer's noise sigma
-   (`rssim.dataset.metrics.noise_sigma`, grey 8-bit levels) of the rolling and global
+   (`rssim.dataset.measure.image_figures.noise_sigma`, grey 8-bit levels) of the rolling and global
    PNGs and the wall time per RS/GS pair, "before" (the previous defaults: 32 spp, no
    denoising, a 4 ke- full well at output resolution, gains 1-4, no lens blur) against
    "after" (today's defaults).  Goal: sigma in 0.7 - 1.6, no more time per pair.
@@ -142,7 +142,7 @@ def detail(size: tuple[int, int], entries: list[tuple[str, int, int]], ref_spp: 
 
 def streets(tmp: Path, size: str, sequences: int, frames: int, before: bool) -> dict:
     """Part 2: noise sigma of generated PNGs and seconds per pair."""
-    from rssim.dataset.metrics import noise_sigma
+    from rssim.dataset.measure.image_figures import noise_sigma
     from rssim.io import read_png
 
     args = [
@@ -188,7 +188,7 @@ def main() -> None:
         "--grid", action="store_true", help="part 1 only, over samplers x spp (the spp choice)"
     )
     a = ap.parse_args()
-    from rssim.dataset.procedural.config import RenderConfig
+    from rssim.dataset.config import RenderConfig
 
     r = RenderConfig()
     now = (r.sampler, r.spp, r.rr_depth)

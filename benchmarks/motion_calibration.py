@@ -3,7 +3,7 @@
     python benchmarks/motion_calibration.py [--quick] [--plot PNG]
 
 1. **Defaults**: the ground-truth per-frame p50 and p95 |rs_to_gs| (at 640 px wide) of
-   default-config streets (`rssim.dataset.calibration_fit.probe_motion`: geometry only), their
+   default-config streets (`rssim.dataset.measure.fit.probe_motion`: geometry only), their
    quantiles over frames, against the real pairs' figures (issue #11: per-frame p95 11-22
    px, median 16; per-frame median 3-11 px, median 8).  ``--plot`` writes the histogram
    that docs/calibration.md and the README show.
@@ -69,9 +69,9 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--plot", type=Path, default=None)
     args = ap.parse_args()
-    from rssim.dataset.calibrate import summarize
-    from rssim.dataset.calibration_fit import fit_motion_scale, probe_motion, scaled_config
-    from rssim.dataset.procedural.config import GenerateConfig
+    from rssim.dataset.config import GenerateConfig
+    from rssim.dataset.measure.fit import fit_motion_scale, probe_motion, scaled_config
+    from rssim.dataset.measure.instrument import summarize
 
     size, n, fit_seeds, check_seeds = ((48, 36), 8, 3, 4) if args.quick else ((64, 48), 48, 8, 16)
     config = GenerateConfig()

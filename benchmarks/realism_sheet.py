@@ -4,7 +4,7 @@
 
 Every set is a folder of RS/GS pairs in any layout ``rssim calibrate`` reads (BS-RSCD /
 rssim datasets, Fastec-RS, pairs).  Per set: the picture figures of `rssim calibrate`
-(`rssim.dataset.metrics.image_figures`, at 320 px: the GS frames' edge density,
+(`rssim.dataset.measure.image_figures.image_figures`, at 320 px: the GS frames' edge density,
 spectrum slope, brightness and colourfulness, the RS/GS sharpness ratio), medians over
 its pairs, and a row of the sheet: the GS frames of up to six pairs, spread over the
 set, 320 px wide, labelled with the set's figures.  Real pairs: the ``demo/`` folder of
@@ -28,8 +28,8 @@ TILES = 6
 
 
 def figures_and_tiles(root: Path) -> tuple[dict, list[np.ndarray]]:
-    from rssim.dataset.calibrate import _frame, _grey, find_pairs
-    from rssim.dataset.metrics import FIGURE_WIDTH, image_figures, summarize_figures
+    from rssim.dataset.measure.image_figures import FIGURE_WIDTH, image_figures, summarize_figures
+    from rssim.dataset.measure.instrument import _frame, _grey, find_pairs
     from rssim.io import read_png
 
     pairs = find_pairs(root)

@@ -9,8 +9,8 @@ sRGB without sensor noise, exposed for mid-grey -- with the same still hand-held
 (`BUILD`), so the figures compare scene content alone:
 
 * edge density: the fraction of pixels whose grey gradient exceeds 20 levels per pixel
-  (`rssim.dataset.metrics.edge_density`);
-* power-spectrum slope (`rssim.dataset.metrics.spectrum_slope`; natural images about -2,
+  (`rssim.dataset.measure.image_figures.edge_density`);
+* power-spectrum slope (`rssim.dataset.measure.image_figures.spectrum_slope`; natural images about -2,
   flatter = more fine detail).
 
 Medians over the streets.  Full run: 12 streets at 320x240, 16 spp; ``--quick`` (under
@@ -43,7 +43,7 @@ from rssim.io import srgb_encode  # noqa: E402
 BUILD = """
 import dataclasses, sys
 from pathlib import Path
-from rssim.dataset.procedural.config import GenerateConfig
+from rssim.dataset.config import GenerateConfig
 from rssim.dataset.procedural.street import build_street, write_street
 config = GenerateConfig()
 names = {f.name for f in dataclasses.fields(config.ego)}
@@ -104,7 +104,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--sheet", type=Path, default=None)
     args = ap.parse_args()
-    from rssim.dataset.metrics import edge_density, spectrum_slope
+    from rssim.dataset.measure.image_figures import edge_density, spectrum_slope
 
     n, size, spp = (3, (96, 72), 4) if args.quick else (12, (320, 240), 16)
     seeds = list(range(n))

@@ -39,7 +39,7 @@ RECIPES = {
 
 def sheet(dirs: dict[str, Path], path: Path) -> None:
     """Per recipe: rolling PNG of frame 0 over its residual x8 against its reference."""
-    from rssim.dataset.stats import sequence_pngs
+    from rssim.dataset.measure.stats import sequence_pngs
     from rssim.io import write_png8
     from rssim.layout import DatasetLayout
 

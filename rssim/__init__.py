@@ -13,7 +13,8 @@ checks the import graph):
 * `rssim.render_job` -- ``rssim render``: a scene into a render folder;
 * `rssim.dataset` -- datasets: planning, procedural streets, the camera pipeline, row
   copy, runners, statistics, previews;
-* at the top: `rssim.cli` and `rssim.check`.
+* at the top: `rssim.commands` (one module a subcommand: its flags and its run) and
+  `rssim.cli`, which builds the parser from their table and dispatches.
 """
 
 __version__ = "0.5.4"  # the one home of the version (pyproject.toml reads it)

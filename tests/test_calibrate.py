@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from rssim.cli import main
-from rssim.dataset.calibrate import readout_terms, summarize
-from rssim.dataset.calibration_fit import (
+from rssim.dataset.camera_pipeline import AUTO_EXPOSURE_TARGET
+from rssim.dataset.config import GenerateConfig, load_config
+from rssim.dataset.measure.fit import (
     MIN_EXPOSURE,
     config_toml,
     fit_motion_scale,
@@ -28,8 +29,7 @@ from rssim.dataset.calibration_fit import (
     with_timing,
     with_tone,
 )
-from rssim.dataset.camera_pipeline import AUTO_EXPOSURE_TARGET
-from rssim.dataset.procedural.config import GenerateConfig, load_config
+from rssim.dataset.measure.instrument import readout_terms, summarize
 from rssim.description.ego_motion import Oscillation
 from rssim_testing import ROOT
 
@@ -317,7 +317,7 @@ def test_bad_pairs_are_one_line_errors(tmp_path, capsys, case, monkeypatch):
 
 def test_detail_metrics_measure_known_images():
     """edge_density of a step is its two edge columns; spectrum_slope of 1/f^e noise is -2e."""
-    from rssim.dataset.metrics import edge_density, spectrum_slope
+    from rssim.dataset.measure.image_figures import edge_density, spectrum_slope
 
     step = np.zeros((50, 50))
     step[:, 25:] = 100
@@ -346,7 +346,7 @@ def test_detail_metrics_measure_known_images():
 def test_brightness_and_colourfulness_measure_known_images():
     """Hasler-Suesstrunk colourfulness: 0 for grey, the closed form for two flat colours
     side by side; brightness is the mean grey level (8-bit) of the GS frame."""
-    from rssim.dataset.metrics import colourfulness, image_figures
+    from rssim.dataset.measure.image_figures import colourfulness, image_figures
 
     texture = 0.4 + 0.1 * np.random.default_rng(0).standard_normal((240, 320))
     grey = np.repeat(texture[..., None], 3, -1)
@@ -366,7 +366,7 @@ def test_the_sharpness_ratio_falls_with_motion_blur_and_is_one_without():
     same picture, falling monotonically as the RS frame is box-blurred along x."""
     from scipy.ndimage import uniform_filter1d
 
-    from rssim.dataset.metrics import image_figures
+    from rssim.dataset.measure.image_figures import image_figures
 
     rng = np.random.default_rng(2)
     y, x = np.mgrid[:240, :320]

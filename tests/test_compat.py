@@ -48,7 +48,7 @@ def test_rssim_sees_what_mitsuba_loads(variant, name):
     import mitsuba as mi
 
     from rssim.backend.loading import load_mitsuba_scene
-    from rssim.check import scene_facts
+    from rssim.commands.check import scene_facts
     from rssim.description.camera import MITSUBA_TO_OPENCV
     from rssim.description.scene import load_scene_description
 

@@ -14,7 +14,7 @@ STATIC = ROOT / "scenes" / "analytic" / "static_textured.xml"
 
 
 def test_noise_estimator_recovers_known_noise():
-    from rssim.dataset.metrics import noise_sigma
+    from rssim.dataset.measure.image_figures import noise_sigma
 
     rng = np.random.default_rng(0)
     y, x = np.mgrid[:120, :160]
@@ -110,7 +110,7 @@ def test_default_cameras_record_a_static_scene_alike():
     from skimage import data
 
     from rssim.dataset.camera_pipeline import camera_profiles, develop
-    from rssim.dataset.metrics import noise_sigma
+    from rssim.dataset.measure.image_figures import noise_sigma
 
     scene = (data.astronaut()[::2, ::2] / 255.0) ** 2.2 * 0.8  # a linear daylight-like image
     profiles, _ = camera_profiles({})

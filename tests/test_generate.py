@@ -185,8 +185,8 @@ def test_ray_local_two_workers_match_serial(reference, tmp_path):
 
 
 def test_python_api(tmp_path, variant):
+    from rssim.dataset.config import load_config
     from rssim.dataset.generate import GenerateSettings, generate
-    from rssim.dataset.procedural.config import load_config
 
     manifest = generate(
         tmp_path / "api",
@@ -296,8 +296,8 @@ def test_unwritable_out_and_full_disk(tmp_path, variant, monkeypatch):
     import errno
 
     import rssim.io
+    from rssim.dataset.config import load_config
     from rssim.dataset.generate import GenerateSettings, generate
-    from rssim.dataset.procedural.config import load_config
     from rssim.errors import RssimError
 
     real = rssim.io.os.replace
@@ -366,7 +366,7 @@ def test_night_streets_have_flickering_lamps(tmp_path):
     """night_probability 1: a dim sky and one flickering area light per lamp pole, on the
     drawn mains (flicker at twice it), recorded in the scene summary (scene only: the
     flicker physics is tests/test_flicker.py)."""
-    from rssim.dataset.procedural.config import load_config
+    from rssim.dataset.config import load_config
     from rssim.dataset.procedural.street import build_street
 
     cfg = tmp_path / "night.toml"
@@ -391,7 +391,7 @@ def test_hdri_sky_is_copied_turned_and_lights_the_street_linearly(tmp_path, vari
     import numpy as np
 
     from rssim.backend.renderer import Renderer
-    from rssim.dataset.procedural.config import load_config
+    from rssim.dataset.config import load_config
     from rssim.dataset.procedural.street import build_street, write_street
     from rssim.description.scene import load_scene_description
     from rssim.io import write_exr
@@ -425,7 +425,7 @@ def test_night_street_rs_frame_bands_at_the_flicker_frequency(tmp_path, variant)
     import re
 
     from rssim.backend.renderer import Renderer
-    from rssim.dataset.procedural.config import load_config
+    from rssim.dataset.config import load_config
     from rssim.dataset.procedural.street import build_street, write_street
     from rssim.description.scene import load_scene_description
 

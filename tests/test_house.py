@@ -90,7 +90,7 @@ LAYERS = (
     ("rssim.variant", "rssim.backend"),
     ("rssim.render_job",),
     ("rssim.dataset",),
-    ("rssim.check", "rssim.cli", "rssim.cli_args", "rssim.__main__"),
+    ("rssim.commands", "rssim.cli", "rssim.__main__"),
 )
 
 
@@ -217,7 +217,7 @@ def test_every_readme_command_example_parses():
     import shlex
 
     from jcd.cli import build_parser as jcd_parser
-    from rssim.cli_args import build_parser as rssim_parser
+    from rssim.cli import build_parser as rssim_parser
 
     examples = _readme_examples()
     assert len(examples) >= 6, examples

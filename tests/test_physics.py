@@ -186,7 +186,7 @@ def test_film_crop_counts_lines_on_the_full_film(variant, tmp_path):
 
 
 def test_every_shipped_scene_checks(variant, tmp_path):
-    from rssim.check import check_scene
+    from rssim.commands.check import check_scene
     from rssim_testing import ROOT
 
     scenes = sorted((ROOT / "scenes").rglob("*.xml"))

@@ -24,7 +24,7 @@ def run(*args, check=True):
 
 
 def test_striping_index_formula():
-    from rssim.dataset.metrics import striping_index
+    from rssim.dataset.measure.image_figures import striping_index
 
     rng = np.random.default_rng(0)
     ref = rng.random((120, 160, 3))
@@ -79,7 +79,7 @@ def test_striping_index_rowcopy_vs_rssim(photo_plane):
     renders alike); Fastec-RS lines copied from sub-frames with 3% exposure jitter band
     clearly (about 60-90); without the jitter the same copy does not."""
     from rssim.dataset.camera_pipeline import default_profiles, develop, response_curve
-    from rssim.dataset.metrics import noise_free_reference, striping_index
+    from rssim.dataset.measure.image_figures import noise_free_reference, striping_index
     from rssim.dataset.rowcopy import DEFAULT_GAIN_JITTER, rowcopy_frame
     from rssim.io import to_uint8
 

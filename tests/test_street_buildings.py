@@ -38,7 +38,7 @@ def test_every_block_has_textured_end_walls_and_a_row_behind(tmp_path):
     """Each block of the front rows gets a textured quad on its street wall (facing the
     road) and on both end walls (facing -z and +z), each as wide and as tall as that face;
     the blocks of the second row stand wholly behind the front rows' deepest back wall."""
-    from rssim.dataset.procedural.config import load_config
+    from rssim.dataset.config import load_config
     from rssim.dataset.procedural.geometry import SIDEWALK
     from rssim.dataset.procedural.street import _Builder
 
@@ -133,8 +133,8 @@ def test_a_wall_mesh_renders_as_the_textured_rectangle_it_replaces(tmp_path, var
 def test_pitched_roofs_sit_on_low_blocks(tmp_path):
     """Every roof (a prism in the block meshes) has its eaves at the top of one block
     lower than PITCHED_BELOW and lies over it; some low blocks have none."""
+    from rssim.dataset.config import load_config
     from rssim.dataset.procedural.buildings import PITCHED_BELOW
-    from rssim.dataset.procedural.config import load_config
     from rssim.dataset.procedural.street import build_street
 
     roofs = blocks = 0

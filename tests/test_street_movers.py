@@ -17,7 +17,7 @@ def _street(
 ):
     """The tiny config's street (``frames`` long) with ``objects`` counts and ``scenery``
     settings, written and read back as `rssim render` reads it: (description, summary)."""
-    from rssim.dataset.procedural.config import load_config
+    from rssim.dataset.config import load_config
     from rssim.dataset.procedural.street import build_street, write_street
     from rssim.description.scene import load_scene_description
 
@@ -199,7 +199,7 @@ def test_a_calm_street_has_static_trees_and_the_same_everything_else(tmp_path):
     own random stream leaves every other draw alone: the same movers on the same tracks."""
     import dataclasses as dc
 
-    from rssim.dataset.procedural.config import load_config
+    from rssim.dataset.config import load_config
     from rssim.dataset.procedural.street import build_street
 
     cfg = load_config(TINY)
@@ -219,7 +219,7 @@ def test_a_calm_street_has_static_trees_and_the_same_everything_else(tmp_path):
 def test_wind_settings_are_checked(tmp_path):
     import pytest
 
-    from rssim.dataset.procedural.config import config_from_dict
+    from rssim.dataset.config import config_from_dict
     from rssim.errors import RssimError
 
     with pytest.raises(RssimError, match="wind_sway"):
@@ -259,7 +259,7 @@ def test_a_leafless_street_has_twigs_and_no_leaves_and_the_same_layout(tmp_path)
     branches, and the season's own stream leaves every other draw of the street alone."""
     import dataclasses as dc
 
-    from rssim.dataset.procedural.config import load_config
+    from rssim.dataset.config import load_config
     from rssim.dataset.procedural.street import build_street
 
     cfg = load_config(TINY)

@@ -14,7 +14,7 @@ def test_fractal_keeps_the_structure_that_grain_averages_away():
     """`fractal`'s power falls as k**(-2 * exponent) (the realism figures' own slope
     instrument), it wraps like a tile, and 8 x 8 texel means keep most of its deviation
     where white grain keeps 1/8: a distant pixel still shows it."""
-    from rssim.dataset.metrics import spectrum_slope
+    from rssim.dataset.measure.image_figures import spectrum_slope
     from rssim.dataset.procedural.assets import fractal
 
     rng = np.random.default_rng(0)
@@ -42,8 +42,8 @@ def test_cracks_are_thin_wandering_lines():
 def test_weathering_draws_from_its_own_stream(monkeypatch):
     """Another weathering stream changes the road, pavement and facade textures and nothing
     else: the street's layout, motion, light and every other asset stay as drawn."""
+    from rssim.dataset.config import load_config
     from rssim.dataset.procedural import street as S
-    from rssim.dataset.procedural.config import load_config
 
     cfg = load_config(TINY)
     a = S.build_street(cfg, 7)

@@ -104,7 +104,7 @@ def generate(out: str | Path, settings: GenerateSettings, progress: bool = True)
     Python API of `rssim generate`::
 
         from rssim.dataset.generate import GenerateSettings, generate
-        from rssim.dataset.procedural.config import load_config
+        from rssim.dataset.config import load_config
         generate("data/rssim", GenerateSettings(sequences=4, config=load_config("small.toml")))
     """
     out = Path(out)
@@ -179,7 +179,7 @@ def finalize(out: str | Path, settings: GenerateSettings) -> Path:
             for (s, lic), names in sorted(assets.items())
         ],
     }
-    from .stats import motion_histogram
+    from .measure.stats import motion_histogram
 
     motion_histogram(metas, [t.split for t in tasks], layout.motion_histogram)
     write_json(layout.manifest, manifest)

@@ -23,7 +23,7 @@ from ..description.gt_kinds import GT_KINDS
 from ..errors import RssimError
 from ..layout import SPLITS, DatasetLayout, RenderFolder, sequence_name
 from ..memory import DEVELOP_BYTES_PER_PIXEL, SUBFRAME_BYTES_PER_PIXEL, check_fits, render_bytes
-from .procedural.config import GenerateConfig
+from .config import GenerateConfig
 from .rowcopy import DEFAULT_FPS, DEFAULT_GAIN_JITTER
 
 PHI = (1 + 5**0.5) / 2

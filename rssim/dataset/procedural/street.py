@@ -40,9 +40,9 @@ import trimesh
 
 from ...description.motion import keyframe_times
 from ...description.timing import SensorTiming
+from ..config import GenerateConfig
 from . import assets as A
 from . import buildings, lighting, movers, scenery
-from .config import GenerateConfig
 from .geometry import (
     CURB,
     LANE_WIDTH,

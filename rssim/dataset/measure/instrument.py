@@ -16,7 +16,7 @@ which rssim writes), Fastec-RS (``<split>/<seq>/NNN_rolling.png`` with
 rssim dataset the same instrument runs on its PNGs and its ground truth is reported
 beside it (and blur from ``generator.motion_stats``).
 
-The fit (`rssim calibrate --fit`) lives in `rssim.dataset.calibration_fit`.
+The fit (`rssim calibrate --fit`) lives in `rssim.dataset.measure.fit`.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import RssimError
-from ..layout import SPLITS, DatasetLayout
+from ...errors import RssimError
+from ...layout import SPLITS, DatasetLayout
 
 WIDTH = 640  # displacements are reported as if the frames were this wide
 QUANTILES = (5, 25, 50, 75, 95)
@@ -143,14 +143,14 @@ MIN_SIDE = 16
 
 def _grey(path: Path) -> np.ndarray:
     """(H, W) grey in [0, 1] of a PNG frame."""
-    from .metrics import to_grey
+    from .image_figures import to_grey
 
     return to_grey(_frame(path))
 
 
 def _frame(path: Path) -> np.ndarray:
     """A PNG frame as read, (H, W) or (H, W, C), encoded values in [0, 1] by bit depth."""
-    from ..io import read_png
+    from ...io import read_png
 
     raw = read_png(path)
     if min(raw.shape[:2]) < MIN_SIDE:  # DIS flow needs 12 px; a 16 px frame leaves a border
@@ -245,8 +245,8 @@ def summarize(frames: list[dict]) -> dict:
 def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
     """The instrument's figures for ``pairs`` (and the ground truth's, where present), and
     the pairs' picture figures (`metrics.image_figures`)."""
-    from ..io import read_gt
-    from .metrics import image_figures, summarize_figures, to_grey
+    from ...io import read_gt
+    from .image_figures import image_figures, summarize_figures, to_grey
 
     measured, truth, pictures = [], [], []
     dm, mm, with_prev = 0.0, 0.0, 0

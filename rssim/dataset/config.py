@@ -68,15 +68,15 @@ from pathlib import Path
 
 from strictconf import ConfigError, build, check_finite, read_mapping
 
-from ...description.ego_motion import EGO_MODES
-from ...description.scene import SAMPLERS, check_object_motion
-from ...description.timing import (
+from ..description.ego_motion import EGO_MODES
+from ..description.scene import SAMPLERS, check_object_motion
+from ..description.timing import (
     DEFAULT_EXPOSURE_TIME,
     DEFAULT_FRAME_RATE,
     DEFAULT_GS_EXPOSURE_TIME,
     DEFAULT_READOUT_TIME,
 )
-from ...errors import RssimError
+from ..errors import RssimError
 
 Range = tuple[float, float]
 SignedRange = tuple[float, float]  # a range that may be negative (not checked as Range)
@@ -240,7 +240,7 @@ class GenerateConfig:
                 raise RssimError(f"config [render] {name} must be positive, got {getattr(r, name)}")
         if r.readout_time < 0:
             raise RssimError(f"config [render] readout_time must be >= 0, got {r.readout_time}")
-        from ...description.timing import SensorTiming
+        from ..description.timing import SensorTiming
 
         SensorTiming.from_params(
             r.width,
@@ -340,7 +340,7 @@ class GenerateConfig:
                 f"config [lighting] mains_frequency must be a list of positive Hz, "
                 f"got {li.mains_frequency!r}"
             )
-        from ..camera_pipeline import camera_profiles
+        from .camera_pipeline import camera_profiles
 
         camera_profiles(self.camera)  # validates the [camera] section
         return self
@@ -351,7 +351,7 @@ class GenerateConfig:
 
 def _check_lens_ranges(r: RenderConfig) -> None:
     """Every corner of the (k1, k2) ranges must be a lens that does not fold the image."""
-    from ...description.camera import check_distortion, intrinsics
+    from ..description.camera import check_distortion, intrinsics
 
     K = intrinsics(r.fov[1], "x", r.width, r.height)  # the widest view reaches furthest out
     for k1 in r.lens_k1:

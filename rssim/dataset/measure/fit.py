@@ -24,8 +24,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import RssimError
-from .calibrate import (
+from ...errors import RssimError
+from .instrument import (
     QUANTILES,
     WIDTH,
     blur_stats,
@@ -37,7 +37,7 @@ from .calibrate import (
 )
 
 if TYPE_CHECKING:
-    from .procedural.config import GenerateConfig
+    from ..config import GenerateConfig
 
 #: the generator ranges a motion scale multiplies (everything that sets an image speed)
 SPEED_FIELDS = {
@@ -63,13 +63,13 @@ def probe_motion(
     ``config`` with ``seeds``: geometry only (ray casts), no path tracing."""
     import tempfile
 
-    from ..description.scene import load_scene_description
-    from ..variant import select_variant
-    from .procedural.street import build_street, write_street
+    from ...description.scene import load_scene_description
+    from ...variant import select_variant
+    from ..procedural.street import build_street, write_street
 
     select_variant()
-    from ..backend.ground_truth import GroundTruth
-    from ..backend.renderer import Renderer
+    from ...backend.ground_truth import GroundTruth
+    from ...backend.renderer import Renderer
 
     r = dataclasses.replace(config.render, frames=frames, width=size[0], height=size[1])
     cfg = dataclasses.replace(config, render=r)
@@ -152,7 +152,7 @@ def probe_figures(
     (median).  What the pairs measure, measured alike, instrument bias included."""
     import tempfile
 
-    from .generate import GenerateSettings, generate
+    from ..generate import GenerateSettings, generate
 
     r = dataclasses.replace(config.render, frames=frames, width=size[0], height=size[1], spp=spp)
     settings = GenerateSettings(
@@ -262,7 +262,7 @@ TONE_BOUNDS = {"auto_exposure": (0.05, 4.0), "saturation": (0.0, 2.0)}
 
 def tone_of(config) -> tuple[float, float]:
     """(the [camera] auto_exposure target, the cameras' saturation) of ``config``."""
-    from .camera_pipeline import camera_profiles, exposure_target
+    from ..camera_pipeline import camera_profiles, exposure_target
 
     profiles, _ = camera_profiles(config.camera)
     return exposure_target(config.camera), profiles["gs"].saturation
@@ -371,7 +371,7 @@ def histogram(sets: dict[str, dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..io import atomic_path
+    from ...io import atomic_path
 
     panels = [
         ("p50", "per-frame median |RS->GS| (px @ 640)"),
@@ -411,9 +411,9 @@ def calibrate(
     """`rssim calibrate`: figures of the pairs (and of an rssim dataset, with the same
     instrument and its ground truth); with ``fit`` a config whose motion and timing
     reproduce the pairs.  Everything is validated and measured before the first file is written."""
-    from ..io import write_json, write_text
-    from ..render_job import check_path
-    from .procedural.config import load_config
+    from ...io import write_json, write_text
+    from ...render_job import check_path
+    from ..config import load_config
 
     check_path(out, "--out")
     if out.exists() and not out.is_dir():

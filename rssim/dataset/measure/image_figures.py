@@ -33,8 +33,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import colour
-from .camera_pipeline import CameraProfile, develop
+from ... import colour
+from ..camera_pipeline import CameraProfile, develop
 
 LUMA = np.array(colour.LUMA)
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..layout import DatasetLayout, RenderFolder
+from ...layout import DatasetLayout, RenderFolder
 
 
 def motion_values(metas: list[dict], key: str, stat: str = "p95") -> np.ndarray:
@@ -27,7 +27,7 @@ def motion_histogram(metas: list[dict], splits: list[str], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..io import atomic_path
+    from ...io import atomic_path
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
     for ax, key, title in (
@@ -59,10 +59,10 @@ def sequence_pngs(folder: Path, meta: dict, kind: str, k: int) -> tuple[np.ndarr
     (rs_blur, rs_rowcopy for the row-copy recipe, gs_sharp) through the camera recorded
     in meta.json: what the PNG would be without noise (and, for row copy, jitter).
     """
-    from ..errors import RssimError
-    from ..io import read_exr, read_png
-    from .camera_pipeline import profile_from_record
-    from .metrics import noise_free_reference
+    from ...errors import RssimError
+    from ...io import read_exr, read_png
+    from ..camera_pipeline import profile_from_record
+    from .image_figures import noise_free_reference
 
     gen, timing = meta["generator"], meta["timing"]
     cam, stream, exposure = {
@@ -96,7 +96,7 @@ def sequence_pngs(folder: Path, meta: dict, kind: str, k: int) -> tuple[np.ndarr
 def _calibrate_figures(metas: list[dict]) -> dict:
     """`rssim calibrate`'s figures of the ground truth: quantiles over frames of the
     per-frame p50 and p95 |rs_to_gs|, scaled to calibrate's width."""
-    from .calibrate import WIDTH, summarize
+    from .instrument import WIDTH, summarize
 
     frames = [
         {stat: f["skew_px"][stat] * WIDTH / m["film"]["crop_size"][0] for stat in ("p50", "p95")}
@@ -112,9 +112,9 @@ def dataset_stats(out: Path) -> dict:
     sequences' meta.json (also as `rssim calibrate` reports them), and the picture
     figures of `rssim calibrate` (edge density, spectrum slope, brightness, colourfulness,
     RS/GS sharpness ratio)."""
-    from ..errors import RssimError
-    from ..io import read_json
-    from .metrics import image_figures, striping_index, summarize_figures, to_grey
+    from ...errors import RssimError
+    from ...io import read_json
+    from .image_figures import image_figures, striping_index, summarize_figures, to_grey
 
     layout = DatasetLayout(Path(out))
     sequences = layout.complete_sequences()

@@ -6,10 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .description.scene import SceneDesc, load_scene_description
-from .description.timing import STREAMS
-from .io import atomic_path
-from .memory import check_fits, render_bytes
+from ..description.scene import SceneDesc, load_scene_description
+from ..description.timing import STREAMS
+from ..io import atomic_path
+from ..memory import check_fits, render_bytes
+from . import flags
 
 
 def scene_facts(desc: SceneDesc, scene=None) -> dict:
@@ -138,12 +139,33 @@ def check_scene(
             render_bytes(film.width * film.height),
             f"{desc.path}: loading a {film.width}x{film.height} film",
         )
-        from .variant import select_variant
+        from ..variant import select_variant
 
         select_variant(variant)
-        from .backend.renderer import load_mitsuba_scene
+        from ..backend.renderer import load_mitsuba_scene
 
         facts = scene_facts(desc, load_mitsuba_scene(desc))
     if diagram is not None:
         timing_diagram(desc, Path(diagram))
     return timing_report(desc, facts)
+
+
+HELP = "validate a scene and report/draw its timing"
+
+
+def add_arguments(c) -> None:
+    c.add_argument("scene", type=Path)
+    c.add_argument(
+        "--diagram",
+        type=Path,
+        default=None,
+        help="timing diagram PNG (default: <scene stem>_timing.png here)",
+    )
+    flags.add_variant(c)
+    flags.add_defines(c)
+
+
+def run(args, argv: list[str]) -> None:
+    diagram = args.diagram or Path(f"{args.scene.stem}_timing.png")
+    print(check_scene(args.scene, diagram, variant=args.variant, defines=dict(args.defines)))
+    print(f"timing diagram  {diagram}")

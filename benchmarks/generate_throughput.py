@@ -8,7 +8,7 @@
 * ``scaling_2_workers``: throughput of 2 single-threaded workers over 1 single-threaded
   worker, same sequences (goal >= 1.8).
 * ``stages_seconds_per_pair``: the 1-worker run's seconds per pair in each stage of
-  `rssim.stages` (street, scene_load, trace, kernel, denoise, ground_truth, camera,
+  `rssim.wall_time` (street, scene_load, trace, kernel, denoise, ground_truth, camera,
   write) and the rest ("other").  An older ``--before`` tree reports no stages.
 * ``--before CHECKOUT``: the same 1-worker run with another rssim source tree (e.g. a
   ``git worktree`` of an older commit) on ``PYTHONPATH``: seconds per pair before and
@@ -45,7 +45,7 @@ def run(
     t = time.perf_counter()
     env = {**os.environ, "PYTHONPATH": str(code)}
     if stages is not None:
-        env["RSSIM_STAGES"] = str(stages)  # rssim.stages: one JSON line per sequence
+        env["RSSIM_STAGES"] = str(stages)  # rssim.wall_time: one JSON line per sequence
     subprocess.run(
         [
             sys.executable,
@@ -69,7 +69,7 @@ def run(
 
 
 def stage_breakdown(path: Path, total: float, pairs: int) -> dict:
-    """Seconds per pair of each `rssim.stages` stage (summed over the run's sequences) and
+    """Seconds per pair of each `rssim.wall_time` stage (summed over the run's sequences) and
     of the rest ("other": process start, imports, set-up, glue)."""
     sums: dict[str, float] = {}
     if path.is_file():

@@ -65,7 +65,7 @@ class StudySettings:
 
 
 @dataclass(frozen=True)
-class GenerateSettings:
+class StudyGeneration:
     sequences: int = 12
     frames: int = 8
     size: tuple[int, int] = (256, 192)
@@ -116,7 +116,7 @@ class TestSet:
 @dataclass(frozen=True)
 class StudyConfig:
     study: StudySettings = field(default_factory=StudySettings)
-    generate: GenerateSettings = field(default_factory=GenerateSettings)
+    generate: StudyGeneration = field(default_factory=StudyGeneration)
     training: Config = field(default_factory=Config)
     arms: tuple[Arm, ...] = ()
     tests: tuple[TestSet, ...] = ()
@@ -301,7 +301,7 @@ def load_study(path: str | Path, extra_tests: tuple[TestSet, ...] = ()) -> Study
     }
     cfg = StudyConfig(
         study=build(StudySettings, data.get("study", {}), f"{where} [study]"),
-        generate=build(GenerateSettings, data.get("generate", {}), f"{where} [generate]"),
+        generate=build(StudyGeneration, data.get("generate", {}), f"{where} [generate]"),
         training=build(Config, {**training, "data": data_table}, where),
         arms=_list(Arm, data.get("arms", []), f"{where} [[arms]]"),
         tests=_list(TestSet, data.get("tests", []), f"{where} [[tests]]") + tuple(extra_tests),

@@ -33,8 +33,8 @@ from .folder_lock import FolderLock
 from .io import cannot_write, write_exr, write_gt, write_json, write_png, write_text
 from .layout import RenderFolder
 from .memory import check_fits, render_bytes
-from .stages import stage
 from .variant import select_variant
+from .wall_time import stage
 
 #: samples per pixel when neither --spp nor the scene's sampler says
 DEFAULT_SPP = 16
@@ -43,7 +43,7 @@ MAX_SPP = 1 << 20
 
 
 @dataclass(frozen=True)
-class RenderSettings:
+class RenderJobOptions:
     """What to render.  ``spp`` None means the scene's sampler sample_count (else DEFAULT_SPP)."""
 
     frames: int = 1
@@ -84,7 +84,7 @@ class RenderSettings:
             argv += ["-D", f"{name}={value}"]
         if self.motion is not None:
             argv += ["--motion", str(self.motion)]
-        if self.object_tolerance_px != RenderSettings.object_tolerance_px:
+        if self.object_tolerance_px != RenderJobOptions.object_tolerance_px:
             argv += ["--object-tolerance-px", repr(self.object_tolerance_px)]
         return argv + ["--denoise", self.denoise, "--object-motion", self.object_motion]
 
@@ -145,7 +145,7 @@ def _scene_ref(desc: SceneDesc, out: Path) -> str:
 
 
 def _job_key(
-    desc: SceneDesc, settings: RenderSettings, spp: int, variant: str, motion=None
+    desc: SceneDesc, settings: RenderJobOptions, spp: int, variant: str, motion=None
 ) -> dict:
     extra = (
         {}
@@ -191,7 +191,7 @@ class JobRecord:
 def render_scene(
     scene: str | Path,
     out: str | Path,
-    settings: RenderSettings,
+    settings: RenderJobOptions,
     argv: list[str] | None = None,
     progress: bool = True,
     on_frame=None,
@@ -212,7 +212,7 @@ def render_scene(
 def _render(
     scene,
     folder: RenderFolder,
-    settings: RenderSettings,
+    settings: RenderJobOptions,
     argv,
     progress: bool,
     log: WarningLog,
@@ -340,7 +340,7 @@ def _render_frame(
     folder: RenderFolder,
     renderer,
     truth,
-    settings: RenderSettings,
+    settings: RenderJobOptions,
     record: JobRecord,
     k: int,
     resuming: bool,
@@ -408,7 +408,7 @@ OBJECT_SAMPLING = {
 }
 
 
-def build_meta(desc: SceneDesc, settings: RenderSettings, record: JobRecord, out: Path) -> dict:
+def build_meta(desc: SceneDesc, settings: RenderJobOptions, record: JobRecord, out: Path) -> dict:
     """meta.json of a render job (docs/conventions.md lists what it must hold)."""
     import drjit
     import mitsuba

@@ -30,9 +30,9 @@ def render(
     """Render via the Python API (the raw estimate: OIDN runs in the denoiser's own tests); return {stream: (H, W, 3)
     float32} of the first frame."""
     from rssim.io import read_exr
-    from rssim.render_job import RenderSettings, render_scene
+    from rssim.render_job import RenderJobOptions, render_scene
 
-    settings = RenderSettings(
+    settings = RenderJobOptions(
         frames=frames,
         start_frame=frame,
         spp=spp,

@@ -155,12 +155,12 @@ def test_object_speed_bound_uses_visible_depth(variant, tmp_path, x, z0, expect)
 
 
 def test_street_textures_stand_upright(variant, tmp_path):
-    """A wall built like the street's facades, signs and posters (`geometry.textured` on a
+    """A wall built like the street's facades, signs and posters (`snippets.textured` on a
     rectangle turned to face the street) shows its image's first row at the top, unmirrored,
     from either side of the street."""
     import mitsuba as mi
 
-    from rssim.dataset.procedural.geometry import pose, shape, static, textured
+    from rssim.dataset.procedural.snippets import pose, shape, static, textured
     from rssim.description.ego_motion import rotation_y
     from rssim.io import write_png8
 

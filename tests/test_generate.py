@@ -493,7 +493,7 @@ def test_ray_tasks_exit_when_the_driver_is_killed(variant, tmp_path):
 
 
 def test_stage_times_are_reported_per_sequence(variant, tmp_path):
-    """rssim.stages (benchmarks/generate_throughput.py's breakdown): with RSSIM_STAGES set,
+    """rssim.wall_time (benchmarks/generate_throughput.py's breakdown): with RSSIM_STAGES set,
     every sequence appends one JSON line of seconds per stage, each of them spent."""
     import os
 

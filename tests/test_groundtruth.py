@@ -21,9 +21,9 @@ def _gt(out, kind, k=1):
 def _render_gt(
     out, scene, kinds, streams=("rs_sharp", "gs_sharp"), frame=1, frames=1, spp=16, **defines
 ):
-    from rssim.render_job import RenderSettings, render_scene
+    from rssim.render_job import RenderJobOptions, render_scene
 
-    settings = RenderSettings(
+    settings = RenderJobOptions(
         frames=frames,
         start_frame=frame,
         spp=spp,

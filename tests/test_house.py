@@ -243,3 +243,16 @@ def test_relative_links_of_the_docs_resolve():
         if not link.startswith("http") and not (page.parent / link).exists()
     ]
     assert not broken, broken
+
+
+def test_no_two_classes_share_a_name():
+    """A class name says which thing it is: one module-level class of each name in rssim,
+    jcd and strictconf."""
+    from collections import defaultdict
+
+    where = defaultdict(list)
+    for name, path in _modules().items():
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.ClassDef):
+                where[node.name].append(name)
+    assert not {k: v for k, v in where.items() if len(v) > 1}

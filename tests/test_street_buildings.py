@@ -39,7 +39,7 @@ def test_every_block_has_textured_end_walls_and_a_row_behind(tmp_path):
     road) and on both end walls (facing -z and +z), each as wide and as tall as that face;
     the blocks of the second row stand wholly behind the front rows' deepest back wall."""
     from rssim.dataset.config import load_config
-    from rssim.dataset.procedural.geometry import SIDEWALK
+    from rssim.dataset.procedural.snippets import SIDEWALK
     from rssim.dataset.procedural.street import _Builder
 
     builder = _Builder(load_config(TINY), 7)
@@ -79,7 +79,7 @@ def test_a_wall_mesh_renders_as_the_textured_rectangle_it_replaces(tmp_path, var
 
     from rssim.dataset.procedural import assets as A
     from rssim.dataset.procedural.buildings import Batches
-    from rssim.dataset.procedural.geometry import pose, rot_y, shape, static, textured
+    from rssim.dataset.procedural.snippets import pose, rot_y, shape, static, textured
 
     texture = np.zeros((32, 48, 3))
     texture[:, :, 0] = np.linspace(0, 1, 48)[None]  # red grows to the right

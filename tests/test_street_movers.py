@@ -232,7 +232,7 @@ def test_twigs_fork_thinner_and_shorter_from_each_tip():
     """`twigs`: every branch but the first starts at another's end, 2-3 from each tip;
     each is 0.6x as thick and 0.55-0.7x as long as its parent, turned 20-45 degrees off
     it before the slight upward lean (so 10-55 after it), down to no thinner than 6 mm."""
-    from rssim.dataset.procedural.structures import twigs
+    from rssim.dataset.procedural.meshes import twigs
 
     segs = twigs(np.random.default_rng(2), [0.0, 4.0, 0.0], [0.5, 5.5, 0.2], 0.08)
     assert 40 < len(segs) < 400
@@ -285,7 +285,7 @@ def test_a_walker_stands_upright_in_one_piece():
     import trimesh
     from scipy.spatial import cKDTree
 
-    from rssim.dataset.procedural.structures import merge, pedestrian
+    from rssim.dataset.procedural.meshes import merge, pedestrian
 
     for seed in range(4):
         parts, limbs, dims = pedestrian(np.random.default_rng(seed))

@@ -32,7 +32,7 @@ from ..description.scene import SceneDesc, check_object_motion
 from ..description.scene_split import moving_emitters
 from ..description.timing import STREAMS, sample_times
 from ..errors import RssimError, note, warn
-from ..stages import stage
+from ..wall_time import stage
 from .loading import load_mitsuba_scene
 from .object_motion import ObjectMotion, ParameterObjectMotion
 from .object_scenes import ObjectScenes

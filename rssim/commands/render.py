@@ -76,9 +76,9 @@ def add_arguments(r) -> None:
 
 
 def run(args, argv: list[str]) -> None:
-    from ..render_job import RenderSettings, render_scene
+    from ..render_job import RenderJobOptions, render_scene
 
-    settings = RenderSettings(
+    settings = RenderJobOptions(
         frames=args.frames,
         start_frame=args.start_frame,
         spp=args.spp,

@@ -17,7 +17,7 @@ import numpy as np
 from ..folder_lock import FolderLock, check_writes
 from ..io import read_exr, write_exr, write_png8
 from ..layout import DatasetLayout, RenderFolder
-from ..stages import flush, stage
+from ..wall_time import flush, stage
 from .plan import STREAMS, GenerateSettings, SequenceTask, is_complete
 from .rowcopy import rowcopy_frame
 
@@ -37,7 +37,7 @@ def run_sequence(task: SequenceTask, settings: GenerateSettings, on_frame=None) 
 
 
 def _render_sequence(task: SequenceTask, settings: GenerateSettings, folder, on_frame) -> None:
-    from ..render_job import RenderSettings, render_scene
+    from ..render_job import RenderJobOptions, render_scene
     from .procedural.street import build_street, write_street
 
     cfg = settings.config
@@ -45,7 +45,7 @@ def _render_sequence(task: SequenceTask, settings: GenerateSettings, folder, on_
         scene = build_street(cfg, task.seed)
         xml = write_street(scene, folder.root)
     r = cfg.render
-    render = RenderSettings(
+    render = RenderJobOptions(
         frames=r.frames,
         spp=r.spp,
         seed=task.seed,

@@ -61,7 +61,7 @@ class CameraMotion:
 
 
 @dataclass(frozen=True)
-class ObjectMotion:
+class ObjectTrack:
     id: str
     velocity: tuple[float, float, float]
     spin: tuple[float, float, float, float]
@@ -74,7 +74,7 @@ class MotionSpec:
     path: Path
     text: str
     camera: CameraMotion | None
-    objects: tuple[ObjectMotion, ...]
+    objects: tuple[ObjectTrack, ...]
 
 
 # --------------------------------------------------------------------------- reading
@@ -254,7 +254,7 @@ def _camera(f: _File, table) -> CameraMotion:
     return CameraMotion(ego, seed, ())
 
 
-def _object(f: _File, table: dict, index: int) -> ObjectMotion:
+def _object(f: _File, table: dict, index: int) -> ObjectTrack:
     after = 0
     for _ in range(index + 1):
         after = f.line_of("[objects]", after)
@@ -280,7 +280,7 @@ def _object(f: _File, table: dict, index: int) -> ObjectMotion:
         if "keyframes" in table
         else ()
     )
-    return ObjectMotion(table["id"], velocity, spin, keys, f.line_of("id", after - 1))
+    return ObjectTrack(table["id"], velocity, spin, keys, f.line_of("id", after - 1))
 
 
 # --------------------------------------------------------------------------- applying

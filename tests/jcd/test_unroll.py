@@ -43,7 +43,7 @@ def render_pan(tmp_path, readout_ratio: float) -> dict[str, np.ndarray]:
     from skimage import data
 
     from rssim.io import read_exr, srgb_encode, to_uint8
-    from rssim.render_job import RenderSettings, render_scene
+    from rssim.render_job import RenderJobOptions, render_scene
     from rssim.variant import select_variant
 
     select_variant("llvm_ad_rgb")
@@ -54,7 +54,7 @@ def render_pan(tmp_path, readout_ratio: float) -> dict[str, np.ndarray]:
     scene = tmp_path / "pan.xml"
     scene.write_text(PAN.format(readout=readout_ratio / FPS, dx=metres_per_s, photo=photo))
     out = tmp_path / "render"
-    settings = RenderSettings(frames=2, spp=16, streams=("rs_sharp", "gs_sharp"), denoise="none")
+    settings = RenderJobOptions(frames=2, spp=16, streams=("rs_sharp", "gs_sharp"), denoise="none")
     render_scene(scene, out, settings, progress=False)
     img = {
         f"{s}_{k}": to_uint8(srgb_encode(read_exr(out / s / f"{k:05d}.exr")))

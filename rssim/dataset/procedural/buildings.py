@@ -16,9 +16,9 @@ import numpy as np
 import trimesh
 
 from . import assets as A
+from . import meshes as S
 from . import scenery
-from . import structures as S
-from .geometry import SIDEWALK, STOREY, diffuse, draw, pose, rot_y, shape, static, textured
+from .snippets import SIDEWALK, STOREY, diffuse, draw, pose, rot_y, shape, static, textured
 
 IDENTITY = static(np.eye(4))
 

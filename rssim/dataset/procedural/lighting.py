@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .geometry import diffuse, draw, pose, rgb, rot_x, shape, static
+from .snippets import diffuse, draw, pose, rgb, rot_x, shape, static
 
 
 def light(street) -> str:

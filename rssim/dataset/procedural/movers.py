@@ -20,8 +20,9 @@ import numpy as np
 
 from ...description.ego_motion import EGO_MODES, EgoMotion, ego_poses
 from ...description.ego_motion import summary as ego_summary
-from . import structures as S
-from .geometry import (
+from . import meshes as S
+from .palette import CAR_PAINT, CLOTHES, HAIR, STREET_PAINT, pick
+from .snippets import (
     CURB,
     LANE_WIDTH,
     SIDEWALK,
@@ -38,7 +39,6 @@ from .geometry import (
     shape,
     static,
 )
-from .palette import CAR_PAINT, CLOTHES, HAIR, STREET_PAINT, pick
 from .street_parts import EgoCamera
 
 #: Keyframe spacing (s): camera vibration up to ~20-25 Hz, objects turn slowly.
@@ -140,7 +140,7 @@ def mover(
     highest (by ``bob``) over each stance leg, legs vertical.
 
     parts: (bsdf, file name, trimesh) per mesh shape, or (bsdf, None, None) for a
-    Mitsuba cube; limbs: (bsdf, file name, `structures.Limb`), with ``[objects]
+    Mitsuba cube; limbs: (bsdf, file name, `meshes.Limb`), with ``[objects]
     articulated`` each on a track of its own (the body's pose times its joint's turn), so
     that every part is rigid and exact; without, posed at the gait's phase at the
     sequence's middle and merged into the part of the same material (one object, as

@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from . import assets as A
-from . import structures as S
-from .geometry import (
+from . import meshes as S
+from .palette import CAR_PAINT, STREET_PAINT, pick
+from .snippets import (
     CURB,
     SIDEWALK,
     alpha_cut,
@@ -31,7 +32,6 @@ from .geometry import (
     static,
     textured,
 )
-from .palette import CAR_PAINT, STREET_PAINT, pick
 
 IDENTITY = static(np.eye(4))
 

@@ -43,7 +43,8 @@ from ...description.timing import SensorTiming
 from ..config import GenerateConfig
 from . import assets as A
 from . import buildings, lighting, movers, scenery
-from .geometry import (
+from .palette import GROUND, STREET_PAINT, pick
+from .snippets import (
     CURB,
     LANE_WIDTH,
     PARKING,
@@ -61,7 +62,6 @@ from .geometry import (
     static,
     textured,
 )
-from .palette import GROUND, STREET_PAINT, pick
 from .street_parts import EgoCamera, Road
 
 

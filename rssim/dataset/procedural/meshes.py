@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from .geometry import pose, rot_x
+from .snippets import pose, rot_x
 
 T = trimesh.transformations
 

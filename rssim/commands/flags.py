@@ -140,3 +140,15 @@ def add_max_memory(p, what: str = "memory limit") -> None:
 
 def add_no_progress(p) -> None:
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+
+def add_frames(p, default: int | None, help: str) -> None:
+    p.add_argument("--frames", type=positive_int, default=default, help=help)
+
+
+def add_spp(p, help: str) -> None:
+    p.add_argument("--spp", type=positive_int, default=None, help=help)
+
+
+def add_seed(p, help: str | None = None) -> None:
+    p.add_argument("--seed", type=non_negative_int, default=0, help=help)

@@ -21,22 +21,12 @@ def add_arguments(g, rowcopy: bool = False) -> None:
         "--sequences", type=flags.positive_int, default=None, help="number of sequences N"
     )
     r = RenderConfig()
-    g.add_argument(
-        "--frames",
-        type=flags.positive_int,
-        default=None,
-        help=f"frames per sequence (default {r.frames})",
-    )
+    flags.add_frames(g, None, f"frames per sequence (default {r.frames})")
     g.add_argument(
         "--size", type=flags.size, default=None, help=f"WxH (default {r.width}x{r.height})"
     )
-    g.add_argument(
-        "--spp",
-        type=flags.positive_int,
-        default=None,
-        help=f"samples per pixel (default {r.spp} {r.sampler}, then denoised)",
-    )
-    g.add_argument("--seed", type=flags.non_negative_int, default=0, help="dataset seed")
+    flags.add_spp(g, f"samples per pixel (default {r.spp} {r.sampler}, then denoised)")
+    flags.add_seed(g, "dataset seed")
     g.add_argument(
         "--splits",
         type=flags.splits,

@@ -14,19 +14,12 @@ HELP = "render the streams of a scene into DIR"
 def add_arguments(r) -> None:
     r.add_argument("scene", type=Path)
     r.add_argument("--out", type=Path, required=True, help="output folder")
-    r.add_argument(
-        "--frames", type=flags.positive_int, default=1, help="number of frames (default 1)"
-    )
+    flags.add_frames(r, 1, "number of frames (default 1)")
     r.add_argument(
         "--start-frame", type=flags.non_negative_int, default=0, help="first frame index k"
     )
-    r.add_argument(
-        "--spp",
-        type=flags.positive_int,
-        default=None,
-        help="samples per pixel per stream (default: the scene's sampler, else 16)",
-    )
-    r.add_argument("--seed", type=flags.non_negative_int, default=0)
+    flags.add_spp(r, "samples per pixel per stream (default: the scene's sampler, else 16)")
+    flags.add_seed(r)
     r.add_argument(
         "--streams",
         type=flags.streams,

@@ -21,24 +21,8 @@ import numpy as np
 from ...description.ego_motion import EGO_MODES, EgoMotion, ego_poses
 from ...description.ego_motion import summary as ego_summary
 from . import meshes as S
+from . import snippets as X
 from .palette import CAR_PAINT, CLOTHES, HAIR, STREET_PAINT, pick
-from .snippets import (
-    CURB,
-    LANE_WIDTH,
-    SIDEWALK,
-    animated,
-    diffuse,
-    draw,
-    draw_count,
-    glossy,
-    metal,
-    pose,
-    rot_x,
-    rot_y,
-    rot_z,
-    shape,
-    static,
-)
 from .street_parts import EgoCamera
 
 #: Keyframe spacing (s): camera vibration up to ~20-25 Hz, objects turn slowly.
@@ -55,36 +39,36 @@ def ego(street) -> EgoCamera:
     names = [m for m in EGO_MODES if eg.modes.get(m, 0) > 0]
     w = np.array([eg.modes[m] for m in names], dtype=float)
     mode = str(rng.choice(names, p=w / w.sum()))
-    h = draw(rng, eg.height)
+    h = X.draw(rng, eg.height)
     pitch0 = math.degrees(rng.uniform(-0.08, 0.12))
     side = rng.choice([-1, 1])
-    sway = draw(rng, eg.sway)
+    sway = X.draw(rng, eg.sway)
     common: dict = dict(sway=sway, sway_frequency=tuple(eg.sway_frequency), pitch=pitch0)
     if mode == "driving":
-        x0, z0 = -(rng.integers(street.road.lanes) + 0.5) * LANE_WIDTH, rng.uniform(-15, 0)
-        common["sway"] = draw(rng, eg.suspension)
+        x0, z0 = -(rng.integers(street.road.lanes) + 0.5) * X.LANE_WIDTH, rng.uniform(-15, 0)
+        common["sway"] = X.draw(rng, eg.suspension)
         motion = EgoMotion(
             "driving",
-            speed=draw(rng, eg.driving_speed),
+            speed=X.draw(rng, eg.driving_speed),
             yaw=math.degrees(rng.uniform(-0.05, 0.05)),
-            tremor=draw(rng, eg.vibration),
+            tremor=X.draw(rng, eg.vibration),
             tremor_frequency=tuple(eg.vibration_frequency),
             **common,
         )
     elif mode == "walking":
-        x0, z0 = side * (street.road.half + SIDEWALK / 2), rng.uniform(-10, 10)
+        x0, z0 = side * (street.road.half + X.SIDEWALK / 2), rng.uniform(-10, 10)
         motion = EgoMotion(
             "walking",
-            speed=draw(rng, eg.walking_speed),
+            speed=X.draw(rng, eg.walking_speed),
             yaw=math.degrees(rng.uniform(-0.3, 0.3)),
-            tremor=draw(rng, eg.tremor),
+            tremor=X.draw(rng, eg.tremor),
             tremor_frequency=tuple(eg.tremor_frequency),
-            bob=draw(rng, eg.bob),
+            bob=X.draw(rng, eg.bob),
             **common,
         )
     else:
-        x0, z0 = side * (street.road.half + rng.uniform(0.5, SIDEWALK)), rng.uniform(-10, 20)
-        pan = draw(rng, eg.pan_rate) * rng.choice([-1, 1]) if mode == "panning" else 0.0
+        x0, z0 = side * (street.road.half + rng.uniform(0.5, X.SIDEWALK)), rng.uniform(-10, 20)
+        pan = X.draw(rng, eg.pan_rate) * rng.choice([-1, 1]) if mode == "panning" else 0.0
         if mode == "panning":
             common["sway"] = sway / 3
         # heading -40..+20 deg from the street's axis (+: towards the camera's own facade,
@@ -93,7 +77,7 @@ def ego(street) -> EgoCamera:
             mode,
             pan_rate=pan,
             yaw=math.degrees(side * rng.uniform(-0.7, 0.35)),
-            tremor=draw(rng, eg.tremor),
+            tremor=X.draw(rng, eg.tremor),
             tremor_frequency=tuple(eg.tremor_frequency),
             drift=0.05,
             **common,
@@ -102,7 +86,7 @@ def ego(street) -> EgoCamera:
     base[:3, 3] = [x0, h, z0]
     times = street.times(CAMERA_KEY_DT)
     mats = ego_poses(motion.validate("config [ego]"), base, times, rng, t_ref=street.t_mid)
-    fov = draw(rng, street.cfg.render.fov)
+    fov = X.draw(rng, street.cfg.render.fov)
     street.summary["ego"] = {
         **ego_summary(motion),
         "height_m": round(h, 3),
@@ -161,11 +145,11 @@ def mover(
     gait = gait_at(times)
     mats = []
     for t, hd, p, g in zip(times, headings, pos, gait):
-        rot = rot_y(hd)
+        rot = X.rot_y(hd)
         if spin_axis is not None:
-            rot = rot @ {"y": rot_y, "z": rot_z, "x": rot_x}[spin_axis](spin_rate * t)
-        mats.append(pose(rot, p + [0, bob * abs(math.cos(g)), 0], scale))
-    anim = animated(times, mats)
+            rot = rot @ {"y": X.rot_y, "z": X.rot_z, "x": X.rot_x}[spin_axis](spin_rate * t)
+        mats.append(X.pose(rot, p + [0, bob * abs(math.cos(g)), 0], scale))
+    anim = X.animated(times, mats)
     articulated = street.cfg.objects.articulated
     if not articulated:  # each limb posed once, merged into the body part of its material
         mid = gait_at(street.t_mid)
@@ -177,43 +161,45 @@ def mover(
         limbs = ()
     for k, (bsdf, name, mesh) in enumerate(parts):
         kind, extra = ("obj", street.mesh(name, mesh)) if mesh is not None else ("cube", "")
-        street.shapes.append(shape(kind, anim, bsdf, sid=f"{oid}_{k}", extra=extra))
+        street.shapes.append(X.shape(kind, anim, bsdf, sid=f"{oid}_{k}", extra=extra))
     for j, (bsdf, name, limb) in enumerate(limbs):
         turns = limb.swing * np.sin(gait) + limb.roll * travelled
-        track = animated(times, [m @ limb.joint(a) for m, a in zip(mats, turns)])
+        track = X.animated(times, [m @ limb.joint(a) for m, a in zip(mats, turns)])
         sid = f"{oid}_{len(parts) + j}"
-        street.shapes.append(shape("obj", track, bsdf, sid=sid, extra=street.mesh(name, limb.mesh)))
+        street.shapes.append(
+            X.shape("obj", track, bsdf, sid=sid, extra=street.mesh(name, limb.mesh))
+        )
     return True
 
 
 def skin_tone(rng) -> str:
     """A skin's diffuse BSDF: one hue, light to dark (one draw)."""
-    return diffuse(np.array([0.8, 0.6, 0.5]) * rng.uniform(0.3, 1.0))
+    return X.diffuse(np.array([0.8, 0.6, 0.5]) * rng.uniform(0.3, 1.0))
 
 
 def vehicles(street):
     rng, ob = street.rng, street.cfg.objects
-    n = draw_count(rng, ob.vehicles)
-    lanes = [(-(i + 0.5) * LANE_WIDTH, 0.0) for i in range(street.road.lanes)] + [
-        ((i + 0.5) * LANE_WIDTH, np.pi) for i in range(street.road.lanes)
+    n = X.draw_count(rng, ob.vehicles)
+    lanes = [(-(i + 0.5) * X.LANE_WIDTH, 0.0) for i in range(street.road.lanes)] + [
+        ((i + 0.5) * X.LANE_WIDTH, np.pi) for i in range(street.road.lanes)
     ]
     lanes = [
         ln
         for ln in lanes
         if street.camera.lane_x is None or abs(ln[0] - street.camera.lane_x) > 0.1
     ]
-    lane_speed = {i: draw(rng, ob.vehicle_speed) for i in range(len(lanes))}
+    lane_speed = {i: X.draw(rng, ob.vehicle_speed) for i in range(len(lanes))}
     placed: dict[int, list[float]] = {}
     out = []
     for v in range(n):
         body, glass, wheels, dims = S.car(rng)
         paint = pick(CAR_PAINT, rng.random(3))
-        turn = math.radians(draw(rng, ob.turn_rate)) * rng.choice([-1, 1])
+        turn = math.radians(X.draw(rng, ob.turn_rate)) * rng.choice([-1, 1])
         if rng.random() < 0.3:  # on the cross street, along x
             heading = rng.choice([np.pi / 2, -np.pi / 2])
-            lane_off = (1 if heading > 0 else -1) * LANE_WIDTH / 2
+            lane_off = (1 if heading > 0 else -1) * X.LANE_WIDTH / 2
             start = [rng.uniform(-20, 20), 0, street.road.z_cross - lane_off]
-            speed = draw(rng, ob.vehicle_speed)
+            speed = X.draw(rng, ob.vehicle_speed)
         else:
             li = int(rng.integers(len(lanes)))
             x, heading = lanes[li]
@@ -223,14 +209,14 @@ def vehicles(street):
             placed.setdefault(li, []).append(z)
             start, speed, turn = [x, 0, z], lane_speed[li] * rng.uniform(0.97, 1.03), turn * 0.1
         oid = f"vehicle{v}"
-        paint_bsdf = glossy(paint, None if rng.random() < 0.6 else 0.15)
+        paint_bsdf = X.glossy(paint, None if rng.random() < 0.6 else 0.15)
         placed_ok = mover(
             street,
             oid,
             [
                 (paint_bsdf, f"{oid}_body.obj", body),
-                (glossy([0.02, 0.025, 0.03], 0.05), f"{oid}_glass.obj", glass),
-                (diffuse([0.03, 0.03, 0.03]), f"{oid}_wheels.obj", wheels),
+                (X.glossy([0.02, 0.025, 0.03], 0.05), f"{oid}_glass.obj", glass),
+                (X.diffuse([0.03, 0.03, 0.03]), f"{oid}_wheels.obj", wheels),
             ],
             heading,
             speed,
@@ -252,10 +238,10 @@ def vehicles(street):
 def pedestrians(street):
     rng, ob = street.rng, street.cfg.objects
     out = []
-    for k in range(draw_count(rng, ob.pedestrians)):
+    for k in range(X.draw_count(rng, ob.pedestrians)):
         phase = rng.uniform(0, 2 * np.pi)
         body, limbs, _ = S.pedestrian(rng)
-        speed = draw(rng, ob.pedestrian_speed)
+        speed = X.draw(rng, ob.pedestrian_speed)
         if rng.random() < 0.3:  # crossing the road
             heading = rng.choice([np.pi / 2, -np.pi / 2])
             start = [
@@ -267,17 +253,17 @@ def pedestrians(street):
             heading = rng.choice([0.0, np.pi])
             side = rng.choice([-1, 1])
             start = [
-                side * (street.road.half + rng.uniform(0.5, SIDEWALK - 0.5)),
-                CURB,
+                side * (street.road.half + rng.uniform(0.5, X.SIDEWALK - 0.5)),
+                X.CURB,
                 street.camera.z_at(street.t_mid) + rng.uniform(3, 35),
             ]
         oid = f"pedestrian{k}"
         turn = math.radians(rng.uniform(-10, 10))
-        jacket = diffuse(pick(CLOTHES, rng.random(3)))
+        jacket = X.diffuse(pick(CLOTHES, rng.random(3)))
         skin = skin_tone(rng)
         looks = street.stream(0x7A11, k)
-        trousers = diffuse(pick(CLOTHES, looks.random(3)))
-        hair = diffuse(pick(HAIR, looks.random(3)))
+        trousers = X.diffuse(pick(CLOTHES, looks.random(3)))
+        hair = X.diffuse(pick(HAIR, looks.random(3)))
         placed_ok = mover(
             street,
             oid,
@@ -308,20 +294,20 @@ def cyclists(street):
     """Cyclists in the outer lanes, with the traffic and a little faster or slower."""
     rng, ob = street.rng, street.cfg.objects
     out = []
-    for k in range(draw_count(rng, ob.cyclists)):
+    for k in range(X.draw_count(rng, ob.cyclists)):
         bike, rider, head, wheels, _ = S.cyclist(rng)
         side = rng.choice([-1, 1])  # right-hand traffic: towards +z at x < 0
         heading = 0.0 if side < 0 else np.pi
-        x = side * (street.road.lanes * LANE_WIDTH - rng.uniform(0.6, 1.0))
+        x = side * (street.road.lanes * X.LANE_WIDTH - rng.uniform(0.6, 1.0))
         start = [x, 0.0, street.camera.z_at(street.t_mid) + rng.uniform(5, 40)]
-        speed = draw(rng, ob.cyclist_speed)
+        speed = X.draw(rng, ob.cyclist_speed)
         oid = f"cyclist{k}"
         if mover(
             street,
             oid,
             [
-                (metal("Al", 0.25), f"{oid}_bike.obj", bike),
-                (diffuse(pick(CLOTHES, rng.random(3))), f"{oid}_rider.obj", rider),
+                (X.metal("Al", 0.25), f"{oid}_bike.obj", bike),
+                (X.diffuse(pick(CLOTHES, rng.random(3))), f"{oid}_rider.obj", rider),
                 (
                     skin_tone(street.stream(0xC7C1, k)),
                     f"{oid}_head.obj",
@@ -333,7 +319,7 @@ def cyclists(street):
             math.radians(rng.uniform(-2, 2)),
             start,
             clearance=2.5,
-            limbs=[(metal("Al", 0.25), f"{oid}_wheel{j}.obj", w) for j, w in enumerate(wheels)],
+            limbs=[(X.metal("Al", 0.25), f"{oid}_wheel{j}.obj", w) for j, w in enumerate(wheels)],
         ):
             out.append({"id": oid, "speed_mps": round(speed, 3)})
     street.summary["cyclists"] = out
@@ -342,7 +328,7 @@ def cyclists(street):
 def spinners(street):
     rng, ob = street.rng, street.cfg.objects
     out = []
-    for k in range(draw_count(rng, ob.spinners)):
+    for k in range(X.draw_count(rng, ob.spinners)):
         side = rng.choice([-1, 1])
         x, z, h = (
             side * (street.road.half + 0.6),
@@ -350,13 +336,13 @@ def spinners(street):
             rng.uniform(2.5, 4.5),
         )
         street.shapes.append(
-            shape(
+            X.shape(
                 "cylinder",
-                static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.06, 0.06, h])),
-                metal("Al", 0.2),
+                X.static(X.pose(X.rot_x(-np.pi / 2), [x, 0, z], [0.06, 0.06, h])),
+                X.metal("Al", 0.2),
             )
         )
-        rate = math.radians(draw(rng, ob.spin_rate)) * rng.choice([-1, 1])
+        rate = math.radians(X.draw(rng, ob.spin_rate)) * rng.choice([-1, 1])
         axis = str(rng.choice(["y", "z"]))  # a rotating sign box, or a board turning like a fan
         size = [0.6, 0.6, 0.08] if axis == "z" else [0.5, 0.35, 0.5]
         colour = pick(STREET_PAINT, rng.random(3))
@@ -364,7 +350,7 @@ def spinners(street):
         if not mover(
             street,
             oid,
-            [(glossy(colour, 0.2), None, None)],
+            [(X.glossy(colour, 0.2), None, None)],
             0.0,
             0.0,
             0.0,

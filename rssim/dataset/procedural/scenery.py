@@ -13,72 +13,55 @@ import numpy as np
 
 from . import assets as A
 from . import meshes as S
+from . import snippets as X
 from .palette import CAR_PAINT, STREET_PAINT, pick
-from .snippets import (
-    CURB,
-    SIDEWALK,
-    alpha_cut,
-    animated,
-    diffuse,
-    draw,
-    draw_count,
-    glossy,
-    metal,
-    pose,
-    rot_x,
-    rot_y,
-    rot_z,
-    shape,
-    static,
-    textured,
-)
 
-IDENTITY = static(np.eye(4))
+IDENTITY = X.static(np.eye(4))
 
 
 def _mesh_shape(street, name: str, mesh, bsdf: str) -> None:
-    street.shapes.append(shape("obj", IDENTITY, bsdf, extra=street.mesh(name, mesh)))
+    street.shapes.append(X.shape("obj", IDENTITY, bsdf, extra=street.mesh(name, mesh)))
 
 
 def railings(street) -> None:
     """Kerb railings: rails and balusters every 10-15 cm, in runs of 6-24 m."""
     rng, sc = street.rng, street.cfg.scenery
-    for i in range(draw_count(rng, sc.railings)):
+    for i in range(X.draw_count(rng, sc.railings)):
         side = rng.choice([-1, 1])
         length, z = rng.uniform(6, 24), rng.uniform(-5, 90)
         mesh = S.railing(length, rng.uniform(0.85, 1.1), rng.uniform(0.1, 0.15), rng)
         if street.blocks_camera(side * (street.road.half + 0.25), z - length / 2, z + length / 2):
             continue
-        mesh.apply_translation([side * (street.road.half + 0.25), CURB, z])
+        mesh.apply_translation([side * (street.road.half + 0.25), X.CURB, z])
         colour = rng.choice([[0.05, 0.05, 0.05], [0.1, 0.25, 0.12], [0.5, 0.5, 0.52]])
         _mesh_shape(
             street,
             f"railing_{i}.obj",
             mesh,
-            metal("Cr", 0.35) if rng.random() < 0.3 else glossy(colour, 0.3),
+            X.metal("Cr", 0.35) if rng.random() < 0.3 else X.glossy(colour, 0.3),
         )
 
 
 def fences(street) -> None:
     """Picket fences at the back of the sidewalk, in front of yards between buildings."""
     rng, sc = street.rng, street.cfg.scenery
-    for i in range(draw_count(rng, sc.fences)):
+    for i in range(X.draw_count(rng, sc.fences)):
         side = rng.choice([-1, 1])
         length, z = rng.uniform(4, 15), rng.uniform(-5, 100)
         mesh = S.fence(length, rng.uniform(1.0, 1.8), rng)
         if street.blocks_camera(
-            side * (street.road.half + SIDEWALK - 0.1), z - length / 2, z + length / 2
+            side * (street.road.half + X.SIDEWALK - 0.1), z - length / 2, z + length / 2
         ):
             continue
-        mesh.apply_translation([side * (street.road.half + SIDEWALK - 0.1), CURB, z])
+        mesh.apply_translation([side * (street.road.half + X.SIDEWALK - 0.1), X.CURB, z])
         wood = rng.uniform(0.25, 0.85) * np.array([1.0, 0.85, 0.7])
-        _mesh_shape(street, f"fence_{i}.obj", mesh, diffuse(wood))
+        _mesh_shape(street, f"fence_{i}.obj", mesh, X.diffuse(wood))
 
 
 def bollard_rows(street) -> None:
     """Rows of thin bollards along the kerb, 1.2-2 m apart."""
     rng, sc = street.rng, street.cfg.scenery
-    for i in range(draw_count(rng, sc.bollard_rows)):
+    for i in range(X.draw_count(rng, sc.bollard_rows)):
         side, z0 = rng.choice([-1, 1]), rng.uniform(0, 80)
         step, n = rng.uniform(1.2, 2.0), int(rng.integers(4, 12))
         height, r = rng.uniform(0.7, 1.0), rng.uniform(0.04, 0.08)
@@ -86,11 +69,11 @@ def bollard_rows(street) -> None:
         if street.blocks_camera(x, z0, z0 + (n - 1) * step):
             continue
         mesh = S.merge(
-            S.rod([x, CURB, z0 + k * step], [x, CURB + height, z0 + k * step], r, 10)
+            S.rod([x, X.CURB, z0 + k * step], [x, X.CURB + height, z0 + k * step], r, 10)
             for k in range(n)
         )
         _mesh_shape(
-            street, f"bollards_{i}.obj", mesh, glossy(pick(STREET_PAINT, rng.random(3)), 0.2)
+            street, f"bollards_{i}.obj", mesh, X.glossy(pick(STREET_PAINT, rng.random(3)), 0.2)
         )
 
 
@@ -109,8 +92,8 @@ def overhead_wires(street) -> None:
                 )
                 for k in range(int(rng.integers(1, 3)))
             ]
-    width = street.road.half + SIDEWALK
-    for _ in range(draw_count(rng, sc.cross_wires)):
+    width = street.road.half + X.SIDEWALK
+    for _ in range(X.draw_count(rng, sc.cross_wires)):
         z, h = rng.uniform(5, 80), rng.uniform(6, 9)
         parts.append(
             S.wire(
@@ -121,7 +104,7 @@ def overhead_wires(street) -> None:
             )
         )
     if parts:
-        _mesh_shape(street, "wires.obj", S.merge(parts), diffuse([0.03, 0.03, 0.03]))
+        _mesh_shape(street, "wires.obj", S.merge(parts), X.diffuse([0.03, 0.03, 0.03]))
 
 
 #: keyframe spacing (s) of a crown's sway: 20 keys a cycle at its fastest component (1.5 Hz)
@@ -134,7 +117,7 @@ def wind(street) -> dict:
     the stream each swaying tree's own draws come from; recorded in the summary."""
     rng = street.stream(0x5741D)
     sc = street.cfg.scenery
-    sway, heading = draw(rng, sc.wind_sway), float(rng.uniform(0, 2 * np.pi))
+    sway, heading = X.draw(rng, sc.wind_sway), float(rng.uniform(0, 2 * np.pi))
     street.summary["wind"] = {
         "sway_deg": round(sway, 3),
         "heading_deg": round(float(np.degrees(heading)), 1),
@@ -158,11 +141,11 @@ def sway(times: np.ndarray, amplitude: float, heading: float, freqs, phases) -> 
     (a tree's first two sway modes: an elliptic wander, not a pendulum)."""
     f0, f1 = freqs
     p0, p1 = phases
-    turn = rot_y(heading)
+    turn = X.rot_y(heading)
     return [
         turn
-        @ rot_x(amplitude * np.sin(2 * np.pi * f0 * t + p0))
-        @ rot_z(amplitude / 3 * np.sin(2 * np.pi * f1 * t + p1))
+        @ X.rot_x(amplitude * np.sin(2 * np.pi * f0 * t + p0))
+        @ X.rot_z(amplitude / 3 * np.sin(2 * np.pi * f1 * t + p1))
         @ turn.T
         for t in times
     ]
@@ -183,11 +166,11 @@ def trees(street) -> None:
     rgb, alpha = A.leaf_atlas(rng)
     street.texture("leaves.png", rgb)
     street.texture("leaves_alpha.png", alpha)
-    leaves = alpha_cut("leaves.png", "leaves_alpha.png")
-    bark = diffuse([0.16, 0.11, 0.07])
+    leaves = X.alpha_cut("leaves.png", "leaves_alpha.png")
+    bark = X.diffuse([0.16, 0.11, 0.07])
     kerb = street.road.half + 0.5
     built = []
-    for i in range(draw_count(rng, sc.trees)):
+    for i in range(X.draw_count(rng, sc.trees)):
         x, z = rng.choice([-1, 1]) * (kerb + rng.uniform(0, 1.5)), rng.uniform(-10, 120)
         h, r = rng.uniform(3.0, 6.0), rng.uniform(1.2, 2.4)
         if street.blocks_camera(x, z):
@@ -224,7 +207,7 @@ def trees(street) -> None:
         base = top - [0, 1.0, 0]  # no branch starts lower
         _mesh_shape(street, f"tree_{i}_trunk.obj", S.rod(foot, base, trunk_r, 10), bark)
         wr = air["rng"]
-        f0 = draw(wr, sc.sway_frequency)
+        f0 = X.draw(wr, sc.sway_frequency)
         times = street.times(SWAY_KEY_DT)
         rots = sway(
             times,
@@ -233,7 +216,7 @@ def trees(street) -> None:
             (f0, f0 * wr.uniform(1.2, 1.6)),
             wr.uniform(0, 2 * np.pi, 2),
         )
-        track = animated(times, [pose(m, base) for m in rots])
+        track = X.animated(times, [X.pose(m, base) for m in rots])
         upper = S.merge([S.rod(base, top, trunk_r, 10)] + branches)
         parts = [(f"tree_{i}_wood.obj", upper, bark)]
         if crown is not None:
@@ -241,7 +224,7 @@ def trees(street) -> None:
         for j, (name, mesh, bsdf) in enumerate(parts):
             mesh.apply_translation(-base)  # the crown's frame: the track's translation is its base
             street.shapes.append(
-                shape("obj", track, bsdf, sid=f"tree{i}_{j}", extra=street.mesh(name, mesh))
+                X.shape("obj", track, bsdf, sid=f"tree{i}_{j}", extra=street.mesh(name, mesh))
             )
     street.summary["wind"]["swaying_trees"] = len(swaying)
 
@@ -257,20 +240,22 @@ def _nearest_ahead(street, tops, count: int) -> set[int]:
 def parked_cars(street) -> None:
     """Cars parked along both kerbs in the parking strips."""
     rng, sc = street.rng, street.cfg.scenery
-    for i in range(draw_count(rng, sc.parked_cars)):
+    for i in range(X.draw_count(rng, sc.parked_cars)):
         side = rng.choice([-1, 1])
         body, glass, wheels, dims = S.car(rng)
         x, z = side * (street.road.half - street.road.parking / 2), rng.uniform(-5, 110)
-        m = pose(rot_y(0.0 if side < 0 else np.pi) @ rot_y(rng.uniform(-0.03, 0.03)), [x, 0, z])
+        m = X.pose(
+            X.rot_y(0.0 if side < 0 else np.pi) @ X.rot_y(rng.uniform(-0.03, 0.03)), [x, 0, z]
+        )
         if street.blocks_camera(x, z - dims["length"] / 2, z + dims["length"] / 2, margin=1.5):
             continue
         for part in (body, glass, wheels):
             part.apply_transform(m)
         paint = pick(CAR_PAINT, rng.random(3))
         for name, part, bsdf in (
-            (f"parked_{i}_body.obj", body, glossy(paint, None if rng.random() < 0.6 else 0.15)),
-            (f"parked_{i}_glass.obj", glass, glossy([0.02, 0.025, 0.03], 0.05)),
-            (f"parked_{i}_wheels.obj", wheels, diffuse([0.03, 0.03, 0.03])),
+            (f"parked_{i}_body.obj", body, X.glossy(paint, None if rng.random() < 0.6 else 0.15)),
+            (f"parked_{i}_glass.obj", glass, X.glossy([0.02, 0.025, 0.03], 0.05)),
+            (f"parked_{i}_wheels.obj", wheels, X.diffuse([0.03, 0.03, 0.03])),
         ):
             _mesh_shape(street, name, part, bsdf)
 
@@ -280,12 +265,12 @@ def shop_signs(street, x: float, z: float, width: float, side: int, index: int) 
     rng = street.rng
     name = street.texture(f"shop_{index}.png", A.shop_sign(rng))
     w = min(width * 0.8, rng.uniform(2.5, 6.0)) / 2
-    face = rot_y(-side * np.pi / 2)
+    face = X.rot_y(-side * np.pi / 2)
     street.shapes.append(
-        shape(
+        X.shape(
             "rectangle",
-            static(pose(face, [x, rng.uniform(3.0, 3.6), z], [w, w * 96 / 512, 1])),
-            textured(name),
+            X.static(X.pose(face, [x, rng.uniform(3.0, 3.6), z], [w, w * 96 / 512, 1])),
+            X.textured(name),
         )
     )
 
@@ -305,9 +290,13 @@ def clouds(street) -> None:
     street.texture("clouds.png", rgb)
     street.texture("clouds_alpha.png", opacity)
     half = 6000.0
-    bsdf = alpha_cut("clouds.png", "clouds_alpha.png", repeat=2 * half / CLOUD_TILE, filtered=True)
+    bsdf = X.alpha_cut(
+        "clouds.png", "clouds_alpha.png", repeat=2 * half / CLOUD_TILE, filtered=True
+    )
     street.shapes.append(
-        shape(
-            "rectangle", static(pose(rot_x(np.pi / 2), [0, CLOUD_HEIGHT, 0], [half, half, 1])), bsdf
+        X.shape(
+            "rectangle",
+            X.static(X.pose(X.rot_x(np.pi / 2), [0, CLOUD_HEIGHT, 0], [half, half, 1])),
+            bsdf,
         )
     )

@@ -43,25 +43,8 @@ from ...description.timing import SensorTiming
 from ..config import GenerateConfig
 from . import assets as A
 from . import buildings, lighting, movers, scenery
+from . import snippets as X
 from .palette import GROUND, STREET_PAINT, pick
-from .snippets import (
-    CURB,
-    LANE_WIDTH,
-    PARKING,
-    SIDEWALK,
-    animated,
-    diffuse,
-    draw,
-    draw_count,
-    glossy,
-    metal,
-    pose,
-    rot_x,
-    rot_y,
-    shape,
-    static,
-    textured,
-)
 from .street_parts import EgoCamera, Road
 
 
@@ -89,7 +72,7 @@ class _Builder:
         self.pole_tops: list = []  # where the overhead cables hang
         # the lens from its own stream: drawing it leaves every other draw of the scene alone
         lens_rng = np.random.default_rng(np.random.SeedSequence([seed, 0x1E45]))
-        self.lens = (draw(lens_rng, cfg.render.lens_k1), draw(lens_rng, cfg.render.lens_k2))
+        self.lens = (X.draw(lens_rng, cfg.render.lens_k1), X.draw(lens_rng, cfg.render.lens_k2))
         r = cfg.render
         self.t_end = (r.frames - 1) / r.frame_rate
         timing = SensorTiming.from_params(
@@ -170,16 +153,16 @@ class _Builder:
     # ---- layout --------------------------------------------------------------------
     def layout(self):
         rng, sc = self.rng, self.cfg.scenery
-        lanes = draw_count(rng, sc.lanes)
-        half = lanes * LANE_WIDTH + PARKING  # a parking strip along each kerb
+        lanes = X.draw_count(rng, sc.lanes)
+        half = lanes * X.LANE_WIDTH + X.PARKING  # a parking strip along each kerb
         z_cross = rng.uniform(18, 45)
-        self._road = Road(lanes, PARKING, half, z_cross, LANE_WIDTH * rng.integers(1, 3))
+        self._road = Road(lanes, X.PARKING, half, z_cross, X.LANE_WIDTH * rng.integers(1, 3))
         road = self.road
         road, tile = (
             A.asphalt(
                 rng,
                 self.road.lanes,
-                self.road.lanes * LANE_WIDTH / self.road.half,
+                self.road.lanes * X.LANE_WIDTH / self.road.half,
                 self.wear("asphalt.png"),
             ),
             A.ASPHALT_TILE,
@@ -187,44 +170,46 @@ class _Builder:
         # the texture spans the road's width; repeated along it so that its pixels are square
         along = 200 / (2 * self.road.half * tile[0] / tile[1])
         self.shapes.append(
-            shape(
+            X.shape(
                 "rectangle",
-                static(pose(rot_x(-np.pi / 2), [0, 0, 60], [self.road.half, 100, 1])),
-                textured(self.texture("asphalt.png", road), 1, along),
+                X.static(X.pose(X.rot_x(-np.pi / 2), [0, 0, 60], [self.road.half, 100, 1])),
+                X.textured(self.texture("asphalt.png", road), 1, along),
             )
         )
         self.shapes.append(
-            shape(
+            X.shape(
                 "rectangle",
-                static(
-                    pose(
-                        rot_x(-np.pi / 2),
+                X.static(
+                    X.pose(
+                        X.rot_x(-np.pi / 2),
                         [0, -0.005, self.road.z_cross],
                         [80, self.road.cross_half, 1],
                     )
                 ),
-                diffuse(np.full(3, rng.uniform(0.12, 0.2))),
+                X.diffuse(np.full(3, rng.uniform(0.12, 0.2))),
             )
         )
         kind = str(rng.choice(["gravel", "grass"]))
         ground = self.photo(kind, "ground.png", tint=pick(GROUND[kind], rng.random(3)))
         self.shapes.append(
-            shape(
+            X.shape(
                 "rectangle",
-                static(pose(rot_x(-np.pi / 2), [0, -0.02, 60], [300, 300, 1])),
-                textured(ground, 150, 150),
+                X.static(X.pose(X.rot_x(-np.pi / 2), [0, -0.02, 60], [300, 300, 1])),
+                X.textured(ground, 150, 150),
             )
         )  # a 4 m photo tile
         pav, slab = A.pavement(rng, self.wear("pavement.png"))
         for side in (-1, 1):
-            x = side * (self.road.half + SIDEWALK / 2)
+            x = side * (self.road.half + X.SIDEWALK / 2)
             self.shapes.append(
-                shape(
+                X.shape(
                     "cube",
-                    static(pose(np.eye(3), [x, CURB / 2, 60], [SIDEWALK / 2, CURB / 2, 100])),
-                    textured(
+                    X.static(
+                        X.pose(np.eye(3), [x, X.CURB / 2, 60], [X.SIDEWALK / 2, X.CURB / 2, 100])
+                    ),
+                    X.textured(
                         self.texture("pavement.png", pav) if side < 0 else "pavement.png",
-                        SIDEWALK / slab,
+                        X.SIDEWALK / slab,
                         200 / slab,
                     ),
                 )
@@ -238,73 +223,76 @@ class _Builder:
         signs = [self.texture(f"sign_{i}.png", A.sign(rng)) for i in range(3)]
         kerb = self.road.half + 0.5
         scenery.trees(self)
-        for _ in range(draw_count(rng, sc.poles)):
+        for _ in range(X.draw_count(rng, sc.poles)):
             side = rng.choice([-1, 1])
             x, z, h = side * kerb, rng.uniform(-10, 120), rng.uniform(4, 8)
             if self.blocks_camera(x, z):
                 continue
             self.shapes.append(
-                shape(
+                X.shape(
                     "cylinder",
-                    static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.08, 0.08, h])),
-                    metal(str(rng.choice(["Al", "Cr"])), rng.uniform(0.05, 0.4)),
+                    X.static(X.pose(X.rot_x(-np.pi / 2), [x, 0, z], [0.08, 0.08, h])),
+                    X.metal(str(rng.choice(["Al", "Cr"])), rng.uniform(0.05, 0.4)),
                 )
             )
             self.shapes.append(
-                shape(
+                X.shape(
                     "cube",
-                    static(pose(np.eye(3), [x - side * 0.9, h, z], [1.0, 0.08, 0.15])),
-                    metal("Al", 0.3),
+                    X.static(X.pose(np.eye(3), [x - side * 0.9, h, z], [1.0, 0.08, 0.15])),
+                    X.metal("Al", 0.3),
                 )
             )
             self.lamps.append([x - side * 1.4, h - 0.09, z])
             self.pole_tops.append([x, h - 0.3, z])
-        for _ in range(draw_count(rng, sc.signs)):
+        for _ in range(X.draw_count(rng, sc.signs)):
             side = rng.choice([-1, 1])
             x, z = side * kerb, rng.uniform(0, 100)
             if self.blocks_camera(x, z):
                 continue
             self.shapes.append(
-                shape(
+                X.shape(
                     "cylinder",
-                    static(pose(rot_x(-np.pi / 2), [x, 0, z], [0.04, 0.04, 2.2])),
-                    metal("Al", 0.2),
+                    X.static(X.pose(X.rot_x(-np.pi / 2), [x, 0, z], [0.04, 0.04, 2.2])),
+                    X.metal("Al", 0.2),
                 )
             )
-            face = rot_y(np.pi + rng.uniform(-0.3, 0.3))  # facing -z: towards oncoming view
+            face = X.rot_y(np.pi + rng.uniform(-0.3, 0.3))  # facing -z: towards oncoming view
             self.shapes.append(
-                shape(
+                X.shape(
                     "rectangle",
-                    static(pose(face, [x, 2.4, z], [0.35, 0.35, 1])),
-                    f'<bsdf type="twosided">{textured(str(rng.choice(signs)))}</bsdf>',
+                    X.static(X.pose(face, [x, 2.4, z], [0.35, 0.35, 1])),
+                    f'<bsdf type="twosided">{X.textured(str(rng.choice(signs)))}</bsdf>',
                 )
             )
-        for _ in range(draw_count(rng, sc.clutter)):
+        for _ in range(X.draw_count(rng, sc.clutter)):
             side = rng.choice([-1, 1])
-            x, z = side * (self.road.half + rng.uniform(0.4, SIDEWALK - 0.3)), rng.uniform(-5, 100)
+            x, z = (
+                side * (self.road.half + rng.uniform(0.4, X.SIDEWALK - 0.3)),
+                rng.uniform(-5, 100),
+            )
             kind = rng.random()
             colour = pick(STREET_PAINT, rng.random(3))
             mat = [
-                diffuse(colour),
-                glossy(colour, rng.uniform(0.05, 0.4)),
-                metal(str(rng.choice(["Cr", "Cu", "W"])), rng.uniform(0.1, 0.5)),
+                X.diffuse(colour),
+                X.glossy(colour, rng.uniform(0.05, 0.4)),
+                X.metal(str(rng.choice(["Cr", "Cu", "W"])), rng.uniform(0.1, 0.5)),
             ][int(rng.integers(3))]
             if self.blocks_camera(x, z):
                 continue
             if kind < 0.5:  # bin / crate
                 s = rng.uniform(0.25, 0.6, 3)
                 self.shapes.append(
-                    shape(
+                    X.shape(
                         "cube",
-                        static(pose(rot_y(rng.uniform(0, np.pi)), [x, CURB + s[1], z], s)),
+                        X.static(X.pose(X.rot_y(rng.uniform(0, np.pi)), [x, X.CURB + s[1], z], s)),
                         mat,
                     )
                 )
             else:  # bollard
                 self.shapes.append(
-                    shape(
+                    X.shape(
                         "cylinder",
-                        static(pose(rot_x(-np.pi / 2), [x, CURB, z], [0.1, 0.1, 0.9])),
+                        X.static(X.pose(X.rot_x(-np.pi / 2), [x, X.CURB, z], [0.1, 0.1, 0.9])),
                         mat,
                     )
                 )
@@ -325,7 +313,7 @@ class _Builder:
     <float name="gs_exposure_time" value="{_exact(r.gs_exposure_time)}"/>
     <float name="readout_time" value="{_exact(r.readout_time)}"/>
     <string name="readout_direction" value="top_to_bottom"/>
-    {animated(self.camera.times, self.camera.matrices)}
+    {X.animated(self.camera.times, self.camera.matrices)}
     <sampler type="{r.sampler}"><integer name="sample_count" value="{r.spp}"/></sampler>
     <film type="hdrfilm">
       <integer name="width" value="$width"/>

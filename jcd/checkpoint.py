@@ -37,6 +37,11 @@ RETIRED = {
 }
 
 
+#: the largest weight magnitude a loadable model may hold (trained JCD weights stay below
+#: 10; 1e30 was accepted and restored black frames)
+MAX_WEIGHT = 1e6
+
+
 class CheckpointError(ValueError):
     pass
 
@@ -121,7 +126,21 @@ def model_from(state: dict, path: str | Path = "checkpoint") -> JCD:
 def load_weights(
     model: JCD, weights: dict, path: str | Path, what: str = "the JCD architecture"
 ) -> None:
-    """``model.load_state_dict`` with a one-line error when the shapes or names differ."""
+    """``model.load_state_dict`` with a one-line error when the shapes or names differ, or
+    a weight is not a real float, not finite, or beyond `MAX_WEIGHT` (such a model
+    restores black or garbage frames and exits 0)."""
+    for name, w in weights.items():
+        if not torch.is_tensor(w):
+            raise CheckpointError(f"{path}: weight {name!r} is not a tensor")
+        if not w.is_floating_point():
+            raise CheckpointError(f"{path}: weight {name!r} is {w.dtype}, not a real float")
+        if not bool(torch.isfinite(w).all()):
+            raise CheckpointError(f"{path}: weight {name!r} holds NaN or infinite values")
+        if w.numel() and float(w.abs().max()) > MAX_WEIGHT:
+            raise CheckpointError(
+                f"{path}: weight {name!r} reaches {float(w.abs().max()):.3g}, beyond "
+                f"{MAX_WEIGHT:g}: not a trained JCD"
+            )
     try:
         model.load_state_dict(weights)
     except (RuntimeError, KeyError) as e:

@@ -106,6 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="readout span / frame period of the camera (default 1.0; read by the "
         f"correctors {READOUT_RATIO_READERS})",
     )
+    i.add_argument(
+        "--overwrite", action="store_true", help="replace files of --out that this run writes"
+    )
     i.add_argument("--no-progress", action="store_true")
     u = sub.add_parser(
         "unroll", help="correct RS frames or a video without learning (flow + constant velocity)"
@@ -120,6 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="readout span / frame period of the camera (1.0: Fastec-RS; ~0.25: BS-RSCD)",
     )
     u.add_argument("--readout-direction", default="top_to_bottom", choices=DIRECTIONS)
+    u.add_argument(
+        "--overwrite", action="store_true", help="replace files of --out that this run writes"
+    )
     u.add_argument("--no-progress", action="store_true")
     c = sub.add_parser(
         "convert-official", help="an official JCD checkpoint (model_best.pth.tar) as jcd weights"
@@ -191,6 +197,7 @@ def main(argv: list[str] | None = None) -> int:
                 not args.no_progress,
                 unroll_ratio=args.readout_ratio if unroll else None,
                 readout_ratio=args.readout_ratio,
+                overwrite=args.overwrite,
             )
             print(f"wrote {len(files)} files to {args.out}")
     except (ConfigError, DataError, CheckpointError, TrainError, StudyError) as e:

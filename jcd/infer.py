@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from folderlock import FolderLock
+
 from .config import resolve_device
 from .data import DataError, load_png, time_map
 from .evaluate import corrector, restore
@@ -86,38 +88,50 @@ def infer(
     progress: bool = True,
     unroll_ratio: float | None = None,
     readout_ratio: float = 1.0,
+    overwrite: bool = False,
 ) -> list[Path]:
     """Restore every frame of ``src`` with ``ckpt``'s model (or, with ``unroll_ratio``,
     the classical unroll) into ``out``; ``readout_ratio``: the camera's (models with
-    correctors read it, `jcd.correctors`)."""
+    correctors read it, `jcd.correctors`).  Files of ``out`` that the run would replace
+    are an error unless ``overwrite``; ``out`` may never be the input folder."""
     from tqdm import tqdm
 
     device = resolve_device(device)
-    model, _ = corrector(ckpt, unroll_ratio, device)
     src, out = Path(src), Path(out)
+    if src.is_dir() and out.resolve() == src.resolve():
+        raise DataError(f"--out {out}: is the --input folder (its frames would be replaced)")
+    model, _ = corrector(ckpt, unroll_ratio, device)
     frames, rate = read_frames(src)
+    names = [f"{i:05d}.png" for i in range(len(frames))]
+    names += [] if rate is None else [f"{src.stem}_restored.mp4"]
+    taken = [n for n in names if (out / n).exists()]
+    if taken and not overwrite:
+        raise DataError(
+            f"--out {out}: holds {len(taken)} file(s) this run writes ({taken[0]}, ...); "
+            f"--overwrite replaces them"
+        )
     shape = frames[0].shape
     for i, f in enumerate(frames):
         if f.shape != shape:
             raise DataError(
                 f"{src}: frame {i} is {tuple(f.shape[1:])}, frame 0 is {tuple(shape[1:])}"
             )
-    out.mkdir(parents=True, exist_ok=True)
-    tm = time_map(shape[1], shape[2], direction).to(device)
-    written, restored = [], []
-    for i in tqdm(range(len(frames)), desc="jcd infer", disable=not progress, file=sys.stderr):
-        window = torch.stack(
-            [frames[max(i - 1, 0)], frames[i], frames[min(i + 1, len(frames) - 1)]]
-        ).to(device)
-        img = to_uint8(restore(model, window, tm, readout_ratio).cpu())
-        from PIL import Image
+    with FolderLock(out, error=DataError):  # one writer per output folder
+        tm = time_map(shape[1], shape[2], direction).to(device)
+        written, restored = [], []
+        for i in tqdm(range(len(frames)), desc="jcd infer", disable=not progress, file=sys.stderr):
+            window = torch.stack(
+                [frames[max(i - 1, 0)], frames[i], frames[min(i + 1, len(frames) - 1)]]
+            ).to(device)
+            img = to_uint8(restore(model, window, tm, readout_ratio).cpu())
+            from PIL import Image
 
-        path = out / f"{i:05d}.png"
-        Image.fromarray(img).save(path)
-        written.append(path)
-        restored.append(img)
-    if rate is not None:
-        video = out / f"{src.stem}_restored.mp4"
-        write_video(video, restored, rate)
-        written.append(video)
+            path = out / names[i]
+            Image.fromarray(img).save(path)
+            written.append(path)
+            restored.append(img)
+        if rate is not None:
+            video = out / names[-1]
+            write_video(video, restored, rate)
+            written.append(video)
     return written

@@ -32,6 +32,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from folderlock import LOCK_NAME, FolderLock
+
 from .config import ConfigError, to_toml
 from .study_config import (
     GENERATED,
@@ -380,11 +382,17 @@ def prepare_folder(
             raise StudyError(
                 f"{out}: holds {what}; use --resume to continue it or --overwrite to start over"
             )
-        shutil.rmtree(out)
-    elif out.exists() and any(out.iterdir()) and not overwrite:
+        for child in _contents(out):  # the folder's lock stays: this process holds it
+            shutil.rmtree(child) if child.is_dir() and not child.is_symlink() else child.unlink()
+    elif out.exists() and _contents(out) and not overwrite:
         raise StudyError(f"{out}: not empty and not a study folder (use --overwrite to replace it)")
     out.mkdir(parents=True, exist_ok=True)
     held.write_text(text)
+
+
+def _contents(out: Path) -> list[Path]:
+    """What ``out`` holds besides its writer's lock file."""
+    return [p for p in out.iterdir() if p.name != LOCK_NAME] if out.is_dir() else []
 
 
 def run_study(
@@ -398,10 +406,22 @@ def run_study(
     """Validate everything, then run (or continue) the study; returns results.md.
     ``tests``: ``NAME=PATH[:r=R]`` test sets added to the config's [[tests]]."""
     config_path, out = Path(config_path), Path(out)
+    if resume and overwrite:
+        raise StudyError(
+            "--resume continues the study in --out and --overwrite replaces it: give one"
+        )
+    if resume and not (out / "study.toml").is_file():
+        raise StudyError(f"{out}: holds no study to resume (no study.toml); leave out --resume")
     try:
         extra = tuple(parse_test_spec(s) for s in tests)
         cfg = load_study(config_path, extra)
     except ConfigError as e:
         raise StudyError(str(e))
-    prepare_folder(config_path, cfg, out, resume, overwrite, extra)
-    return Study(cfg, out, log).run()
+    existed = out.exists()
+    try:
+        with FolderLock(out, error=StudyError):  # one study writes a folder
+            prepare_folder(config_path, cfg, out, resume, overwrite, extra)
+            return Study(cfg, out, log).run()
+    finally:
+        if not existed and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()  # refused before writing: leave no folder behind

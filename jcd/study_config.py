@@ -194,7 +194,7 @@ def validate(cfg: StudyConfig, where: str) -> None:
     names = []
     for i, a in enumerate(cfg.arms):
         at = f"{where}: arms[{i}] ({a.name or 'unnamed'})"
-        if not a.name or not a.name.replace("_", "").replace("-", "").isalnum():
+        if not plain_name(a.name):
             raise ConfigError(f"{at}: name must be letters, digits, - and _, got {a.name!r}")
         if a.name in names:
             raise ConfigError(f"{at}: a second arm named {a.name!r}")
@@ -254,8 +254,11 @@ def validate(cfg: StudyConfig, where: str) -> None:
         names.append(a.name)
     for i, t in enumerate(cfg.tests):
         at = f"{where}: tests[{i}] ({t.name or 'unnamed'})"
-        if not t.name or t.name in names:
-            raise ConfigError(f"{at}: a test set needs a name no arm has")
+        if not plain_name(t.name):
+            # it names files in the study folder: no path of its own
+            raise ConfigError(f"{at}: name must be letters, digits, - and _, got {t.name!r}")
+        if t.name in names or t.name in [u.name for u in cfg.tests[:i]]:
+            raise ConfigError(f"{at}: a test set needs a name no arm or other test set has")
         if not Path(t.root).is_dir():
             raise ConfigError(f"{at}: root {t.root or '(empty)'}: no such folder")
         if not is_readout_ratio(t.readout_ratio):
@@ -268,6 +271,12 @@ def validate(cfg: StudyConfig, where: str) -> None:
         raise ConfigError(f"{where}: [train] init is set per arm by the study (use a finetune arm)")
 
 
+def plain_name(name: str) -> bool:
+    """Letters, digits, - and _ only: an arm's or test set's name names files in the study
+    folder, so it may not be a path (``../x``, ``a/b``)."""
+    return bool(name) and name.replace("_", "").replace("-", "").isalnum() and name.isascii()
+
+
 def parse_test_spec(spec: str) -> TestSet:
     """``NAME=PATH[:r=R]`` (``jcd study --test``) -> a [[tests]] entry, layout auto."""
     name, eq, rest = spec.partition("=")
@@ -278,6 +287,8 @@ def parse_test_spec(spec: str) -> TestSet:
         r = math.nan
     if not eq or not name or not path or not is_readout_ratio(r):
         raise ConfigError(f"--test {spec!r}: expected NAME=PATH or NAME=PATH:r=R with R in [0, 2]")
+    if not plain_name(name):
+        raise ConfigError(f"--test {spec!r}: NAME must be letters, digits, - and _")
     return TestSet(name=name, root=path, readout_ratio=r)
 
 

@@ -12,6 +12,7 @@ Run folder: config copy, ``checkpoint.pt`` (latest), ``scalars.csv``, ``curves.p
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import os
@@ -24,6 +25,8 @@ import torch
 import torch.distributed as dist
 from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, DistributedSampler
+
+from folderlock import FolderLock
 
 from . import checkpoint
 from .config import Config, TrainConfig, load_config, resolve_device
@@ -231,29 +234,33 @@ def train(
     opt = torch.optim.Adam(model.parameters(), lr=cfg.train.lr)
     sched = schedule(opt, cfg.train, cfg.train.epochs * steps_per_epoch)
     ckpt_path = out / "checkpoint.pt"
-    if resume:
-        pos = _restore(ckpt_path, model, opt, sched, config_path)
-    else:
-        pos = Position()
-        if rank == 0:
-            _start_run_folder(out, config_path, overwrite)
-    net = DistributedDataParallel(model) if world > 1 else model
-
-    def save() -> None:
-        if rank == 0:
-            _save(ckpt_path, model, opt, sched, pos, config_path)
-
-    from tqdm import tqdm
-
-    bar = tqdm(
-        total=cfg.train.epochs * steps_per_epoch,
-        initial=pos.step,
-        desc="jcd train",
-        disable=not progress or rank != 0,
-        file=sys.stderr,
-    )
-    log = open(out / "scalars.csv", "a", newline="") if rank == 0 else None
+    lock, existed = contextlib.ExitStack(), out.exists()
+    if rank == 0:  # one writer per run folder; the other ranks write nothing
+        lock.enter_context(FolderLock(out, error=TrainError))
+    bar, log = None, None
     try:
+        if resume:
+            pos = _restore(ckpt_path, model, opt, sched, config_path)
+        else:
+            pos = Position()
+            if rank == 0:
+                _start_run_folder(out, config_path, overwrite)
+        net = DistributedDataParallel(model) if world > 1 else model
+
+        def save() -> None:
+            if rank == 0:
+                _save(ckpt_path, model, opt, sched, pos, config_path)
+
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=cfg.train.epochs * steps_per_epoch,
+            initial=pos.step,
+            desc="jcd train",
+            disable=not progress or rank != 0,
+            file=sys.stderr,
+        )
+        log = open(out / "scalars.csv", "a", newline="") if rank == 0 else None
         while pos.epoch < cfg.train.epochs:
             sampler.set_epoch(pos.epoch)
             dataset.set_epoch(pos.epoch)
@@ -284,11 +291,15 @@ def train(
             plot_curves(out / "scalars.csv", out / "curves.png")
         return ckpt_path
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
         if log is not None:
             log.close()
         if world > 1:
             dist.destroy_process_group()
+        lock.close()
+        if rank == 0 and not existed and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()  # refused before writing: leave no folder behind
 
 
 def _step(

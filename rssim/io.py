@@ -16,9 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from folderlock import check_writes
+
 from .colour import LUMA
 from .errors import RssimError
-from .folder_lock import check_writes
 
 
 def cannot_write(path, error: OSError) -> RssimError:

@@ -25,6 +25,23 @@ def frame_name(k: int, suffix: str) -> str:
     return f"{k:05d}.{suffix}"
 
 
+def written_by_rssim(name: str) -> bool:
+    """Whether a file name inside a render folder's stream or ground-truth folders is one
+    rssim writes: a frame (``00007.exr``, ``00007.png``) or an atomic write's temp file
+    (``.00007.<random>.tmp.exr``, `rssim.io.atomic_path`)."""
+    stem, dot, suffix = name.partition(".")
+    if stem.isdigit() and len(stem) >= 5 and suffix in ("exr", "png"):
+        return True
+    parts = name.split(".")
+    return (
+        name.startswith(".")
+        and len(parts) == 5
+        and parts[1].isdigit()
+        and parts[3] == "tmp"
+        and parts[4] in ("exr", "png")
+    )
+
+
 def sequence_name(j: int) -> str:
     """``0003`` for sequence 3."""
     return f"{j:04d}"

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from folderlock import FolderLock
+
 from . import __version__
 from .denoise import DEFAULT_METHOD as DEFAULT_DENOISE
 from .denoise import check_available as check_denoiser
@@ -29,9 +31,8 @@ from .description.motion_file import apply_motion, load_motion, motion_record, s
 from .description.scene import SceneDesc, check_object_motion, load_scene_description
 from .description.timing import DEFAULT_STREAMS, STREAMS
 from .errors import RssimError, WarningLog, say
-from .folder_lock import FolderLock
 from .io import cannot_write, write_exr, write_gt, write_json, write_png, write_text
-from .layout import RenderFolder
+from .layout import RenderFolder, written_by_rssim
 from .memory import check_fits, render_bytes
 from .variant import select_variant
 from .wall_time import stage
@@ -264,7 +265,7 @@ def _render(
         spp=settings.spp or desc.sensor.spp or DEFAULT_SPP, variant=variant, argv=argv
     )
     key = _job_key(desc, settings, record.spp, variant, motion)
-    with FolderLock(folder.root) as lock:
+    with FolderLock(folder.root, error=RssimError) as lock:
         resuming = _claim_folder(folder, key, settings.overwrite)
         if motion is not None:  # the scene as it moved: renders the same without the motion file
             write_text(folder.scene, scene_xml_with_motion(desc))
@@ -329,11 +330,29 @@ def _claim_folder(folder: RenderFolder, key: dict, overwrite: bool) -> bool:
         )
     try:
         for p in owned:
-            shutil.rmtree(p) if p.is_dir() else p.unlink()
+            if p == folder.progress_dir:
+                shutil.rmtree(p)  # rssim's bookkeeping alone
+            elif p.is_dir():  # gt/<kind>/<frame>, <stream>/<frame>
+                _remove_written(p, depth=2 if p.name == "gt" else 1)
+            else:
+                p.unlink()
     except OSError as e:
         raise cannot_write(folder.root, e)
     write_json(folder.job, key)
     return False
+
+
+def _remove_written(folder: Path, depth: int) -> None:
+    """Remove the frames rssim wrote ``depth`` levels under ``folder`` (and the folders
+    left empty), never a file of someone else's: ``--overwrite`` replaces a render, not a
+    user's notes."""
+    for p in folder.iterdir():
+        if depth == 1 and p.is_file() and not p.is_symlink() and written_by_rssim(p.name):
+            p.unlink()
+        elif depth > 1 and p.is_dir() and not p.is_symlink():
+            _remove_written(p, depth - 1)
+    if not any(folder.iterdir()):
+        folder.rmdir()
 
 
 def _render_frame(

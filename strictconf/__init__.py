@@ -28,6 +28,10 @@ T = TypeVar("T")
 
 #: the largest config file read (a config is a few kB; /dev/zero or a video is refused)
 MAX_BYTES = 1 << 20
+#: the most values a config may hold once YAML's aliases are expanded (400 bytes of nested
+#: anchors otherwise expand to billions), and how deep its tables and lists may nest
+MAX_VALUES = 100_000
+MAX_DEPTH = 64
 
 
 class ConfigError(ValueError):
@@ -57,18 +61,78 @@ def read_mapping(path: str | Path) -> dict:
         if path.suffix == ".toml":
             import tomllib
 
-            data = tomllib.loads(text)
+            data = tomllib.loads(text)  # TOML itself refuses duplicate keys
         elif path.suffix == ".json":
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_unique_keys)
         else:
-            import yaml
-
-            data = yaml.safe_load(text) or {}
+            data = _load_yaml(text) or {}
+    except _DuplicateKey as e:
+        raise ConfigError(f"{path}: key {e.args[0]!r} given twice in one table") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: nested deeper than {MAX_DEPTH} tables or lists") from None
     except Exception as e:  # each parser's own error type: one line
-        raise ConfigError(f"{path}: cannot parse config: {' '.join(str(e).split())}") from None
+        raise ConfigError(
+            f"{path}: cannot parse config: {' '.join(str(e).split())[:300]}"
+        ) from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a table at the top level")
+    _check_shape(data, str(path))
     return data
+
+
+class _DuplicateKey(Exception):
+    pass
+
+
+def _unique_keys(pairs: list) -> dict:
+    """json's object_pairs_hook: a key given twice is an error (json keeps the last)."""
+    out: dict = {}
+    for k, v in pairs:
+        if k in out:
+            raise _DuplicateKey(k)
+        out[k] = v
+    return out
+
+
+def _load_yaml(text: str):
+    """yaml.safe_load, with a key given twice in one mapping refused (PyYAML keeps the last)."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    def mapping(loader, node, deep=False):
+        loader.flatten_mapping(node)
+        keys = [loader.construct_object(k, deep=deep) for k, _ in node.value]
+        for i, k in enumerate(keys):
+            if isinstance(k, (str, int, float, bool)) and k in keys[:i]:
+                raise _DuplicateKey(k)
+        return loader.construct_mapping(node, deep=deep)
+
+    Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, mapping)
+    return yaml.load(text, Loader=Loader)  # noqa: S506  # a SafeLoader subclass
+
+
+def _check_shape(data: Any, where: str) -> None:
+    """Every table's keys are strings; at most `MAX_VALUES` values once aliases are
+    expanded and `MAX_DEPTH` levels of nesting (walked without recursion)."""
+    count, stack = 0, [(data, 0)]
+    while stack:
+        value, depth = stack.pop()
+        count += 1
+        if count > MAX_VALUES:
+            raise ConfigError(
+                f"{where}: more than {MAX_VALUES} values (YAML aliases expanding?): not a config"
+            )
+        if depth > MAX_DEPTH:
+            raise ConfigError(f"{where}: nested deeper than {MAX_DEPTH} tables or lists")
+        if isinstance(value, dict):
+            for k, v in value.items():
+                if not isinstance(k, str):
+                    raise ConfigError(f"{where}: key {k!r} is not a string (quote it)")
+                stack.append((v, depth + 1))
+        elif isinstance(value, list):
+            stack.extend((v, depth + 1) for v in value)
 
 
 def build(cls: type[T], data: Any, where: str) -> T:
@@ -99,7 +163,9 @@ def _value(kind: Any, value: Any, table: str, key: str) -> Any:
         return value
     if kind is float:
         if not isinstance(value, (int, float)) or isinstance(value, bool):
-            raise ConfigError(f"{where}: expected a number, got {value!r}")
+            raise ConfigError(f"{where}: expected a number, got {_short(value)}")
+        if isinstance(value, int) and abs(value) > 1e300:  # a float could not hold it
+            raise ConfigError(f"{where}: {_short(value)} is out of range")
         if not math.isfinite(value):
             raise ConfigError(f"{where}: must be a finite number, got {value}")
         return value  # an integer stays one (counts in [low, high] ranges)
@@ -151,3 +217,9 @@ def check_finite(value: Any, where: str) -> None:
             check_finite(v, where)
     elif isinstance(value, float) and not math.isfinite(value):
         raise ConfigError(f"{where}: must be a finite number, got {value}")
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters: error lines echo values, briefly."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."

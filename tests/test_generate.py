@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -282,6 +283,32 @@ def test_other_dataset_refused_unless_overwrite(reference, tmp_path):
     assert p.returncode == 2 and "--overwrite" in p.stderr
     gen(d, "--sequences", "1", "--gt", "none", "--seed", "5", "--overwrite")
     assert json.loads((d / "manifest.json").read_text())["seed"] == 5
+
+
+@pytest.mark.parametrize(
+    "text,needle",
+    [
+        # #37: read as true / as 1, or failing 30-40 s into rendering with files left
+        ('[camera.rs]\nshot_noise = "no"\n', "shot_noise: expected true or false"),
+        ("[camera.rs]\nbinning = true\n", "binning: expected an integer"),
+        ("[camera.gs]\nsaturation = true\n", "saturation: expected a number"),
+        ("[camera.gs]\nmisalign_px = 5\n", "misalign_px: expected a list of 2"),
+        ("[camera]\nrandom = 5\n", "random must be a table"),
+        ("[camera.random]\ngain = [0, 0]\n", "gain must be positive"),
+        ("[camera.random]\npsf_px = [0, 100]\n", "psf_px must be in [0, 5]"),
+    ],
+)
+def test_bad_camera_config_is_refused_when_read(tmp_path, text, needle):
+    """In-process (the command's path is `test_bad_config`): the config reader refuses
+    these before generation starts."""
+    from rssim.dataset.config import load_config
+    from rssim.errors import RssimError
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(text)
+    with pytest.raises(RssimError, match=re.escape(needle)) as e:
+        load_config(cfg)
+    assert "\n" not in str(e.value)
 
 
 def test_unwritable_out_and_full_disk(tmp_path, variant, monkeypatch):

@@ -11,7 +11,7 @@ import pytest
 
 from rssim_testing import ROOT
 
-PACKAGES = ("rssim", "jcd", "strictconf")
+PACKAGES = ("rssim", "jcd", "strictconf", "folderlock")
 #: modules allowed past ~400 lines, and why
 LONG_MODULES: dict[str, str] = {}
 
@@ -63,7 +63,8 @@ def test_no_import_cycle_and_jcd_stays_independent():
     assert not [
         m
         for m, deps in graph.items()
-        if m.startswith("strictconf") and any(d.startswith(("rssim", "jcd")) for d in deps)
+        if m.startswith(("strictconf", "folderlock"))
+        and any(d.startswith(("rssim", "jcd")) for d in deps)
     ]
     state: dict[str, int] = {}
 

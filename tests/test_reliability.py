@@ -286,7 +286,7 @@ def _render_cmd(out, *extra):
 HOLD_LOCK = """
 import sys
 from pathlib import Path
-from rssim.folder_lock import FolderLock
+from folderlock import FolderLock
 with FolderLock(Path(sys.argv[1])):
     print("locked", flush=True)
     sys.stdin.read()
@@ -354,10 +354,16 @@ def test_other_job_in_a_used_folder_needs_overwrite_which_clears_it(variant, tmp
         capsys, [*args, "--frames", "1", "--seed", "2"], "holds another render job", "--overwrite"
     )
     assert (out / "rs_blur" / "00002.exr").is_file()  # refused: nothing touched
+    # a user's files among rssim's (#37: --overwrite deleted rs_blur/mine.txt)
+    (out / "rs_blur" / "mine.txt").write_text("mine")
+    (out / "gs_sharp" / "notes").mkdir()
+    (out / "gs_sharp" / "notes" / "00001.exr").write_text("a file of the user's folder")
     assert main([*args, "--frames", "1", "--seed", "2", "--overwrite"]) == 0
     names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
-    assert not [n for n in names if "00001" in n or "00002" in n], names
+    assert not [n for n in names if ("00001" in n or "00002" in n) and "notes" not in n], names
     assert json.loads((out / "meta.json").read_text())["frames"] == [0]
+    assert (out / "rs_blur" / "mine.txt").read_text() == "mine"
+    assert (out / "gs_sharp" / "notes" / "00001.exr").is_file()
 
 
 def test_resume_is_byte_identical_including_warnings(variant, tmp_path):
@@ -495,12 +501,12 @@ def test_a_writer_that_lost_its_lock_renames_nothing_and_names_the_holder(tmp_pa
     writer took the folder over must not write its frame: every rename checks the lock."""
     import json
 
+    from folderlock import LOCK_NAME, FolderLock
     from rssim.errors import RssimError
-    from rssim.folder_lock import LOCK_NAME, FolderLock
     from rssim.io import write_json
 
     folder = tmp_path / "c"
-    with FolderLock(folder):
+    with FolderLock(folder, error=RssimError):
         write_json(folder / "meta.json", {"seed": 1})
         thief = {"host": "elsewhere", "pid": 4242, "token": "theirs", "heartbeat": 0}
         (folder / LOCK_NAME).write_text(json.dumps(thief))  # what a take-over leaves
@@ -509,7 +515,7 @@ def test_a_writer_that_lost_its_lock_renames_nothing_and_names_the_holder(tmp_pa
         assert json.loads((folder / "meta.json").read_text()) == {"seed": 1}
         assert not list(folder.glob(".meta.*"))  # no temp file left either
     other = tmp_path / "d"
-    with FolderLock(other):
+    with FolderLock(other, error=RssimError):
         (other / LOCK_NAME).unlink()  # the new holder finished and released it
         with pytest.raises(RssimError, match="lock file is gone"):
             write_json(other / "sub" / "x.json", {})

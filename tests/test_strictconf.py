@@ -97,3 +97,49 @@ def test_files_that_are_not_configs(tmp_path):
     ):
         (tmp_path / name).write_text(text)
         assert build(Top, read_mapping(tmp_path / name), name).train.epochs == 3
+
+
+def _laughs(levels: int) -> str:
+    """YAML anchors that expand 9x a level: 9^levels strings from a few hundred bytes."""
+    lines = ['l0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    for i in range(1, levels + 1):
+        lines.append(f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * 9)}]")
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize(
+    "name, text, words",
+    [
+        # #37: JSON and YAML kept the last of two equal keys (TOML refuses them)
+        ("dup.json", '{"a": 1, "b": {"c": 2, "c": 3}}', "key 'c' given twice"),
+        ("dup.yaml", "a: 1\nb:\n  c: 2\n  c: 3\n", "key 'c' given twice"),
+        # billion laughs: ~400 bytes ran past 120 s and 700 MB in the generator
+        ("laughs.yaml", _laughs(9), "more than 100000 values"),
+        ("intkey.yaml", "1: 2\n", "key 1 is not a string"),
+        ("deep.json", '{"a": ' + "[" * 950 + "]" * 950 + "}", "nested deeper than 64"),
+    ],
+)
+def test_hostile_files_are_one_line_errors_before_any_work(tmp_path, name, text, words):
+    path = tmp_path / name
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=words) as e:
+        read_mapping(path)
+    assert str(path) in str(e.value) and "\n" not in str(e.value)
+
+
+def test_anchors_within_bounds_still_read(tmp_path):
+    path = tmp_path / "ok.yaml"
+    path.write_text("base: &b {x: 1}\ncopy: *b\nsmall: " + "[1, 2]\n")
+    assert read_mapping(path) == {"base": {"x": 1}, "copy": {"x": 1}, "small": [1, 2]}
+
+
+def test_an_integer_no_float_holds_is_one_short_line():
+    """#37: a 400-digit integer for a float field raised OverflowError; its echo is cut."""
+
+    @dataclass(frozen=True)
+    class F:
+        x: float = 0.0
+
+    with pytest.raises(ConfigError, match="out of range") as e:
+        build(F, {"x": 10**400}, "c.toml [t]")
+    assert len(str(e.value)) < 150

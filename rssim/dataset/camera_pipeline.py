@@ -73,6 +73,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from strictconf import ConfigError, build
+
 from ..colour import LUMA
 from ..description.timing import DEFAULT_EXPOSURE_TIME, DEFAULT_GS_EXPOSURE_TIME
 from ..errors import RssimError
@@ -186,10 +188,11 @@ def _profile(base: CameraProfile, overrides: dict, where: str) -> CameraProfile:
             raise RssimError(
                 f"{where}: unknown key {k!r} (expected one of {', '.join(sorted(names))})"
             )
-    values = dict(overrides)
-    if "misalign_px" in values:
-        values["misalign_px"] = tuple(values["misalign_px"])
-    return dataclasses.replace(base, **values).validate(where)
+    try:  # each value typed as its field (a string is no bool, true no integer)
+        typed = build(CameraProfile, {**dataclasses.asdict(base), **overrides}, where)
+    except ConfigError as e:
+        raise RssimError(str(e)) from None
+    return typed.validate(where)
 
 
 def profile_from_record(record: dict, where: str) -> CameraProfile:
@@ -224,18 +227,33 @@ def camera_profiles(
         "misalign_deg": (0.0, 0.05),
         "psf_px": (0.4, 0.8),
     }
-    for k, v in dict(section.get("random", {})).items():
+    random = section.get("random", {})
+    if not isinstance(random, dict):
+        raise RssimError(f"config [camera] random must be a table, got {random!r}"[:200])
+    for k, v in random.items():
         if k not in RANDOM_KEYS:
             raise RssimError(
                 f"config [camera.random]: unknown key {k!r} (expected {', '.join(RANDOM_KEYS)})"
             )
-        if not (isinstance(v, (list, tuple)) and len(v) == 2 and 0 <= v[0] <= v[1]):
+        numbers = isinstance(v, (list, tuple)) and len(v) == 2
+        numbers = numbers and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v
+        )
+        if not (numbers and 0 <= v[0] <= v[1]):
             raise RssimError(
-                f"config [camera.random] {k} must be [low, high] with 0 <= low <= high, got {v!r}"
+                f"config [camera.random] {k} must be [low, high] with 0 <= low <= high, got {v!r}"[
+                    :200
+                ]
             )
         ranges[k] = (float(v[0]), float(v[1]))
     if ranges["misalign_px"][1] >= 1:
         raise RssimError("config [camera.random] misalign_px must stay under 1 px")
+    for end in (0, 1):  # every camera a range can draw must be valid: checked before rendering
+        values: dict = {k: r[end] for k, r in ranges.items()}
+        values["misalign_px"] = (values["misalign_px"], 0.0)
+        for cam in ("rs", "gs"):
+            where = f"config [camera.random] ({'low' if end == 0 else 'high'} ends)"
+            dataclasses.replace(profiles[cam], **values).validate(where)
     return profiles, ranges
 
 

@@ -21,9 +21,10 @@ import json
 import shutil
 from pathlib import Path
 
+from folderlock import holder, live_lock_below
+
 from .. import __version__
 from ..errors import RssimError
-from ..folder_lock import holder, live_lock_below
 from ..io import cannot_write, write_json
 from ..layout import DatasetLayout, sequence_name
 from .plan import GenerateSettings, is_complete, plan

@@ -21,8 +21,9 @@ import socket
 import sys
 from collections.abc import Callable
 
+from folderlock import process_alive
+
 from ..errors import RssimError, WarningLog
-from ..folder_lock import process_alive
 
 Job = Callable  # job(item, on_frame=None) -> result
 

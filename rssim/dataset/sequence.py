@@ -14,7 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..folder_lock import FolderLock, check_writes
+from folderlock import FolderLock, check_writes
+
+from ..errors import RssimError
 from ..io import read_exr, write_exr, write_png8
 from ..layout import DatasetLayout, RenderFolder
 from ..wall_time import flush, stage
@@ -30,7 +32,8 @@ def run_sequence(task: SequenceTask, settings: GenerateSettings, on_frame=None) 
     folder = task.render_folder()
     if is_complete(task):
         return _summary(task)
-    with FolderLock(folder.root):  # the sequence folder is this job's unit (shards, Ray tasks)
+    # the sequence folder is this job's unit (shards, Ray tasks)
+    with FolderLock(folder.root, error=RssimError):
         _render_sequence(task, settings, folder, on_frame)
     flush(task.name)
     return _summary(task)

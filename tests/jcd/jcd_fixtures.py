@@ -56,3 +56,15 @@ checkpoint_every = 2
 log_every = 1
 device = "cpu"
 """
+
+
+#: holds the folder given as its argument as any rssim or jcd writer does, says "locked" on
+#: stdout, then waits for stdin to close
+HOLD_LOCK = """
+import sys
+from pathlib import Path
+from folderlock import FolderLock
+with FolderLock(Path(sys.argv[1])):
+    print("locked", flush=True)
+    sys.stdin.read()
+"""

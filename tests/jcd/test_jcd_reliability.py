@@ -287,3 +287,55 @@ def test_tiny_and_huge_frames_are_one_line_errors(tmp_path, capsys, monkeypatch)
             ],
             words,
         )
+
+
+@pytest.mark.parametrize("value, words", [(float("nan"), "NaN or infinite"), (1e30, "beyond")])
+def test_weights_that_cannot_restore_are_refused(tmp_path, bsrscd, capsys, value, words):
+    """#37: NaN weights (and weights near 1e30) restored black frames, scored 5 dB and
+    exited 0; test and infer now refuse such a file in one line."""
+    from jcd import checkpoint
+    from jcd.model import JCD, JCDConfig
+
+    model = JCD(JCDConfig(width=0.25))
+    with torch.no_grad():
+        model.out1.weight.fill_(value)
+    bad = tmp_path / "bad.pt"
+    checkpoint.save_weights(bad, model, dtype=torch.float32)
+    for argv in (
+        ["test", "--checkpoint", str(bad), "--data", str(bsrscd), "--out", str(tmp_path / "e")],
+        ["infer", "--checkpoint", str(bad), "--input", str(bsrscd), "--out", str(tmp_path / "i")],
+    ):
+        expect_exit2(capsys, argv, "bad.pt", "out1.weight", words)
+    assert not (tmp_path / "e").exists() and not (tmp_path / "i").exists()
+
+
+def test_one_writer_per_jcd_output_folder(tmp_path, tiny_config, bsrscd, capsys):
+    """#37: two `jcd train --overwrite` into one --out both exited 0 and left one run's
+    config with the other's checkpoint.  While another process holds a folder, train and
+    unroll (infer's path) into it are one-line errors naming the holder (the study:
+    tests/jcd/test_study.py)."""
+    import subprocess
+    import sys
+
+    from jcd_fixtures import HOLD_LOCK
+
+    out = tmp_path / "busy"
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLD_LOCK, str(out)], stdin=subprocess.PIPE, stdout=subprocess.PIPE
+    )
+    try:
+        assert holder.stdout.readline().strip() == b"locked"
+        frames = (
+            bsrscd
+            / "test"
+            / "rolling"
+            / sorted(p.name for p in (bsrscd / "test" / "rolling").iterdir())[0]
+        )
+        for argv in (
+            ["train", "--config", str(tiny_config), "--out", str(out), "--overwrite"],
+            ["unroll", "--input", str(frames), "--out", str(out)],
+        ):
+            expect_exit2(capsys, [*argv, "--no-progress"], str(out), "in use by another process")
+        assert sorted(p.name for p in out.iterdir()) == [".rssim-lock"]  # nothing written
+    finally:
+        holder.communicate(b"", timeout=30)

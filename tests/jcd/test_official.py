@@ -104,6 +104,13 @@ def test_published_parameters_one_for_one():
         assert torch.equal(ours[jcd_name(name)], tensor)
 
 
+def _spoiled(change) -> dict:
+    """A complete official state dict whose first weight is changed by ``change``."""
+    official = fake_official()
+    first = next(iter(official))
+    return {**official, first: change(official[first])}
+
+
 def test_convert_official_cli(tmp_path, capsys):
     official = fake_official(1)
     ckpt = tmp_path / "model_best.pth.tar"
@@ -142,6 +149,11 @@ def test_convert_official_cli(tmp_path, capsys):
             "do not fit the published JCD",
         ),
         (lambda: {"model": "ESTRNN", "state_dict": {}}, "not of JCD"),
+        # #37: NaN, integer and complex weights were converted
+        (lambda: {"state_dict": _spoiled(lambda w: w * float("nan"))}, "NaN or infinite"),
+        (lambda: {"state_dict": _spoiled(lambda w: w.long())}, "torch.int64, not a real float"),
+        (lambda: {"state_dict": _spoiled(lambda w: w.to(torch.complex64))}, "not a real float"),
+        (lambda: {"state_dict": _spoiled(lambda w: w + 1e30)}, "beyond 1e+06"),
     ],
 )
 def test_convert_official_refuses_other_models(tmp_path, capsys, make, words):

@@ -352,6 +352,7 @@ def test_resume_continues_a_study_that_only_gained_arms_or_test_sets(tmp_path, c
         (("rowcopy_fps = 240\n", "rowcopy_fps = 240\nsequences = -1\n"), "sequences must be"),
         (('kind = "classical"\n', 'kind = "classical"\nsequences = 2\n'), "for generated arms"),
         (('layout = "pairs"', 'layout = "pairs"\nsplit = "x"'), None),
+        (('name = "pairs"', 'name = "../pairs"'), "name must be letters, digits"),
     ],
 )
 def test_bad_study_configs_are_one_line_errors(tmp_path, capsys, edit, message):
@@ -513,3 +514,55 @@ def test_test_sets_from_the_command_line(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "NAME=PATH" in err[0], err
     assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("name", ["../../victim/keep", "a/b", ".."])
+def test_a_test_set_name_is_no_path(tmp_path, capsys, name):
+    """#37: --test "../../victim/keep=DIR" overwrote a file outside --out; "a/b=DIR"
+    trained, then failed writing sheets/a/b.png.  A test set's name names files in the
+    study folder: refused in one line before anything is written."""
+    pairs = make_pairs(tmp_path / "pairs")
+    config = tmp_path / "study.toml"
+    config.write_text(
+        TINY_STUDY.format(tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs)
+    )
+    out = tmp_path / "st" / "o"
+    assert main(["study", str(config), "--out", str(out), "--test", f"{name}={pairs}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "NAME must be letters, digits" in err[0], err
+    assert not (tmp_path / "st").exists()
+
+
+def test_study_flags_and_folder_refusals(tmp_path, capsys):
+    """#37: --resume --overwrite started over, --resume on a missing folder started a new
+    study, and two studies could share a folder: each is one line, nothing written."""
+    import subprocess
+    import sys
+
+    from jcd_fixtures import HOLD_LOCK
+
+    pairs = make_pairs(tmp_path / "pairs")
+    config = tmp_path / "study.toml"
+    config.write_text(
+        TINY_STUDY.format(tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs)
+    )
+    out = tmp_path / "s"
+    for flags, words in (
+        (["--resume", "--overwrite"], "give one"),
+        (["--resume"], "holds no study to resume"),
+    ):
+        assert main(["study", str(config), "--out", str(out), *flags]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], err
+        assert not out.exists()
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLD_LOCK, str(out)], stdin=subprocess.PIPE, stdout=subprocess.PIPE
+    )
+    try:
+        assert holder.stdout.readline().strip() == b"locked"
+        assert main(["study", str(config), "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "in use by another process" in err[0], err
+        assert sorted(p.name for p in out.iterdir()) == [".rssim-lock"]
+    finally:
+        holder.communicate(b"", timeout=30)

@@ -131,3 +131,41 @@ def test_module_interface_and_bad_ratios(capsys, tmp_path):
     with pytest.raises(SystemExit) as e:  # neither --checkpoint nor --unroll
         main(["test", "--data", str(tmp_path)])
     assert e.value.code == 2 and "one of the arguments" in capsys.readouterr().err
+
+
+def test_unroll_and_infer_never_replace_their_input_or_files_unasked(tmp_path, capsys):
+    """#37: ``--input D --out D`` replaced the input frames, and same-named files of
+    --out were replaced without asking.  Both are one-line errors before anything is
+    written; --overwrite replaces what the run writes, and nothing else."""
+    from PIL import Image
+
+    from jcd import checkpoint
+    from jcd.model import JCD, JCDConfig
+
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    rng = np.random.default_rng(0)
+    for i in range(3):
+        Image.fromarray(rng.integers(0, 255, (16, 16, 3), dtype=np.uint8)).save(
+            frames / f"{i:05d}.png"
+        )
+    before = {p.name: p.read_bytes() for p in frames.iterdir()}
+    weights = tmp_path / "w.pt"
+    checkpoint.save_weights(weights, JCD(JCDConfig(width=0.25)))
+    for command in (["unroll"], ["infer", "--checkpoint", str(weights)]):
+        assert main([*command, "--input", str(frames), "--out", str(frames), "--no-progress"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "is the --input folder" in err[0], err
+        assert {p.name: p.read_bytes() for p in frames.iterdir()} == before
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "00001.png").write_bytes(b"mine")
+    (out / "notes.txt").write_text("mine")
+    argv = ["unroll", "--input", str(frames), "--out", str(out), "--no-progress"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--overwrite replaces them" in err[0], err
+    assert sorted(p.name for p in out.iterdir()) == ["00001.png", "notes.txt"]
+    assert (out / "00001.png").read_bytes() == b"mine"
+    assert main([*argv, "--overwrite"]) == 0
+    assert (out / "00001.png").read_bytes() != b"mine" and (out / "notes.txt").read_text() == "mine"

@@ -1,5 +1,8 @@
 """One writer per output folder: a lock file with a heartbeat, safe across hosts.
 
+Shared by rssim and jcd (which imports nothing of rssim), as strictconf is; each lock
+raises its user's one-line error class (``FolderLock(folder, error=RssimError)``).
+
 ``FOLDER/.rssim-lock`` holds JSON {host, pid, token, started, heartbeat, command}.  It is
 created atomically (written to a temp name, then ``os.link``-ed into place: the link fails
 when a lock exists, also on NFS) and its ``heartbeat`` is refreshed every `HEARTBEAT_S`
@@ -13,7 +16,7 @@ Take-over renames the stale file away first (only one contender can), so two pro
 never both believe they hold a folder.  Locks are re-entrant within a process (a dataset
 sequence holds its folder, and the render inside it takes the same lock again).  A job
 whose lock was taken over (it stalled past the timeout, or was stopped) writes nothing
-more: every rename onto an output file (`rssim.io.atomic_path`) first checks that the
+more: every rename onto an output file (rssim's `rssim.io.atomic_path`) first checks that the
 lock file still holds this job's token (`check_writes`), and the error names the new
 holder.
 """
@@ -29,12 +32,15 @@ import time
 import uuid
 from pathlib import Path
 
-from .errors import RssimError
-
 LOCK_NAME = ".rssim-lock"
 #: seconds between heartbeats, and the age after which any host's lock counts as stale
 HEARTBEAT_S = 10.0
 STALE_AFTER_S = float(os.environ.get("RSSIM_LOCK_STALE_S", "120"))
+
+
+class LockError(ValueError):
+    """A folder another writer holds, or one this process lost (the default error)."""
+
 
 _held: dict[Path, FolderLock] = {}
 _held_guard = threading.Lock()
@@ -108,10 +114,12 @@ def _own_tokens() -> set[str]:
 
 
 class FolderLock:
-    """``with FolderLock(folder):`` -- hold ``folder`` for this process (creates it)."""
+    """``with FolderLock(folder):`` -- hold ``folder`` for this process (creates it);
+    ``error``: the exception class its one-line errors are raised as."""
 
-    def __init__(self, folder: Path):
+    def __init__(self, folder: Path, error: type[Exception] = LockError):
         self.folder = Path(folder)
+        self.error = error
         self.path = self.folder / LOCK_NAME
         self.token = uuid.uuid4().hex
         self.lost: dict | None = None  # set by the heartbeat when another writer took over
@@ -130,7 +138,9 @@ class FolderLock:
         self._acquire()
         with _held_guard:
             _held[key] = self
-        self._thread = threading.Thread(target=self._beat, name="rssim-lock-heartbeat", daemon=True)
+        self._thread = threading.Thread(
+            target=self._beat, name="folder-lock-heartbeat", daemon=True
+        )
         self._thread.start()
         return self
 
@@ -186,14 +196,14 @@ class FolderLock:
                     time.sleep(0.05)
                     continue
                 if not is_stale(record):
-                    raise RssimError(
-                        f"{self.folder}: in use by another rssim process, {holder(record)}; "
+                    raise self.error(
+                        f"{self.folder}: in use by another process, {holder(record)}; "
                         f"wait for it, or use another output folder"
                     )
                 self._take_over(record)
         except OSError as e:
-            raise RssimError(f"{self.folder}: cannot write: {e.strerror or e}")
-        raise RssimError(
+            raise self.error(f"{self.folder}: cannot write: {e.strerror or e}")
+        raise self.error(
             f"{self.folder}: could not take its lock ({self.path}); another process keeps taking it"
         )
 
@@ -237,7 +247,7 @@ class FolderLock:
             if record is None or record.get("token") != self.token:
                 self.lost = record or {}
         if self.lost is not None:
-            raise RssimError(
+            raise self.error(
                 f"{self.folder}: lost its lock to {holder(self.lost)} (this job stalled "
                 f"for over {STALE_AFTER_S:.0f} s); nothing more is written"
             )

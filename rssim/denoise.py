@@ -38,12 +38,30 @@ def check_available(method: str) -> None:
         raise RssimError(f"--denoise {method!r}: choose one of {', '.join(METHODS)}")
     if method == "oidn":
         try:
-            import pyoidn  # noqa: F401 (the check is the import)
+            _pyoidn()  # the check is the import
         except (ImportError, OSError) as e:
             raise RssimError(
                 f"--denoise oidn needs Intel Open Image Denoise: pip install pyoidn "
                 f"(or --denoise none); {type(e).__name__}: {e}"
             )
+
+
+def _pyoidn():
+    """pyoidn, imported without its optional torch support where torch is not loaded
+    yet: rssim hands it numpy arrays, and importing torch cost every rssim process about
+    2 s (a bad-config error took 3.7 s).  torch stays importable afterwards."""
+    import sys
+
+    if "pyoidn" in sys.modules or "torch" in sys.modules:
+        import pyoidn
+
+        return pyoidn
+    sys.modules["torch"] = None  # type: ignore[assignment]  # pyoidn: `import torch` fails
+    try:
+        import pyoidn
+    finally:
+        del sys.modules["torch"]
+    return pyoidn
 
 
 #: relative standard error below which a pixel's own estimate is kept (0.2 %: far below
@@ -133,8 +151,7 @@ def denoise(
     `confidence` (exact pixels keep their value)."""
     if method == "none":
         return image
-    import pyoidn
-
+    pyoidn = _pyoidn()
     color = np.ascontiguousarray(np.nan_to_num(image, nan=0.0, posinf=0.0), dtype=np.float32)
     aux = (
         ()
@@ -160,8 +177,7 @@ def record(method: str) -> dict:
     """meta.json's ``denoise`` entry."""
     if method == "none":
         return {"method": "none"}
-    import pyoidn
-
+    pyoidn = _pyoidn()
     return {
         "method": "oidn",
         "library": f"Open Image Denoise {pyoidn.version.oidn_version} (pyoidn)",

@@ -94,13 +94,6 @@ def test_layout_manifest_and_reproducible_scene(reference, tmp_path):
 
 
 @pytest.mark.slow
-def test_two_workers_match_serial(reference, tmp_path):
-    out, files = reference
-    gen(tmp_path / "d", "--sequences", "3", "--gt", "depth,rs_to_gs", "--workers", "2")
-    assert tree(tmp_path / "d") == files
-
-
-@pytest.mark.slow
 def test_shards_union_equals_full_run(reference, tmp_path):
     out, files = reference
     d = tmp_path / "d"
@@ -136,7 +129,9 @@ def test_growing_n_keeps_first_sequences(reference, tmp_path):
 
 
 @pytest.mark.slow
-def test_killed_run_resumes_identical(reference, tmp_path):
+def test_killed_run_resumes_identical_and_two_workers_match_serial(reference, tmp_path):
+    """A 2-worker run killed mid-sequence and resumed by 2 workers ends byte-identical to
+    the serial reference: resume and the pool in one run (they were two, 92 s)."""
     out, files = reference
     d = tmp_path / "data"
     cmd = [
@@ -163,7 +158,7 @@ def test_killed_run_resumes_identical(reference, tmp_path):
     proc.wait()
     assert not (d / "manifest.json").exists()
     assert len(list(d.glob("*/rssim/*/meta.json"))) < 3
-    gen(d, "--sequences", "3", "--gt", "depth,rs_to_gs")
+    gen(d, "--sequences", "3", "--gt", "depth,rs_to_gs", "--workers", "2")
     assert tree(d) == files
 
 

@@ -138,8 +138,8 @@ class Config:
             ),
             (self.train.epochs >= 1, "train.epochs must be >= 1"),
             (
-                self.train.lr > 0 and 0 <= self.train.lr_min <= self.train.lr,
-                "need 0 <= train.lr_min <= train.lr, lr > 0",
+                0 < self.train.lr <= 1 and 0 <= self.train.lr_min <= self.train.lr,
+                "need 0 <= train.lr_min <= train.lr, 0 < lr <= 1",
             ),
             (self.train.warmup_steps >= 0, "train.warmup_steps must be >= 0"),
             (self.train.grad_clip > 0, "train.grad_clip must be positive"),

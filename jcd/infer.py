@@ -17,7 +17,7 @@ import torch
 from folderlock import FolderLock
 
 from .config import resolve_device
-from .data import DataError, load_png, time_map
+from .data import MIN_SIDE, DataError, load_png, time_map
 from .evaluate import corrector, restore
 from .metrics import to_uint8
 
@@ -111,6 +111,10 @@ def infer(
             f"--overwrite replaces them"
         )
     shape = frames[0].shape
+    if min(shape[1:]) < MIN_SIDE:  # the flow and JCD's 1/4 scale need room
+        raise DataError(
+            f"{src}: {shape[2]}x{shape[1]} px: jcd needs frames of at least {MIN_SIDE} px a side"
+        )
     for i, f in enumerate(frames):
         if f.shape != shape:
             raise DataError(

@@ -170,7 +170,8 @@ def validate(cfg: StudyConfig, where: str) -> None:
             f"{where}: [generate] needs sequences >= 1, frames >= 3, spp >= 1 and a size of at "
             f"least 16x16, got {g.sequences}, {g.frames}, {g.spp}, {list(g.size)}"
         )
-    if "test" not in g.splits or "train" not in g.splits:
+    split_names = [part.partition(":")[0].strip() for part in g.splits.split(",")]
+    if "test" not in split_names or "train" not in split_names:
         raise ConfigError(
             f"{where}: [generate] splits must name a train and a test split, got {g.splits!r}"
         )

@@ -56,7 +56,7 @@ def _pyoidn():
         import pyoidn
 
         return pyoidn
-    sys.modules["torch"] = None  # type: ignore[assignment]  # pyoidn: `import torch` fails
+    sys.modules["torch"] = None  # pyoidn: `import torch` then fails
     try:
         import pyoidn
     finally:

@@ -234,8 +234,8 @@ def test_bad_cli_input(tmp_path, args, needle):
         ("[render]\nframez = 3\n", "unknown key 'framez'"),
         ("[objects]\nvehicle_speed = [-1, 3]\n", "negative"),
         ("[objects]\nvehicle_speed = [5, 3]\n", "low 5"),
-        ("[render]\nframes = 0\n", "frames must be >= 1"),
-        ("[render]\nrr_depth = 0\n", "rr_depth must be >= 1"),
+        ("[render]\nframes = 0\n", "frames must be in [1, 100000]"),
+        ("[render]\nrr_depth = 0\n", "rr_depth must be in [1, 1024]"),
         (
             '[render]\nobject_motion = "sometimes"\n',
             "object_motion must be one of auto, exact, slices",
@@ -291,9 +291,14 @@ def test_other_dataset_refused_unless_overwrite(reference, tmp_path):
         ("[camera]\nrandom = 5\n", "random must be a table"),
         ("[camera.random]\ngain = [0, 0]\n", "gain must be positive"),
         ("[camera.random]\npsf_px = [0, 100]\n", "psf_px must be in [0, 5]"),
+        # #37: unbounded work, and errors only after the assets were written
+        ("[scenery]\ntrees = [100000000, 100000000]\n", "trees: at most 200 a street"),
+        ("[objects]\nvehicles = [1000000, 1000000]\n", "vehicles: at most 200 a street"),
+        ("[render]\nrr_depth = 99999999999999999999\n", "rr_depth must be in [1, 1024]"),
+        ("[render]\nwidth = 4\n", "width must be in [16, 16384]"),
     ],
 )
-def test_bad_camera_config_is_refused_when_read(tmp_path, text, needle):
+def test_bad_generator_config_is_refused_when_read(tmp_path, text, needle):
     """In-process (the command's path is `test_bad_config`): the config reader refuses
     these before generation starts."""
     from rssim.dataset.config import load_config

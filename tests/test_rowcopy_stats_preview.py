@@ -291,3 +291,13 @@ def test_preview_and_stats_bad_input(tmp_path):
             and len(p.stderr.strip().splitlines()) == 1
             and str(tmp_path) in p.stderr
         )
+
+
+def test_preview_seed_is_a_count(capsys):
+    """#37: `rssim preview ds --seed=-1` raised a traceback; now argparse's one line."""
+    from rssim.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["preview", "ds", "--seed=-1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert e.value.code == 2 and len(err) == 1 and "--seed" in err[0], err

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import RssimError
+from . import flags
 
 HELP = (
     "contact sheet PNG + GIF of a render folder or dataset sequence; "
@@ -24,7 +25,9 @@ def add_arguments(v) -> None:
         default=16,
         help="dataset roots: sequences on the sheet (default 16)",
     )
-    v.add_argument("--seed", type=int, default=0, help="dataset roots: which sequences")
+    v.add_argument(
+        "--seed", type=flags.non_negative_int, default=0, help="dataset roots: which sequences"
+    )
 
 
 def run(args, argv: list[str]) -> None:

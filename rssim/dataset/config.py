@@ -79,6 +79,34 @@ from ..description.timing import (
 from ..errors import RssimError
 
 Range = tuple[float, float]
+#: [render] integers and their bounds (a width of 4 px fails after rendering; an rr_depth of
+#: 1e20 fails in Mitsuba after the assets are written)
+RENDER_INTS = (
+    ("frames", 1, 100_000),
+    ("width", 16, 16_384),
+    ("height", 16, 16_384),
+    ("spp", 1, 1 << 16),
+    ("max_depth", 1, 1024),
+    ("rr_depth", 1, 1024),
+)
+#: the most of any one kind of thing in a street (10^8 trees ran with no output)
+MAX_COUNT = 200
+COUNTS = {
+    "objects": ("vehicles", "pedestrians", "cyclists", "spinners"),
+    "scenery": (
+        "lanes",
+        "trees",
+        "poles",
+        "signs",
+        "clutter",
+        "railings",
+        "fences",
+        "bollard_rows",
+        "cross_wires",
+        "parked_cars",
+        "swaying_trees",
+    ),
+}
 SignedRange = tuple[float, float]  # a range that may be negative (not checked as Range)
 
 
@@ -232,9 +260,18 @@ class GenerateConfig:
         except ConfigError as e:
             raise RssimError(str(e)) from None
         r = self.render
-        for name in ("frames", "width", "height", "spp", "max_depth", "rr_depth"):
-            if int(getattr(r, name)) < 1:
-                raise RssimError(f"config [render] {name} must be >= 1, got {getattr(r, name)}")
+        for name, low, high in RENDER_INTS:
+            if not low <= int(getattr(r, name)) <= high:
+                raise RssimError(
+                    f"config [render] {name} must be in [{low}, {high}], got {getattr(r, name)}"
+                )
+        for section, names in COUNTS.items():
+            for name in names:
+                v = getattr(getattr(self, section), name)
+                if max(v if isinstance(v, tuple) else (v,)) > MAX_COUNT:
+                    raise RssimError(
+                        f"config [{section}] {name}: at most {MAX_COUNT} a street, got {v}"
+                    )
         for name in ("frame_rate", "exposure_time", "gs_exposure_time"):
             if not getattr(r, name) > 0:
                 raise RssimError(f"config [render] {name} must be positive, got {getattr(r, name)}")

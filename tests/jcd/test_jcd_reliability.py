@@ -257,6 +257,24 @@ def test_a_full_disk_while_saving_is_one_line(tmp_path, tiny_config, capsys, mon
     assert not list((tmp_path / "run").glob(".checkpoint.pt.*"))  # no temp file left
 
 
+def test_unroll_of_tiny_frames_and_a_huge_learning_rate_are_one_line_errors(
+    tmp_path, tiny_config, capsys
+):
+    """#37: `jcd unroll` on 1x1 frames raised cv2's traceback; lr = 1e300 failed in Adam."""
+    from PIL import Image
+
+    frames = tmp_path / "tiny"
+    frames.mkdir()
+    for i in range(2):
+        Image.new("RGB", (1, 1)).save(frames / f"{i}.png")
+    argv = ["unroll", "--input", str(frames), "--out", str(tmp_path / "u"), "--no-progress"]
+    expect_exit2(capsys, argv, "at least 16 px")
+    assert not (tmp_path / "u").exists()
+    bad = tmp_path / "lr.toml"
+    bad.write_text(tiny_config.read_text().replace("lr = 1e-3", "lr = 1e300"))
+    expect_exit2(capsys, ["train", "--config", str(bad), "--out", str(tmp_path / "r")], "lr <= 1")
+
+
 def test_tiny_and_huge_frames_are_one_line_errors(tmp_path, capsys, monkeypatch):
     """Issue #24 item 10: 1x1 pairs (a traceback deep in the flow or SSIM) and a
     decompression bomb (PIL's guard, lowered so that a 32 px frame trips it)."""

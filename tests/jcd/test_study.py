@@ -353,6 +353,7 @@ def test_resume_continues_a_study_that_only_gained_arms_or_test_sets(tmp_path, c
         (('kind = "classical"\n', 'kind = "classical"\nsequences = 2\n'), "for generated arms"),
         (('layout = "pairs"', 'layout = "pairs"\nsplit = "x"'), None),
         (('name = "pairs"', 'name = "../pairs"'), "name must be letters, digits"),
+        (('splits = "train:1,test:1"', 'splits = "trainx:1,testy:1"'), "must name a train"),
     ],
 )
 def test_bad_study_configs_are_one_line_errors(tmp_path, capsys, edit, message):

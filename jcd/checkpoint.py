@@ -59,6 +59,8 @@ def save(path: Path, state: dict) -> None:
         raise CheckpointError(
             f"{path}: cannot write: {str(e).splitlines()[0] if str(e) else 'torch.save failed'}"
         )
+    except OSError as e:  # named by the file asked for, not the temp file beside it
+        raise CheckpointError(f"{path}: cannot write: {e.strerror or type(e).__name__}")
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

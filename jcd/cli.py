@@ -24,6 +24,16 @@ class _Parser(argparse.ArgumentParser):
 READOUT_RATIO_READERS = "base = unroll, base = unroll_velocity, time_in_frame_periods"
 
 
+#: the longest error line printed (values echoed from a file are cut, not the line's start)
+MAX_ERROR = 1000
+
+
+def one_line(message: str) -> str:
+    """An error as one line of at most `MAX_ERROR` characters."""
+    text = " ".join(message.split())
+    return text if len(text) <= MAX_ERROR else text[: MAX_ERROR - 3] + "..."
+
+
 def _readout_ratio(text: str) -> float:
     """Readout span over frame period: a finite number in [0, 2]."""
     try:
@@ -201,12 +211,16 @@ def main(argv: list[str] | None = None) -> int:
             )
             print(f"wrote {len(files)} files to {args.out}")
     except (ConfigError, DataError, CheckpointError, TrainError, StudyError) as e:
-        print(f"jcd: error: {' '.join(str(e).split())}", file=sys.stderr)
+        print(f"jcd: error: {one_line(str(e))}", file=sys.stderr)
         return 2
     except OSError as e:  # an output path that is a file, a full disk, no permission
         where = e.filename or getattr(args, "out", "")
         print(f"jcd: error: {where}: cannot write: {e.strerror or e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # checkpoints and finished files are kept
+        again = "with --resume " if args.command in ("train", "study") else ""
+        print(f"jcd: interrupted; run the same command {again}to continue", file=sys.stderr)
+        return 130
     return 0
 
 

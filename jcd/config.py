@@ -31,6 +31,10 @@ from .correctors import CorrectorConfig, moved_key
 from .losses import LossConfig
 from .model import JCDConfig
 
+#: the largest learning rate taken: Adam's first step (lr / 0.1) must fit a float32
+#: (1e300 raised an overflow inside it); 1e30 trains, to a diverging run that the
+#: non-finite loss check stops
+MAX_LR = 1e30
 #: data loader processes: 4 per CPU core at most (a million spawned until the OOM killer came)
 MAX_WORKERS = 4 * (os.cpu_count() or 1)
 
@@ -138,8 +142,8 @@ class Config:
             ),
             (self.train.epochs >= 1, "train.epochs must be >= 1"),
             (
-                0 < self.train.lr <= 1 and 0 <= self.train.lr_min <= self.train.lr,
-                "need 0 <= train.lr_min <= train.lr, 0 < lr <= 1",
+                0 < self.train.lr <= MAX_LR and 0 <= self.train.lr_min <= self.train.lr,
+                f"need 0 <= train.lr_min <= train.lr, 0 < lr <= {MAX_LR:g}",
             ),
             (self.train.warmup_steps >= 0, "train.warmup_steps must be >= 0"),
             (self.train.grad_clip > 0, "train.grad_clip must be positive"),

@@ -22,7 +22,7 @@ import torch.nn.functional as F
 
 from . import checkpoint
 from .config import resolve_device
-from .data import RSCDWindows, scan
+from .data import DataError, RSCDWindows, scan
 from .metrics import LPIPS, psnr, ssim, to_uint8
 
 
@@ -77,6 +77,9 @@ def evaluate(
     ``readout_direction``, ``readout_ratio``: for sequences whose files record none
     (Fastec-RS, pairs; the ratio reaches the correctors that read it, `jcd.correctors`)."""
     device = resolve_device(device)
+    out, data = Path(out), Path(data)
+    if out.resolve() == data.resolve() or data.resolve() in out.resolve().parents:
+        raise DataError(f"--out {out}: inside --data {data} (its files would join the dataset)")
     model, name = corrector(ckpt, unroll_ratio, device, unroll_window)
     dataset = RSCDWindows(
         scan(data, split, layout, readout_direction, readout_ratio), frames=model.frames_needed
@@ -84,7 +87,6 @@ def evaluate(
     if len(dataset):
         dataset[0]  # bad frames: one line before anything is written or LPIPS loads AlexNet
     lp = LPIPS(device)
-    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for n in range(len(dataset)):

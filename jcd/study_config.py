@@ -131,17 +131,17 @@ class StudyConfig:
         """The shared training tables with the arm's own ``model``, ``corrector`` and
         ``loss`` merged in."""
         t = self.training
-        if moved_key(arm.own_tables()):
-            raise ConfigError(f"{where}: arm {arm.name}: {moved_key(arm.own_tables())}")
+        at = where if f"({arm.name})" in where else f"{where}: arm {arm.name}"  # said once
         own = arm.own_tables()
-        try:
-            model = build(JCDConfig, {**dataclasses.asdict(t.model), **own["model"]}, where)
-            corrector = build(
-                CorrectorConfig, {**dataclasses.asdict(t.corrector), **own["corrector"]}, where
-            )
-            loss = build(LossConfig, {**dataclasses.asdict(t.loss), **own["loss"]}, where)
-        except ConfigError as e:
-            raise ConfigError(f"{where}: arm {arm.name}: {e}")
+        if moved_key(own):
+            raise ConfigError(f"{at}: {moved_key(own)}")
+        model = build(JCDConfig, {**dataclasses.asdict(t.model), **own["model"]}, f"{at} model")
+        corrector = build(
+            CorrectorConfig,
+            {**dataclasses.asdict(t.corrector), **own["corrector"]},
+            f"{at} corrector",
+        )
+        loss = build(LossConfig, {**dataclasses.asdict(t.loss), **own["loss"]}, f"{at} loss")
         return dataclasses.replace(t, model=model, corrector=corrector, loss=loss)
 
 
@@ -270,6 +270,11 @@ def validate(cfg: StudyConfig, where: str) -> None:
             )
     if cfg.training.train.init:
         raise ConfigError(f"{where}: [train] init is set per arm by the study (use a finetune arm)")
+    if not cfg.tests and not any(a.kind in (*GENERATED, "dataset") for a in cfg.arms):
+        raise ConfigError(
+            f"{where}: no test set to score on: add a generated or dataset arm (its held-out "
+            f"split) or a [[tests]] folder (or --test NAME=PATH)"
+        )
 
 
 def plain_name(name: str) -> bool:

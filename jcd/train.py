@@ -134,6 +134,19 @@ def _start_run_folder(out: Path, config_path: Path, overwrite: bool) -> None:
         csv.writer(table).writerow(SCALARS)
 
 
+def _drop_rows_after(table: Path, step: int) -> None:
+    """Keep the rows of ``table`` up to ``step``: a killed run logged steps past its last
+    checkpoint, which the resumed run logs again."""
+    if not table.is_file():
+        return
+    with open(table, newline="") as f:
+        rows = list(csv.reader(f))
+    kept = rows[:1] + [r for r in rows[1:] if r and r[0].isdigit() and int(r[0]) <= step]
+    if len(kept) != len(rows):
+        with open(table, "w", newline="") as f:
+            csv.writer(f).writerows(kept)
+
+
 def schedule(opt: torch.optim.Optimizer, t: TrainConfig, total: int):
     """Cosine from lr to lr_min over ``total`` steps, after ``warmup_steps`` of linear rise
     (from lr / warmup_steps) when there are any."""
@@ -241,6 +254,8 @@ def train(
     try:
         if resume:
             pos = _restore(ckpt_path, model, opt, sched, config_path)
+            if rank == 0:
+                _drop_rows_after(out / "scalars.csv", pos.step)
         else:
             pos = Position()
             if rank == 0:

@@ -12,6 +12,14 @@ from .commands import COMMANDS
 from .commands.flags import Parser
 from .errors import RssimError
 
+#: the longest error line printed (values echoed from a file are cut, not the line's start)
+MAX_ERROR = 1000
+
+
+def _one_line(message: str) -> str:
+    text = " ".join(message.split())
+    return text if len(text) <= MAX_ERROR else text[: MAX_ERROR - 3] + "..."
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = Parser(prog="rssim", description="Physically based rolling-shutter rendering (Mitsuba 3).")
@@ -27,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         COMMANDS[args.command].run(args, argv)
     except RssimError as e:
-        print(f"rssim: error: {e}", file=sys.stderr)
+        print(f"rssim: error: {_one_line(str(e))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # finished files are kept: the same command resumes
         print("rssim: interrupted; run the same command again to resume", file=sys.stderr)

@@ -149,3 +149,34 @@ def test_unwritable_output_folder(variant, tmp_path, capsys):
     rc = main(["render", str(EDGE), "--out", str(blocker / "out"), "--spp", "1", "--no-progress"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "cannot write" in err[0]
+
+
+def test_an_echoed_value_is_cut_to_one_short_line(tmp_path, capsys):
+    """#37: single error lines reached 100 kB (a config value echoed whole)."""
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[render]\nsampler = "' + "x" * 100_000 + '"\n')
+    assert main(["generate", str(tmp_path / "d"), "--sequences", "1", "--config", str(cfg)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and len(err[0]) <= 1000 + len("rssim: error: "), len(err[0])
+    assert str(cfg) in err[0] and not (tmp_path / "d").exists()
+
+
+def test_deep_scenes_and_symlink_loops_are_one_line_errors(tmp_path, capsys):
+    """#37: a scene nested 5,000 deep raised RecursionError; symbolic link loops in an
+    <include> and as --out raised tracebacks."""
+    deep = tmp_path / "deep.xml"
+    deep.write_text('<scene version="3.0.0">' + "<bsdf>" * 5000 + "</bsdf>" * 5000 + "</scene>")
+    loop = tmp_path / "loop.xml"
+    loop.symlink_to(loop)
+    inc = tmp_path / "inc.xml"
+    inc.write_text('<scene version="3.0.0"><include filename="loop.xml"/></scene>')
+    out_loop = tmp_path / "out"
+    out_loop.symlink_to(out_loop)
+    for argv, words in (
+        (["check", str(deep)], "nest deeper than 100"),
+        (["check", str(inc)], "included file not found: loop.xml"),
+        (["render", str(EDGE), "--out", str(out_loop), "--no-progress"], "symbolic link loop"),
+    ):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], err

@@ -384,3 +384,22 @@ def test_the_sharpness_ratio_falls_with_motion_blur_and_is_one_without():
     big = cv2.resize(gs, (640, 480), interpolation=cv2.INTER_LINEAR)
     small, large = image_figures(gs, gs), image_figures(big, big)
     assert large["edge_density"] == pytest.approx(small["edge_density"], rel=0.15)
+
+
+def test_flat_pairs_give_valid_json(tmp_path, capsys):
+    """#37: `rssim calibrate` on constant-colour pairs wrote NaN (not JSON) for the spectrum
+    slope; a flat frame has none: the figure is null, the file strict JSON."""
+    from PIL import Image
+
+    for s in range(2):
+        q = tmp_path / "pairs" / f"seq{s}"
+        q.mkdir(parents=True)
+        for name in ("rs_0", "rs_1", "gs_1"):
+            Image.new("RGB", (64, 48), (255, 0, 0)).save(q / f"{name}.png")
+    assert main(["calibrate", str(tmp_path / "pairs"), "--out", str(tmp_path / "cal")]) == 0
+
+    def refuse(constant):
+        raise AssertionError(f"{constant} in the JSON")
+
+    report = json.loads((tmp_path / "cal" / "calibration.json").read_text(), parse_constant=refuse)
+    assert report["pairs"]["image"]["spectrum_slope"] == {"q10": None, "q50": None, "q90": None}

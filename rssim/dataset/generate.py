@@ -27,6 +27,7 @@ from .. import __version__
 from ..errors import RssimError
 from ..io import cannot_write, write_json
 from ..layout import DatasetLayout, sequence_name
+from ..render_job import check_path
 from .plan import GenerateSettings, is_complete, plan
 from .runners import make_runner
 from .sequence import run_sequence
@@ -110,6 +111,7 @@ def generate(out: str | Path, settings: GenerateSettings, progress: bool = True)
     """
     out = Path(out)
     settings.validate()
+    check_path(out, "OUT")
     runner = make_runner(
         settings.workers, settings.threads, settings.ray
     )  # Ray connects before any write

@@ -36,6 +36,8 @@ from ..errors import RssimError
 from .mitsuba_xml import describe, parse_xml
 
 MAX_INCLUDE_DEPTH = 15  # Mitsuba's ParserConfig.max_include_depth
+#: how deep elements may nest (a scene is a few levels; 5,000 raised RecursionError)
+MAX_NESTING = 100
 UPGRADED_VERSION = "3.0.0"
 _PARAM = re.compile(r"(?<!\\)\$([A-Za-z_][A-Za-z0-9_]*)")
 _UV_KEYS = ("uoffset", "voffset", "uscale", "vscale")
@@ -103,8 +105,17 @@ class _Reader:
         return root
 
     def _walk(
-        self, el: ET.Element, path: Path, dirs: list[Path], stack, old: bool, is_root: bool = False
+        self,
+        el: ET.Element,
+        path: Path,
+        dirs: list[Path],
+        stack,
+        old: bool,
+        is_root: bool = False,
+        depth: int = 0,
     ):
+        if depth > MAX_NESTING:
+            raise RssimError(f"{describe(path, el)}: elements nest deeper than {MAX_NESTING}")
         self._substitute(el, path)
         self.dirs_of[id(el)] = dirs
         if old:
@@ -126,7 +137,7 @@ class _Reader:
                 self._substitute(child, path)
                 self._include(el, child, path, dirs, stack)
             else:
-                self._walk(child, path, dirs, stack, old)
+                self._walk(child, path, dirs, stack, old, depth=depth + 1)
 
     def _include(
         self, parent: ET.Element, inc: ET.Element, path: Path, dirs: list[Path], stack
@@ -229,7 +240,10 @@ def _resolve(name: str, dirs: list[Path], folders: bool = False) -> Path | None:
     if p.is_absolute():
         return p if p.exists() else None
     for d in dirs:
-        candidate = (d / p).resolve()
+        try:
+            candidate = (d / p).resolve()
+        except (RuntimeError, OSError):  # a symbolic link loop: nothing there to read
+            continue
         if candidate.exists() and (candidate.is_dir() if folders else True):
             return candidate
     return None

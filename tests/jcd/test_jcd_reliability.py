@@ -272,7 +272,9 @@ def test_unroll_of_tiny_frames_and_a_huge_learning_rate_are_one_line_errors(
     assert not (tmp_path / "u").exists()
     bad = tmp_path / "lr.toml"
     bad.write_text(tiny_config.read_text().replace("lr = 1e-3", "lr = 1e300"))
-    expect_exit2(capsys, ["train", "--config", str(bad), "--out", str(tmp_path / "r")], "lr <= 1")
+    expect_exit2(
+        capsys, ["train", "--config", str(bad), "--out", str(tmp_path / "r")], "lr <= 1e+30"
+    )
 
 
 def test_tiny_and_huge_frames_are_one_line_errors(tmp_path, capsys, monkeypatch):
@@ -357,3 +359,33 @@ def test_one_writer_per_jcd_output_folder(tmp_path, tiny_config, bsrscd, capsys)
         assert sorted(p.name for p in out.iterdir()) == [".rssim-lock"]  # nothing written
     finally:
         holder.communicate(b"", timeout=30)
+
+
+def test_interrupts_outputs_inside_data_and_temp_paths_are_one_line(
+    tmp_path, bsrscd, capsys, monkeypatch
+):
+    """#37: Ctrl-C in `jcd train` printed 62 lines; `jcd test --save-frames --out DATA`
+    wrote into the dataset; convert-official named its temp file in an error."""
+    import jcd.train
+    from jcd import checkpoint
+    from jcd.model import JCD, JCDConfig
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(jcd.train, "train", interrupted)
+    assert main(["train", "--config", "c.toml", "--out", str(tmp_path / "r")]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--resume" in err[0], err
+    inside = bsrscd / "eval"
+    argv = ["test", "--unroll", "1", "--data", str(bsrscd), "--out", str(inside), "--save-frames"]
+    expect_exit2(capsys, argv, "inside --data")
+    assert not inside.exists()
+
+    def refused(src, dst):
+        raise PermissionError(13, "Permission denied", src)
+
+    monkeypatch.setattr(checkpoint.os, "replace", refused)
+    with pytest.raises(checkpoint.CheckpointError) as e:
+        checkpoint.save_weights(tmp_path / "w.pt", JCD(JCDConfig(width=0.25)))
+    assert str(e.value) == f"{tmp_path / 'w.pt'}: cannot write: Permission denied"

@@ -369,6 +369,7 @@ def test_bad_study_configs_are_one_line_errors(tmp_path, capsys, edit, message):
     assert main(["study", str(config), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and str(config) in err[0], err
+    assert err[0].count(str(config)) == 1, err  # #37: arm errors repeated their prefix
     assert not out.exists()
 
 
@@ -567,3 +568,13 @@ def test_study_flags_and_folder_refusals(tmp_path, capsys):
         assert sorted(p.name for p in out.iterdir()) == [".rssim-lock"]
     finally:
         holder.communicate(b"", timeout=30)
+
+
+def test_a_study_with_nothing_to_score_on_is_refused(tmp_path, capsys):
+    """#37: a study whose only arm is classical raised IndexError after writing files."""
+    config = tmp_path / "s.toml"
+    config.write_text("[data]\ncrop = [32, 32]\n\n[[arms]]\nname = 'c'\nkind = 'classical'\n")
+    assert main(["study", str(config), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no test set to score on" in err[0], err
+    assert not (tmp_path / "o").exists()

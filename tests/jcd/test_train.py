@@ -90,6 +90,11 @@ def test_killed_and_resumed_run_matches_uninterrupted(tmp_path, tiny_config):
     assert (part / "curves.png").is_file() and (part / "config.toml").is_file()
     lines = (part / "scalars.csv").read_text().splitlines()
     assert lines[0] == "step,epoch,lr,loss,psnr" and len(lines) > 5
+    # #37: step 5 was logged before the kill and again after the resume; now once, as in
+    # the uninterrupted run
+    steps = [int(ln.split(",")[0]) for ln in lines[1:]]
+    assert steps == sorted(set(steps))
+    assert lines == (tmp_path / "full" / "scalars.csv").read_text().splitlines()
 
 
 def test_warmup_rises_linearly_then_follows_the_cosine_and_resumes():

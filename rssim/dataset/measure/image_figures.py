@@ -101,8 +101,10 @@ def spectrum_slope(image: np.ndarray) -> float:
     """(H, W, 3) or (H, W) -> the slope of log radially averaged power against log spatial
     frequency (Hann-windowed grey image, from 10 cycles per image to 0.3 cycles per
     pixel).  Natural images are near -2; flatter (closer to 0) means more fine detail,
-    steeper means smoother."""
+    steeper means smoother.  NaN for a flat image: it has no spectrum."""
     grey = to_grey(image)
+    if float(np.ptp(grey)) <= 1e-6 * max(1.0, float(np.abs(grey).max())):
+        return float("nan")
     h, w = grey.shape
     win = np.outer(np.hanning(h), np.hanning(w))
     power = np.abs(np.fft.fft2((grey - grey.mean()) * win)) ** 2
@@ -182,10 +184,13 @@ def image_figures(rs_grey: np.ndarray, gs: np.ndarray) -> dict:
 
 
 def summarize_figures(frames: list[dict], quantiles=(10, 50, 90)) -> dict:
-    """Quantiles over frames of each `image_figures` value."""
-    return {
-        key: {
-            f"q{q}": round(float(np.percentile([f[key] for f in frames], q)), 4) for q in quantiles
+    """Quantiles over frames of each `image_figures` value, over the frames where it is
+    defined (a flat frame has no spectrum slope); None where it is defined on none."""
+    out = {}
+    for key in frames[0] if frames else {}:
+        values = [f[key] for f in frames if np.isfinite(f[key])]
+        out[key] = {
+            f"q{q}": round(float(np.percentile(values, q)), 4) if values else None
+            for q in quantiles
         }
-        for key in (frames[0] if frames else {})
-    }
+    return out

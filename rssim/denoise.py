@@ -74,22 +74,37 @@ DARK_FLOOR = 0.01
 MEAN_SCALES = (64, 32, 16, 8)
 #: the most a block's mean is scaled by (a block the denoiser blackened stays bounded)
 MAX_GAIN = 8.0
+#: a block scale's raw means count as converged when 90 % of them have a relative standard
+#: error at most this (0.5 %: below the camera's noise); there the denoised means are set
+#: to the raw ones in full
+CONVERGED = 0.005
 
 
 def match_local_mean(
-    denoised: np.ndarray, raw: np.ndarray, variance: np.ndarray, scales=MEAN_SCALES
+    denoised: np.ndarray,
+    raw: np.ndarray,
+    variance: np.ndarray,
+    scales=MEAN_SCALES,
+    conserve: bool = True,
 ) -> np.ndarray:
     """``denoised`` (H, W, 3) rescaled so that its luminance, averaged over the whole
     frame and then over blocks of each size in ``scales``, equals the raw estimate's
-    (H, W, 3) wherever the difference is larger than the raw block mean's own error.
+    (H, W, 3) wherever the difference is larger than the raw block mean's own error, and
+    exactly at every scale where the raw means have converged.
 
     Per block: d = raw mean / denoised mean - 1 and r, the raw mean's relative standard
     error (``variance``: (H, W), each pixel mean's luminance variance, independent between
-    pixels, so a block of n pixels has sum(variance) / n^2).  The gain 1 + w d is applied
-    with w = d^2 / (d^2 + r^2): a difference many standard errors wide (the denoiser's
-    bias) is removed, one within the noise (the raw estimate's own scatter) is left, and
-    since w is even in d, the noise adds no bias of its own.  Gains are upsampled
-    bilinearly, so the correction has no block edges.
+    pixels, so a block of n pixels has sum(variance) / n^2, taken at least as its
+    neighbourhood's: a block of all-black samples reads exact).  Coarse to fine, the gain
+    1 + w d is applied with w = d^2 / (d^2 + r^2): a difference many standard errors wide
+    (the denoiser's bias) is removed, one within the noise is left.  That soft weight
+    cannot tell a systematic darkening smaller than the noise from the noise, and leaves
+    it in every frame (heavy-tailed light read up to 12 % dark), so then (``conserve``)
+    the means are set to the raw ones in full, fine to coarse: at every block scale whose
+    raw means have converged (90 % of the blocks' r at most `CONVERGED`: a scale's
+    decision, not a block's, whose own variance rises with its outliers), and at the
+    frame, always -- the default's frame mean is the raw estimate's, so its expectation
+    is the estimator's.  Gains are upsampled bilinearly: the correction has no block edges.
     """
     import cv2
 
@@ -99,18 +114,38 @@ def match_local_mean(
     floor = DARK_FLOOR * max(float(np.percentile(y_raw, 99)), 1e-12)
     out = np.asarray(denoised, dtype=np.float32).copy()
     h, w = y_raw.shape
-    for s in (max(h, w), *scales):
+
+    def blocks(s: int):
+        """Raw and denoised block means, the gain between them and the raw means'
+        relative variance, over blocks of about s px."""
         size = (max(1, round(w / s)), max(1, round(h / s)))  # (cols, rows) of blocks
         n = (h * w) / (size[0] * size[1])  # pixels per block
         m_raw, m_var, m_out = (
             cv2.resize(a, size, interpolation=cv2.INTER_AREA) for a in (y_raw, var, out @ lum)
         )
-        m_var = m_var / n
-        r2 = m_var / np.maximum(m_raw, floor) ** 2
+        # a block's own variance misses the outliers it happened not to draw (a block of
+        # all-black samples reads exact): at least its neighbourhood's, 4x the block wide
+        around = (max(1, size[0] // 4), max(1, size[1] // 4))
+        pooled = cv2.resize(
+            cv2.resize(m_var, around, interpolation=cv2.INTER_AREA),
+            size,
+            interpolation=cv2.INTER_LINEAR,
+        )
+        r2 = (np.maximum(m_var, pooled) / n) / np.maximum(m_raw, floor) ** 2
         gain = np.clip((m_raw + 1e-3 * floor) / (m_out + 1e-3 * floor), 1 / MAX_GAIN, MAX_GAIN)
+        return gain, r2
+
+    for s in (max(h, w), *scales):
+        gain, r2 = blocks(s)
         d2 = (gain - 1.0) ** 2
         g = 1.0 + (gain - 1.0) * d2 / np.maximum(d2 + r2, 1e-30)
         out *= cv2.resize(g, (w, h), interpolation=cv2.INTER_LINEAR)[..., None]
+    if conserve:  # fine to coarse, in full: the converged scales, then the frame
+        for s in sorted(scales):
+            gain, r2 = blocks(s)
+            if float(np.percentile(np.sqrt(r2), 90)) <= CONVERGED:
+                out *= cv2.resize(gain, (w, h), interpolation=cv2.INTER_LINEAR)[..., None]
+        out *= blocks(max(h, w))[0].mean()
     return out
 
 
@@ -143,12 +178,14 @@ def denoise(
     method: str = DEFAULT_METHOD,
     variance: np.ndarray | None = None,
     match_mean: bool = True,
+    conserve: bool = True,
 ) -> np.ndarray:
     """(H, W, 3) float32 linear radiance, guides (H, W, 3) and the estimate's variance
     (H, W) -> denoised (H, W, 3) float32.  Where the variance is given, the denoised
     image's local means are matched to the raw estimate's (`match_local_mean`; off with
-    ``match_mean=False``, for benchmarks), then it is blended with the raw one by
-    `confidence` (exact pixels keep their value)."""
+    ``match_mean=False``, its full-weight pass off with ``conserve=False``: both for
+    benchmarks), then it is blended with the raw one by `confidence` (exact pixels keep
+    their value)."""
     if method == "none":
         return image
     pyoidn = _pyoidn()
@@ -167,8 +204,13 @@ def denoise(
         raise RssimError(f"Open Image Denoise failed: {str(e).splitlines()[0]}")
     if variance is not None:
         if match_mean:
-            out = match_local_mean(out, color, variance)
+            out = match_local_mean(out, color, variance, conserve=conserve)
         w = confidence(color, variance, albedo)[..., None]
+        if match_mean and conserve:  # the blend keeps the raw frame mean too
+            lum = np.array(LUMA, dtype=np.float64)
+            wanted, given = float(((w * color) @ lum).sum()), float(((w * out) @ lum).sum())
+            if given > 0:
+                out = out * np.float32(wanted / given)
         out = color + w * (out - color)
     return out.astype(np.float32)
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from rssim.cli import main
+from rssim.colour import LUMA
 from rssim.denoise import denoise
 from rssim_testing import ROOT, render
 
@@ -178,19 +179,25 @@ def test_the_denoised_mean_is_matched_where_the_raw_estimate_has_converged():
     assert np.std(np.diff(fixed[..., 0], axis=1)) < 0.2 * np.std(np.diff(raw[..., 0], axis=1))
 
 
-def test_an_exact_estimate_fixes_the_mean_and_an_unconverged_one_leaves_it():
+def test_an_exact_estimate_fixes_the_means_and_an_unconverged_one_only_the_frames():
+    """Converged raw block means are the default's in full; unconverged ones leave the
+    denoised picture's local structure alone, and the frame mean is the raw one in any
+    case (#37: a soft weight alone left a systematic darkening in every frame)."""
     from rssim.denoise import match_local_mean
 
     y, x = np.mgrid[:48, :64]
     exact = np.repeat((0.2 + 0.1 * (x > 30))[..., None], 3, -1).astype(np.float32)
-    off = exact * 1.05
+    off = exact * (1.05 + 0.05 * (y > 24))[..., None]  # 5 % bright above, 10 % below
     fixed = match_local_mean(off, exact, np.zeros((48, 64), np.float32))
-    assert abs(fixed.mean() / exact.mean() - 1) < 1e-3
-    # a 5 % difference well inside the raw mean's own error (over 20 % at every scale):
-    # it stands, moved by under a tenth
+    blocks = lambda a: a.reshape(3, 16, 4, 16).mean((1, 3))  # noqa: E731
+    assert np.abs(blocks(fixed[..., 0]) / blocks(exact[..., 0]) - 1).max() < 0.01
+    # differences well inside the raw means' own error (over 20 % at every scale): the
+    # local pattern stands (moved by under a tenth), the frame mean is the raw one
     wild = np.full((48, 64), 10.0, np.float32)
     kept = match_local_mean(off, exact, wild)
-    assert abs(kept.mean() / off.mean() - 1) < 0.005
+    assert abs(kept.mean() / exact.mean() - 1) < 1e-4
+    ratio = (kept / off)[..., 0]
+    assert ratio.max() / ratio.min() - 1 < 0.005
 
 
 BSDF_SAMPLED = """<scene version="3.0.0">
@@ -225,6 +232,9 @@ def test_the_default_image_keeps_the_mean_of_a_heavy_tailed_estimate(variant, tm
         for d in ("none", "oidn")
     )
     assert raw.mean() > 0
-    # the raw frame mean's own relative error is about 50 %; OIDN alone: -19.5 % here
-    assert abs(clean.mean() / raw.mean() - 1) < 0.1, (clean.mean(), raw.mean())
+    # the raw frame mean's own relative error is about 50 %; OIDN alone: -19.5 % here, the
+    # soft matching alone -19 % to +65 % (benchmarks/denoise_bias.py): the default's frame
+    # luminance is the raw one's
+    luma = np.array(LUMA)
+    assert abs((clean @ luma).mean() / (raw @ luma).mean() - 1) < 1e-4, (clean.mean(), raw.mean())
     assert np.std(np.diff(clean.mean(-1), axis=1)) < 0.5 * np.std(np.diff(raw.mean(-1), axis=1))

@@ -166,6 +166,7 @@ class FolderLock:
             "pid": os.getpid(),
             "token": self.token,
             "heartbeat": now,
+            "stale_after_s": STALE_AFTER_S,  # the threshold this writer takes locks over at
             "command": sys.argv,
         }
 
@@ -247,7 +248,10 @@ class FolderLock:
             if record is None or record.get("token") != self.token:
                 self.lost = record or {}
         if self.lost is not None:
-            raise self.error(
-                f"{self.folder}: lost its lock to {holder(self.lost)} (this job stalled "
-                f"for over {STALE_AFTER_S:.0f} s); nothing more is written"
+            how = (
+                f"to {holder(self.lost)}, which judged it stale (its heartbeat older than "
+                f"{self.lost.get('stale_after_s', STALE_AFTER_S):.0f} s, or its process gone)"
+                if "pid" in self.lost
+                else "(its lock file was removed)"
             )
+            raise self.error(f"{self.folder}: lost its lock {how}; nothing more is written")

@@ -126,6 +126,23 @@ class Study:
                 f"{' '.join(cmd[len(RSSIM) - 1 : len(RSSIM) + 1])} for arm {arm.name} failed: {last}"
             )
 
+    def check_plan(self, arm: Arm) -> None:
+        """`check_splits` before anything is generated: ``rssim generate --plan`` says
+        which split each sequence would go to, and writes nothing."""
+        cmd = [*self.generate_command(arm, self.data_folder(arm)), "--plan"]
+        p = subprocess.run(cmd, capture_output=True, text=True)
+        if p.returncode != 0:
+            last = (p.stderr.strip().splitlines() or ["(no message)"])[-1]
+            raise StudyError(f"arm {arm.name}: its generate command is refused: {last}")
+        splits = {s["split"] for s in json.loads(p.stdout)["sequences"]}
+        for split in ("train", "test"):
+            if split not in splits:
+                raise StudyError(
+                    f"arm {arm.name}: its {arm.sequences or self.cfg.generate.sequences} "
+                    f"sequences give no {split} sequence under splits "
+                    f"{self.cfg.generate.splits!r} (raise sequences)"
+                )
+
     def check_splits(self, arm: Arm) -> None:
         """Refuse, before any training, a generated arm whose sequences left its train or
         test split empty (rssim assigns splits by sequence index: a small ``sequences``
@@ -417,11 +434,15 @@ def run_study(
         cfg = load_study(config_path, extra)
     except ConfigError as e:
         raise StudyError(str(e))
+    study = Study(cfg, out, log)
+    for arm in cfg.arms:  # a split left empty shows before any data is generated
+        if arm.kind in GENERATED:
+            study.check_plan(arm)
     existed = out.exists()
     try:
         with FolderLock(out, error=StudyError):  # one study writes a folder
             prepare_folder(config_path, cfg, out, resume, overwrite, extra)
-            return Study(cfg, out, log).run()
+            return study.run()
     finally:
         if not existed and out.is_dir() and not any(out.iterdir()):
             out.rmdir()  # refused before writing: leave no folder behind

@@ -324,7 +324,12 @@ def _claim_folder(folder: RenderFolder, key: dict, overwrite: bool) -> bool:
     """True when ``folder`` holds this very job (resume).  Otherwise make it this job's:
     another job's files there are an error, or with ``overwrite`` are removed first."""
     theirs = _read_json(folder.job) if folder.job.is_file() else None
-    if theirs == key:
+    if theirs == key:  # resuming: a killed write's temp file goes (#37)
+        for p in folder.owned(STREAMS):
+            for depth in (1, 2) if p.is_dir() and not p.is_symlink() else ():
+                for f in p.glob("/".join(["*"] * depth)):
+                    if f.name.startswith(".") and f.is_file() and written_by_rssim(f.name):
+                        f.unlink()
         return True
     owned = [p for p in folder.owned(STREAMS) if p.exists()]
     if owned and not overwrite:

@@ -180,3 +180,60 @@ def test_deep_scenes_and_symlink_loops_are_one_line_errors(tmp_path, capsys):
         assert main(argv) == 2, argv
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and words in err[0], err
+
+
+def test_an_error_in_an_included_file_names_where_it_was_included(tmp_path, capsys):
+    """#37: an <include>d file's error named that file only, not the including one."""
+    (tmp_path / "part.xml").write_text('<scene version="3.0.0"><bsdf type="diffuse">\n')
+    main_xml = tmp_path / "main.xml"
+    main_xml.write_text('<scene version="3.0.0">\n\n<include filename="part.xml"/>\n</scene>\n')
+    assert main(["check", str(main_xml)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "part.xml" in err[0], err
+    assert f"included from {main_xml}:3: <include>" in err[0], err
+
+
+def test_no_ray_cluster_is_one_line(tmp_path, capsys, monkeypatch):
+    """#37: a --ray address with no Ray there printed Ray's log lines before rssim's."""
+    pytest.importorskip("ray")
+    from rssim_testing import ROOT
+
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    out = tmp_path / "d"
+    tiny = ROOT / "tests" / "data" / "tiny_generate.toml"
+    argv = ["generate", str(out), "--sequences", "1", "--config", str(tiny), "--ray", "auto"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--ray auto: cannot connect" in err[0], err
+    assert not out.exists()
+
+
+def test_an_overwrite_of_a_folder_another_process_holds_is_one_line(tmp_path, capsys):
+    """#37: two concurrent `rssim generate --overwrite` into one OUT: one died inside
+    rmtree.  While the folder is held, the second overwrite is one line and removes nothing."""
+    import subprocess
+    import sys
+
+    from rssim_testing import ROOT
+
+    out = tmp_path / "d"
+    out.mkdir()
+    (out / "notes.txt").write_text("theirs")
+    hold = (
+        "import sys\nfrom pathlib import Path\nfrom folderlock import FolderLock\n"
+        "with FolderLock(Path(sys.argv[1])):\n    print('locked', flush=True)\n"
+        "    sys.stdin.read()\n"
+    )
+    holder = subprocess.Popen(
+        [sys.executable, "-c", hold, str(out)], stdin=subprocess.PIPE, stdout=subprocess.PIPE
+    )
+    try:
+        assert holder.stdout.readline().strip() == b"locked"
+        tiny = ROOT / "tests" / "data" / "tiny_generate.toml"
+        argv = ["generate", str(out), "--sequences", "1", "--config", str(tiny), "--overwrite"]
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "in use by another process" in err[0], err
+        assert (out / "notes.txt").read_text() == "theirs"
+    finally:
+        holder.communicate(b"", timeout=30)

@@ -380,6 +380,17 @@ def test_motion_object_velocity_and_relative_camera_keyframes(variant, tmp_path)
             ["m.toml:2", "must increase"],
         ),
         ('[[objects]]\nid = "ball"\nspin = [0, 0, 0, 90]\n', ["m.toml:3", "non-zero axis"]),
+        # #37: a bad keyframe's error named the first keyframe's line
+        (
+            "[camera]\nkeyframes = [\n  {time = 0.0, translate = [0, 0, 0]},\n"
+            "  {time = 1.0, translate = [0, 0]},\n]\n",
+            ["m.toml:4", "translate must be 3"],
+        ),
+        (
+            "[[camera.keyframes]]\ntime = 0.0\ntranslate = [0, 0, 0]\n\n"
+            "[[camera.keyframes]]\ntime = 1.0\nrotate = [0, 1, 0]\n",
+            ["m.toml:7", "rotate must be 4"],
+        ),
         (
             '[[objects]]\nid = "ball"\nvelocity = [1, 0, 0]\n[[objects]]\nid = "ball"\n'
             "velocity = [2, 0, 0]\n",

@@ -509,15 +509,17 @@ def test_a_writer_that_lost_its_lock_renames_nothing_and_names_the_holder(tmp_pa
     with FolderLock(folder, error=RssimError):
         write_json(folder / "meta.json", {"seed": 1})
         thief = {"host": "elsewhere", "pid": 4242, "token": "theirs", "heartbeat": 0}
+        thief["stale_after_s"] = 30  # #37: the message said 120 s whatever the threshold
         (folder / LOCK_NAME).write_text(json.dumps(thief))  # what a take-over leaves
-        with pytest.raises(RssimError, match="lost its lock to pid 4242 on elsewhere"):
+        with pytest.raises(RssimError, match="lost its lock to pid 4242 on elsewhere") as e:
             write_json(folder / "meta.json", {"seed": 2})
+        assert "older than 30 s" in str(e.value)
         assert json.loads((folder / "meta.json").read_text()) == {"seed": 1}
         assert not list(folder.glob(".meta.*"))  # no temp file left either
     other = tmp_path / "d"
     with FolderLock(other, error=RssimError):
         (other / LOCK_NAME).unlink()  # the new holder finished and released it
-        with pytest.raises(RssimError, match="lock file is gone"):
+        with pytest.raises(RssimError, match="its lock file was removed"):
             write_json(other / "sub" / "x.json", {})
     write_json(tmp_path / "free.json", {})  # outside any held folder: no check
 

@@ -98,6 +98,8 @@ def test_killed_run_resumes_identically(variant, tmp_path):
         (part / s / "00002.exr").unlink()
         (part / ".rssim-progress" / f"{s}_00002.json").unlink()
     (part / "meta.json").unlink()
+    # #37: the kill's half-written temp file was left behind by the resumed run
+    (part / "rs_blur" / ".00002.k1ll3d.tmp.exr").write_bytes(b"half")
     stale = part / "gs_sharp" / "00001.png"
     before = stale.stat().st_mtime_ns
     rc, _ = run(tmp_path, "part")

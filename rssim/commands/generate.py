@@ -60,6 +60,11 @@ def add_arguments(g, rowcopy: bool = False) -> None:
         "--finalize", action="store_true", help="only write the manifest (all shards done)"
     )
     g.add_argument(
+        "--plan",
+        action="store_true",
+        help="print each sequence's split and seed as JSON and write nothing",
+    )
+    g.add_argument(
         "--preview", action="store_true", help="write a contact sheet and GIF per sequence"
     )
     flags.add_denoise(g, None, "Monte Carlo denoising of every image (default: the config's, oidn)")
@@ -154,6 +159,18 @@ def run(args, argv: list[str]) -> None:
     from ..dataset.generate import finalize, generate
 
     settings = settings_of(args)
+    if args.plan:
+        import json
+
+        from ..dataset.plan import plan
+
+        tasks = plan(args.out, settings)
+        print(
+            json.dumps(
+                {"sequences": [{"name": t.name, "split": t.split, "seed": t.seed} for t in tasks]}
+            )
+        )
+        return
     if args.finalize:
         print(f"wrote {finalize(args.out, settings)}")
         return

@@ -21,7 +21,7 @@ import json
 import shutil
 from pathlib import Path
 
-from folderlock import holder, live_lock_below
+from folderlock import FolderLock, holder, live_lock_below
 
 from .. import __version__
 from ..errors import RssimError
@@ -56,12 +56,16 @@ def _claim(out: Path, settings: GenerateSettings) -> None:
             f"{out}: exists and is not an rssim dataset; use --overwrite or another folder"
         )
     if settings.overwrite and out.is_dir():
-        _refuse_while_written(layout)
-        for p in layout.top_level():
-            if p.is_dir():
-                shutil.rmtree(p)
-            elif p.exists():
-                p.unlink()
+        # two overwrites at once: the second is one line, not a crash inside rmtree (#37)
+        with FolderLock(out, error=RssimError):
+            _refuse_while_written(layout)
+            for p in layout.top_level():
+                if p.is_dir():
+                    shutil.rmtree(p)
+                elif p.exists():
+                    p.unlink()
+            write_json(ident, mine)
+        return
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:

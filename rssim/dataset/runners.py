@@ -16,6 +16,7 @@ system on a multi-node cluster) and results do not depend on which node ran what
 
 from __future__ import annotations
 
+import logging
 import os
 import socket
 import sys
@@ -172,9 +173,15 @@ def _ray_runner(address: str, workers: int, threads: int | None):
                 include_dashboard=False,
                 log_to_driver=False,
                 ignore_reinit_error=True,
+                logging_level=logging.ERROR,
             )
-        else:
-            ray.init(address=address, log_to_driver=False, ignore_reinit_error=True)
+        else:  # Ray's own INFO lines came before a failure's one line (#37)
+            ray.init(
+                address=address,
+                log_to_driver=False,
+                ignore_reinit_error=True,
+                logging_level=logging.ERROR,
+            )
     except (ConnectionError, RuntimeError, ValueError) as e:
         raise RssimError(f"--ray {address}: cannot connect: {str(e).splitlines()[0]}")
 

@@ -84,12 +84,16 @@ class _File:
     def __init__(self, path: Path, text: str):
         self.path, self.lines = path, text.splitlines()
 
-    def line_of(self, key: str, after: int = 0) -> int:
+    def find(self, key: str, after: int = 0) -> int | None:
+        """The first line (1-based) after line ``after`` that sets ``key``, or None."""
         pattern = re.compile(rf"(^|[\s{{,\[])\"?{re.escape(key)}\"?\s*(=|\])")
         for i, line in enumerate(self.lines[after:], after + 1):
             if pattern.search(line.split("#")[0]):
                 return i
-        return after + 1 if after else 1
+        return None
+
+    def line_of(self, key: str, after: int = 0) -> int:
+        return self.find(key, after) or (after + 1 if after else 1)
 
     def error(self, key: str, message: str, after: int = 0) -> RssimError:
         return RssimError(f"{self.path}:{self.line_of(key, after)}: {message}")
@@ -124,8 +128,15 @@ def _rotation(axis_angle: np.ndarray) -> np.ndarray:
 def _keyframes(f: _File, frames, after: int, what: str) -> tuple[Keyframe, ...]:
     if not isinstance(frames, list) or not frames:
         raise f.error("keyframes", f"{what} keyframes must be a non-empty list of tables", after)
-    out = []
+    out: list[Keyframe] = []
+    lines: list[int] = []
+    listed = after
     for k in frames:
+        # each keyframe's errors name its own line, found by its time key (#37: they all
+        # named the first keyframe's); keyframes sharing a line share it
+        found = f.find("time", lines[-1] if lines else listed)
+        lines.append(found or (lines[-1] if lines else listed + 1))
+        after = lines[-1] - 1
         if not isinstance(k, dict):
             raise f.error("keyframes", f"{what} keyframes must be tables", after)
         unknown = sorted(set(k) - _KEYFRAME_KEYS)
@@ -176,13 +187,12 @@ def _keyframes(f: _File, frames, after: int, what: str) -> tuple[Keyframe, ...]:
                 m[:3, 3] = _vector(f, k["translate"], 3, "translate", after)
         out.append(Keyframe(float(k["time"]), m, not absolute))
     if len({kf.relative for kf in out}) > 1:
-        raise f.error("keyframes", f"{what} keyframes mix relative and absolute ones", after)
-    back = next((b for a, b in zip(out, out[1:]) if b.time <= a.time), None)
+        raise f.error("keyframes", f"{what} keyframes mix relative and absolute ones", listed)
+    back = next((i for i in range(1, len(out)) if out[i].time <= out[i - 1].time), None)
     if back is not None:  # as the XML reader: keyframe times strictly increase
-        raise f.error(
-            "time",
-            f"{what} keyframe times must increase (time = {back.time:g} comes after a later one)",
-            after,
+        raise RssimError(
+            f"{f.path}:{lines[back]}: {what} keyframe times must increase "
+            f"(time = {out[back].time:g} comes after a later one)"
         )
     return tuple(out)
 

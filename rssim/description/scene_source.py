@@ -151,7 +151,11 @@ class _Reader:
         if target in stack:
             chain = " -> ".join(p.name for p in (*stack[stack.index(target) :], target))
             raise RssimError(f"{describe(path, inc)}: include cycle ({chain})")
-        sub = self.read(target, list(dirs), stack, inc)
+        try:
+            sub = self.read(target, list(dirs), stack, inc)
+        except RssimError as e:  # say where the file was included from (#37)
+            where = f"included from {describe(path, inc)}"
+            raise RssimError(str(e) if where in str(e) else f"{e} ({where})") from None
         at = list(parent).index(inc)
         parent.remove(inc)
         if sub.tag == "scene":

@@ -466,6 +466,23 @@ def test_an_arm_whose_sequences_leave_a_split_empty_is_refused_before_training(t
     study.check_splits(arm)
 
 
+def test_a_split_left_empty_is_refused_before_anything_is_generated(tmp_path, capsys):
+    """#37: a 1-sequence study rendered for 38 s before it said "gives no test sequence";
+    `rssim generate --plan` tells before any work."""
+    pairs = make_pairs(tmp_path / "pairs")
+    config = tmp_path / "study.toml"
+    config.write_text(
+        TINY_STUDY.format(tiny=ROOT / "tests" / "data" / "tiny_generate.toml", pairs=pairs).replace(
+            "sequences = 2\n", "sequences = 1\n"
+        )
+    )
+    out = tmp_path / "s"
+    assert main(["study", str(config), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "its 1 sequences give no train sequence" in err[0], err
+    assert not out.exists()
+
+
 def test_mixture_and_finetune_arms_parse(tmp_path):
     """[[arms]] lists (parts, weights) have any length; crop/size keep theirs."""
     from jcd.study_config import load_study

@@ -24,6 +24,8 @@ from . import checkpoint
 from .config import resolve_device
 from .data import DataError, RSCDWindows, scan
 from .metrics import LPIPS, psnr, ssim, to_uint8
+from .oracle import LABELS, gap_share, oracle
+from .unroll import unroll_batch
 
 
 def pad_to_multiple(x: torch.Tensor, m: int = 4) -> tuple[torch.Tensor, tuple[int, int]]:
@@ -88,7 +90,8 @@ def evaluate(
         dataset[0]  # bad frames: one line before anything is written or LPIPS loads AlexNet
     lp = LPIPS(device)
     out.mkdir(parents=True, exist_ok=True)
-    rows = []
+    rows: list[dict] = []
+    kinds: set[str] = set()
     for n in range(len(dataset)):
         item = dataset[n]
         pred = restore(
@@ -102,6 +105,19 @@ def evaluate(
             to_uint8(pred),
             to_uint8(item["frames"][1]),
         )  # [1]: current
+        # the two lines every table shows beside a corrector: the classical unroll and
+        # the oracle warp (a measurement that reads the target, jcd.oracle)
+        un = to_uint8(
+            unroll_batch(
+                item["frames"][0][None],
+                item["frames"][1][None],
+                item["time_map"][None],
+                item["readout_ratio"].reshape(1),
+            )[0]
+        )
+        warped, kind = oracle(item["frames"][1], item["target"], item["rs_to_gs"])
+        orc = to_uint8(warped)
+        kinds.add(kind)
         rows.append(
             {
                 "sequence": item["sequence"],
@@ -112,6 +128,10 @@ def evaluate(
                 "input_psnr": psnr(inp, gt),
                 "input_ssim": ssim(inp, gt),
                 "input_lpips": lp(inp, gt),
+                "unroll_psnr": psnr(un, gt),
+                "unroll_ssim": ssim(un, gt),
+                "oracle_psnr": psnr(orc, gt),
+                "oracle_ssim": ssim(orc, gt),
             }
         )
         if save_frames:
@@ -127,6 +147,10 @@ def evaluate(
     summary = {k: _mean([r[k] for r in rows]) for k in rows[0] if k not in ("sequence", "frame")}
     summary["frames"] = len(rows)
     summary["window"] = model.frames_needed
+    summary["oracle"] = " and ".join(LABELS[k] for k in sorted(kinds))
+    summary["gap_share"] = gap_share(
+        summary["psnr"], summary["unroll_psnr"], summary["oracle_psnr"]
+    )
     summary["lpips_note"] = "" if lp.available else lp.reason
     (out / "results.md").write_text(markdown_table(summary, name))
     return summary
@@ -166,9 +190,14 @@ def markdown_table(s: dict, name: str) -> str:
         "| method | PSNR (dB) | SSIM | LPIPS |",
         "|---|---|---|---|",
         f"| input (identity) | {fmt(s['input_psnr'], 2)} | {fmt(s['input_ssim'], 3)} | {fmt(s['input_lpips'], 3)} |",
+        f"| classical unroll | {fmt(s['unroll_psnr'], 2)} | {fmt(s['unroll_ssim'], 3)} | n/a |",
+        f"| {s['oracle']} | {fmt(s['oracle_psnr'], 2)} | {fmt(s['oracle_ssim'], 3)} | n/a |",
         f"| {name} | {fmt(s['psnr'], 2)} | {fmt(s['ssim'], 3)} | {fmt(s['lpips'], 3)} |",
         "",
-        f"{s['frames']} frames scored ({skipped(s.get('window', 3))} of each sequence skipped).",
+        f"{s['frames']} frames scored ({skipped(s.get('window', 3))} of each sequence skipped).  "
+        f"Share of the unroll-to-oracle gap {name} closes: "
+        + ("n/a (no gap)" if s.get("gap_share") is None else f"{100 * s['gap_share']:.0f} %")
+        + ".",
     ]
     if s["lpips_note"]:
         lines.append(s["lpips_note"] + ".")

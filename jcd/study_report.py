@@ -48,6 +48,9 @@ def write_report(study, scores: dict, ablation: Path | None) -> Path:
                     s["input_lpips"],
                 ]
             )
+            w.writerow(
+                ["oracle", t.name, s["frames"], s.get("oracle_psnr"), s.get("oracle_ssim"), None]
+            )
             for a in arms:
                 s = scores[(a, t.name)]
                 w.writerow([a, t.name, s["frames"], s["psnr"], s["ssim"], s["lpips"]])
@@ -75,6 +78,14 @@ def write_report(study, scores: dict, ablation: Path | None) -> Path:
             + " | ".join(_fmt(scores[(arms[0], t.name)][f"input_{key}"], digits) for t in tests)
             + " |"
         )
+        if f"oracle_{key}" in scores[(arms[0], tests[0].name)]:
+            lines.append(
+                "| oracle warp (a measurement: it reads the target) | "
+                + " | ".join(
+                    _fmt(scores[(arms[0], t.name)][f"oracle_{key}"], digits) for t in tests
+                )
+                + " |"
+            )
         for a in arms:
             lines.append(
                 f"| {a} | "
@@ -82,6 +93,24 @@ def write_report(study, scores: dict, ablation: Path | None) -> Path:
                 + " |"
             )
         lines.append("")
+    lines += [
+        "## Share of the unroll-to-oracle gap closed (PSNR)",
+        "",
+        "(arm - classical unroll) / (oracle - classical unroll), each on its test set; the "
+        "oracle warps the current RS frame by rssim's exact rs_to_gs where the set has it, "
+        "else by DIS flow from the target (jcd/oracle.py).",
+        "",
+        "| arm | " + " | ".join(t.name for t in tests) + " |",
+        "|---|" + "---|" * len(tests),
+    ]
+    for a in arms:
+        shares = [scores[(a, t.name)].get("gap_share") for t in tests]
+        lines.append(
+            f"| {a} | "
+            + " | ".join("n/a" if v is None else f"{100 * v:.0f} %" for v in shares)
+            + " |"
+        )
+    lines.append("")
     own = {t.name for t in tests if t.name in arms}
     if len(own) > 1:
         lines += [

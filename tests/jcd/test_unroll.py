@@ -105,7 +105,11 @@ def test_unroll_is_scored_by_the_protocol_and_corrects_folders(pan, tmp_path, ca
         )
         == 0
     )
-    assert "classical unroll (r = 1)" in capsys.readouterr().out
+    table = capsys.readouterr().out
+    assert "classical unroll (r = 1)" in table
+    # #38: beside the identity, the unroll and the oracle, labelled as a measurement
+    assert "| oracle: warp by DIS flow from the target (a measurement) |" in table
+    assert "| classical unroll |" in table and "unroll-to-oracle gap" in table
     row = next(csv.DictReader(open(tmp_path / "e" / "results.csv")))
     assert float(row["psnr"]) > float(row["input_psnr"]) + 3, row
     frames = tmp_path / "frames"
@@ -169,3 +173,64 @@ def test_unroll_and_infer_never_replace_their_input_or_files_unasked(tmp_path, c
     assert (out / "00001.png").read_bytes() == b"mine"
     assert main([*argv, "--overwrite"]) == 0
     assert (out / "00001.png").read_bytes() != b"mine" and (out / "notes.txt").read_text() == "mine"
+
+
+ACCELERATING = PAN.replace(
+    """      <transform time="-1"><lookat origin="-{dx}, 0, 0" target="-{dx}, 0, 1" up="0, 1, 0"/></transform>
+      <transform time="1"><lookat origin="{dx}, 0, 0" target="{dx}, 0, 1" up="0, 1, 0"/></transform>""",
+    """      <transform time="-1"><lookat origin="{x0}, 0, 0" target="{x0}, 0, 1" up="0, 1, 0"/></transform>
+      <transform time="{tm}"><lookat origin="0, 0, 0" target="0, 0, 1" up="0, 1, 0"/></transform>
+      <transform time="1"><lookat origin="{x2}, 0, 0" target="{x2}, 0, 1" up="0, 1, 0"/></transform>""",
+)
+
+
+def test_the_oracle_warp_reads_the_exact_field_and_beats_the_unroll_when_velocity_changes(
+    tmp_path, variant
+):
+    """#38: on a pan that speeds up 3x at frame 1's middle line (constant velocity cannot
+    model it), the current RS frame warped by rssim's exact rs_to_gs (the oracle, a
+    measurement) lands well above the classical unroll, which lands above the input."""
+    from skimage import data
+
+    from jcd.data import read_displacement
+    from jcd.metrics import psnr
+    from jcd.oracle import LABELS, oracle
+    from rssim.io import read_exr, srgb_encode, to_uint8
+    from rssim.render_job import RenderJobOptions, render_scene
+    from rssim.variant import select_variant
+
+    select_variant("llvm_ad_rgb")
+    photo = tmp_path / "photo.png"
+    Image.fromarray(data.astronaut()).save(photo)
+    v = SPEED_PX * FPS * 4 / (WIDTH / 2 / np.tan(np.radians(30)))  # m/s for SPEED_PX px/frame
+    tm = 1 / FPS
+    scene = tmp_path / "pan.xml"
+    scene.write_text(
+        ACCELERATING.format(
+            readout=1 / FPS, photo=photo, tm=tm, x0=-v * (1 + tm), x2=3 * v * (1 - tm)
+        )
+    )
+    out = tmp_path / "render"
+    options = RenderJobOptions(
+        frames=2, spp=16, streams=("rs_sharp", "gs_sharp"), denoise="none", gt=("rs_to_gs",)
+    )
+    render_scene(scene, out, options, progress=False)
+    img = {
+        f"{s}_{k}": to_uint8(srgb_encode(read_exr(out / s / f"{k:05d}.exr")))
+        for s in ("rs_sharp", "gs_sharp")
+        for k in (0, 1)
+    }
+    lines = np.repeat((np.arange(96) / 95 - 0.5)[:, None], 128, 1)
+    unrolled = unroll(img["rs_sharp_1"], img["rs_sharp_0"], lines, 1.0)
+    as_tensor = lambda a: torch.from_numpy(a).permute(2, 0, 1).float() / 255  # noqa: E731
+    field = read_displacement(out / "gt" / "rs_to_gs" / "00001.exr")
+    warped, kind = oracle(as_tensor(img["rs_sharp_1"]), as_tensor(img["gs_sharp_1"]), field)
+    assert kind == "rs_to_gs" and "oracle" in LABELS[kind]
+    from jcd.metrics import to_uint8 as tensor_to_uint8
+
+    identity, classical = (
+        psnr(img["rs_sharp_1"], img["gs_sharp_1"]),
+        psnr(unrolled, img["gs_sharp_1"]),
+    )
+    exact = psnr(tensor_to_uint8(warped), img["gs_sharp_1"])
+    assert classical > identity + 1 and exact > classical + 2, (identity, classical, exact)

@@ -223,10 +223,13 @@ def test_tiny_study_end_to_end_and_resumed_after_a_kill(tmp_path, capsys):
     assert "| identity (input) |" in table and "| rssim |" in table and "| classical |" in table
     assert "Off its own recipe" in table
     assert "- geometry: base = own_warp, max_displacement = 6, displacement_weight = 1.0" in table
+    # #38: the oracle row, labelled a measurement, and each arm's share of the gap
+    assert "| oracle warp (a measurement: it reads the target) |" in table
+    assert "## Share of the unroll-to-oracle gap closed (PSNR)" in table
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert {(r["arm"], r["test"]) for r in rows} == {
         (a, t)
-        for a in ("identity", "rssim", "rowcopy_fastec", "classical", "geometry")
+        for a in ("identity", "oracle", "rssim", "rowcopy_fastec", "classical", "geometry")
         for t in ("rssim", "rowcopy_fastec", "pairs", "real")
     }
     # the geometry arm trained its own model on rssim's data with its ground truth

@@ -11,7 +11,8 @@ shapes equal the official ones (`jcd.official` converts its checkpoints).
 `JCDConfig` holds the paper's three ablations and ``width`` (every channel count scaled,
 for tiny models; 1 is published).  rssim's correctors (a residual on a base image, a
 field that starts at the classical unroll, ...) are subclasses in `jcd.correctors`; they
-change the three methods marked "corrector hook" and nothing else, so this module reads
+override the four methods under "corrector hooks" (`JCD.flow_decoder`,
+`displacement_time`, `velocities`, `base_images`) and nothing else, so this module reads
 line by line against the authors' ``model/JCD.py``.
 
 Shapes: B batch, H x W the input size (multiples of 4), c = (32, 64, 128) * width.

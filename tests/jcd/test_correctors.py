@@ -304,6 +304,9 @@ def test_the_corrector_options_match_the_docs_and_the_cli_help(capsys):
     from jcd import cli
 
     docs = (Path(__file__).resolve().parents[2] / "docs" / "jcd.md").read_text()
+    import dataclasses
+
+    assert set(OPTIONS) == {f.name for f in dataclasses.fields(CorrectorConfig)}
     rows = set(re.findall(r"^\| `\[corrector\] ([a-z_]+)", docs, re.M))
     assert rows == set(OPTIONS), rows ^ set(OPTIONS)
     documented_bases = set(re.findall(r'^\| `base = "([a-z_]+)"`', docs, re.M))

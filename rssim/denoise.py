@@ -227,7 +227,9 @@ def record(method: str) -> dict:
         "quality": "high",
         "mean": f"denoised luminance matched to the raw estimate's over the frame, then "
         f"blocks of {', '.join(map(str, MEAN_SCALES))} px, with weight d^2 / (d^2 + r^2) "
-        f"(d: the relative difference, r: the raw block mean's relative standard error)",
+        f"(d: the relative difference, r: the raw block mean's relative standard error), "
+        f"then in full at every block scale whose raw means converged (90 % within "
+        f"{CONVERGED:g}) and over the frame, also after the blend",
         "blend": f"per pixel by the estimate's relative standard error r: "
         f"r^2 / (r^2 + {TOLERANCE}^2) of the denoised value",
     }

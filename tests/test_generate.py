@@ -540,3 +540,24 @@ def test_stage_times_are_reported_per_sequence(variant, tmp_path):
         spent = line["seconds"]
         expected = {"street", "scene_load", "trace", "kernel", "denoise", "camera", "write"}
         assert expected <= set(spent) and all(v > 0 for v in spent.values()), spent
+
+
+def test_the_machine_chooses_workers_and_threads_without_the_flags(tmp_path, monkeypatch):
+    """#36 item 4: one worker per core, no more than the sequences of the shard or than
+    the memory holds; --workers and --threads still decide when given."""
+    from rssim.cli import build_parser
+    from rssim.commands import generate as command
+
+    monkeypatch.setattr(command, "cores", lambda: 4)
+    base = ["generate", str(tmp_path / "d"), "--config", str(TINY)]
+
+    def chosen(*flags):
+        s = command.settings_of(build_parser().parse_args([*base, *flags]))
+        return s.workers, s.threads
+
+    assert chosen("--sequences", "9") == (4, 1)
+    assert chosen("--sequences", "2") == (2, 2)  # no idle workers
+    assert chosen("--sequences", "9", "--shard", "0/8") == (2, 2)  # sequences 0 and 8
+    assert chosen("--sequences", "9", "--max-memory", "2.5") == (2, 2)  # two fit (1 GiB each)
+    assert chosen("--sequences", "9", "--workers", "3") == (3, None)
+    assert chosen("--sequences", "9", "--threads", "2") == (4, 2)

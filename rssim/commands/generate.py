@@ -4,6 +4,7 @@ does the work)."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from ..errors import RssimError
@@ -34,7 +35,11 @@ def add_arguments(g, rowcopy: bool = False) -> None:
         help="split weights, e.g. train:50,valid:15,test:15",
     )
     g.add_argument(
-        "--workers", type=flags.positive_int, default=1, help="local worker processes (or Ray CPUs)"
+        "--workers",
+        type=flags.positive_int,
+        default=None,
+        help="local worker processes, or Ray CPUs (default: one per core, as many as the "
+        "sequences and the memory allow; said on stderr)",
     )
     g.add_argument(
         "--threads",
@@ -128,13 +133,13 @@ def settings_of(args):
         changes.update(width=args.size[0], height=args.size[1])
     cfg = dataclasses.replace(cfg, render=dataclasses.replace(r, **changes))
     rowcopy = args.command == "synth-rowcopy"
-    return GenerateSettings(
+    settings = GenerateSettings(
         sequences=args.sequences,
         config=cfg,
         seed=args.seed,
         splits=args.splits,
         gt=GT_KINDS if args.gt is None else args.gt,
-        workers=args.workers,
+        workers=args.workers or 1,
         threads=args.threads,
         ray=args.ray,
         shard=args.shard,
@@ -152,7 +157,41 @@ def settings_of(args):
             if rowcopy
             else {}
         ),
-    ).validate()
+    )
+    if machine_chooses(args):
+        settings = _machine_workers(settings.validate())
+    return settings.validate()
+
+
+def machine_chooses(args) -> bool:
+    """Whether the worker and thread counts are the machine's choice (no --workers)."""
+    return args.workers is None and not args.ray and not args.plan and not args.finalize
+
+
+def cores() -> int:
+    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, n or 1)
+
+
+def _machine_workers(settings):
+    """One worker per core, no more than the sequences of this shard or than the memory
+    holds (`rssim.memory`), each with cores / workers render threads.  Two workers of one
+    thread made 1.77-1.85x the pairs of one on two cores (benchmarks/HISTORY.md)."""
+    import dataclasses
+
+    from ..memory import GIB, available_bytes
+
+    k, n = settings.shard
+    sequences = len(range(k, settings.sequences, n))
+    limit = (
+        settings.max_memory_gib * GIB
+        if settings.max_memory_gib is not None
+        else 0.8 * available_bytes()
+    )
+    by_memory = int(limit // max(1, settings.memory_per_sequence()))
+    workers = max(1, min(cores(), sequences, by_memory))
+    threads = settings.threads or max(1, cores() // workers)
+    return dataclasses.replace(settings, workers=workers, threads=threads)
 
 
 def run(args, argv: list[str]) -> None:
@@ -175,9 +214,15 @@ def run(args, argv: list[str]) -> None:
         print(f"wrote {finalize(args.out, settings)}")
         return
     manifest = generate(args.out, settings, progress=not args.no_progress)
+    chosen = (
+        f" ({settings.workers} worker(s) x {settings.threads} render thread(s), chosen for "
+        f"{cores()} core(s); --workers and --threads set them)"
+        if machine_chooses(args)
+        else ""
+    )
     print(
-        f"wrote {manifest}"
+        f"wrote {manifest}{chosen}"
         if manifest
-        else f"shard {args.shard[0]}/{args.shard[1]} done; other sequences are incomplete: "
-        f"run the remaining shards, then rssim generate {args.out} --finalize"
+        else f"shard {args.shard[0]}/{args.shard[1]} done{chosen}; other sequences are "
+        f"incomplete: run the remaining shards, then rssim generate {args.out} --finalize"
     )

@@ -11,8 +11,9 @@ strategies; and the demo street: 23 scenes.
 
 Paired, as the issue measures it: each seed renders ``gs_sharp`` of frame 0 once, and the
 default image (``oidn``: OIDN, `rssim.denoise.match_local_mean`, the confidence blend) and
-the same without the full-weight pass (``before``: ``conserve=False``, the default until
-#37) are made from those very samples.  Per scene and method, over the seeds:
+the same without the full-weight pass (``before``: ``conserve=False``, the soft matching
+alone as the default was until #37, here with its block variances pooled as now) are
+made from those very samples.  Per scene and method, over the seeds:
 
 * ``shift``: the mean over seeds of (mean luminance - the raw image's), over the raw
   mean; ``se`` its standard error over the seeds, ``z`` = shift / se;

@@ -134,22 +134,20 @@ class Study:
         if p.returncode != 0:
             last = (p.stderr.strip().splitlines() or ["(no message)"])[-1]
             raise StudyError(f"arm {arm.name}: its generate command is refused: {last}")
-        splits = {s["split"] for s in json.loads(p.stdout)["sequences"]}
-        for split in ("train", "test"):
-            if split not in splits:
-                raise StudyError(
-                    f"arm {arm.name}: its {arm.sequences or self.cfg.generate.sequences} "
-                    f"sequences give no {split} sequence under splits "
-                    f"{self.cfg.generate.splits!r} (raise sequences)"
-                )
+        self._refuse_empty_splits(arm, {s["split"] for s in json.loads(p.stdout)["sequences"]})
 
     def check_splits(self, arm: Arm) -> None:
         """Refuse, before any training, a generated arm whose sequences left its train or
         test split empty (rssim assigns splits by sequence index: a small ``sequences``
         may give no test sequence)."""
         folder = self.data_folder(arm)
+        self._refuse_empty_splits(
+            arm, {s for s in ("train", "test") if (folder / s / "rolling").is_dir()}
+        )
+
+    def _refuse_empty_splits(self, arm: Arm, present: set[str]) -> None:
         for split in ("train", "test"):
-            if not (folder / split / "rolling").is_dir():
+            if split not in present:
                 raise StudyError(
                     f"arm {arm.name}: its {arm.sequences or self.cfg.generate.sequences} "
                     f"sequences give no {split} sequence under splits "

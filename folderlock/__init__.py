@@ -124,6 +124,7 @@ class FolderLock:
         self.token = uuid.uuid4().hex
         self.lost: dict | None = None  # set by the heartbeat when another writer took over
         self._outer: FolderLock | None = None  # the lock this process already holds here
+        self._made = False  # whether acquiring created the folder
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -135,7 +136,13 @@ class FolderLock:
         if mine is not None:  # re-entrant: the outer holder keeps the lock
             self._outer = mine
             return mine
-        self._acquire()
+        made = not self.folder.exists()
+        try:
+            self._acquire()
+        except BaseException:
+            self._remove_if_empty(made)
+            raise
+        self._made = made
         with _held_guard:
             _held[key] = self
         self._thread = threading.Thread(
@@ -158,6 +165,16 @@ class FolderLock:
                 self.path.unlink()
             except OSError:
                 pass
+        self._remove_if_empty(self._made)
+
+    def _remove_if_empty(self, made: bool) -> None:
+        """A folder this lock created and nothing was written into goes again: a job
+        refused after taking its lock leaves no folder behind."""
+        try:
+            if made and self.folder.is_dir() and not any(self.folder.iterdir()):
+                self.folder.rmdir()
+        except OSError:
+            pass
 
     def _record(self) -> dict:
         now = time.time()

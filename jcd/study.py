@@ -436,11 +436,7 @@ def run_study(
     for arm in cfg.arms:  # a split left empty shows before any data is generated
         if arm.kind in GENERATED:
             study.check_plan(arm)
-    existed = out.exists()
-    try:
-        with FolderLock(out, error=StudyError):  # one study writes a folder
-            prepare_folder(config_path, cfg, out, resume, overwrite, extra)
-            return study.run()
-    finally:
-        if not existed and out.is_dir() and not any(out.iterdir()):
-            out.rmdir()  # refused before writing: leave no folder behind
+    # one study writes a folder; one refused before writing leaves none behind
+    with FolderLock(out, error=StudyError):
+        prepare_folder(config_path, cfg, out, resume, overwrite, extra)
+        return study.run()

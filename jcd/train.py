@@ -247,7 +247,7 @@ def train(
     opt = torch.optim.Adam(model.parameters(), lr=cfg.train.lr)
     sched = schedule(opt, cfg.train, cfg.train.epochs * steps_per_epoch)
     ckpt_path = out / "checkpoint.pt"
-    lock, existed = contextlib.ExitStack(), out.exists()
+    lock = contextlib.ExitStack()
     if rank == 0:  # one writer per run folder; the other ranks write nothing
         lock.enter_context(FolderLock(out, error=TrainError))
     bar, log = None, None
@@ -312,9 +312,7 @@ def train(
             log.close()
         if world > 1:
             dist.destroy_process_group()
-        lock.close()
-        if rank == 0 and not existed and out.is_dir() and not any(out.iterdir()):
-            out.rmdir()  # refused before writing: leave no folder behind
+        lock.close()  # a folder it created and nothing was written into goes again
 
 
 def _step(

@@ -325,11 +325,9 @@ def _claim_folder(folder: RenderFolder, key: dict, overwrite: bool) -> bool:
     another job's files there are an error, or with ``overwrite`` are removed first."""
     theirs = _read_json(folder.job) if folder.job.is_file() else None
     if theirs == key:  # resuming: a killed write's temp file goes (#37)
-        for p in folder.owned(STREAMS):
-            for depth in (1, 2) if p.is_dir() and not p.is_symlink() else ():
-                for f in p.glob("/".join(["*"] * depth)):
-                    if f.name.startswith(".") and f.is_file() and written_by_rssim(f.name):
-                        f.unlink()
+        for f in _rssim_frames(folder):
+            if f.name.startswith("."):
+                f.unlink()
         return True
     owned = [p for p in folder.owned(STREAMS) if p.exists()]
     if owned and not overwrite:
@@ -339,11 +337,16 @@ def _claim_folder(folder: RenderFolder, key: dict, overwrite: bool) -> bool:
             f"see {owned[0].name}); use --overwrite to replace it, or another --out"
         )
     try:
+        for f in list(_rssim_frames(folder)):  # never a file of someone else's (#37)
+            f.unlink()
         for p in owned:
             if p == folder.progress_dir:
                 shutil.rmtree(p)  # rssim's bookkeeping alone
-            elif p.is_dir():  # gt/<kind>/<frame>, <stream>/<frame>
-                _remove_written(p, depth=2 if p.name == "gt" else 1)
+            elif p.is_dir():
+                kinds = list(p.glob("*/")) if p.name == "gt" else []
+                for sub in [*kinds, p]:  # gt/<kind>/, then the folder: if left empty
+                    if sub.is_dir() and not sub.is_symlink() and not any(sub.iterdir()):
+                        sub.rmdir()
             else:
                 p.unlink()
     except OSError as e:
@@ -352,17 +355,17 @@ def _claim_folder(folder: RenderFolder, key: dict, overwrite: bool) -> bool:
     return False
 
 
-def _remove_written(folder: Path, depth: int) -> None:
-    """Remove the frames rssim wrote ``depth`` levels under ``folder`` (and the folders
-    left empty), never a file of someone else's: ``--overwrite`` replaces a render, not a
-    user's notes."""
-    for p in folder.iterdir():
-        if depth == 1 and p.is_file() and not p.is_symlink() and written_by_rssim(p.name):
-            p.unlink()
-        elif depth > 1 and p.is_dir() and not p.is_symlink():
-            _remove_written(p, depth - 1)
-    if not any(folder.iterdir()):
-        folder.rmdir()
+def _rssim_frames(folder: RenderFolder):
+    """The files rssim writes in a render folder's streams and ground truth, where it
+    writes them (``<stream>/<frame>``, ``gt/<kind>/<frame>``: frames and their temp files),
+    and nothing else: ``--overwrite`` replaces a render, not a user's notes."""
+    for p in folder.owned(STREAMS):
+        if p == folder.progress_dir or not p.is_dir() or p.is_symlink():
+            continue
+        for f in p.glob("*/*" if p.name == "gt" else "*"):
+            if f.is_file() and not f.is_symlink() and not f.parent.is_symlink():
+                if written_by_rssim(f.name):
+                    yield f
 
 
 def _render_frame(

@@ -42,13 +42,19 @@ def render_bytes(pixels: int) -> int:
     return FIXED_BYTES + RENDER_BYTES_PER_PIXEL * pixels
 
 
+def memory_limit(max_memory_gib: float | None = None) -> tuple[float, str]:
+    """(the bytes a job may use, where that limit comes from)."""
+    if max_memory_gib is not None:
+        return max_memory_gib * GIB, f"--max-memory {max_memory_gib:g}"
+    return (
+        0.8 * available_bytes(),
+        "80% of this machine's available memory; override with --max-memory GIB",
+    )
+
+
 def check_fits(need: int, what: str, max_memory_gib: float | None = None) -> None:
     """Raise a one-line RssimError when ``need`` bytes exceed the limit."""
-    if max_memory_gib is not None:
-        limit, source = max_memory_gib * GIB, f"--max-memory {max_memory_gib:g}"
-    else:
-        limit = 0.8 * available_bytes()
-        source = "80% of this machine's available memory; override with --max-memory GIB"
+    limit, source = memory_limit(max_memory_gib)
     if need > limit:
         raise RssimError(
             f"{what} needs about {need / GIB:.1f} GiB of memory, more than the limit of "

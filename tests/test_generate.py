@@ -547,8 +547,9 @@ def test_the_machine_chooses_workers_and_threads_without_the_flags(tmp_path, mon
     the memory holds; --workers and --threads still decide when given."""
     from rssim.cli import build_parser
     from rssim.commands import generate as command
+    from rssim.dataset import runners
 
-    monkeypatch.setattr(command, "cores", lambda: 4)
+    monkeypatch.setattr(runners, "cores", lambda: 4)
     base = ["generate", str(tmp_path / "d"), "--config", str(TINY)]
 
     def chosen(*flags):

@@ -4,7 +4,6 @@ does the work)."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 from ..errors import RssimError
@@ -158,19 +157,12 @@ def settings_of(args):
             else {}
         ),
     )
-    if machine_chooses(args):
-        settings = _machine_workers(settings.validate())
-    return settings.validate()
+    return (_machine_workers(settings) if machine_chooses(args) else settings).validate()
 
 
 def machine_chooses(args) -> bool:
     """Whether the worker and thread counts are the machine's choice (no --workers)."""
     return args.workers is None and not args.ray and not args.plan and not args.finalize
-
-
-def cores() -> int:
-    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return max(1, n or 1)
 
 
 def _machine_workers(settings):
@@ -179,22 +171,19 @@ def _machine_workers(settings):
     thread made 1.77-1.85x the pairs of one on two cores (benchmarks/HISTORY.md)."""
     import dataclasses
 
-    from ..memory import GIB, available_bytes
+    from ..dataset import runners
+    from ..memory import memory_limit
 
     k, n = settings.shard
     sequences = len(range(k, settings.sequences, n))
-    limit = (
-        settings.max_memory_gib * GIB
-        if settings.max_memory_gib is not None
-        else 0.8 * available_bytes()
-    )
-    by_memory = int(limit // max(1, settings.memory_per_sequence()))
-    workers = max(1, min(cores(), sequences, by_memory))
-    threads = settings.threads or max(1, cores() // workers)
+    by_memory = int(memory_limit(settings.max_memory_gib)[0] // settings.memory_per_sequence())
+    workers = max(1, min(runners.cores(), sequences, by_memory))
+    threads = settings.threads or runners.default_threads(workers)
     return dataclasses.replace(settings, workers=workers, threads=threads)
 
 
 def run(args, argv: list[str]) -> None:
+    from ..dataset import runners
     from ..dataset.generate import finalize, generate
 
     settings = settings_of(args)
@@ -216,7 +205,7 @@ def run(args, argv: list[str]) -> None:
     manifest = generate(args.out, settings, progress=not args.no_progress)
     chosen = (
         f" ({settings.workers} worker(s) x {settings.threads} render thread(s), chosen for "
-        f"{cores()} core(s); --workers and --threads set them)"
+        f"{runners.cores()} core(s); --workers and --threads set them)"
         if machine_chooses(args)
         else ""
     )

@@ -42,6 +42,16 @@ def limit_threads(threads: int | None) -> None:
         sys.modules["torch"].set_num_threads(threads)
 
 
+def cores() -> int:
+    """The machine's cores (what the worker and thread defaults share out)."""
+    return max(1, os.cpu_count() or 1)
+
+
+def default_threads(workers: int) -> int:
+    """Render threads per local worker when --threads is not given: the cores shared out."""
+    return max(1, cores() // workers)
+
+
 def make_runner(workers: int, threads: int | None, ray: str | None):
     """``runner(job, items, frames_per_item, progress, desc)`` for these flags."""
     if ray:
@@ -122,7 +132,7 @@ def _pool(
     import queue as queue_mod
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    threads = threads or max(1, (os.cpu_count() or 1) // workers)
+    threads = threads or default_threads(workers)
     ctx = mp.get_context("spawn")  # drjit's thread pool does not survive fork
     q = ctx.Queue()  # inherited by the workers at start (no manager process to orphan)
     bar = _bar(len(items) * frames, progress, desc, len(items))

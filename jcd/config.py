@@ -6,7 +6,7 @@ and values of the wrong type are one-line errors).
     [corrector]  base, max_displacement, time_in_frame_periods, displacement_weight
              (`jcd.correctors.CorrectorConfig`: rssim's correctors around it)
     [loss]   charbonnier_weight, perceptual_weight, variation_weight
-    [data]   root, layout, split, crop, batch_size, workers
+    [data]   root, layout, split, crop, batch_size, workers, mirror, cache
     [train]  epochs, lr, lr_min, warmup_steps (the learning rate rises linearly from
              lr / warmup_steps to lr over them, then follows the cosine), grad_clip, seed,
              checkpoint_every, log_every, device, init (a checkpoint or weights file whose
@@ -86,6 +86,10 @@ class DataConfig:
     crop: tuple[int, int] = (256, 256)
     batch_size: int = 8
     workers: int = 0
+    #: mirror windows left-right and up-down at random (`jcd.data.RSCDWindows`)
+    mirror: bool = False
+    #: keep decoded windows in memory (each worker its own copy)
+    cache: bool = False
 
     def source_list(self) -> tuple[SourceConfig, ...]:
         return self.sources or (SourceConfig(self.root, self.layout, 1.0),)

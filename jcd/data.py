@@ -256,8 +256,13 @@ class RSCDWindows(Dataset):
     displacement in pixels (NaN where the data has none), "sequence": str, "index": int
     (the current frame's position)}.  Every frame with the
     neighbours its window needs and a target is a current frame.  With ``crop`` = (h, w)
-    a random crop is taken; its position depends only on (seed, epoch, item), so every
-    worker and every resumed run sees the same crops.
+    a random crop is taken; with ``mirror`` each window is also mirrored left-right and
+    up-down with probability 1/2 each: frames, target, time map and rs_to_gs together,
+    the field's component along the mirrored axis negated (a mirrored world seen by a
+    camera whose scan is mirrored with it: the same physics).  Crop and mirrors depend
+    only on (seed, epoch, item), so every worker and every resumed run sees the same.
+    ``cache`` keeps each decoded window in memory (training reads every window each
+    epoch; about 1.3 MB a window at 320x240).
     """
 
     def __init__(
@@ -266,6 +271,8 @@ class RSCDWindows(Dataset):
         crop: tuple[int, int] | None = None,
         seed: int = 0,
         frames: int = 3,
+        mirror: bool = False,
+        cache: bool = False,
     ):
         if frames not in (2, 3):
             raise DataError(f"windows of {frames} frames: jcd uses 2 or 3")
@@ -276,6 +283,8 @@ class RSCDWindows(Dataset):
             0,
             frames,
         )
+        self.mirror = mirror
+        self._decoded: dict[int, tuple] | None = {} if cache else None
         self.items = []
         for s_idx, seq in enumerate(sequences):
             if len(seq.inputs) < frames:
@@ -301,6 +310,42 @@ class RSCDWindows(Dataset):
     def __getitem__(self, n: int) -> dict:
         s_idx, i = self.items[n]
         seq = self.sequences[s_idx]
+        if self._decoded is not None and n in self._decoded:
+            x, tm, target, disp = self._decoded[n]
+        else:
+            x, tm, target, disp = self._decode(seq, i)
+            if self._decoded is not None:
+                self._decoded[n] = (x, tm, target, disp)
+        g = torch.Generator().manual_seed(hash((self.seed, self.epoch, n)) & 0x7FFFFFFF)
+        if self.crop is not None:
+            ch, cw = self.crop
+            h, w = x.shape[-2:]
+            if ch > h or cw > w:
+                raise DataError(f"{seq.inputs[i]}: crop {ch}x{cw} is larger than the frame {h}x{w}")
+            y0 = int(torch.randint(0, h - ch + 1, (1,), generator=g))
+            x0 = int(torch.randint(0, w - cw + 1, (1,), generator=g))
+            x, tm, target, disp = (
+                t[..., y0 : y0 + ch, x0 : x0 + cw] for t in (x, tm, target, disp)
+            )
+        if self.mirror:
+            for axis, component in ((-1, 0), (-2, 1)):
+                if int(torch.randint(0, 2, (1,), generator=g)):
+                    x, tm, target, disp = (t.flip(axis) for t in (x, tm, target, disp))
+                    disp = disp.clone()
+                    disp[component] = -disp[component]
+        ratio = 1.0 if seq.readout_ratio is None else seq.readout_ratio
+        return {
+            "frames": x,
+            "time_map": tm,
+            "target": target,
+            "readout_ratio": torch.tensor(ratio, dtype=torch.float32),
+            "rs_to_gs": disp,
+            "sequence": seq.name,
+            "index": i,
+        }
+
+    def _decode(self, seq: Sequence, i: int) -> tuple:
+        """The full-frame window around frame i: (frames, time map, target, rs_to_gs)."""
         paths = seq.inputs[i - 1 : i - 1 + self.frames]
         frames = [load_png(p) for p in paths]
         target_path = seq.targets[i]
@@ -323,26 +368,7 @@ class RSCDWindows(Dataset):
         disp = read_displacement(gt_path) if gt_path else torch.full((2, h, w), math.nan)
         if disp.shape[1:] != (h, w):
             raise DataError(f"{gt_path}: size {tuple(disp.shape[1:])} differs from {paths[1]}")
-        if self.crop is not None:
-            ch, cw = self.crop
-            if ch > h or cw > w:
-                raise DataError(f"{seq.inputs[i]}: crop {ch}x{cw} is larger than the frame {h}x{w}")
-            g = torch.Generator().manual_seed(hash((self.seed, self.epoch, n)) & 0x7FFFFFFF)
-            y0 = int(torch.randint(0, h - ch + 1, (1,), generator=g))
-            x0 = int(torch.randint(0, w - cw + 1, (1,), generator=g))
-            x, tm, target, disp = (
-                t[..., y0 : y0 + ch, x0 : x0 + cw] for t in (x, tm, target, disp)
-            )
-        ratio = 1.0 if seq.readout_ratio is None else seq.readout_ratio
-        return {
-            "frames": x,
-            "time_map": tm,
-            "target": target,
-            "readout_ratio": torch.tensor(ratio, dtype=torch.float32),
-            "rs_to_gs": disp,
-            "sequence": seq.name,
-            "index": i,
-        }
+        return x, tm, target, disp
 
 
 class Mixture(ConcatDataset):

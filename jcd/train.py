@@ -72,6 +72,8 @@ def build_loader(cfg: Config, rank: int, world: int):
             crop=cfg.data.crop,
             seed=cfg.train.seed,
             frames=window,
+            mirror=cfg.data.mirror,
+            cache=cfg.data.cache,
         )
         for src in cfg.data.source_list()
     ]

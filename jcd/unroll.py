@@ -17,6 +17,9 @@ as a trained JCD.
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
+
 import numpy as np
 import torch
 import torch.nn as nn
@@ -24,15 +27,34 @@ import torch.nn as nn
 from .conventions import is_readout_ratio
 from .metrics import to_uint8
 
+#: the most bytes of flows `dis_flow` keeps: a training run reads each window once an
+#: epoch and a study scores the unroll and the oracle once per arm, so each pair's flow is
+#: computed once (320x240: 0.6 MB a flow; a mirrored window is another pair)
+FLOW_CACHE_BYTES = 2 * 2**30
+_flows: OrderedDict[bytes, np.ndarray] = OrderedDict()
+
 
 def dis_flow(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(H, W, 2) float32 flow from image a to image b: a(x) ~ b(x + F(x)).  a, b: (H, W, 3)
-    or (H, W) uint8."""
+    or (H, W) uint8.  Read-only: the same two images give the same (cached) array."""
     import cv2
 
+    digest = hashlib.blake2b(digest_size=16)
+    for x in (a, b):
+        digest.update(repr((x.shape, x.dtype.str)).encode())
+        digest.update(np.ascontiguousarray(x).data)
+    key = digest.digest()
+    if key in _flows:
+        _flows.move_to_end(key)
+        return _flows[key]
     grey = [cv2.cvtColor(x, cv2.COLOR_RGB2GRAY) if x.ndim == 3 else x for x in (a, b)]
     dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)  # type: ignore[attr-defined]
-    return dis.calc(grey[0], grey[1], None)
+    flow = dis.calc(grey[0], grey[1], None)
+    flow.setflags(write=False)
+    _flows[key] = flow
+    while sum(f.nbytes for f in _flows.values()) > FLOW_CACHE_BYTES and len(_flows) > 1:
+        _flows.popitem(last=False)
+    return flow
 
 
 def flow_batch(source: torch.Tensor, target: torch.Tensor) -> torch.Tensor:

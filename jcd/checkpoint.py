@@ -24,11 +24,12 @@ import warnings
 from pathlib import Path
 
 import torch
+import torch.nn as nn
 
 from strictconf import ConfigError, build
 
 from .correctors import CorrectorConfig, build_model, corrector_of, split_old_model_config
-from .model import JCD, JCDConfig
+from .model import JCDConfig
 
 FORMAT = "jcd-2"
 #: formats of earlier jcd versions, with why they cannot be loaded
@@ -103,7 +104,7 @@ def load(path: str | Path) -> dict:
     return state
 
 
-def model_from(state: dict, path: str | Path = "checkpoint") -> JCD:
+def model_from(state: dict, path: str | Path = "checkpoint") -> nn.Module:
     """Rebuild the model a checkpoint was trained with and load its weights."""
     model_config, corrector = state["model_config"], state.get("corrector", {})
     old = "corrector" not in state  # rssim <= 0.5 kept the correctors in model_config
@@ -126,7 +127,7 @@ def model_from(state: dict, path: str | Path = "checkpoint") -> JCD:
 
 
 def load_weights(
-    model: JCD, weights: dict, path: str | Path, what: str = "the JCD architecture"
+    model: nn.Module, weights: dict, path: str | Path, what: str = "the JCD architecture"
 ) -> None:
     """``model.load_state_dict`` with a one-line error when the shapes or names differ, or
     a weight is not a real float, not finite, or beyond `MAX_WEIGHT` (such a model
@@ -151,7 +152,7 @@ def load_weights(
         raise CheckpointError(f"{path}: weights do not fit {what} ({first[:160]})")
 
 
-def save_weights(path: Path, model: JCD, dtype: torch.dtype = torch.float16) -> None:
+def save_weights(path: Path, model: nn.Module, dtype: torch.dtype = torch.float16) -> None:
     """The model alone, in half precision by default (a shareable few-MB file that `load`,
     `model_from` and ``[train] init`` read like any checkpoint)."""
     save(
@@ -166,9 +167,11 @@ def save_weights(path: Path, model: JCD, dtype: torch.dtype = torch.float16) -> 
     )
 
 
-def architecture(model: JCD) -> dict:
+def architecture(model: nn.Module) -> dict:
     """What rebuilds ``model`` (`model_from`): its "model_config" and "corrector" tables."""
+    config = model.config
+    assert isinstance(config, JCDConfig)  # every model build_model makes has one
     return {
-        "model_config": dataclasses.asdict(model.config),
+        "model_config": dataclasses.asdict(config),
         "corrector": dataclasses.asdict(corrector_of(model)),
     }

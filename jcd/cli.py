@@ -21,7 +21,9 @@ class _Parser(argparse.ArgumentParser):
 
 #: `jcd.correctors.readout_ratio_readers()`, written out so that --help does not import
 #: torch (a test checks that the two agree)
-READOUT_RATIO_READERS = "base = unroll, base = unroll_velocity, time_in_frame_periods"
+READOUT_RATIO_READERS = (
+    "base = unroll, base = unroll_velocity, base = line_profile, time_in_frame_periods"
+)
 
 
 #: the longest error line printed (values echoed from a file are cut, not the line's start)

@@ -1,9 +1,10 @@
 """rssim's correctors: the published JCD (`jcd.model`) around a base image or a prior field.
 
-Each corrector is a subclass of `jcd.model.JCD` with the same parameters (so the same
-state dict, the same init order and the official checkpoints' shapes) that overrides the
-model's corrector hooks.  Which one a run trains is the ``[corrector]`` table of a
-`jcd train` config (`CorrectorConfig`):
+Each corrector but one is a subclass of `jcd.model.JCD` with the same parameters (so the
+same state dict, the same init order and the official checkpoints' shapes) that overrides
+the model's corrector hooks; ``line_profile`` (`jcd.line_profile`) is the classical
+unroll's field and a small net over lines, without JCD's layers.  Which one a run trains
+is the ``[corrector]`` table of a `jcd train` config (`CorrectorConfig`):
 
     [corrector]  base ("published": no corrector, JCD as published; or a name of `BASES`),
                  max_displacement, time_in_frame_periods, displacement_weight
@@ -24,6 +25,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from .line_profile import LineProfileUnroll
 from .model import JCD, MAX_DISP, FlowDecoder, JCDConfig
 from .ops import backward_warp
 
@@ -52,12 +54,10 @@ class CorrectorConfig:
             return 'the corrector options need a base other than "published"'
         if self.displacement_weight < 0:
             return "displacement_weight must be >= 0"
-        if self.displacement_weight > 0 and not issubclass(
-            BASES.get(self.base, JCD), OwnWarpResidual
-        ):
+        if self.displacement_weight > 0 and not _geometric(BASES.get(self.base, JCD)):
             return (
                 "displacement_weight supervises a warped base's field: set base to one of "
-                + ", ".join(n for n, c in BASES.items() if issubclass(c, OwnWarpResidual))
+                + ", ".join(n for n, c in BASES.items() if _geometric(c))
             )
         return None
 
@@ -162,6 +162,9 @@ class OwnWarpResidual(Corrector):
     residual heads start at zero, so a fresh model is the identity; the field can be
     supervised by rssim's ``rs_to_gs`` (``displacement_weight``)."""
 
+    #: its fields are the RS -> GS displacement at every scale (rs_to_gs can supervise them)
+    geometric_field = True
+
     def flow_decoder(self) -> FlowDecoder:
         decoder = WarpFlowDecoder(self.config.width, self.options.max_displacement)
         decoder.zero_()
@@ -199,13 +202,19 @@ class UnrollVelocityResidual(OwnWarpResidual):
         return flow_batch(frames[:, nb], frames[:, a])
 
 
-#: every base but "published", by the name a config gives (docs/jcd.md is checked against it)
-BASES: dict[str, type[Corrector]] = {
+#: every base but "published", by the name a config gives (docs/jcd.md is checked against
+#: it); each is built as ``cls(JCDConfig, CorrectorConfig)``
+BASES: dict[str, type[nn.Module]] = {
     "identity": IdentityResidual,
     "unroll": UnrollResidual,
     "own_warp": OwnWarpResidual,
     "unroll_velocity": UnrollVelocityResidual,
+    "line_profile": LineProfileUnroll,
 }
+
+
+def _geometric(cls: type) -> bool:
+    return bool(getattr(cls, "geometric_field", False))
 
 
 def base_names() -> list[str]:
@@ -215,13 +224,14 @@ def base_names() -> list[str]:
 def readout_ratio_readers() -> str:
     """The models that read a readout ratio, for the CLI's help."""
     return ", ".join(
-        [f"base = {n}" for n, c in BASES.items() if c.reads_readout_ratio]
+        [f"base = {n}" for n, c in BASES.items() if getattr(c, "reads_readout_ratio", False)]
         + ["time_in_frame_periods"]
     )
 
 
-def build_model(config: JCDConfig, corrector: CorrectorConfig = CorrectorConfig()) -> JCD:
-    """The published JCD, or the corrector ``corrector.base`` names around it."""
+def build_model(config: JCDConfig, corrector: CorrectorConfig = CorrectorConfig()) -> nn.Module:
+    """The published JCD, or the corrector ``corrector.base`` names (around it, but for
+    line_profile, which is the unroll's field and a small net over lines)."""
     if corrector.base == PUBLISHED:
         if corrector.problem():
             raise ValueError(f"CorrectorConfig: {corrector.problem()}")
@@ -230,7 +240,8 @@ def build_model(config: JCDConfig, corrector: CorrectorConfig = CorrectorConfig(
 
 
 def corrector_of(model: nn.Module) -> CorrectorConfig:
-    return model.options if isinstance(model, Corrector) else CorrectorConfig()
+    options = getattr(model, "options", None)
+    return options if isinstance(options, CorrectorConfig) else CorrectorConfig()
 
 
 def _pyramid(img: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

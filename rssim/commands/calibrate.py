@@ -36,6 +36,14 @@ def add_arguments(k) -> None:
         "--config", type=Path, default=None, help="the generator config to fit (default: defaults)"
     )
     k.add_argument(
+        "--readout-ratio",
+        type=float,
+        default=1.0,
+        metavar="R",
+        help="readout span / frame period of pairs that record none, for the unroll figures "
+        "(default 1.0, the Fastec-RS and Carla-RS pairs'; rssim data records its own)",
+    )
+    k.add_argument(
         "--out", type=Path, default=Path("calibration"), help="folder for the JSON, histogram, TOML"
     )
 
@@ -44,6 +52,13 @@ def run(args, argv: list[str]) -> None:
     from ..dataset.measure.fit import calibrate
 
     for path in calibrate(
-        args.pairs, args.layout, args.rssim, args.flow, args.fit, args.config, args.out
+        args.pairs,
+        args.layout,
+        args.rssim,
+        args.flow,
+        args.fit,
+        args.config,
+        args.out,
+        args.readout_ratio,
     ):
         print(f"wrote {path}")

@@ -407,15 +407,19 @@ def calibrate(
     fit: bool = False,
     config_path: Path | None = None,
     out: Path = Path("calibration"),
+    readout_ratio: float = 1.0,
 ) -> list[Path]:
     """`rssim calibrate`: figures of the pairs (and of an rssim dataset, with the same
-    instrument and its ground truth); with ``fit`` a config whose motion and timing
-    reproduce the pairs.  Everything is validated and measured before the first file is written."""
+    instrument and its ground truth), the unroll figures of both (`unroll_figures`, with
+    ``readout_ratio`` for pairs that record none); with ``fit`` a config whose motion and
+    timing reproduce the pairs.  Everything is validated and measured before the first file is written."""
     from ...io import write_json, write_text
     from ...render_job import check_path
     from ..config import load_config
 
     check_path(out, "--out")
+    if not 0 <= readout_ratio <= 2:  # NaN fails too
+        raise RssimError(f"--readout-ratio {readout_ratio}: must be in [0, 2]")
     if out.exists() and not out.is_dir():
         raise RssimError(f"--out {out}: is a file")
     config = load_config(config_path)
@@ -424,7 +428,7 @@ def calibrate(
     for name, root, lay in (("pairs", pairs_root, layout), ("rssim", rssim, "bsrscd")):
         if root is None:
             continue
-        figures = measure(find_pairs(root, lay), method)
+        figures = measure(find_pairs(root, lay), method, readout_ratio=readout_ratio)
         if name == "pairs":
             wanted = figures_of(figures)  # what the timing fit matches
         report[name] = {
@@ -432,8 +436,9 @@ def calibrate(
             "measured": figures["measured"],
             "image": figures["image"],
         }
-        if "readout_ratio" in figures:
-            report[name]["readout_ratio"] = figures["readout_ratio"]
+        for key in ("readout_ratio", "unroll"):
+            if key in figures:
+                report[name][key] = figures[key]
         sets[f"{name} ({method})"] = {"frames": figures["per_frame_measured"]}
         if "ground_truth" in figures:
             report[name]["ground_truth"] = figures["ground_truth"]

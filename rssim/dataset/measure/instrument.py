@@ -46,6 +46,8 @@ class Pair:
     gt: Path | None = None
     #: the RS frame before ``rs`` (the readout-ratio estimate needs it), when there is one
     prev: Path | None = None
+    #: readout span / frame period, where the data records it (rssim's meta.json)
+    readout_ratio: float | None = None
 
 
 # --------------------------------------------------------------------------- reading pairs
@@ -98,6 +100,7 @@ def _bsrscd(root: Path) -> list[Pair]:
                     f"{rolling / seq}: its frames do not match {layout.sequence(split, layout.GLOBAL, seq)}"
                 )
             gt_dir = layout.render_folder(split, seq)
+            ratio = _recorded_readout_ratio(gt_dir.meta)
             for k in sorted(rs):
                 gt = gt_dir.gt("rs_to_gs", k)
                 pairs.append(
@@ -107,9 +110,19 @@ def _bsrscd(root: Path) -> list[Pair]:
                         gs[k],
                         gt if gt.is_file() else None,
                         rs.get(k - 1),
+                        ratio,
                     )
                 )
     return pairs
+
+
+def _recorded_readout_ratio(meta: Path) -> float | None:
+    """readout_time x frame_rate of an rssim meta.json (None: no such file or entry)."""
+    try:
+        timing = json.loads(meta.read_text())["timing"]
+        return float(timing["readout_time"]) * float(timing["frame_rate"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 def _fastec(root: Path) -> list[Pair]:
@@ -242,13 +255,18 @@ def summarize(frames: list[dict]) -> dict:
     return out
 
 
-def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
-    """The instrument's figures for ``pairs`` (and the ground truth's, where present), and
-    the pairs' picture figures (`metrics.image_figures`)."""
+def measure(
+    pairs: list[Pair], method: str = "dis", progress=None, readout_ratio: float = 1.0
+) -> dict:
+    """The instrument's figures for ``pairs`` (and the ground truth's, where present), the
+    pairs' picture figures (`metrics.image_figures`) and, where pairs have a previous RS
+    frame, the unroll figures (`unroll_figures`, with each pair's recorded readout ratio or
+    else ``readout_ratio``)."""
     from ...io import read_gt
     from .image_figures import image_figures, summarize_figures, to_grey
+    from .unroll_figures import pair_psnrs, summarize_unroll
 
-    measured, truth, pictures = [], [], []
+    measured, truth, pictures, unrolled, ratios = [], [], [], [], set()
     dm, mm, with_prev = 0.0, 0.0, 0
     for pair in pairs:
         rs, gs_frame = _grey(pair.rs), _frame(pair.gs)
@@ -268,10 +286,14 @@ def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
         measured.append(frame_stats(magnitude, rs.shape[1]))
         pictures.append(image_figures(rs, gs_frame))
         if pair.prev is not None:
-            prev = _grey(pair.prev)
+            prev_frame = _frame(pair.prev)
+            prev = to_grey(prev_frame)
             if prev.shape == rs.shape:
                 a, b = readout_terms(d, valid, *flow(rs, prev, method))
                 dm, mm, with_prev = dm + a, mm + b, with_prev + 1
+                r = readout_ratio if pair.readout_ratio is None else pair.readout_ratio
+                unrolled.append(pair_psnrs(prev_frame, _frame(pair.rs), gs_frame, r))
+                ratios.add(r)
         if pair.gt is not None:
             g = read_gt(pair.gt, "rs_to_gs")
             truth.append(frame_stats(np.hypot(g[..., 0], g[..., 1]), rs.shape[1]))
@@ -285,6 +307,8 @@ def measure(pairs: list[Pair], method: str = "dis", progress=None) -> dict:
     }
     if truth:
         result.update(ground_truth=summarize(truth), per_frame_ground_truth=truth)
+    if unrolled:
+        result["unroll"] = summarize_unroll(unrolled, ratios)
     if with_prev and mm > 0:
         result["readout_ratio"] = {
             "estimate": round(dm / mm, 4),

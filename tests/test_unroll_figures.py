@@ -1,0 +1,89 @@
+"""The unroll figures of `rssim calibrate` (`rssim.dataset.measure.unroll_figures`), on
+rolling-shutter pairs made in closed form: a textured plane panned past a camera whose
+line y is read at tm(y) frame periods from the middle line (r = 1)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rssim.cli import main
+from rssim.dataset.measure.unroll_figures import pair_psnrs, summarize_unroll
+
+H, W = 160, 640  # the instrument's width: no resampling
+
+
+def texture(seed: int = 0) -> np.ndarray:
+    """A smooth random RGB texture wider than the frame, values in [0, 1]."""
+    import cv2
+
+    coarse = np.random.default_rng(seed).random((H // 8, (W + 256) // 8, 3)).astype(np.float32)
+    return np.clip(cv2.resize(coarse, (W + 256, H), interpolation=cv2.INTER_CUBIC), 0, 1)
+
+
+def seen(tex: np.ndarray, shift: np.ndarray) -> np.ndarray:
+    """The texture at x + shift(y, x) + 128: (H, W, 3)."""
+    import cv2
+
+    ys, xs = np.mgrid[:H, :W].astype(np.float32)
+    return cv2.remap(tex, xs + 128 + shift.astype(np.float32), ys, cv2.INTER_CUBIC)
+
+
+def rs_pair(position, local=None):
+    """(previous RS, RS, GS) frames for a camera at ``position(t)`` px (t in frame
+    periods, 0 the middle line's instant); ``local(t)`` moves a block on its own."""
+    tex = texture()
+    tm = np.repeat((np.arange(H) / (H - 1) - 0.5)[:, None], W, 1)
+    block = np.zeros((H, W), bool)
+    block[40:120, 200:440] = True
+
+    def at(t):
+        shift = position(t)
+        return np.where(block, local(t), shift) if local is not None else shift
+
+    return seen(tex, at(tm - 1.0)), seen(tex, at(tm)), seen(tex, at(np.zeros_like(tm)))
+
+
+def figures(position, local=None) -> dict:
+    return summarize_unroll([pair_psnrs(*rs_pair(position, local), 1.0)], {1.0})
+
+
+def test_constant_velocity_is_what_the_unroll_undoes():
+    f = figures(lambda t: 12.0 * t)
+    assert f["unroll_gain_db"] > 8  # the skew of a 12 px pan, undone
+    assert f["oracle_gain_db"] < 2.5  # little is left to an oracle
+
+
+def test_shake_inside_the_frame_is_a_line_wise_error():
+    """The rotation rate changes within the frame: constant velocity misplaces every line
+    by its own amount, which a correction constant along each line removes."""
+    f = figures(lambda t: 12.0 * t + 4.0 * np.sin(2 * math.pi * 0.8 * t))
+    assert f["oracle_gain_db"] > 10
+    assert f["per_line_share"] > 0.8  # 0.96 measured
+
+
+def test_a_block_moving_on_its_own_is_a_local_error():
+    """The background pans at constant velocity and a block shakes: the unroll's error sits
+    in the block, which the line's median (the background's) cannot see."""
+    f = figures(lambda t: 12.0 * t, local=lambda t: 12.0 * t + 4.0 * np.sin(2 * math.pi * 0.8 * t))
+    assert f["oracle_gain_db"] > 5
+    assert f["per_line_share"] < 0.1  # 0.01 measured
+
+
+def test_a_bad_readout_ratio_is_a_one_line_error(tmp_path, capsys):
+    pairs = tmp_path / "pairs"
+    assert (
+        main(["calibrate", str(pairs), "--readout-ratio", "3", "--out", str(tmp_path / "o")]) == 2
+    )
+    err = capsys.readouterr().err.strip()
+    assert "--readout-ratio 3.0: must be in [0, 2]" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("ratio", [0.0])
+def test_a_zero_readout_ratio_unrolls_nothing(ratio):
+    prev, rs, gs = rs_pair(lambda t: 12.0 * t)
+    p = pair_psnrs(prev, rs, gs, ratio)
+    assert p["unroll"] == pytest.approx(p["identity"], abs=1e-6)

@@ -83,6 +83,10 @@ def test_calibrate_recovers_the_ground_truth_displacement(variant, tmp_path):
             truth["per_frame_p95"]["q50"], rel=0.3
         )
     assert report["rssim"]["blur_ground_truth"]["frames"] == 8
+    # the unroll figures, on every pair with a previous RS frame (3 of 4 per sequence)
+    unroll = report["pairs"]["unroll"]
+    assert unroll["pairs"] == 6 and len(unroll["readout_ratio"]) == 1  # from meta.json
+    assert unroll["unroll_gain_db"] > 0 and unroll == report["rssim"]["unroll"]
     assert (out / "calibration.png").stat().st_size > 10_000
 
 

@@ -87,3 +87,33 @@ def test_a_zero_readout_ratio_unrolls_nothing(ratio):
     prev, rs, gs = rs_pair(lambda t: 12.0 * t)
     p = pair_psnrs(prev, rs, gs, ratio)
     assert p["unroll"] == pytest.approx(p["identity"], abs=1e-6)
+
+
+def test_the_shake_fit_finds_the_factor_that_reads_the_pairs_share():
+    """On a probe whose share grows with the shake (a stand-in for rendering), the fit
+    lands within its tolerance; where no factor reaches the target it stops at the bound
+    and keeps the closest round."""
+    from rssim.dataset.config import GenerateConfig
+    from rssim.dataset.measure.shake_fit import SHARE_TOLERANCE, SHAKE_FIELDS, fit_shake
+
+    base = GenerateConfig()
+
+    def probe(share_of):
+        def read(cfg):
+            factor = cfg.ego.tremor[1] / base.ego.tremor[1]
+            assert cfg.ego.vibration[1] == pytest.approx(base.ego.vibration[1] * factor, rel=1e-3)
+            return {"per_line_share": share_of(factor), "oracle_gain_db": 3.0}
+
+        return read
+
+    fitted, rounds = fit_shake(base, 0.16, probe=probe(lambda f: 0.05 + 0.4 * f / (1 + f)))
+    assert abs(rounds[-1]["per_line_share"] - 0.16) <= SHARE_TOLERANCE
+    factor = rounds[-1]["shake_factor"]
+    assert 0.2 < factor < 1.0
+    for f in SHAKE_FIELDS:
+        assert getattr(fitted.ego, f)[1] == pytest.approx(
+            getattr(base.ego, f)[1] * factor, rel=1e-3
+        )
+    assert fitted.ego.sway == base.ego.sway  # only the shake moves
+    _, rounds = fit_shake(base, 0.05, probe=probe(lambda f: 0.3 + 0.1 * f))
+    assert rounds[-1]["shake_factor"] == 0.0 and len(rounds) <= 5

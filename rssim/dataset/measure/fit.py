@@ -489,6 +489,20 @@ def calibrate(
             "measure the pairs' median brightness and colourfulness (grey pairs: "
             "brightness only)",
         }
+        if "unroll" in report["pairs"]:
+            from .shake_fit import SHAKE_FIELDS, fit_shake
+
+            target_share = report["pairs"]["unroll"]["per_line_share"]
+            fitted, shake_rounds = fit_shake(fitted, target_share)
+            report["fit"]["shake"] = {
+                "target_per_line_share": target_share,
+                "rounds": shake_rounds,
+                "fields": {f: list(getattr(fitted.ego, f)) for f in SHAKE_FIELDS},
+                "note": "fourth stage: rendered probes (8 sequences x 3 frames at 320x240, "
+                "2 spp) read by the unroll figures; the [ego] shake ranges scaled by one "
+                "factor until the probes' per-line share of the unroll-to-oracle gap is the "
+                "pairs' (rssim.dataset.measure.shake_fit)",
+            }
         toml = config_toml(fitted, timing=True, tone=True)
     written = [out / "calibration.json", out / "calibration.png"]
     write_json(written[0], report)

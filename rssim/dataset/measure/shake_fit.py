@@ -1,0 +1,86 @@
+"""The shake fit (`rssim calibrate --fit`'s last stage): the camera's high-frequency
+rotation set so that rendered probes leave the classical unroll the same *kind* of error
+as the pairs.
+
+Constant velocity misplaces each line by its own amount when the rotation rate changes
+within the frame (hand tremor, a vehicle's vibration: `SHAKE_FIELDS`), and locally where
+depth, occlusions and movers differ.  The unroll figures' ``per_line_share``
+(`unroll_figures`) tells the two apart; a learner trained on data with too much shake
+learns to correct lines that real footage does not misplace (issue 38: rssim's
+Fastec-like data read 50 % against 16 % and 3 % for the real fastec and carla pairs, and a
+line-wise corrector trained on it lost 0.3 and 2.8 dB on them).  The fit scales the shake
+ranges by one factor until the probes read the pairs' share: the share grows with the
+factor, so each round moves the factor by the secant through the last two rounds (the
+first step halves or doubles it).  The probes render the same streets every round (fixed
+seeds), so a round's change is the shake's alone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+#: the [ego] ranges of high-frequency rotation the shake factor multiplies
+SHAKE_FIELDS = ("tremor", "vibration")
+#: the factor's bounds: none, to four times the config's
+SHAKE_BOUNDS = (0.0, 4.0)
+#: a round is on target when its share is within this of the pairs'
+SHARE_TOLERANCE = 0.04
+
+
+def with_shake(config, factor: float):
+    """``config`` with its `SHAKE_FIELDS` ranges multiplied by ``factor``."""
+    ego = config.ego
+    scaled = {f: tuple(round(v * factor, 4) for v in getattr(ego, f)) for f in SHAKE_FIELDS}
+    return dataclasses.replace(config, ego=dataclasses.replace(ego, **scaled))
+
+
+def shake_probe(config, sequences: int = 8, frames: int = 3, spp: int = 2) -> dict:
+    """The unroll figures (`unroll_figures.summarize_unroll`) of ``sequences`` rendered
+    probe sequences (320x240, ``spp``, through the camera pipeline, no ground truth)."""
+    import tempfile
+    from pathlib import Path
+
+    from ..generate import GenerateSettings, generate
+    from .instrument import find_pairs, measure
+
+    r = dataclasses.replace(config.render, frames=frames, width=320, height=240, spp=spp)
+    settings = GenerateSettings(
+        sequences=sequences,
+        config=dataclasses.replace(config, render=r),
+        splits=(("train", 1.0),),
+        gt=(),
+    )
+    with tempfile.TemporaryDirectory(prefix="rssim-shake-probe-") as tmp:
+        generate(tmp, settings, progress=False)
+        return measure(find_pairs(Path(tmp), "bsrscd"))["unroll"]
+
+
+def fit_shake(config, target_share: float, rounds: int = 4, probe=None):
+    """(``config`` with its shake scaled so that probes read ``target_share``, each round's
+    {factor, per_line_share, oracle_gain_db}).  ``probe(config)`` -> unroll figures."""
+    probe = probe or shake_probe
+    history: list[dict] = []
+    factor = 1.0
+    for i in range(rounds + 1):
+        got = probe(with_shake(config, factor))
+        history.append(
+            {
+                "shake_factor": round(factor, 4),
+                "per_line_share": got["per_line_share"],
+                "oracle_gain_db": got["oracle_gain_db"],
+            }
+        )
+        share = got["per_line_share"]
+        if share is None or abs(share - target_share) <= SHARE_TOLERANCE or i == rounds:
+            break
+        if len(history) == 1 or history[-2]["per_line_share"] == share:
+            new = factor * (0.5 if share > target_share else 2.0)
+        else:
+            f0, s0 = history[-2]["shake_factor"], history[-2]["per_line_share"]
+            new = factor + (target_share - share) * (factor - f0) / (share - s0)
+        new = min(max(new, SHAKE_BOUNDS[0]), SHAKE_BOUNDS[1])
+        if new == factor:  # at a bound: shake alone cannot reach the target
+            break
+        factor = new
+    best = min(history, key=lambda h: abs((h["per_line_share"] or 0.0) - target_share))
+    return with_shake(config, best["shake_factor"]), history

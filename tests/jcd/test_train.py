@@ -327,6 +327,10 @@ def test_example_configs_parse():
         cfg = load_config(ROOT / "configs" / "train" / name)
         assert cfg.train.seed == 39
     assert load_config(ROOT / "configs" / "train" / "published.toml").data.batch_size == 8
+    for name, frames in (("line_profile_pairs.toml", 2), ("line_profile_three_frames.toml", 3)):
+        cfg = load_config(ROOT / "configs" / "train" / name)
+        assert cfg.corrector.base == "line_profile" and cfg.data.mirror and cfg.data.cache
+        assert (2 if cfg.model.single_warp else 3) == frames
 
 
 def test_infer_on_a_video(tmp_path, tiny_config):

@@ -94,7 +94,7 @@ def test_the_shake_fit_finds_the_factor_that_reads_the_pairs_share():
     lands within its tolerance; where no factor reaches the target it stops at the bound
     and keeps the closest round."""
     from rssim.dataset.config import GenerateConfig
-    from rssim.dataset.measure.shake_fit import SHARE_TOLERANCE, SHAKE_FIELDS, fit_shake
+    from rssim.dataset.measure.shake_fit import SHAKE_FIELDS, SHARE_TOLERANCE, fit_shake
 
     base = GenerateConfig()
 

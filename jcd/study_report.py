@@ -145,14 +145,14 @@ def _model_line(study) -> str:
 
 
 def _own_tables(study) -> list[str]:
-    """One line per arm whose [[arms]] entry sets its own model, corrector or loss keys."""
+    """One line per arm whose [[arms]] entry sets its own training keys."""
     lines = [
         f"- {a.name}: "
         + ", ".join(f"{k} = {v}" for table in a.own_tables().values() for k, v in table.items())
         for a in study.scored_arms
         if any(a.own_tables().values())
     ]
-    return ["Arms with their own model, corrector or loss keys:", "", *lines, ""] if lines else []
+    return ["Arms with their own training keys:", "", *lines, ""] if lines else []
 
 
 def _plt():

@@ -357,6 +357,15 @@ def test_resume_continues_a_study_that_only_gained_arms_or_test_sets(tmp_path, c
         (('layout = "pairs"', 'layout = "pairs"\nsplit = "x"'), None),
         (('name = "pairs"', 'name = "../pairs"'), "name must be letters, digits"),
         (('splits = "train:1,test:1"', 'splits = "trainx:1,testy:1"'), "must name a train"),
+        (
+            ("weights = [1.0]\n", 'weights = [1.0]\nloader = { root = "x" }\n'),
+            "not an arm's to set",
+        ),
+        (("weights = [1.0]\n", "weights = [1.0]\nschedule = { epochs = 3 }\n"), "not an arm's"),
+        (
+            ("weights = [1.0]\n", "weights = [1.0]\nloader = { crop = [30, 32] }\n"),
+            "multiples of 4",
+        ),
     ],
 )
 def test_bad_study_configs_are_one_line_errors(tmp_path, capsys, edit, message):
@@ -397,6 +406,12 @@ def test_study_profiles_parse():
         # the same corrector; only rssim's data has the ground truth to weigh
         assert rowcopy.corrector == dataclasses.replace(rssim.corrector, displacement_weight=0.0)
         assert rssim.corrector.base == "unroll_velocity"
+    # an arm's own batches and schedule: the line-profile corrector reads whole frames
+    line = load_study(ROOT / "configs" / "study" / "cpu.toml").arm("line_profile")
+    cfg = load_study(ROOT / "configs" / "study" / "cpu.toml")
+    t = cfg.training_of(line)
+    assert t.corrector.base == "line_profile" and t.data.crop == (240, 320) and t.data.mirror
+    assert t.train.lr == 1e-3 and cfg.training.train.lr == 3e-4  # the shared table keeps its own
 
 
 def test_checkpoints_of_the_pre_published_architecture_are_refused(tmp_path, capsys):

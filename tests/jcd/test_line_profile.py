@@ -155,3 +155,37 @@ def test_the_flow_cache_gives_the_flow_of_the_images_it_is_asked_for():
     assert other is not first and float(np.median(other[..., 0])) < 0 < float(
         np.median(first[..., 0])
     )
+
+
+def test_the_learning_curve_reports_the_spread_of_its_seeds(tmp_path):
+    """benchmarks/learning_curve.py --quick over two seeds: the seeds train different
+    weights, and the report gives the mean and the spread at every scored step."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = add_ground_truth(make_bsrscd(tmp_path / "d", splits=("train", "test"), h=32, w=32))
+    root = add_ground_truth(root, split="test")
+    config = tmp_path / "c.toml"
+    config.write_text(
+        TINY_CONFIG.format(root=root)
+        .replace("[model]\n", "[model]\nsingle_warp = true\n")
+        .replace("crop = [16, 16]", "crop = [32, 32]\nmirror = true")
+        .replace("epochs = 2", "epochs = 4")
+        + '\n[corrector]\nbase = "line_profile"\ndisplacement_weight = 1.0\n'
+    )
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "learning_curve.py"
+    out = tmp_path / "curve"
+    argv = [sys.executable, str(script), "--config", str(config), "--out", str(out)]
+    argv += ["--test", f"tiny={root}:test", "--seeds", "1,2", "--quick"]
+    p = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    result = json.loads(p.stdout.strip().splitlines()[-1])
+    assert result["seeds"] == [1, 2] and result["steps"][0] == 0 and len(result["steps"]) == 3
+    tiny = result["sets"]["tiny"]
+    assert len(tiny["psnr_mean"]) == len(tiny["psnr_spread"]) == 3
+    assert tiny["psnr_spread"][0] == 0  # a fresh model is the unroll, whatever the seed
+    a, b = (checkpoint.load(out / f"seed_{s}" / "run" / "checkpoint.pt")["model"] for s in (1, 2))
+    assert any(not torch.equal(a[k], b[k]) for k in a)
+    assert (out / "curve.png").stat().st_size > 5000 and (out / "curve.csv").is_file()

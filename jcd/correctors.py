@@ -7,7 +7,8 @@ unroll's field and a small net over lines, without JCD's layers.  Which one a ru
 is the ``[corrector]`` table of a `jcd train` config (`CorrectorConfig`):
 
     [corrector]  base ("published": no corrector, JCD as published; or a name of `BASES`),
-                 max_displacement, time_in_frame_periods, displacement_weight
+                 max_displacement, time_in_frame_periods, displacement_weight,
+                 detrend_lines
 
 `OPTIONS` (each option's text) and `BASES` (each base's class) are the one list the docs
 (docs/jcd.md) and the CLI help are checked against.  Every base but "published" starts
@@ -43,6 +44,7 @@ class CorrectorConfig:
     max_displacement: int = MAX_DISP
     time_in_frame_periods: bool = False
     displacement_weight: float = 0.0
+    detrend_lines: bool = False
 
     def problem(self) -> str | None:
         """What makes this corrector unbuildable (checked before any layer is built), or None."""
@@ -52,6 +54,8 @@ class CorrectorConfig:
             return f"max_displacement must be in [1, {MAX_DISP_LIMIT}], got {self.max_displacement}"
         if self.base == PUBLISHED and self != CorrectorConfig():
             return 'the corrector options need a base other than "published"'
+        if self.detrend_lines and self.base != "line_profile":
+            return 'detrend_lines is read by base = "line_profile" only'
         if self.displacement_weight < 0:
             return "displacement_weight must be >= 0"
         if self.displacement_weight > 0 and not _geometric(BASES.get(self.base, JCD)):
@@ -72,6 +76,9 @@ OPTIONS = {
     "(the published map x the sample's readout ratio), one unit whatever the camera",
     "displacement_weight": "adds the Charbonnier distance between every displacement field "
     "and rssim's rs_to_gs where the data has it (warped bases only)",
+    "detrend_lines": "line_profile reads each line's median flow minus its least-squares line "
+    "over the frame's lines: a flow that changes linearly down the frame (a forward "
+    "motion's expansion, or a constant acceleration) is not read as shake",
 }
 
 

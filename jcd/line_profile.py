@@ -16,7 +16,9 @@ What it computes (frames: previous, current[, next]; lines in scan order):
     profile: per line in scan order, the median of F and the median absolute deviation
              around it (and of the flow current -> next with three frames), in 1/100 of
              the frame width, with tm and r * tm: resampled to `LINES` lines, so the same
-             weights serve any frame size
+             weights serve any frame size; with ``detrend_lines`` each median profile
+             less its least-squares line over the lines (a forward motion's expansion
+             changes the flow linearly down the frame, which is not shake)
     c = net(profile) * W / 100       (B, 2, LINES): a 1-D convolution stack over the lines
                                      (dilations 1..16, 63 lines of context), its head at 0
     d = d0 + c (interpolated to every line, the same along it)
@@ -101,9 +103,14 @@ class LineProfileUnroll(nn.Module):
             flows.append(flow_batch(current, frames[:, 2]))
         d0 = flows[0] * ratio * time_map
         unit = w / PROFILE_UNITS  # px per profile unit
+        stats = [feature for f in flows for feature in _line_statistics(f / unit)]
+        if self.options.detrend_lines:  # the medians (every other statistic) less their line
+            stats = [
+                _detrended(s, time_map[:, 0, :, 0]) if k % 2 == 0 else s
+                for k, s in enumerate(stats)
+            ]
         profile = torch.cat(
-            [feature for f in flows for feature in _line_statistics(f / unit)]
-            + [time_map[..., 0], (ratio * time_map)[..., 0]],
+            stats + [time_map[..., 0], (ratio * time_map)[..., 0]],
             1,
         )  # (B, C, H)
         coarse = F.interpolate(profile, size=LINES, mode="linear", align_corners=True)
@@ -140,6 +147,17 @@ def _xy_for(field: torch.Tensor, columns: bool) -> torch.Tensor:
 def _flip_y(field: torch.Tensor) -> torch.Tensor:
     """A (B, 2, ...) field of a frame flipped up-down: its dy changes sign."""
     return torch.cat([field[:, :1], -field[:, 1:]], 1)
+
+
+def _detrended(profile: torch.Tensor, tm: torch.Tensor) -> torch.Tensor:
+    """(B, 2, H) less its least-squares line in tm (B, H): what a linear change down the
+    frame does not explain."""
+    t = tm - tm.mean(-1, keepdim=True)
+    mean = profile.mean(-1, keepdim=True)
+    slope = ((profile - mean) * t[:, None]).sum(-1, keepdim=True) / (t * t).sum(-1)[
+        :, None, None
+    ].clamp(min=1e-12)
+    return profile - mean - slope * t[:, None]
 
 
 def _line_statistics(flow: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -189,3 +189,25 @@ def test_the_learning_curve_reports_the_spread_of_its_seeds(tmp_path):
     a, b = (checkpoint.load(out / f"seed_{s}" / "run" / "checkpoint.pt")["model"] for s in (1, 2))
     assert any(not torch.equal(a[k], b[k]) for k in a)
     assert (out / "curve.png").stat().st_size > 5000 and (out / "curve.csv").is_file()
+
+
+def test_detrended_lines_do_not_see_a_linear_change_down_the_frame():
+    from jcd.line_profile import _detrended
+
+    tm = (torch.arange(48) / 47 - 0.5).expand(2, 48)
+    linear = torch.stack([3 + 5 * tm, -2 + 20 * tm], 1)  # (2, 2, 48): an expansion's dy
+    assert float(_detrended(linear, tm).abs().max()) < 1e-5
+    curved = linear + torch.stack([tm**2, torch.sin(6 * tm)], 1)
+    assert float(_detrended(curved, tm).abs().max()) > 0.05
+    model = build_model(
+        JCDConfig(width=0.25, single_warp=True),
+        CorrectorConfig(base="line_profile", detrend_lines=True),
+    )
+    frames = smooth_pan(1, 48, 64, 3)
+    _, tm4 = inputs(1, 48, 64)
+    with torch.no_grad():
+        out = model(frames, tm4, torch.ones(1))
+    classical = unroll_batch(frames[:, 0], frames[:, 1], tm4, torch.ones(1))
+    assert float((out["images"][0] - classical).abs().mean()) < 1.0 / 255
+    with pytest.raises(ValueError, match="detrend_lines is read by"):
+        build_model(JCDConfig(width=0.25), CorrectorConfig(base="unroll", detrend_lines=True))

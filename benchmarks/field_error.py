@@ -9,10 +9,11 @@ the mean end-point error in pixels of three or more full-scale fields against th
 - ``classical``: the classical unroll's field (`jcd.unroll`'s DIS flow from the current
   frame to the previous one x the time map in frame periods x the readout ratio), which is
   where an ``unroll_velocity`` corrector starts;
-- each WEIGHTS file (a jcd checkpoint or weights file of a warped-base corrector,
-  ``own_warp`` or ``unroll_velocity``): its field.
+- each WEIGHTS file (a jcd checkpoint or weights file of a corrector with a geometric
+  field: ``own_warp``, ``unroll_velocity``, ``line_profile``): its field.
 
-Pixels whose truth is unknown (NaN) are left out.  The study reports it beside PSNR because
+Pixels whose truth is unknown (NaN) are left out; with a three-frame model every field is
+scored on three-frame windows (the current frames that have both neighbours).  The study reports it beside PSNR because
 the image score mixes geometry with colour: a field closer to the truth is the part of a
 gain that transfers to another camera.  ``--quick``: the first 4 windows.  The last line is
 one JSON object: {"windows": n, "epe_px": {name: mean}}.
@@ -30,10 +31,10 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from jcd import checkpoint  # noqa: E402
-from jcd.correctors import CorrectorConfig, OwnWarpResidual, build_model  # noqa: E402
+from jcd.correctors import CorrectorConfig, build_model  # noqa: E402
 from jcd.data import RSCDWindows, scan  # noqa: E402
 from jcd.evaluate import forward_padded  # noqa: E402
-from jcd.model import JCD, JCDConfig  # noqa: E402
+from jcd.model import JCDConfig  # noqa: E402
 
 
 def end_point_error(field: torch.Tensor, truth: torch.Tensor) -> tuple[float, int]:
@@ -43,7 +44,7 @@ def end_point_error(field: torch.Tensor, truth: torch.Tensor) -> tuple[float, in
     return float(err[known].sum()), int(known.sum())
 
 
-def full_scale_field(model: JCD, item: dict) -> torch.Tensor:
+def full_scale_field(model: torch.nn.Module, item: dict) -> torch.Tensor:
     """The (2, H, W) displacement the model applies to the current frame at full scale."""
     out, size = forward_padded(
         model, item["frames"], item["time_map"], float(item["readout_ratio"])
@@ -58,7 +59,7 @@ def main() -> None:
     ap.add_argument("--split", default="test")
     ap.add_argument("--quick", action="store_true")
     a = ap.parse_args()
-    models: dict[str, JCD] = {
+    models: dict[str, torch.nn.Module] = {
         # a fresh unroll_velocity corrector's field is the classical unroll's (tested)
         "classical": build_model(
             JCDConfig(width=0.25, single_warp=True), CorrectorConfig(base="unroll_velocity")
@@ -66,10 +67,11 @@ def main() -> None:
     }
     for w in a.weights:
         m = checkpoint.model_from(checkpoint.load(w), w)
-        if not isinstance(m, OwnWarpResidual):
+        if not getattr(m, "geometric_field", False):
             sys.exit(f"{w}: not a warped-base corrector (it has no field to score)")
         models[w.stem] = m.eval()
-    windows = RSCDWindows(scan(a.data, a.split, "bsrscd"), frames=2)
+    frames = max([2, *(m.frames_needed for m in models.values())])
+    windows = RSCDWindows(scan(a.data, a.split, "bsrscd"), frames=frames)
     n = min(len(windows), 4) if a.quick else len(windows)
     if n == 0:
         sys.exit(f"{a.data}: no windows in split {a.split!r}")

@@ -47,7 +47,7 @@ def rs_pair(position, local=None):
 
 
 def figures(position, local=None) -> dict:
-    return summarize_unroll([pair_psnrs(*rs_pair(position, local), 1.0)], {1.0})
+    return summarize_unroll([pair_psnrs(*rs_pair(position, local), 1.0, W)], {1.0}, W)
 
 
 def test_constant_velocity_is_what_the_unroll_undoes():
@@ -85,7 +85,7 @@ def test_a_bad_readout_ratio_is_a_one_line_error(tmp_path, capsys):
 @pytest.mark.parametrize("ratio", [0.0])
 def test_a_zero_readout_ratio_unrolls_nothing(ratio):
     prev, rs, gs = rs_pair(lambda t: 12.0 * t)
-    p = pair_psnrs(prev, rs, gs, ratio)
+    p = pair_psnrs(prev, rs, gs, ratio, W)
     assert p["unroll"] == pytest.approx(p["identity"], abs=1e-6)
 
 

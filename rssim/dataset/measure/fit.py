@@ -9,7 +9,8 @@ until the same instrument reads them as it reads the pairs: displacement fixes s
 readout, the readout estimate (`readout_terms`) the readout ratio, and blur (the RS/GS
 sharpness ratio, `metrics.image_figures`) speed x exposure.  `fit_tone` last sets the
 camera pipeline's metering target and saturation until the probes' brightness and
-colourfulness are the pairs'.
+colourfulness are the pairs'; `shake_fit` (when the pairs give the unroll figures) scales
+the camera's shake until the probes' per-line share of the unroll's error is theirs.
 
 This module sits above `rssim.dataset.generate` (the timing fit renders probes), which
 itself reads `rssim.dataset.calibrate`'s figures; the instrument stays below both.
@@ -32,6 +33,7 @@ from .instrument import (
     blur_values,
     find_pairs,
     frame_stats,
+    histogram,
     measure,
     summarize,
 )
@@ -364,41 +366,6 @@ def config_toml(config, timing: bool = False, tone: bool = False) -> str:
 
 
 # --------------------------------------------------------------------------- the command
-def histogram(sets: dict[str, dict], path: Path) -> None:
-    """PNG: per-frame p50 and p95 displacement of every set (and blur where known)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ...io import atomic_path
-
-    panels = [
-        ("p50", "per-frame median |RS->GS| (px @ 640)"),
-        ("p95", "per-frame p95 |RS->GS| (px @ 640)"),
-    ]
-    if any("blur" in s for s in sets.values()):
-        panels.append(("blur", "per-frame p95 blur (px @ 640, ground truth)"))
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.3 * len(panels), 3.4))
-    for ax, (stat, title) in zip(np.atleast_1d(axes), panels):
-        series = {
-            name: s["blur"] if stat == "blur" else [f[stat] for f in s["frames"]]
-            for name, s in sets.items()
-            if stat != "blur" or "blur" in s
-        }
-        hi = max([max(v) for v in series.values() if len(v)] + [1.0])
-        bins = np.linspace(0, hi * 1.05, 30)
-        for name, values in series.items():
-            ax.hist(values, bins=bins, alpha=0.55, density=True, label=f"{name} ({len(values)})")
-        ax.set_title(title, fontsize=9)
-        ax.set_xlabel("pixels")
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100, metadata={"Software": None})
-    plt.close(fig)
-
-
 def calibrate(
     pairs_root: Path,
     layout: str = "auto",
@@ -489,20 +456,12 @@ def calibrate(
             "measure the pairs' median brightness and colourfulness (grey pairs: "
             "brightness only)",
         }
-        if "unroll" in report["pairs"]:
-            from .shake_fit import SHAKE_FIELDS, fit_shake
+        if report["pairs"].get("unroll", {}).get("per_line_share") is not None:
+            from .shake_fit import shake_stage
 
-            target_share = report["pairs"]["unroll"]["per_line_share"]
-            fitted, shake_rounds = fit_shake(fitted, target_share)
-            report["fit"]["shake"] = {
-                "target_per_line_share": target_share,
-                "rounds": shake_rounds,
-                "fields": {f: list(getattr(fitted.ego, f)) for f in SHAKE_FIELDS},
-                "note": "fourth stage: rendered probes (8 sequences x 3 frames at 320x240, "
-                "2 spp) read by the unroll figures; the [ego] shake ranges scaled by one "
-                "factor until the probes' per-line share of the unroll-to-oracle gap is the "
-                "pairs' (rssim.dataset.measure.shake_fit)",
-            }
+            fitted, report["fit"]["shake"] = shake_stage(
+                fitted, report["pairs"]["unroll"]["per_line_share"]
+            )
         toml = config_toml(fitted, timing=True, tone=True)
     written = [out / "calibration.json", out / "calibration.png"]
     write_json(written[0], report)

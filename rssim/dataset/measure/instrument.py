@@ -292,7 +292,7 @@ def measure(
                 a, b = readout_terms(d, valid, *flow(rs, prev, method))
                 dm, mm, with_prev = dm + a, mm + b, with_prev + 1
                 r = readout_ratio if pair.readout_ratio is None else pair.readout_ratio
-                unrolled.append(pair_psnrs(prev_frame, _frame(pair.rs), gs_frame, r))
+                unrolled.append(pair_psnrs(prev_frame, _frame(pair.rs), gs_frame, r, WIDTH))
                 ratios.add(r)
         if pair.gt is not None:
             g = read_gt(pair.gt, "rs_to_gs")
@@ -308,7 +308,7 @@ def measure(
     if truth:
         result.update(ground_truth=summarize(truth), per_frame_ground_truth=truth)
     if unrolled:
-        result["unroll"] = summarize_unroll(unrolled, ratios)
+        result["unroll"] = summarize_unroll(unrolled, ratios, WIDTH)
     if with_prev and mm > 0:
         result["readout_ratio"] = {
             "estimate": round(dm / mm, 4),
@@ -342,3 +342,38 @@ def blur_values(root: Path) -> list[float]:
             for f in meta.get("generator", {}).get("motion_stats", [])
         ]
     return values
+
+
+def histogram(sets: dict[str, dict], path: Path) -> None:
+    """PNG: per-frame p50 and p95 displacement of every set (and blur where known)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ...io import atomic_path
+
+    panels = [
+        ("p50", "per-frame median |RS->GS| (px @ 640)"),
+        ("p95", "per-frame p95 |RS->GS| (px @ 640)"),
+    ]
+    if any("blur" in s for s in sets.values()):
+        panels.append(("blur", "per-frame p95 blur (px @ 640, ground truth)"))
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.3 * len(panels), 3.4))
+    for ax, (stat, title) in zip(np.atleast_1d(axes), panels):
+        series = {
+            name: s["blur"] if stat == "blur" else [f[stat] for f in s["frames"]]
+            for name, s in sets.items()
+            if stat != "blur" or "blur" in s
+        }
+        hi = max([max(v) for v in series.values() if len(v)] + [1.0])
+        bins = np.linspace(0, hi * 1.05, 30)
+        for name, values in series.items():
+            ax.hist(values, bins=bins, alpha=0.55, density=True, label=f"{name} ({len(values)})")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("pixels")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=100, metadata={"Software": None})
+    plt.close(fig)

@@ -84,3 +84,18 @@ def fit_shake(config, target_share: float, rounds: int = 4, probe=None):
         factor = new
     best = min(history, key=lambda h: abs((h["per_line_share"] or 0.0) - target_share))
     return with_shake(config, best["shake_factor"]), history
+
+
+def shake_stage(config, target_share: float) -> tuple:
+    """(the fitted config, the fit's report entry): `fit_shake` as `rssim calibrate --fit`
+    runs and reports it."""
+    fitted, rounds = fit_shake(config, target_share)
+    return fitted, {
+        "target_per_line_share": target_share,
+        "rounds": rounds,
+        "fields": {f: list(getattr(fitted.ego, f)) for f in SHAKE_FIELDS},
+        "note": "fourth stage: rendered probes (8 sequences x 3 frames at 320x240, 2 spp) "
+        "read by the unroll figures; the [ego] shake ranges scaled by one factor until the "
+        "probes' per-line share of the unroll-to-oracle gap is the pairs' "
+        "(rssim.dataset.measure.shake_fit)",
+    }

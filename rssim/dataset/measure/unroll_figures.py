@@ -1,7 +1,8 @@
 """Where a corrector's headroom lies, read the same way on real pairs and on rssim data.
 
-For a pair (previous RS frame, RS frame, GS target), each frame resampled to `WIDTH`
-pixels wide so that both sides are read at one scale, and the scan top to bottom:
+For a pair (previous RS frame, RS frame, GS target), each frame resampled to the
+instrument's width (`instrument.WIDTH`, which `instrument.measure` passes) so that both
+sides are read at one scale, and the scan top to bottom:
 
 * identity: the RS frame itself;
 * unroll: the classical constant-velocity unroll (`jcd unroll`'s model): the RS frame
@@ -24,8 +25,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .instrument import WIDTH
-
 
 def _dis(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(H, W, 2) DIS flow (medium preset, as `jcd unroll`) from 8-bit grey a to b."""
@@ -35,17 +34,17 @@ def _dis(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return dis.calc(a, b, None)
 
 
-def _to8(rgb: np.ndarray) -> np.ndarray:
-    """(H, W, 3) or (H, W) values in [0, 1] -> (H, W, 3) uint8 at `WIDTH` px wide."""
+def _to8(rgb: np.ndarray, width: int) -> np.ndarray:
+    """(H, W, 3) or (H, W) values in [0, 1] -> (H, W, 3) uint8 at ``width`` px wide."""
     import cv2
 
     img = np.clip(np.round(rgb * 255), 0, 255).astype(np.uint8)
     img = np.repeat(img[..., None], 3, -1) if img.ndim == 2 else img[..., :3]
     h, w = img.shape[:2]
-    if w == WIDTH:
+    if w == width:
         return img
-    size = (WIDTH, max(1, round(h * WIDTH / w)))
-    return cv2.resize(img, size, interpolation=cv2.INTER_AREA if w > WIDTH else cv2.INTER_LINEAR)
+    size = (width, max(1, round(h * width / w)))
+    return cv2.resize(img, size, interpolation=cv2.INTER_AREA if w > width else cv2.INTER_LINEAR)
 
 
 def _fetch(img: np.ndarray, field: np.ndarray) -> np.ndarray:
@@ -68,11 +67,14 @@ def _psnr(a: np.ndarray, b: np.ndarray) -> float:
     return float("inf") if mse == 0 else 10 * np.log10(255.0**2 / mse)
 
 
-def pair_psnrs(prev: np.ndarray, rs: np.ndarray, gs: np.ndarray, readout_ratio: float) -> dict:
-    """One pair's PSNRs {identity, unroll, oracle, per_line}.  Frames (H, W[, 3]) in [0, 1]."""
+def pair_psnrs(
+    prev: np.ndarray, rs: np.ndarray, gs: np.ndarray, readout_ratio: float, width: int
+) -> dict:
+    """One pair's PSNRs {identity, unroll, oracle, per_line}, read at ``width`` px wide.
+    Frames (H, W[, 3]) in [0, 1]."""
     import cv2
 
-    p8, r8, g8 = (_to8(x) for x in (prev, rs, gs))
+    p8, r8, g8 = (_to8(x, width) for x in (prev, rs, gs))
     grey = [cv2.cvtColor(x, cv2.COLOR_RGB2GRAY) for x in (p8, r8, g8)]
     h = r8.shape[0]
     tm = (np.arange(h, dtype=np.float32) / max(h - 1, 1) - 0.5)[:, None, None]
@@ -87,8 +89,9 @@ def pair_psnrs(prev: np.ndarray, rs: np.ndarray, gs: np.ndarray, readout_ratio: 
     }
 
 
-def summarize_unroll(per_pair: list[dict], ratios: set[float]) -> dict:
-    """The figures over pairs (module docstring); ``ratios``: the readout ratios used."""
+def summarize_unroll(per_pair: list[dict], ratios: set[float], width: int) -> dict:
+    """The figures over pairs (module docstring); ``ratios``: the readout ratios used,
+    ``width``: the width the pairs were read at."""
     mean = {k: float(np.mean([p[k] for p in per_pair])) for k in per_pair[0]}
     gap = mean["oracle"] - mean["unroll"]
     return {
@@ -100,7 +103,7 @@ def summarize_unroll(per_pair: list[dict], ratios: set[float]) -> dict:
         "per_line_share": round((mean["per_line"] - mean["unroll"]) / gap, 4)
         if gap > 1e-6
         else None,
-        "note": f"frames at {WIDTH} px wide; DIS flows; the oracle reads the target (a "
+        "note": f"frames at {width} px wide; DIS flows; the oracle reads the target (a "
         "measurement); per_line_share: the part of the unroll-to-oracle gap a correction "
         "constant along each line removes",
     }

@@ -106,7 +106,7 @@ def test_the_shake_fit_finds_the_factor_that_reads_the_pairs_share():
 
         return read
 
-    fitted, rounds = fit_shake(base, 0.16, probe=probe(lambda f: 0.05 + 0.4 * f / (1 + f)))
+    fitted, rounds = fit_shake(base, 0.16, probe(lambda f: 0.05 + 0.4 * f / (1 + f)))
     assert abs(rounds[-1]["per_line_share"] - 0.16) <= SHARE_TOLERANCE
     factor = rounds[-1]["shake_factor"]
     assert 0.2 < factor < 1.0
@@ -115,5 +115,5 @@ def test_the_shake_fit_finds_the_factor_that_reads_the_pairs_share():
             getattr(base.ego, f)[1] * factor, rel=1e-3
         )
     assert fitted.ego.sway == base.ego.sway  # only the shake moves
-    _, rounds = fit_shake(base, 0.05, probe=probe(lambda f: 0.3 + 0.1 * f))
+    _, rounds = fit_shake(base, 0.05, probe(lambda f: 0.3 + 0.1 * f))
     assert rounds[-1]["shake_factor"] == 0.0 and len(rounds) <= 5

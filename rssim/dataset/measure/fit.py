@@ -148,10 +148,23 @@ def probe_figures(
     spp: int = 2,
     method: str = "dis",
 ) -> dict:
-    """The instrument's figures (`measure`) on ``sequences`` small sequences rendered from
-    ``config`` through its camera pipeline: ``p95`` (median per-frame p95 displacement, px
-    at `WIDTH`), ``readout_ratio`` (the estimate; None without it) and ``sharpness_ratio``
-    (median).  What the pairs measure, measured alike, instrument bias included."""
+    """The instrument's figures on rendered probes (`probe_measure`): ``p95`` (median
+    per-frame p95 displacement, px at `WIDTH`), ``readout_ratio`` (the estimate; None
+    without it) and ``sharpness_ratio`` (median).  What the pairs measure, measured
+    alike, instrument bias included."""
+    return figures_of(probe_measure(config, sequences, size, frames, spp, method))
+
+
+def probe_measure(
+    config,
+    sequences: int = 6,
+    size: tuple[int, int] = (320, 240),
+    frames: int = 3,
+    spp: int = 2,
+    method: str = "dis",
+) -> dict:
+    """`measure` on ``sequences`` small sequences rendered from ``config`` through its
+    camera pipeline (no ground truth), in a temporary folder."""
     import tempfile
 
     from ..generate import GenerateSettings, generate
@@ -163,9 +176,9 @@ def probe_figures(
         splits=(("train", 1.0),),
         gt=(),
     )
-    with tempfile.TemporaryDirectory(prefix="rssim-timing-probe-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="rssim-probe-") as tmp:
         generate(tmp, settings, progress=False)
-        return figures_of(measure(find_pairs(Path(tmp), "bsrscd"), method))
+        return measure(find_pairs(Path(tmp), "bsrscd"), method)
 
 
 def figures_of(measured: dict) -> dict:
@@ -460,7 +473,9 @@ def calibrate(
             from .shake_fit import shake_stage
 
             fitted, report["fit"]["shake"] = shake_stage(
-                fitted, report["pairs"]["unroll"]["per_line_share"]
+                fitted,
+                report["pairs"]["unroll"]["per_line_share"],
+                lambda c: probe_measure(c, 8, (320, 240), 3, 2)["unroll"],
             )
         toml = config_toml(fitted, timing=True, tone=True)
     written = [out / "calibration.json", out / "calibration.png"]

@@ -34,31 +34,11 @@ def with_shake(config, factor: float):
     return dataclasses.replace(config, ego=dataclasses.replace(ego, **scaled))
 
 
-def shake_probe(config, sequences: int = 8, frames: int = 3, spp: int = 2) -> dict:
-    """The unroll figures (`unroll_figures.summarize_unroll`) of ``sequences`` rendered
-    probe sequences (320x240, ``spp``, through the camera pipeline, no ground truth)."""
-    import tempfile
-    from pathlib import Path
-
-    from ..generate import GenerateSettings, generate
-    from .instrument import find_pairs, measure
-
-    r = dataclasses.replace(config.render, frames=frames, width=320, height=240, spp=spp)
-    settings = GenerateSettings(
-        sequences=sequences,
-        config=dataclasses.replace(config, render=r),
-        splits=(("train", 1.0),),
-        gt=(),
-    )
-    with tempfile.TemporaryDirectory(prefix="rssim-shake-probe-") as tmp:
-        generate(tmp, settings, progress=False)
-        return measure(find_pairs(Path(tmp), "bsrscd"))["unroll"]
-
-
-def fit_shake(config, target_share: float, rounds: int = 4, probe=None):
+def fit_shake(config, target_share: float, probe, rounds: int = 4):
     """(``config`` with its shake scaled so that probes read ``target_share``, each round's
-    {factor, per_line_share, oracle_gain_db}).  ``probe(config)`` -> unroll figures."""
-    probe = probe or shake_probe
+    {factor, per_line_share, oracle_gain_db}).  ``probe(config)`` -> the unroll figures of
+    probes rendered from it (`calibrate --fit`: `fit.probe_measure`'s, 8 streets x 3
+    frames at 320x240, 2 spp)."""
     history: list[dict] = []
     factor = 1.0
     for i in range(rounds + 1):
@@ -86,10 +66,10 @@ def fit_shake(config, target_share: float, rounds: int = 4, probe=None):
     return with_shake(config, best["shake_factor"]), history
 
 
-def shake_stage(config, target_share: float) -> tuple:
+def shake_stage(config, target_share: float, probe) -> tuple:
     """(the fitted config, the fit's report entry): `fit_shake` as `rssim calibrate --fit`
     runs and reports it."""
-    fitted, rounds = fit_shake(config, target_share)
+    fitted, rounds = fit_shake(config, target_share, probe)
     return fitted, {
         "target_per_line_share": target_share,
         "rounds": rounds,

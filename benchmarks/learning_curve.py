@@ -151,7 +151,7 @@ def main() -> None:
         steps,
         result,
         a.out / "curve.png",
-        f"{a.config.name}, seeds {', '.join(map(str, seeds))}",
+        f"{a.config.name}, seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}",
         runs,
     )
     result["wall_s"] = round(time.perf_counter() - t0, 1)

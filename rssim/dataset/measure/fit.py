@@ -140,19 +140,12 @@ def with_timing(config, readout_ratio: float, exposure: float):
     )
 
 
-def probe_figures(
-    config,
-    sequences: int = 6,
-    size: tuple[int, int] = (320, 240),
-    frames: int = 3,
-    spp: int = 2,
-    method: str = "dis",
-) -> dict:
-    """The instrument's figures on rendered probes (`probe_measure`): ``p95`` (median
-    per-frame p95 displacement, px at `WIDTH`), ``readout_ratio`` (the estimate; None
-    without it) and ``sharpness_ratio`` (median).  What the pairs measure, measured
-    alike, instrument bias included."""
-    return figures_of(probe_measure(config, sequences, size, frames, spp, method))
+def probe_figures(config, *probes, **options) -> dict:
+    """The instrument's figures on rendered probes (`probe_measure`, whose arguments these
+    are): ``p95`` (median per-frame p95 displacement, px at `WIDTH`), ``readout_ratio``
+    (the estimate; None without it) and ``sharpness_ratio`` (median).  What the pairs
+    measure, measured alike, instrument bias included."""
+    return figures_of(probe_measure(config, *probes, **options))
 
 
 def probe_measure(

@@ -93,10 +93,11 @@ class LineProfileUnroll(nn.Module):
         if columns:  # lines are columns: work on the transposed frame, lines as rows
             frames, time_map = frames.transpose(-1, -2), time_map.transpose(-1, -2)
             h, w = w, h
-        # the net reads the lines in scan order (a bottom-to-top scan is read upwards)
-        upward = bool(time_map[0, 0, 0, 0] > time_map[0, 0, -1, 0])
-        if upward:
-            frames, time_map = frames.flip(-2), time_map.flip(-2)
+        # the net reads each sample's lines in scan order (a bottom-to-top scan upwards;
+        # a batch of mirrored windows holds both)
+        upward = time_map[:, 0, 0, 0] > time_map[:, 0, -1, 0]  # (B,)
+        frames = _where(upward, frames.flip(-2), frames)
+        time_map = _where(upward, time_map.flip(-2), time_map)
         current = frames[:, 1]
         flows = [flow_batch(current, frames[:, 0])]  # in the (transposed) frame's axes
         if self.frames_needed == 3:
@@ -118,12 +119,9 @@ class LineProfileUnroll(nn.Module):
         per_line = F.interpolate(correction, size=h, mode="linear", align_corners=True)
         field = d0 + per_line[..., None]
         image = backward_warp(current, field)
-        if upward:
-            image, field, per_line = (
-                image.flip(-2),
-                _flip_y(field.flip(-2)),
-                _flip_y(per_line.flip(-1)),
-            )
+        image = _where(upward, image.flip(-2), image)
+        field = _where(upward, _flip_y(field.flip(-2)), field)
+        per_line = _where(upward, _flip_y(per_line.flip(-1)), per_line)
         if columns:
             image, field = image.transpose(-1, -2), _xy_for(field.transpose(-1, -2), True)
         return {
@@ -142,6 +140,11 @@ def _scans_columns(time_map: torch.Tensor) -> bool:
 def _xy_for(field: torch.Tensor, columns: bool) -> torch.Tensor:
     """(B, 2, ...) (dx, dy) swapped when the frame is transposed (lines as rows)."""
     return field.flip(1) if columns else field
+
+
+def _where(per_sample: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """a where the (B,) mask holds, else b (tensors of B samples)."""
+    return torch.where(per_sample.view(-1, *[1] * (a.dim() - 1)), a, b)
 
 
 def _flip_y(field: torch.Tensor) -> torch.Tensor:

@@ -211,3 +211,22 @@ def test_detrended_lines_do_not_see_a_linear_change_down_the_frame():
     assert float((out["images"][0] - classical).abs().mean()) < 1.0 / 255
     with pytest.raises(ValueError, match="detrend_lines is read by"):
         build_model(JCDConfig(width=0.25), CorrectorConfig(base="unroll", detrend_lines=True))
+
+
+def test_a_batch_of_mixed_scan_directions_is_each_read_in_its_own_order():
+    """A mirrored window scans upwards: in a batch with an unmirrored one, each sample is
+    corrected as it would be alone."""
+    frames = smooth_pan(2, 48, 48, 2)
+    _, tm = inputs(2, 48, 48)
+    tm = torch.stack([tm[0], tm[1].flip(-2)])  # the second scans bottom to top
+    model = line_profile()
+    torch.manual_seed(0)
+    torch.nn.init.normal_(model.head.weight, std=1.0)
+    with torch.no_grad():
+        both = model(frames, tm, torch.ones(2))
+        alone = [model(frames[i : i + 1], tm[i : i + 1], torch.ones(1)) for i in range(2)]
+    for i in range(2):
+        for key in ("line_correction", "displacements"):
+            got = both[key][0][i] if key == "displacements" else both[key][i]
+            want = alone[i][key][0][0] if key == "displacements" else alone[i][key][0]
+            assert torch.allclose(got, want, atol=1e-5), (i, key)

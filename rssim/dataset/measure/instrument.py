@@ -269,8 +269,8 @@ def measure(
     measured, truth, pictures, unrolled, ratios = [], [], [], [], set()
     dm, mm, with_prev = 0.0, 0.0, 0
     for pair in pairs:
-        rs, gs_frame = _grey(pair.rs), _frame(pair.gs)
-        gs = to_grey(gs_frame)
+        rs_frame, gs_frame = _frame(pair.rs), _frame(pair.gs)
+        rs, gs = to_grey(rs_frame), to_grey(gs_frame)
         if rs.shape != gs.shape:
             raise RssimError(
                 f"{pair.rs}: {rs.shape[1]}x{rs.shape[0]}, but its GS frame {pair.gs} is "
@@ -292,7 +292,7 @@ def measure(
                 a, b = readout_terms(d, valid, *flow(rs, prev, method))
                 dm, mm, with_prev = dm + a, mm + b, with_prev + 1
                 r = readout_ratio if pair.readout_ratio is None else pair.readout_ratio
-                unrolled.append(pair_psnrs(prev_frame, _frame(pair.rs), gs_frame, r, WIDTH))
+                unrolled.append(pair_psnrs(prev_frame, rs_frame, gs_frame, r, WIDTH))
                 ratios.add(r)
         if pair.gt is not None:
             g = read_gt(pair.gt, "rs_to_gs")

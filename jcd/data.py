@@ -331,8 +331,7 @@ class RSCDWindows(Dataset):
             for axis, component in ((-1, 0), (-2, 1)):
                 if int(torch.randint(0, 2, (1,), generator=g)):
                     x, tm, target, disp = (t.flip(axis) for t in (x, tm, target, disp))
-                    disp = disp.clone()
-                    disp[component] = -disp[component]
+                    disp[component] = -disp[component]  # flip made a copy: the cache keeps its own
         ratio = 1.0 if seq.readout_ratio is None else seq.readout_ratio
         return {
             "frames": x,

@@ -47,6 +47,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from strictconf import ConfigError, build, read_mapping
 
@@ -119,6 +120,14 @@ class Arm:
 ARM_LOADER_KEYS = ("crop", "batch_size", "workers", "mirror", "cache")
 #: what an arm's ``schedule`` may set of [train] (its steps are [study] steps or its own)
 ARM_SCHEDULE_KEYS = ("lr", "lr_min", "warmup_steps", "grad_clip")
+#: (`jcd.config.Config` section, the arm's table merged over it, the section's class)
+ARM_TABLES = (
+    ("model", "model", JCDConfig),
+    ("corrector", "corrector", CorrectorConfig),
+    ("loss", "loss", LossConfig),
+    ("data", "loader", DataConfig),
+    ("train", "schedule", TrainConfig),
+)
 
 
 @dataclass(frozen=True)
@@ -147,33 +156,27 @@ class StudyConfig:
         return arm.steps or self.study.steps
 
     def training_of(self, arm: Arm, where: str = "study") -> Config:
-        """The shared training tables with the arm's own ``model``, ``corrector`` and
-        ``loss`` merged in."""
+        """The shared training tables with the arm's own tables (`Arm.own_tables`) merged
+        in: ``model``, ``corrector``, ``loss``, and ``loader`` / ``schedule`` over [data] /
+        [train] for the keys an arm may set."""
         t = self.training
         at = where if f"({arm.name})" in where else f"{where}: arm {arm.name}"  # said once
         own = arm.own_tables()
         if moved_key(own):
             raise ConfigError(f"{at}: {moved_key(own)}")
-        model = build(JCDConfig, {**dataclasses.asdict(t.model), **own["model"]}, f"{at} model")
-        corrector = build(
-            CorrectorConfig,
-            {**dataclasses.asdict(t.corrector), **own["corrector"]},
-            f"{at} corrector",
-        )
-        loss = build(LossConfig, {**dataclasses.asdict(t.loss), **own["loss"]}, f"{at} loss")
         for table, allowed in (("loader", ARM_LOADER_KEYS), ("schedule", ARM_SCHEDULE_KEYS)):
             other = sorted(set(own[table]) - set(allowed))
             if other:
                 raise ConfigError(
                     f"{at} {table}: {other[0]!r} is not an arm's to set (allowed: {', '.join(allowed)})"
                 )
-        data = build(DataConfig, {**dataclasses.asdict(t.data), **own["loader"]}, f"{at} loader")
-        train = build(
-            TrainConfig, {**dataclasses.asdict(t.train), **own["schedule"]}, f"{at} schedule"
-        )
-        return dataclasses.replace(
-            t, model=model, corrector=corrector, loss=loss, data=data, train=train
-        )
+        merged: dict[str, Any] = {
+            section: build(
+                cls, {**dataclasses.asdict(getattr(t, section)), **own[table]}, f"{at} {table}"
+            )
+            for section, table, cls in ARM_TABLES
+        }
+        return dataclasses.replace(t, **merged)
 
 
 def _list(cls, value, where: str) -> tuple:

@@ -76,6 +76,7 @@ def curve(config: Path, folder: Path, stops: list[int], tests) -> list[tuple[int
         fresh = folder / "fresh.pt"
         checkpoint.save_weights(fresh, build_model(cfg.model, cfg.corrector), torch.float32)
         done[0] = score(fresh, tests)
+        done_path.write_text(json.dumps(done))
     for stop in stops:
         if stop in done:
             continue
@@ -95,7 +96,6 @@ def curve(config: Path, folder: Path, stops: list[int], tests) -> list[tuple[int
             file=sys.stderr,
             flush=True,
         )
-    done_path.write_text(json.dumps(done))
     return sorted((s, v) for s, v in done.items() if s == 0 or s in stops)
 
 

@@ -27,7 +27,9 @@ import numpy as np
 
 
 def _dis(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(H, W, 2) DIS flow (medium preset, as `jcd unroll`) from 8-bit grey a to b."""
+    """(H, W, 2) DIS flow (medium preset, as `jcd unroll`) from 8-bit grey a to b.  Not
+    `jcd.unroll.dis_flow` itself: rssim does not depend on the training package (torch);
+    nor the instrument's `_dis`, whose variational refinement `jcd unroll` does not use."""
     import cv2
 
     dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)  # type: ignore[attr-defined]
@@ -63,6 +65,8 @@ def _fetch(img: np.ndarray, field: np.ndarray) -> np.ndarray:
 
 
 def _psnr(a: np.ndarray, b: np.ndarray) -> float:
+    """8-bit PSNR as `jcd.metrics.psnr` scores (inf, without scikit-image's divide-by-zero
+    warning, for identical frames: flat pairs)."""
     mse = float(np.mean((a.astype(np.float64) - b.astype(np.float64)) ** 2))
     return float("inf") if mse == 0 else 10 * np.log10(255.0**2 / mse)
 

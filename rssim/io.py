@@ -20,6 +20,7 @@ from folderlock import check_writes
 
 from .colour import LUMA
 from .errors import RssimError
+from .layout import atomic_temp_of
 
 
 def cannot_write(path, error: OSError) -> RssimError:
@@ -54,6 +55,19 @@ def atomic_path(path: Path):
     except BaseException:
         _remove(tmp)
         raise
+
+
+def remove_stale_temps(folder: Path, names) -> None:
+    """Remove, in ``folder`` (not below), the temp files that a killed `atomic_path` write
+    left for any of ``names`` (file names rssim writes there).  Only for a folder whose
+    writer holds it (its lock): a temp there is a dead writer's, never a live one's."""
+    names = set(names)
+    try:
+        for p in Path(folder).iterdir() if Path(folder).is_dir() else ():
+            if atomic_temp_of(p.name) in names and p.is_file() and not p.is_symlink():
+                p.unlink()
+    except OSError as e:
+        raise cannot_write(folder, e)
 
 
 def _remove(p) -> None:

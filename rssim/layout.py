@@ -14,6 +14,7 @@ contract (it imports nothing from rssim).
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,21 +26,25 @@ def frame_name(k: int, suffix: str) -> str:
     return f"{k:05d}.{suffix}"
 
 
+#: an atomic write's temp name beside ``<stem><suffix>``: ``.<stem>.<random>.tmp<suffix>``
+#: (`rssim.io.atomic_path`, tempfile's 8-character random part)
+_ATOMIC_TEMP = re.compile(r"\.(?P<stem>.+)\.[a-z0-9_]{8}\.tmp(?P<suffix>\.[^.]+)?")
+
+
+def atomic_temp_of(name: str) -> str | None:
+    """The file name an atomic write's temp file ``name`` was to become
+    (``.facade_1.p3ojlwvg.tmp.png`` -> ``facade_1.png``), or None for any other name."""
+    m = _ATOMIC_TEMP.fullmatch(name)
+    return None if m is None else m["stem"] + (m["suffix"] or "")
+
+
 def written_by_rssim(name: str) -> bool:
     """Whether a file name inside a render folder's stream or ground-truth folders is one
     rssim writes: a frame (``00007.exr``, ``00007.png``) or an atomic write's temp file
-    (``.00007.<random>.tmp.exr``, `rssim.io.atomic_path`)."""
-    stem, dot, suffix = name.partition(".")
-    if stem.isdigit() and len(stem) >= 5 and suffix in ("exr", "png"):
-        return True
-    parts = name.split(".")
-    return (
-        name.startswith(".")
-        and len(parts) == 5
-        and parts[1].isdigit()
-        and parts[3] == "tmp"
-        and parts[4] in ("exr", "png")
-    )
+    of one (``.00007.<random>.tmp.exr``)."""
+    target = atomic_temp_of(name) or name
+    stem, dot, suffix = target.partition(".")
+    return stem.isdigit() and len(stem) >= 5 and suffix in ("exr", "png")
 
 
 def sequence_name(j: int) -> str:

@@ -31,7 +31,15 @@ from .description.motion_file import apply_motion, load_motion, motion_record, s
 from .description.scene import SceneDesc, check_object_motion, load_scene_description
 from .description.timing import DEFAULT_STREAMS, STREAMS
 from .errors import RssimError, WarningLog, say
-from .io import cannot_write, write_exr, write_gt, write_json, write_png, write_text
+from .io import (
+    cannot_write,
+    remove_stale_temps,
+    write_exr,
+    write_gt,
+    write_json,
+    write_png,
+    write_text,
+)
 from .layout import RenderFolder, written_by_rssim
 from .memory import check_fits, render_bytes
 from .variant import select_variant
@@ -328,6 +336,7 @@ def _claim_folder(folder: RenderFolder, key: dict, overwrite: bool) -> bool:
         for f in _rssim_frames(folder):
             if f.name.startswith("."):
                 f.unlink()
+        _remove_root_temps(folder)
         return True
     owned = [p for p in folder.owned(STREAMS) if p.exists()]
     if owned and not overwrite:
@@ -351,8 +360,16 @@ def _claim_folder(folder: RenderFolder, key: dict, overwrite: bool) -> bool:
                 p.unlink()
     except OSError as e:
         raise cannot_write(folder.root, e)
+    _remove_root_temps(folder)
     write_json(folder.job, key)
     return False
+
+
+def _remove_root_temps(folder: RenderFolder) -> None:
+    """A killed run's temp files of the job's own top-level files (its frames' are
+    `_rssim_frames`)."""
+    names = [folder.job.name, folder.meta.name, *RenderFolder.PREVIEWS]
+    remove_stale_temps(folder.root, names)
 
 
 def _rssim_frames(folder: RenderFolder):

@@ -158,6 +158,21 @@ def test_killed_run_resumes_identical_and_two_workers_match_serial(reference, tm
     proc.wait()
     assert not (d / "manifest.json").exists()
     assert len(list(d.glob("*/rssim/*/meta.json"))) < 3
+    # what a kill inside an atomic write leaves, wherever a sequence writes (CI once
+    # killed one mid-texture): the resumed run removes it
+    seq = next(
+        p.parent for p in d.glob("*/rssim/*/scene.xml") if not (p.parent / "meta.json").exists()
+    )
+    stem, _, suffix = next((seq / "assets").iterdir()).name.partition(".")
+    planted = [
+        seq / "assets" / f".{stem}.k1ll3d00.tmp.{suffix}",
+        seq / ".scene.k1ll3d00.tmp.xml",
+        seq / ".meta.k1ll3d00.tmp.json",
+        seq.parent.parent / "rolling" / seq.name / ".00001.k1ll3d00.tmp.png",
+    ]
+    for p in planted:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_bytes(b"half")
     gen(d, "--sequences", "3", "--gt", "depth,rs_to_gs", "--workers", "2")
     assert tree(d) == files
 

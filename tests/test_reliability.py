@@ -603,3 +603,27 @@ def test_one_render_thread_loads_exr_assets(variant, tmp_path):
     )
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "o" / "rs_blur" / "00000.exr").is_file()
+
+
+def test_a_killed_writes_temp_file_is_named_and_only_rssims_are_removed(tmp_path):
+    """The temp name `atomic_path` makes maps back to its target; the sweep a resumed job
+    runs removes those of the names it writes and leaves every other file alone."""
+    from rssim.io import atomic_path, remove_stale_temps
+    from rssim.layout import atomic_temp_of, written_by_rssim
+
+    with atomic_path(tmp_path / "named" / "facade_1.png") as tmp:
+        assert atomic_temp_of(tmp.name) == "facade_1.png"
+    with atomic_path(tmp_path / "named" / ".rssim-job.json") as tmp:
+        assert atomic_temp_of(tmp.name) == ".rssim-job.json"
+    assert atomic_temp_of("facade_1.png") is None and atomic_temp_of(".hidden") is None
+    assert written_by_rssim(".00007.k1ll3d00.tmp.exr") and written_by_rssim("00007.png")
+    assert not written_by_rssim(".facade_1.k1ll3d00.tmp.png")
+    folder = tmp_path / "sequence"
+    folder.mkdir()
+    stale = [".facade_1.k1ll3d00.tmp.png", ".meta.k1ll3d00.tmp.json"]
+    kept = [".notes.k1ll3d00.tmp.txt", "facade_1.png", "notes.txt"]
+    for name in stale + kept:
+        (folder / name).write_text("x")
+    remove_stale_temps(folder, ["facade_1.png", "meta.json"])
+    remove_stale_temps(tmp_path / "absent", ["meta.json"])  # no folder yet: nothing to do
+    assert sorted(p.name for p in folder.iterdir()) == sorted(kept)

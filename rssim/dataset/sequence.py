@@ -17,8 +17,8 @@ import numpy as np
 from folderlock import FolderLock, check_writes
 
 from ..errors import RssimError
-from ..io import read_exr, write_exr, write_png8
-from ..layout import DatasetLayout, RenderFolder
+from ..io import read_exr, remove_stale_temps, write_exr, write_png8
+from ..layout import DatasetLayout, RenderFolder, frame_name
 from ..wall_time import flush, stage
 from .plan import STREAMS, GenerateSettings, SequenceTask, is_complete
 from .rowcopy import rowcopy_frame
@@ -44,6 +44,10 @@ def _render_sequence(task: SequenceTask, settings: GenerateSettings, folder, on_
     from .procedural.street import build_street, write_street
 
     cfg = settings.config
+    layout = DatasetLayout(Path(task.out))
+    frames = [frame_name(k, "png") for k in range(cfg.render.frames)]
+    for kind in (layout.ROLLING, layout.GLOBAL):  # a killed run's half-written PNGs
+        remove_stale_temps(layout.sequence(task.split, kind, task.name), frames)
     with stage("street"):
         scene = build_street(cfg, task.seed)
         xml = write_street(scene, folder.root)

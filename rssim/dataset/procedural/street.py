@@ -375,9 +375,12 @@ def build_street(cfg: GenerateConfig, seed: int) -> StreetScene:
 
 def write_street(scene: StreetScene, folder: Path) -> Path:
     """Write assets/ and scene.xml (last) into ``folder``; returns the scene path."""
-    from ...io import atomic_path
+    from ...io import atomic_path, remove_stale_temps
     from ...layout import RenderFolder
 
+    xml_path = RenderFolder(folder).scene
+    remove_stale_temps(folder / "assets", [a.name for a in scene.assets])  # a killed run's
+    remove_stale_temps(folder, [xml_path.name])
     for a in scene.assets:
         path = folder / "assets" / a.name
         if isinstance(a.data, np.ndarray):
@@ -387,7 +390,6 @@ def write_street(scene: StreetScene, folder: Path) -> Path:
                 tmp.write_bytes(a.data)
         else:
             A.save_mesh(path, a.data)
-    xml_path = RenderFolder(folder).scene
     with atomic_path(xml_path) as tmp:
         tmp.write_text(scene.xml)
     return xml_path

@@ -42,7 +42,7 @@ def test_every_block_has_textured_end_walls_and_a_row_behind(tmp_path):
     from rssim.dataset.procedural.snippets import SIDEWALK
     from rssim.dataset.procedural.street import _Builder
 
-    builder = _Builder(load_config(TINY), 7)
+    builder = _Builder(load_config(TINY), 7, merge_static=False)  # each part its own asset
     scene = builder.build(7)
     half = builder.road.half
     blocks = _blocks(scene)
@@ -139,7 +139,7 @@ def test_pitched_roofs_sit_on_low_blocks(tmp_path):
 
     roofs = blocks = 0
     for seed in (1, 2, 3):
-        scene = build_street(load_config(TINY), seed)
+        scene = build_street(load_config(TINY), seed, merge_static=False)
         boxes = _blocks(scene)
         for a in scene.assets:
             if not a.name.startswith("blocks_"):

@@ -13,10 +13,17 @@ TINY = ROOT / "tests" / "data" / "tiny_generate.toml"
 
 
 def _street(
-    tmp_path, seed: int, frames: int = 3, articulated: bool = True, scenery=None, **objects
+    tmp_path,
+    seed: int,
+    frames: int = 3,
+    articulated: bool = True,
+    scenery=None,
+    merge_static: bool = True,
+    **objects,
 ):
     """The tiny config's street (``frames`` long) with ``objects`` counts and ``scenery``
-    settings, written and read back as `rssim render` reads it: (description, summary)."""
+    settings, written and read back as `rssim render` reads it: (description, summary).
+    ``merge_static`` False: each static part its own asset (`batching.StaticBatch`)."""
     from rssim.dataset.config import load_config
     from rssim.dataset.procedural.street import build_street, write_street
     from rssim.description.scene import load_scene_description
@@ -29,7 +36,7 @@ def _street(
         scenery=dataclasses.replace(cfg.scenery, **(scenery or {})),
         render=dataclasses.replace(cfg.render, frames=frames),
     )
-    scene = build_street(cfg, seed)
+    scene = build_street(cfg, seed, merge_static)
     return load_scene_description(write_street(scene, tmp_path / str(seed)), {}), scene.summary
 
 
@@ -171,6 +178,7 @@ def test_only_the_nearest_trees_ahead_sway(tmp_path):
         tmp_path,
         3,
         scenery=dict(trees=(8.0, 8.0), swaying_trees=1),
+        merge_static=False,  # each tree's wood its own asset
         pedestrians=0,
         vehicles=0,
         cyclists=0,
@@ -205,7 +213,7 @@ def test_a_calm_street_has_static_trees_and_the_same_everything_else(tmp_path):
     cfg = load_config(TINY)
     cfg = dc.replace(cfg, scenery=dc.replace(cfg.scenery, swaying_trees=2))
     calm_cfg = dc.replace(cfg, scenery=dc.replace(cfg.scenery, wind_sway=(0.0, 0.0)))
-    windy, calm = build_street(cfg, 11), build_street(calm_cfg, 11)
+    windy, calm = build_street(cfg, 11, False), build_street(calm_cfg, 11, False)
     assert windy.summary["wind"]["sway_deg"] > 0 and calm.summary["wind"]["sway_deg"] == 0
     assert {k: v for k, v in windy.summary.items() if k != "wind"} == {
         k: v for k, v in calm.summary.items() if k != "wind"
@@ -266,7 +274,7 @@ def test_a_leafless_street_has_twigs_and_no_leaves_and_the_same_layout(tmp_path)
     cfg = dc.replace(cfg, scenery=dc.replace(cfg.scenery, trees=(3.0, 3.0)))
     bare_cfg = dc.replace(cfg, scenery=dc.replace(cfg.scenery, leafless_probability=1.0))
     leafy_cfg = dc.replace(cfg, scenery=dc.replace(cfg.scenery, leafless_probability=0.0))
-    bare, leafy = build_street(bare_cfg, 4), build_street(leafy_cfg, 4)
+    bare, leafy = build_street(bare_cfg, 4, False), build_street(leafy_cfg, 4, False)
     assert bare.summary.pop("leafless_trees") and not leafy.summary.pop("leafless_trees")
     assert bare.summary == leafy.summary
     assert not any(a.name.endswith("_leaves.obj") for a in bare.assets)

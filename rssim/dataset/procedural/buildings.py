@@ -60,7 +60,8 @@ class Batches:
     Each BSDF instance is a function the renderer's kernel dispatches to (and a texture it
     loads): per-wall rectangles doubled a street's BSDFs and cost 1.48x a
     pair (benchmarks/HISTORY.md).  ``walls``: textured quads whose uvs repeat the look's
-    tile at its real size; ``solids``: box and roof meshes under one diffuse colour."""
+    tile at its real size; ``solids``: box and roof meshes by diffuse colour, handed to
+    the street's `batching.StaticBatch` (which gives all the colours one shape)."""
 
     def __init__(self):
         self.walls: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -93,8 +94,7 @@ class Batches:
             extra = street.mesh(f"walls_{k}.obj", mesh) + flat
             street.shapes.append(shape("obj", IDENTITY, textured(texture), extra=extra))
         for k, (colour, meshes) in enumerate(self.solids.items()):
-            extra = street.mesh(f"blocks_{k}.obj", S.merge(meshes)) + flat
-            street.shapes.append(shape("obj", IDENTITY, diffuse(colour), extra=extra))
+            street.static.add(S.merge(meshes), diffuse(colour), True, f"blocks_{k}.obj")
 
 
 def _relief(batch: Batches, rng, x, z, w, d, h, side: int, albedo) -> None:

@@ -20,7 +20,8 @@ IDENTITY = X.static(np.eye(4))
 
 
 def _mesh_shape(street, name: str, mesh, bsdf: str) -> None:
-    street.shapes.append(X.shape("obj", IDENTITY, bsdf, extra=street.mesh(name, mesh)))
+    """A static mesh: into the street's batch, one shape per material (`batching`)."""
+    street.static.add(mesh, bsdf, name=name)
 
 
 def railings(street) -> None:

@@ -6,6 +6,8 @@ the snippet functions return XML text for shapes, transforms and materials.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from ...description.ego_motion import rotation_x as rot_x  # noqa: F401 (re-exported for the street)
@@ -58,6 +60,27 @@ def rgb(c) -> str:
 
 def diffuse(c) -> str:
     return f'<bsdf type="diffuse"><rgb name="reflectance" value="{rgb(c)}"/></bsdf>'
+
+
+_RGB = re.compile(r'<rgb name="(\w+)" value="([^"]+)"/>')
+
+
+def colour_slot(bsdf: str, palette: str = "{palette}") -> tuple[str, tuple[float, ...] | None]:
+    """A BSDF with one RGB colour -> (the same BSDF reading that colour from the bitmap
+    ``palette`` at the shape's texture coordinates, the colour); any other BSDF -> (itself,
+    None).  What lets static parts that differ only in colour share one shape
+    (`batching.StaticBatch`: a float palette, one texel per part, looked up unfiltered).
+    A bitmap rather than a vertex attribute: plastics need their texture's mean."""
+    found = _RGB.findall(bsdf)
+    if len(found) != 1:
+        return bsdf, None
+    name, value = found[0]
+    lookup = (
+        f'<texture type="bitmap" name="{name}"><string name="filename" value="assets/{palette}"/>'
+        '<string name="filter_type" value="nearest"/></texture>'
+    )
+    colour = tuple(float(v) for v in value.split(","))
+    return _RGB.sub(lambda _: lookup, bsdf), colour
 
 
 def to_uv(su: float = 1.0, sv: float = 1.0) -> str:

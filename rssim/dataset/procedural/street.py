@@ -44,6 +44,7 @@ from ..config import GenerateConfig
 from . import assets as A
 from . import buildings, lighting, movers, scenery
 from . import snippets as X
+from .batching import StaticBatch
 from .palette import GROUND, STREET_PAINT, pick
 from .street_parts import EgoCamera, Road
 
@@ -64,7 +65,7 @@ class StreetScene:
 
 
 class _Builder:
-    def __init__(self, cfg: GenerateConfig, seed: int):
+    def __init__(self, cfg: GenerateConfig, seed: int, merge_static: bool = True):
         self.cfg = cfg
         self.seed = seed
         self.rng = np.random.default_rng(np.random.SeedSequence([seed, 0x57EE7]))
@@ -87,6 +88,7 @@ class _Builder:
         self.t_lo, self.t_hi = timing.frames_span(0, r.frames - 1)
         self.t_mid = self.t_end / 2
         self.shapes: list[str] = []
+        self.static = StaticBatch(merge_static)  # static meshes, one shape per material at the end
         self.assets: list[Asset] = []
         self.summary: dict = {}
         self._road: Road | None = None
@@ -228,19 +230,15 @@ class _Builder:
             x, z, h = side * kerb, rng.uniform(-10, 120), rng.uniform(4, 8)
             if self.blocks_camera(x, z):
                 continue
-            self.shapes.append(
-                X.shape(
-                    "cylinder",
-                    X.static(X.pose(X.rot_x(-np.pi / 2), [x, 0, z], [0.08, 0.08, h])),
-                    X.metal(str(rng.choice(["Al", "Cr"])), rng.uniform(0.05, 0.4)),
-                )
+            self.static.add_primitive(
+                "cylinder",
+                X.pose(X.rot_x(-np.pi / 2), [x, 0, z], [0.08, 0.08, h]),
+                X.metal(str(rng.choice(["Al", "Cr"])), rng.uniform(0.05, 0.4)),
             )
-            self.shapes.append(
-                X.shape(
-                    "cube",
-                    X.static(X.pose(np.eye(3), [x - side * 0.9, h, z], [1.0, 0.08, 0.15])),
-                    X.metal("Al", 0.3),
-                )
+            self.static.add_primitive(
+                "cube",
+                X.pose(np.eye(3), [x - side * 0.9, h, z], [1.0, 0.08, 0.15]),
+                X.metal("Al", 0.3),
             )
             self.lamps.append([x - side * 1.4, h - 0.09, z])
             self.pole_tops.append([x, h - 0.3, z])
@@ -249,12 +247,10 @@ class _Builder:
             x, z = side * kerb, rng.uniform(0, 100)
             if self.blocks_camera(x, z):
                 continue
-            self.shapes.append(
-                X.shape(
-                    "cylinder",
-                    X.static(X.pose(X.rot_x(-np.pi / 2), [x, 0, z], [0.04, 0.04, 2.2])),
-                    X.metal("Al", 0.2),
-                )
+            self.static.add_primitive(
+                "cylinder",
+                X.pose(X.rot_x(-np.pi / 2), [x, 0, z], [0.04, 0.04, 2.2]),
+                X.metal("Al", 0.2),
             )
             face = X.rot_y(np.pi + rng.uniform(-0.3, 0.3))  # facing -z: towards oncoming view
             self.shapes.append(
@@ -281,20 +277,12 @@ class _Builder:
                 continue
             if kind < 0.5:  # bin / crate
                 s = rng.uniform(0.25, 0.6, 3)
-                self.shapes.append(
-                    X.shape(
-                        "cube",
-                        X.static(X.pose(X.rot_y(rng.uniform(0, np.pi)), [x, X.CURB + s[1], z], s)),
-                        mat,
-                    )
+                self.static.add_primitive(
+                    "cube", X.pose(X.rot_y(rng.uniform(0, np.pi)), [x, X.CURB + s[1], z], s), mat
                 )
             else:  # bollard
-                self.shapes.append(
-                    X.shape(
-                        "cylinder",
-                        X.static(X.pose(X.rot_x(-np.pi / 2), [x, X.CURB, z], [0.1, 0.1, 0.9])),
-                        mat,
-                    )
+                self.static.add_primitive(
+                    "cylinder", X.pose(X.rot_x(-np.pi / 2), [x, X.CURB, z], [0.1, 0.1, 0.9]), mat
                 )
 
     def _lens_xml(self) -> str:
@@ -336,6 +324,7 @@ class _Builder:
             scenery.clouds,
         ):
             add(self)
+        self.static.emit(self)
         movers.vehicles(self)
         movers.pedestrians(self)
         movers.cyclists(self)
@@ -368,14 +357,16 @@ def _exact(value: float) -> str:
     return short if float(short) == value else repr(float(value))
 
 
-def build_street(cfg: GenerateConfig, seed: int) -> StreetScene:
-    """The scene of one sequence: a function of (config, seed) alone."""
-    return _Builder(cfg, seed).build(seed)
+def build_street(cfg: GenerateConfig, seed: int, merge_static: bool = True) -> StreetScene:
+    """The scene of one sequence: a function of (config, seed) alone.  ``merge_static``
+    False: each static part its own shape (`batching.StaticBatch`), the same street
+    otherwise."""
+    return _Builder(cfg, seed, merge_static).build(seed)
 
 
 def write_street(scene: StreetScene, folder: Path) -> Path:
     """Write assets/ and scene.xml (last) into ``folder``; returns the scene path."""
-    from ...io import atomic_path, remove_stale_temps
+    from ...io import atomic_path, remove_stale_temps, write_exr
     from ...layout import RenderFolder
 
     xml_path = RenderFolder(folder).scene
@@ -383,7 +374,9 @@ def write_street(scene: StreetScene, folder: Path) -> Path:
     remove_stale_temps(folder, [xml_path.name])
     for a in scene.assets:
         path = folder / "assets" / a.name
-        if isinstance(a.data, np.ndarray):
+        if isinstance(a.data, np.ndarray) and path.suffix == ".exr":  # float: a palette
+            write_exr(path, a.data)
+        elif isinstance(a.data, np.ndarray):
             A.save_png(path, a.data)
         elif isinstance(a.data, bytes):  # a file copied as it is (an HDRI sky)
             with atomic_path(path) as tmp:

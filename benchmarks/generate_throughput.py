@@ -12,7 +12,10 @@
   write) and the rest ("other").  An older ``--before`` tree reports no stages.
 * ``--before CHECKOUT``: the same 1-worker run with another rssim source tree (e.g. a
   ``git worktree`` of an older commit) on ``PYTHONPATH``: seconds per pair before and
-  after (the fine structure itself: benchmarks/street_detail.py).
+  after (the fine structure itself: benchmarks/street_detail.py).  ``--repeats R``
+  interleaves R more pairs of 1-worker runs (after, before) and reports each pair's
+  after/before ratio and their median: this VM's speed drifts by up to a third between
+  runs minutes apart, so only ratios of neighbouring runs are read.
 
 Full run: the default config (640x480, 16 multi-jittered spp, 50 frames), 2 sequences per measurement
 (``--sequences``, ``--frames``, ``--size``, ``--spp`` override it, e.g. 2 x 10 frames).
@@ -96,6 +99,9 @@ def main() -> None:
     ap.add_argument("--size", default=None, help="WxH (default: the config's, quick 96x64)")
     ap.add_argument("--spp", type=int, default=None)
     ap.add_argument("--no-scaling", action="store_true", help="skip the 2-worker run")
+    ap.add_argument(
+        "--repeats", type=int, default=0, help="with --before: more interleaved pairs of runs"
+    )
     a = ap.parse_args()
     if a.quick:
         n, frames, args = 2, 2, ["--size", "96x64", "--spp", "4"]
@@ -120,9 +126,15 @@ def main() -> None:
         if a.before is not None:
             run(tmp / "warm_before", 2, warm, a.before)
             t0 = run(tmp / "before", 1, args, a.before)
+            ratios = [t1 / t0]
+            for r in range(a.repeats):
+                after = run(tmp / f"after_{r}", 1, args)
+                ratios.append(after / run(tmp / f"before_{r}", 1, args, a.before))
             extra = {
                 "seconds_per_pair_before": round(t0 / (n * frames), 3),
                 "seconds_per_pair_after": round(t1 / (n * frames), 3),
+                "after_over_before": [round(r, 3) for r in ratios],
+                "after_over_before_median": round(float(sorted(ratios)[len(ratios) // 2]), 3),
             }
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

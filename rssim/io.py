@@ -4,6 +4,8 @@
 * `write_png`: linear float32 RGB (H, W, 3) -> 8-bit sRGB preview; `write_png8`: uint8 as is.
 * `write_gt`: a ground-truth field -> EXR with the named channels of rssim.description.gt_kinds.
 * `write_json`: sorted keys, 2-space indent, trailing newline (byte-stable).
+* `check_path` (an output path must be UTF-8 and lead somewhere) and
+  `remove_stale_temps` (a killed write's temp files, removed by the folder's next writer).
 """
 
 from __future__ import annotations
@@ -68,6 +70,19 @@ def remove_stale_temps(folder: Path, names) -> None:
                 p.unlink()
     except OSError as e:
         raise cannot_write(folder, e)
+
+
+def check_path(path: Path, flag: str) -> None:
+    """A path rssim will write must be text (it goes into meta.json and messages) and
+    lead somewhere (not round a symbolic link loop)."""
+    try:
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:
+        raise RssimError(f"{flag} {ascii(str(path))}: the path is not valid UTF-8")
+    try:
+        Path(path).resolve()
+    except (RuntimeError, OSError):
+        raise RssimError(f"{flag} {path}: a symbolic link loop")
 
 
 def _remove(p) -> None:

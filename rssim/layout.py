@@ -27,8 +27,8 @@ def frame_name(k: int, suffix: str) -> str:
 
 
 #: an atomic write's temp name beside ``<stem><suffix>``: ``.<stem>.<random>.tmp<suffix>``
-#: (`rssim.io.atomic_path`, tempfile's 8-character random part)
-_ATOMIC_TEMP = re.compile(r"\.(?P<stem>.+)\.[a-z0-9_]{8}\.tmp(?P<suffix>\.[^.]+)?")
+#: (`rssim.io.atomic_path`; tempfile's random part is 8 of [a-z0-9_])
+_ATOMIC_TEMP = re.compile(r"\.(?P<stem>.+)\.[a-z0-9_]+\.tmp(?P<suffix>\.[^.]+)?")
 
 
 def atomic_temp_of(name: str) -> str | None:

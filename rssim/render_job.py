@@ -33,6 +33,7 @@ from .description.timing import DEFAULT_STREAMS, STREAMS
 from .errors import RssimError, WarningLog, say
 from .io import (
     cannot_write,
+    check_path,
     remove_stale_temps,
     write_exr,
     write_gt,
@@ -313,19 +314,6 @@ def _render(
         lock.check()
         write_json(folder.meta, meta)
     return folder.meta
-
-
-def check_path(path: Path, flag: str) -> None:
-    """A path rssim will write must be text (it goes into meta.json and messages) and
-    lead somewhere (not round a symbolic link loop)."""
-    try:
-        str(path).encode("utf-8")
-    except UnicodeEncodeError:
-        raise RssimError(f"{flag} {ascii(str(path))}: the path is not valid UTF-8")
-    try:
-        Path(path).resolve()
-    except (RuntimeError, OSError):
-        raise RssimError(f"{flag} {path}: a symbolic link loop")
 
 
 def _claim_folder(folder: RenderFolder, key: dict, overwrite: bool) -> bool:

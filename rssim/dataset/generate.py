@@ -25,9 +25,8 @@ from folderlock import FolderLock, holder, live_lock_below
 
 from .. import __version__
 from ..errors import RssimError
-from ..io import cannot_write, write_json
+from ..io import cannot_write, check_path, write_json
 from ..layout import DatasetLayout, sequence_name
-from ..render_job import check_path
 from .plan import GenerateSettings, is_complete, plan
 from .runners import make_runner
 from .sequence import run_sequence

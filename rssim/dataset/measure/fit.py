@@ -386,8 +386,7 @@ def calibrate(
     instrument and its ground truth), the unroll figures of both (`unroll_figures`, with
     ``readout_ratio`` for pairs that record none); with ``fit`` a config whose motion and
     timing reproduce the pairs.  Everything is validated and measured before the first file is written."""
-    from ...io import write_json, write_text
-    from ...render_job import check_path
+    from ...io import check_path, write_json, write_text
     from ..config import load_config
 
     check_path(out, "--out")

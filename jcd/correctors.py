@@ -8,7 +8,7 @@ is the ``[corrector]`` table of a `jcd train` config (`CorrectorConfig`):
 
     [corrector]  base ("published": no corrector, JCD as published; or a name of `BASES`),
                  max_displacement, time_in_frame_periods, displacement_weight,
-                 detrend_lines
+                 detrend_lines, image_order_lines
 
 `OPTIONS` (each option's text) and `BASES` (each base's class) are the one list the docs
 (docs/jcd.md) and the CLI help are checked against.  Every base but "published" starts
@@ -45,6 +45,7 @@ class CorrectorConfig:
     time_in_frame_periods: bool = False
     displacement_weight: float = 0.0
     detrend_lines: bool = False
+    image_order_lines: bool = False
 
     def problem(self) -> str | None:
         """What makes this corrector unbuildable (checked before any layer is built), or None."""
@@ -54,8 +55,9 @@ class CorrectorConfig:
             return f"max_displacement must be in [1, {MAX_DISP_LIMIT}], got {self.max_displacement}"
         if self.base == PUBLISHED and self != CorrectorConfig():
             return 'the corrector options need a base other than "published"'
-        if self.detrend_lines and self.base != "line_profile":
-            return 'detrend_lines is read by base = "line_profile" only'
+        for name in ("detrend_lines", "image_order_lines"):
+            if getattr(self, name) and self.base != "line_profile":
+                return f'{name} is read by base = "line_profile" only'
         if self.displacement_weight < 0:
             return "displacement_weight must be >= 0"
         if self.displacement_weight > 0 and not _geometric(BASES.get(self.base, JCD)):
@@ -79,6 +81,9 @@ OPTIONS = {
     "detrend_lines": "line_profile reads each line's median flow minus its least-squares line "
     "over the frame's lines: a flow that changes linearly down the frame (a forward "
     "motion's expansion, or a constant acceleration) is not read as shake",
+    "image_order_lines": "line_profile reads the lines top to bottom in the image whatever "
+    "the scan direction, so a mirrored window's profile runs backwards in time (a "
+    "time-reversal augmentation); off, each sample is read in its own scan order",
 }
 
 

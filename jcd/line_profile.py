@@ -13,7 +13,9 @@ What it computes (frames: previous, current[, next]; lines in scan order):
     F = DIS flow current -> previous (px per frame period, `jcd.unroll.dis_flow`, cached)
     d0 = F * r * tm                  the classical unroll's field (r: readout ratio,
                                      tm: the time map), so a fresh model is the unroll
-    profile: per line in scan order, the median of F and the median absolute deviation
+    profile: per line in scan order (with ``image_order_lines``, top to bottom as the
+             lines lie: a mirrored window's runs backwards in time), the median of F and
+             the median absolute deviation
              around it (and of the flow current -> next with three frames), in 1/100 of
              the frame width, with tm and r * tm: resampled to `LINES` lines, so the same
              weights serve any frame size; with ``detrend_lines`` each median profile
@@ -96,6 +98,8 @@ class LineProfileUnroll(nn.Module):
         # the net reads each sample's lines in scan order (a bottom-to-top scan upwards;
         # a batch of mirrored windows holds both)
         upward = time_map[:, 0, 0, 0] > time_map[:, 0, -1, 0]  # (B,)
+        if self.options.image_order_lines:
+            upward = torch.zeros_like(upward)
         frames = _where(upward, frames.flip(-2), frames)
         time_map = _where(upward, time_map.flip(-2), time_map)
         current = frames[:, 1]

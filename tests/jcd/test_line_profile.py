@@ -230,3 +230,29 @@ def test_a_batch_of_mixed_scan_directions_is_each_read_in_its_own_order():
             got = both[key][0][i] if key == "displacements" else both[key][i]
             want = alone[i][key][0][0] if key == "displacements" else alone[i][key][0]
             assert torch.allclose(got, want, atol=1e-5), (i, key)
+
+
+def test_image_order_lines_reads_a_mirrored_window_backwards_in_time():
+    """Read in scan order, an up-down mirrored window is corrected as the mirror of the
+    original's correction; with ``image_order_lines`` it is read top to bottom as it lies
+    (its profile runs backwards in time), so not; a downward scan reads the same."""
+    from jcd.line_profile import _flip_y
+
+    frames = smooth_pan(1, 48, 48, 2)
+    _, tm = inputs(1, 48, 48)
+    mirrored, tm_up = frames.flip(-2), tm.flip(-2)
+    fields = {}
+    for image_order in (False, True):
+        model = build_model(
+            JCDConfig(width=0.25, single_warp=True),
+            CorrectorConfig(base="line_profile", image_order_lines=image_order),
+        )
+        torch.manual_seed(0)
+        torch.nn.init.normal_(model.head.weight, std=1.0)
+        with torch.no_grad():
+            down = model(frames, tm, torch.ones(1))["line_correction"]
+            up = model(mirrored, tm_up, torch.ones(1))["line_correction"]
+        fields[image_order] = (down, _flip_y(up.flip(-1)))
+    assert torch.allclose(*fields[False], atol=1e-5)  # the mirror of the original's
+    assert not torch.allclose(*fields[True], atol=1e-3)  # read backwards: another one
+    assert torch.allclose(fields[False][0], fields[True][0], atol=1e-6)  # downward: same

@@ -1,11 +1,12 @@
 """Static meshes gathered into one shape per material (no drjit).
 
-A street's cost follows its count of shapes more than its geometry: each shape is a
-target of the kernel's surface-interaction dispatch and of its BSDF's
+Each shape is a target of the kernel's surface-interaction dispatch and of its BSDF's
 (benchmarks/HISTORY.md: per-wall rectangles cost 1.48x a pair; sharing one BSDF among
 many shapes by reference saved nothing).  So every static mesh goes through
 `StaticBatch.add` and the street gets one mesh shape per material: trees' wood and
-leaves, cars' glass and tyres, fences, railings, bollards, the blocks' boxes and roofs.
+leaves, cars' glass and tyres, fences, railings, bollards, the blocks' boxes and roofs
+(109-124 shapes a default street became 62-83; its frames render 10-11 % faster, though
+whole `rssim generate` runs gained nothing above the VM's drift, benchmarks/README.md).
 
 Materials that differ only in one RGB colour (car paints, fence woods, block colours)
 share a shape too: the colours go into a float palette (an EXR, one texel per part) that

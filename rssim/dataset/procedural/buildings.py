@@ -18,9 +18,8 @@ import trimesh
 from . import assets as A
 from . import meshes as S
 from . import scenery
+from .batching import FLAT, IDENTITY
 from .snippets import SIDEWALK, STOREY, diffuse, draw, pose, rot_y, shape, static, textured
-
-IDENTITY = static(np.eye(4))
 
 #: roof colours (linear RGB): clay tiles, weathered tiles, slate, zinc
 ROOFS = ([0.28, 0.09, 0.05], [0.20, 0.11, 0.08], [0.09, 0.09, 0.1], [0.32, 0.33, 0.34])
@@ -84,14 +83,13 @@ class Batches:
 
     def emit(self, street) -> None:
         """One flat-shaded OBJ shape per material, in the order the materials came."""
-        flat = '<boolean name="face_normals" value="true"/>'
         for k, (texture, quads) in enumerate(self.walls.items()):
             verts = np.concatenate([q for q, _ in quads])
             base = 4 * np.arange(len(quads))[:, None]
             faces = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]], 1).reshape(-1, 3)
             mesh = trimesh.Trimesh(verts, faces, process=False)
             mesh.visual = trimesh.visual.TextureVisuals(uv=np.concatenate([u for _, u in quads]))
-            extra = street.mesh(f"walls_{k}.obj", mesh) + flat
+            extra = street.mesh(f"walls_{k}.obj", mesh) + FLAT
             street.shapes.append(shape("obj", IDENTITY, textured(texture), extra=extra))
         for k, (colour, meshes) in enumerate(self.solids.items()):
             street.static.add(S.merge(meshes), diffuse(colour), True, f"blocks_{k}.obj")

@@ -16,8 +16,6 @@ from . import meshes as S
 from . import snippets as X
 from .palette import CAR_PAINT, STREET_PAINT, pick
 
-IDENTITY = X.static(np.eye(4))
-
 
 def _mesh_shape(street, name: str, mesh, bsdf: str) -> None:
     """A static mesh: into the street's batch, one shape per material (`batching`)."""

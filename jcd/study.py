@@ -6,14 +6,16 @@ Steps, each resumable (a killed study continues where it stopped with ``--resume
    jcd imports nothing from rssim) with the same seed, scenes and size, into
    ``DIR/data/<recipe>-<hash>`` (identical commands share a folder; rssim itself resumes
    an interrupted generation byte-identically).
-2. **Training**: ``DIR/arms/<arm>/`` is a `jcd train` run folder (its config.toml is the
-   config used): same model, steps and seed for every arm; the cosine schedule spans the
-   steps.  A finetune arm starts from its base arm's weights.  Finished arms keep
-   ``weights.pt`` (model only, half precision).
-3. **Scoring**: every arm on every test set with `jcd.evaluate.evaluate` (the published
-   protocol; two-frame windows for single-warp models) into ``DIR/scores/<arm>/<test>/``.
-4. **Report** (`jcd.study_report`): results.md, results.csv, bars.png, curves.png,
-   sheets/<test>.png.
+2. **Training**: ``DIR/arms/<run>/`` is a `jcd train` run folder (its config.toml is the
+   config used): same model, steps and seeds for every arm; the cosine schedule spans the
+   steps.  A run is an arm trained with one of ``[study] seeds``: ``<arm>`` for the
+   study's ``seed``, ``<arm>__seed<k>`` for another.  A finetune arm starts from its base
+   arm's weights of the same seed.  Finished runs keep ``weights.pt`` (model only, half
+   precision).
+3. **Scoring**: every run on every test set with `jcd.evaluate.evaluate` (the published
+   protocol; two-frame windows for single-warp models) into ``DIR/scores/<run>/<test>/``.
+4. **Report** (`jcd.study_report`): results.md (over several seeds: mean and range),
+   results.csv (a row per seed), bars.png, curves.png, sheets/<test>.png.
 
 ``DIR/study.toml`` is the study config as given; a second study into the same folder with
 another config is refused unless it is the same config (--resume), a config that only adds
@@ -23,6 +25,7 @@ arms or test sets to it (--resume: the new arms are trained and scored, the rest
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -177,15 +180,30 @@ class Study:
         """The arms that are rows of the tables (not the data-only ones)."""
         return [a for a in self.cfg.arms if a.trained]
 
-    def arm_folder(self, arm: Arm) -> Path:
-        return self.out / "arms" / arm.name
+    @property
+    def seeds(self) -> tuple[int, ...]:
+        """The training seeds of every learned arm, the first the one sheets show."""
+        return self.cfg.study.train_seeds
+
+    def run_name(self, arm: Arm, seed: int) -> str:
+        """The arm trained with ``seed``: its folder under arms/ and scores/ (the study's
+        own seed keeps the arm's name, so a study that gained seeds keeps its runs)."""
+        return arm.name if seed == self.cfg.study.seed else f"{arm.name}__seed{seed}"
+
+    def arm_folder(self, arm: Arm, seed: int | None = None) -> Path:
+        """``seed`` None: the first training seed."""
+        return self.out / "arms" / self.run_name(arm, self.seeds[0] if seed is None else seed)
 
     def train_arm(
-        self, arm: Arm, steps: int, folder: Path, corrector_overrides: dict | None = None
+        self,
+        arm: Arm,
+        steps: int,
+        folder: Path,
+        seed: int,
+        corrector_overrides: dict | None = None,
     ) -> Path:
-        """Train ``arm`` for ``steps`` into ``folder`` (resuming a partial run); returns weights.pt."""
-        import dataclasses
-
+        """Train ``arm`` with ``seed`` for ``steps`` into ``folder`` (resuming a partial
+        run); returns weights.pt."""
         from . import checkpoint
         from .data import RSCDWindows, scan
         from .train import train
@@ -201,16 +219,14 @@ class Study:
         )
         per_epoch = max(1, windows // t.data.batch_size)
         init = (
-            str(self.arm_folder(self.cfg.arm(arm.base)) / "weights.pt")
+            str(self.arm_folder(self.cfg.arm(arm.base), seed) / "weights.pt")
             if arm.kind == "finetune"
             else ""
         )
         cfg = with_data(
             t, self.sources(arm), self.train_split(arm), math.ceil(steps / per_epoch), init
         )
-        cfg = dataclasses.replace(
-            cfg, train=dataclasses.replace(cfg.train, seed=self.cfg.study.seed)
-        )
+        cfg = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, seed=seed))
         if corrector_overrides:
             corrector = dataclasses.replace(cfg.corrector, **corrector_overrides)
             cfg = dataclasses.replace(cfg, corrector=corrector)
@@ -266,15 +282,15 @@ class Study:
         """Frames per window of every arm (the classical one is scored alike)."""
         return 2 if self.cfg.training.model.single_warp else 3
 
-    def score(self, arm_name: str, weights: Path | None, target: TestTarget) -> dict:
+    def score(self, run_name: str, weights: Path | None, target: TestTarget) -> dict:
         """``weights`` None: the classical arm, with the target's readout ratio."""
         from .evaluate import evaluate
 
-        folder = self.out / "scores" / arm_name / target.name
+        folder = self.out / "scores" / run_name / target.name
         done = folder / "summary.json"
         if done.is_file():
             return json.loads(done.read_text())
-        self.log(f"study: scoring {arm_name} on {target.name}")
+        self.log(f"study: scoring {run_name} on {target.name}")
         summary = evaluate(
             weights,
             target.root,
@@ -298,26 +314,36 @@ class Study:
             if arm.kind in GENERATED:
                 self.ensure_data(arm)
                 self.check_splits(arm)
-        weights: dict[str, Path | None] = {}
-        for arm in self.scored_arms:
-            weights[arm.name] = (
-                None
-                if arm.kind == "classical"
-                else self.train_arm(arm, self.cfg.steps_of(arm), self.arm_folder(arm))
-            )
+        # (arm, seed) -> weights; the classical arm has no seed and no weights
+        weights: dict[tuple[str, int | None], Path | None] = {}
+        for seed in self.seeds:  # seed by seed: a short study answers for one seed first
+            for arm in self.scored_arms:
+                if arm.kind == "classical":
+                    weights[(arm.name, None)] = None
+                    continue
+                folder = self.arm_folder(arm, seed)
+                weights[(arm.name, seed)] = self.train_arm(
+                    arm, self.cfg.steps_of(arm), folder, seed
+                )
         ablation = None
         if self.cfg.study.identity_ablation_steps:
             first = self.scored_arms[0]
             ablation = self.out / "arms" / f"{first.name}__default_init"
             self.train_arm(
-                first, self.cfg.study.identity_ablation_steps, ablation, {"base": "published"}
+                first,
+                self.cfg.study.identity_ablation_steps,
+                ablation,
+                self.seeds[0],
+                {"base": "published"},
             )
-        scores = {
-            (a, t.name): self.score(a, w, t)
-            for a, w in weights.items()
+        runs = {
+            (a, seed, t.name): self.score(
+                a if seed is None else self.run_name(self.cfg.arm(a), seed), w, t
+            )
+            for (a, seed), w in weights.items()
             for t in self.test_targets()
         }
-        return write_report(self, scores, ablation)
+        return write_report(self, runs, ablation)
 
 
 def readout_ratio_of(dataset: Path) -> float:
@@ -333,14 +359,22 @@ def readout_ratio_of(dataset: Path) -> float:
 
 def growth_refused(held_path: Path, new: StudyConfig) -> str:
     """Why the study held in ``held_path`` cannot be continued as ``new`` ("" when it can).
-    It can when ``new`` only adds arms or test sets: everything the held study made (data,
+    It can when ``new`` only adds arms, seeds or test sets: everything the held study made (data,
     arm folders, scores, all keyed by name or recipe) then stays what ``new`` would make."""
     try:
         held = load_study(held_path)
     except ConfigError as e:
         return f"its study.toml no longer loads: {e}"
+    if not set(held.study.train_seeds) <= set(new.study.train_seeds):
+        return "[study] seeds lost a seed"
     for section in ("study", "generate", "training"):
-        if getattr(held, section) != getattr(new, section):
+        if section == "study":  # seeds may grow (above)
+            same = dataclasses.replace(held.study, seeds=()) == dataclasses.replace(
+                new.study, seeds=()
+            )
+        else:
+            same = getattr(held, section) == getattr(new, section)
+        if not same:
             table = (
                 "[model], [loss], [data] or [train]" if section == "training" else f"[{section}]"
             )

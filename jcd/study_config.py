@@ -1,9 +1,12 @@
 """The schema of `jcd study` configs (TOML or YAML); unknown keys and bad values are errors.
 
-    [study]     seed (generation and training), steps (per arm, > 0), identity_ablation_steps
-                (train the first arm, whose corrector base is "identity", this many steps as
-                the published model from PyTorch's default init as well, to show what
-                starting at the identity does; 0: off)
+    [study]     seed (generation, and training unless seeds is set), seeds (the training
+                seeds of every learned arm, e.g. [7, 8, 9]: each arm is trained once per
+                seed on the same data and the tables give the mean and the range; empty:
+                [seed]), steps (per arm, > 0), identity_ablation_steps (train the first arm,
+                whose corrector base is "identity", this many steps as the published model
+                from PyTorch's default init as well, to show what starting at the identity
+                does; 0: off)
     [generate]  how generated arms are made (``rssim generate`` / ``rssim synth-rowcopy``
                 flags): sequences, frames, size [W, H], spp, splits (e.g.
                 "train:10,test:2"), config (an rssim generate config file, or "")
@@ -66,6 +69,12 @@ class StudySettings:
     seed: int = 7
     steps: int = 1000
     identity_ablation_steps: int = 0
+    #: training seeds of every learned arm (empty: ``seed`` alone); the data keeps ``seed``
+    seeds: tuple[int, ...] = ()
+
+    @property
+    def train_seeds(self) -> tuple[int, ...]:
+        return self.seeds or (self.seed,)
 
 
 @dataclass(frozen=True)
@@ -199,6 +208,8 @@ def validate(cfg: StudyConfig, where: str) -> None:
         )
     if s.identity_ablation_steps < 0:
         raise ConfigError(f"{where}: [study] identity_ablation_steps must be >= 0")
+    if len(set(s.seeds)) != len(s.seeds) or any(k < 0 for k in s.seeds):
+        raise ConfigError(f"{where}: [study] seeds must be distinct and >= 0, got {list(s.seeds)}")
     if g.sequences < 1 or g.frames < 3 or g.spp < 1 or any(v < 16 for v in g.size):
         raise ConfigError(
             f"{where}: [generate] needs sequences >= 1, frames >= 3, spp >= 1 and a size of at "

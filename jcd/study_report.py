@@ -3,13 +3,18 @@
 * ``results.md``: one table per metric (PSNR dB, SSIM, LPIPS when its weights are local),
   rows the arms and the identity (input vs target), columns the test sets; then, for
   each arm, what it loses off its own recipe (mean over the other generated/dataset test
-  sets of its PSNR drop relative to that set's own arm).
-* ``results.csv``: one row per (arm, test set) with frames and every metric.
-* ``bars.png``: PSNR per test set, one bar per arm and the identity.
-* ``curves.png``: training PSNR against step of every arm (and of the identity-init
+  sets of its PSNR drop relative to that set's own arm).  Trained over several seeds, a
+  learned arm's cell is the mean over its seeds and, in brackets, their range (max - min):
+  a difference between two arms is only worth calling when it exceeds both ranges.
+* ``results.csv``: one row per (arm, seed, test set) with frames and every metric; over
+  several seeds also a ``mean`` row per (arm, test set) (the identity, the oracle and the
+  classical arm have no seed).
+* ``bars.png``: PSNR per test set, one bar per arm (its seeds' mean, the range as an
+  error bar) and the identity.
+* ``curves.png``: training PSNR against step of every run (and of the identity-init
   ablation when the study has one).
 * ``sheets/<test>.png``: the first scored frame of each test set: input, each arm's
-  output, target.
+  output (its first seed), target.
 """
 
 from __future__ import annotations
@@ -29,18 +34,64 @@ def _fmt(v, digits: int) -> str:
     return "inf" if math.isinf(v) else f"{v:.{digits}f}"
 
 
-def write_report(study, scores: dict, ablation: Path | None) -> Path:
+SEEDED = ("psnr", "ssim", "lpips", "gap_share")
+
+
+def over_seeds(runs: list[dict]) -> dict:
+    """One arm's summaries on one test set, one per seed -> the first with each metric of
+    `SEEDED` the seeds' mean, and ``<metric>_min`` / ``_max`` / ``_range`` and ``seeds``
+    added."""
+    out = dict(runs[0], seeds=len(runs))
+    for key in SEEDED:
+        vals = [r.get(key) for r in runs]
+        if any(v is None for v in vals):
+            out.update({key: None, f"{key}_range": None})
+            continue
+        x = np.array(vals, dtype=np.float64)
+        out.update(
+            {
+                key: float(x.mean()),
+                f"{key}_min": float(x.min()),
+                f"{key}_max": float(x.max()),
+                f"{key}_range": float(x.max() - x.min()),
+            }
+        )
+    return out
+
+
+def _cell(s: dict, key: str, digits: int, scale: float = 1.0, unit: str = "") -> str:
+    """A table cell: the value, and over several seeds its range in brackets."""
+    v = s.get(key)
+    if v is None:
+        return "n/a"
+    text = _fmt(scale * v, digits) + unit
+    if s.get("seeds", 1) > 1 and s.get(f"{key}_range") is not None:
+        text += f" ({_fmt(scale * s[f'{key}_range'], digits)})"
+    return text
+
+
+def write_report(study, runs: dict, ablation: Path | None) -> Path:
+    """``runs``: (arm, seed, test) -> summary (`jcd.evaluate.evaluate`); seed None for the
+    classical arm."""
     out = study.out
     arms = [a.name for a in study.scored_arms]
     tests = study.test_targets()
+    seeds_of = {a: sorted({k for (b, k, _) in runs if b == a}, key=str) for a in arms}
+    scores = {
+        (a, t.name): over_seeds([runs[(a, k, t.name)] for k in seeds_of[a]])
+        for a in arms
+        for t in tests
+    }
+    several = len(study.seeds) > 1
     with open(out / "results.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["arm", "test", "frames", "psnr", "ssim", "lpips"])
+        w.writerow(["arm", "seed", "test", "frames", "psnr", "ssim", "lpips"])
         for t in tests:
             s = scores[(arms[0], t.name)]
             w.writerow(
                 [
                     "identity",
+                    "",
                     t.name,
                     s["frames"],
                     s["input_psnr"],
@@ -49,16 +100,43 @@ def write_report(study, scores: dict, ablation: Path | None) -> Path:
                 ]
             )
             w.writerow(
-                ["oracle", t.name, s["frames"], s.get("oracle_psnr"), s.get("oracle_ssim"), None]
+                [
+                    "oracle",
+                    "",
+                    t.name,
+                    s["frames"],
+                    s.get("oracle_psnr"),
+                    s.get("oracle_ssim"),
+                    None,
+                ]
             )
             for a in arms:
-                s = scores[(a, t.name)]
-                w.writerow([a, t.name, s["frames"], s["psnr"], s["ssim"], s["lpips"]])
+                rows = [(k, runs[(a, k, t.name)]) for k in seeds_of[a]]
+                if several and seeds_of[a] != [None]:
+                    rows.append(("mean", scores[(a, t.name)]))
+                for k, s in rows:
+                    w.writerow(
+                        [
+                            a,
+                            "" if k is None else k,
+                            t.name,
+                            s["frames"],
+                            s["psnr"],
+                            s["ssim"],
+                            s["lpips"],
+                        ]
+                    )
+    seed_text = (
+        f"seeds {', '.join(map(str, study.seeds))} (each cell: the mean over the seeds and, "
+        "in brackets, their range)"
+        if several
+        else f"seed {study.seeds[0]}"
+    )
     lines = [
         "# Study results",
         "",
         f"Every arm: the same model ({_model_line(study)}), {study.cfg.study.steps} steps (finetune arms: "
-        f"their own), seed {study.cfg.study.seed}.  Scored with the published protocol (jcd test).",
+        f"their own), {seed_text}.  Scored with the published protocol (jcd test).",
         "",
         *_own_tables(study),
     ]
@@ -89,7 +167,7 @@ def write_report(study, scores: dict, ablation: Path | None) -> Path:
         for a in arms:
             lines.append(
                 f"| {a} | "
-                + " | ".join(_fmt(scores[(a, t.name)][key], digits) for t in tests)
+                + " | ".join(_cell(scores[(a, t.name)], key, digits) for t in tests)
                 + " |"
             )
         lines.append("")
@@ -104,10 +182,9 @@ def write_report(study, scores: dict, ablation: Path | None) -> Path:
         "|---|" + "---|" * len(tests),
     ]
     for a in arms:
-        shares = [scores[(a, t.name)].get("gap_share") for t in tests]
         lines.append(
             f"| {a} | "
-            + " | ".join("n/a" if v is None else f"{100 * v:.0f} %" for v in shares)
+            + " | ".join(_cell(scores[(a, t.name)], "gap_share", 0, 100, " %") for t in tests)
             + " |"
         )
     lines.append("")
@@ -176,7 +253,25 @@ def _bars(scores, arms, tests, path: Path) -> None:
             ]
             for t in tests
         ]
-        ax.bar(np.arange(len(tests)) + (i - (len(rows) - 1) / 2) * width, vals, width, label=r)
+        # over seeds: from the lowest seed's score to the highest
+        spread = np.array(
+            [
+                [0.0, 0.0]
+                if r == "identity" or scores[(r, t.name)].get("psnr_range") is None
+                else [
+                    scores[(r, t.name)]["psnr"] - scores[(r, t.name)]["psnr_min"],
+                    scores[(r, t.name)]["psnr_max"] - scores[(r, t.name)]["psnr"],
+                ]
+                for t in tests
+            ]
+        ).T
+        ax.bar(
+            np.arange(len(tests)) + (i - (len(rows) - 1) / 2) * width,
+            vals,
+            width,
+            yerr=spread if spread.any() else None,
+            label=r,
+        )
     ax.set_xticks(np.arange(len(tests)), [t.name for t in tests])
     ax.set_ylabel("PSNR (dB)")
     lo = min(scores[(arms[0], t.name)]["input_psnr"] for t in tests)
@@ -191,7 +286,12 @@ def _bars(scores, arms, tests, path: Path) -> None:
 def _curves(study, ablation: Path | None, path: Path) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 3.4), dpi=100)
-    runs = [(a.name, study.arm_folder(a)) for a in study.scored_arms if a.kind != "classical"]
+    runs = [
+        (study.run_name(a, k), study.arm_folder(a, k))
+        for a in study.scored_arms
+        if a.kind != "classical"
+        for k in study.seeds
+    ]
     if ablation is not None:
         runs.append((f"{study.cfg.arms[0].name}, default init", ablation))
     for name, folder in runs:

@@ -412,6 +412,18 @@ def test_study_profiles_parse():
     t = cfg.training_of(line)
     assert t.corrector.base == "line_profile" and t.data.crop == (240, 320) and t.data.mirror
     assert t.train.lr == 1e-3 and cfg.training.train.lr == 3e-4  # the shared table keeps its own
+    # the one-arm, three-seed profile trains exactly that arm on the same data
+    seeded = load_study(ROOT / "configs" / "study" / "cpu_line_profile.toml")
+    assert seeded.study.train_seeds == (7, 8, 9) and seeded.generate == cfg.generate
+    own = seeded.training_of(seeded.arm("line_profile"))
+    for section in ("model", "corrector", "loss"):
+        assert getattr(own, section) == getattr(t, section), section
+    keys = ("crop", "batch_size", "mirror", "cache")
+    assert [getattr(own.data, k) for k in keys] == [getattr(t.data, k) for k in keys]
+    keys = ("lr", "lr_min", "warmup_steps", "grad_clip", "device")
+    assert [getattr(own.train, k) for k in keys] == [getattr(t.train, k) for k in keys]
+    assert seeded.steps_of(seeded.arm("line_profile")) == cfg.steps_of(line)
+    assert seeded.arm("fastec_like") == cfg.arm("fastec_like")
 
 
 def test_checkpoints_of_the_pre_published_architecture_are_refused(tmp_path, capsys):
@@ -613,3 +625,92 @@ def test_a_study_with_nothing_to_score_on_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no test set to score on" in err[0], err
     assert not (tmp_path / "o").exists()
+
+
+SEEDED_STUDY = """
+[study]
+seed = 3
+steps = 2
+seeds = {seeds}
+
+[model]
+width = 0.25
+single_warp = true
+
+[corrector]
+base = "identity"
+
+[loss]
+perceptual_weight = 0.0
+
+[data]
+crop = [32, 32]
+batch_size = 1
+
+[train]
+lr = 1e-2
+checkpoint_every = 1
+log_every = 1
+device = "cpu"
+
+[[arms]]
+name = "pairs"
+kind = "dataset"
+root = "{pairs}"
+layout = "pairs"
+trained = false
+
+[[arms]]
+name = "classical"
+kind = "classical"
+
+[[arms]]
+name = "learned"
+kind = "mixture"
+parts = ["pairs"]
+weights = [1.0]
+"""
+
+
+@pytest.mark.slow
+def test_a_study_over_seeds_reports_mean_and_range_and_grows_by_seeds(tmp_path, capsys):
+    """#38: [study] seeds trains every learned arm once per seed on the same data; the
+    seeds give different weights, results.md shows each arm's mean and range, results.csv a
+    row per seed and their mean; --resume with another seed trains only the new runs."""
+    pairs = make_pairs(tmp_path / "pairs")
+    config = tmp_path / "study.toml"
+    config.write_text(SEEDED_STUDY.format(seeds="[3, 4]", pairs=pairs))
+    out = tmp_path / "s"
+    assert main(["study", str(config), "--out", str(out)]) == 0
+    arms = out / "arms"
+    assert sorted(p.name for p in arms.iterdir() if p.is_dir()) == ["learned", "learned__seed4"]
+    a = checkpoint.load(arms / "learned" / "weights.pt")["model"]
+    b = checkpoint.load(arms / "learned__seed4" / "weights.pt")["model"]
+    assert any(not torch.equal(a[k], b[k]) for k in a), "the seeds trained the same weights"
+
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    learned = {r["seed"]: float(r["psnr"]) for r in rows if r["arm"] == "learned"}
+    assert set(learned) == {"3", "4", "mean"}
+    assert learned["3"] != learned["4"]
+    assert learned["mean"] == pytest.approx((learned["3"] + learned["4"]) / 2)
+    assert [r["seed"] for r in rows if r["arm"] == "classical"] == [""]  # no seed, one row
+    table = (out / "results.md").read_text()
+    assert "seeds 3, 4 (each cell: the mean over the seeds" in table
+    spread = abs(learned["3"] - learned["4"])
+    assert f"| learned | {learned['mean']:.2f} ({spread:.2f}) |" in table
+
+    # a third seed, by --resume: the two held runs are kept, one more is trained
+    capsys.readouterr()
+    config.write_text(SEEDED_STUDY.format(seeds="[3, 4, 5]", pairs=pairs))
+    assert main(["study", str(config), "--out", str(out), "--resume"]) == 0
+    trained = [line for line in capsys.readouterr().out.splitlines() if "training" in line]
+    assert trained == ["study: training learned__seed5 (2 steps)"], trained
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    assert {r["seed"] for r in rows if r["arm"] == "learned"} == {"3", "4", "5", "mean"}
+    # losing a seed is another study
+    config.write_text(SEEDED_STUDY.format(seeds="[4, 5]", pairs=pairs))
+    assert main(["study", str(config), "--out", str(out), "--resume"]) == 2
+    assert "seeds lost a seed" in capsys.readouterr().err
+    config.write_text(SEEDED_STUDY.format(seeds="[4, 4]", pairs=pairs))
+    assert main(["study", str(config), "--out", str(tmp_path / "t")]) == 2
+    assert "seeds must be distinct" in capsys.readouterr().err

@@ -96,3 +96,50 @@ def test_a_batched_street_renders_the_unmerged_image_and_ground_truth(seed, tmp_
     depth = [read_gt(g / "depth" / "00000.exr", "depth") for g in gt.values()]
     same = np.isclose(depth[0], depth[1], rtol=1e-4) | (np.isinf(depth[0]) & np.isinf(depth[1]))
     assert same.mean() > 0.99
+
+
+def test_frames_after_the_first_replay_the_first_frames_kernels(tmp_path, variant, monkeypatch):
+    """#36 item 2: every frame-dependent value reaches the render and ground-truth kernels
+    as an opaque variable, so a sequence's frames after the first compile nothing new:
+    drjit's kernel cache replays the first frame's kernels (only the Python trace is
+    repeated).  And the cached kernels give the same bytes as kernels compiled afresh for
+    every frame (the cache flushed before each)."""
+    import drjit as dr
+
+    from rssim import render_job
+    from rssim.dataset.procedural.street import write_street
+
+    if not dr.is_jit_v(__import__("mitsuba").Float):
+        pytest.skip("the kernel cache is the JIT variants'")
+    merged, _ = _streets(4, width=48, height=32, max_depth=2)  # movers included
+    xml = write_street(merged, tmp_path / "street")
+    real = render_job._render_frame
+    kernels: list[set[str]] = []
+
+    def traced(*args, flush=False):
+        if flush:
+            dr.flush_kernel_cache()
+        dr.kernel_history()  # read = cleared: this frame's launches only from here
+        real(*args)
+        jit = [e for e in dr.kernel_history() if e["type"] == dr.KernelType.JIT]
+        kernels.append({e["hash"] for e in jit})
+
+    argv = ["render", str(xml), "--frames", "3", "--spp", "2", "--gt", "all", "--no-progress"]
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        monkeypatch.setattr(render_job, "_render_frame", traced)
+        assert main(argv + ["--out", str(tmp_path / "cached")]) == 0
+        cached, kernels = kernels, []
+        monkeypatch.setattr(render_job, "_render_frame", lambda *a: traced(*a, flush=True))
+        assert main(argv + ["--out", str(tmp_path / "fresh")]) == 0
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+        dr.kernel_history()
+    assert len(cached) == 3 and len(cached[0]) > 3
+    for k in (1, 2):
+        assert cached[k] and cached[k] <= cached[0], f"frame {k} compiled {cached[k] - cached[0]}"
+    images = sorted(p.relative_to(tmp_path / "cached") for p in (tmp_path / "cached").rglob("*"))
+    images = [p for p in images if p.suffix in (".exr", ".png") and "preview" not in str(p)]
+    assert len(images) > 6
+    for p in images:
+        assert (tmp_path / "cached" / p).read_bytes() == (tmp_path / "fresh" / p).read_bytes(), p

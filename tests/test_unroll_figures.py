@@ -4,6 +4,7 @@ line y is read at tm(y) frame periods from the middle line (r = 1)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -117,3 +118,43 @@ def test_the_shake_fit_finds_the_factor_that_reads_the_pairs_share():
     assert fitted.ego.sway == base.ego.sway  # only the shake moves
     _, rounds = fit_shake(base, 0.05, probe(lambda f: 0.3 + 0.1 * f))
     assert rounds[-1]["shake_factor"] == 0.0 and len(rounds) <= 5
+
+
+def test_where_no_shake_reaches_the_share_the_swings_go_with_the_motion_kept():
+    """#38 lever 1: a probe whose share stays above the pairs' at no shake at all; the
+    stage then scales the swings (sway, suspension) by a second factor in [0, 1], each
+    round through ``keep_motion``, and lands within the tolerance; a probe the shake
+    alone satisfies never reaches the swings."""
+    from rssim.dataset.config import GenerateConfig
+    from rssim.dataset.measure.shake_fit import SHARE_TOLERANCE, SWING_FIELDS, shake_stage
+
+    base = GenerateConfig()
+    kept = []
+
+    def keep_motion(cfg):  # stands for rescaling every speed to the motion before
+        kept.append(cfg.ego.sway[1] / base.ego.sway[1])
+        return dataclasses.replace(
+            cfg, ego=dataclasses.replace(cfg.ego, pan_rate=tuple(2 * v for v in cfg.ego.pan_rate))
+        )
+
+    def probe(cfg):
+        shake = cfg.ego.tremor[1] / base.ego.tremor[1]
+        swing = cfg.ego.sway[1] / base.ego.sway[1]
+        if swing < 1:  # every swing round's config went through keep_motion
+            assert cfg.ego.pan_rate[1] == 2 * base.ego.pan_rate[1]
+        return {"per_line_share": 0.02 + 0.2 * swing + 0.1 * shake, "oracle_gain_db": 3.0}
+
+    fitted, entry = shake_stage(base, 0.10, probe, keep_motion)
+    assert entry["rounds"][-1]["shake_factor"] == 0.0
+    last = entry["swing_rounds"][-1]
+    assert abs(last["per_line_share"] - 0.10) <= SHARE_TOLERANCE
+    assert 0 < last["swing_factor"] < 1 and kept
+    for f in SWING_FIELDS:
+        assert getattr(fitted.ego, f)[1] == pytest.approx(
+            getattr(base.ego, f)[1] * last["swing_factor"], rel=1e-3
+        )
+    assert fitted.ego.pan_rate[1] == 2 * base.ego.pan_rate[1]  # the motion kept
+    assert entry["fields"]["sway"] == list(fitted.ego.sway)
+    # the shake alone reaches 0.2: the swings are not touched
+    fitted, entry = shake_stage(base, 0.2, probe, keep_motion)
+    assert "swing_rounds" not in entry and fitted.ego.sway == base.ego.sway

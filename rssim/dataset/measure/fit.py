@@ -118,6 +118,20 @@ def fit_motion_scale(
     return scale, probes
 
 
+def keep_motion_of(config, seeds: tuple[int, ...] = tuple(range(16))):
+    """A function config -> that config with every speed rescaled (`fit_motion_scale`)
+    so that its ground-truth probes move as ``config``'s do (their median per-frame p95);
+    ``config``'s own probes are measured at the first call."""
+    held: list[float] = []
+
+    def keep(changed):
+        if not held:
+            held.append(float(np.median([p["p95"] for p in probe_motion(config, list(seeds))])))
+        return scaled_config(changed, fit_motion_scale(changed, held[0], list(seeds))[0])
+
+    return keep
+
+
 #: the shortest RS exposure the timing fit tries (s): below it no street motion blurs visibly
 MIN_EXPOSURE = 2.5e-4
 #: the smallest readout ratio the timing fit tries (a near-global shutter)
@@ -468,6 +482,7 @@ def calibrate(
                 fitted,
                 report["pairs"]["unroll"]["per_line_share"],
                 lambda c: probe_measure(c, 8, (320, 240), 3, 2)["unroll"],
+                keep_motion_of(fitted),
             )
         toml = config_toml(fitted, timing=True, tone=True)
     written = [out / "calibration.json", out / "calibration.png"]

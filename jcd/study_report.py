@@ -286,23 +286,29 @@ def _bars(scores, arms, tests, path: Path) -> None:
 def _curves(study, ablation: Path | None, path: Path) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 3.4), dpi=100)
+    learned = [a for a in study.scored_arms if a.kind != "classical"]
+    # one colour an arm; its seeds' runs share it (the first labelled with the arm)
     runs = [
-        (study.run_name(a, k), study.arm_folder(a, k))
-        for a in study.scored_arms
-        if a.kind != "classical"
-        for k in study.seeds
+        (a.name if j == 0 else None, f"C{i % 10}", "-", study.arm_folder(a, k))
+        for i, a in enumerate(learned)
+        for j, k in enumerate(study.seeds)
     ]
     if ablation is not None:
-        runs.append((f"{study.cfg.arms[0].name}, default init", ablation))
-    for name, folder in runs:
+        runs.append((f"{study.cfg.arms[0].name}, default init", "C0", "--", ablation))
+    for name, colour, style, folder in runs:
         rows = list(csv.DictReader(open(folder / "scalars.csv")))
         if rows:
             ax.plot(
                 [int(r["step"]) for r in rows],
                 [float(r["psnr"]) for r in rows],
                 label=name,
-                ls="--" if "default init" in name else "-",
+                color=colour,
+                ls=style,
+                lw=0.8,
+                alpha=0.8,
             )
+    if len(study.seeds) > 1:
+        ax.set_title(f"seeds {', '.join(map(str, study.seeds))}: one colour an arm", fontsize=9)
     ax.set_xlabel("step")
     ax.set_ylabel("training batch PSNR (dB)")
     ax.legend(fontsize=7)

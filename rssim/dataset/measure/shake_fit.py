@@ -102,8 +102,12 @@ def fit_swings(config, target_share: float, probe, keep_motion, rounds: int = 3)
     move as ``config``'s did (`calibrate --fit`: `fit.fit_motion_scale` to the median p95
     before the swings changed)."""
 
+    made: dict[float, object] = {1.0: config}  # keep_motion probes: each factor once
+
     def configure(factor: float):
-        return keep_motion(_scaled(config, SWING_FIELDS, factor)) if factor != 1 else config
+        if factor not in made:
+            made[factor] = keep_motion(_scaled(config, SWING_FIELDS, factor))
+        return made[factor]
 
     factor, history = _fit_factor(
         configure, target_share, probe, "swing_factor", SWING_BOUNDS, rounds

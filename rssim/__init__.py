@@ -17,4 +17,4 @@ checks the import graph):
   `rssim.cli`, which builds the parser from their table and dispatches.
 """
 
-__version__ = "0.7.0"  # the one home of the version (pyproject.toml reads it)
+__version__ = "0.8.0"  # the one home of the version (pyproject.toml reads it)

@@ -128,6 +128,33 @@ def test_draw_profiles_deterministic_and_in_range():
     assert a["rs"].misalign_px == (0.0, 0.0)
 
 
+def test_the_lens_blur_is_one_angle_at_every_frame_size():
+    """#36 item 6: the drawn PSF is in pixels of a 640-px frame, so a 320-px frame gets half
+    the sigma of its own pixels (the other draws unchanged); a 640-px image blurred and
+    area-halved is then much nearer the half-size image blurred by its drawn sigma than by
+    the 640-px sigma in its own pixels (what the 320x240 renders had)."""
+    from scipy.ndimage import gaussian_filter
+
+    from rssim.dataset.camera_pipeline import PSF_REFERENCE_WIDTH, lens_blur
+
+    full = draw_profiles({}, np.random.default_rng(5), width=PSF_REFERENCE_WIDTH)
+    half = draw_profiles({}, np.random.default_rng(5), width=PSF_REFERENCE_WIDTH // 2)
+    assert full["gs"].psf_px == pytest.approx(2 * half["gs"].psf_px) and full["gs"].psf_px > 0
+    assert dataclasses.replace(full["gs"], psf_px=0) == dataclasses.replace(half["gs"], psf_px=0)
+    rng = np.random.default_rng(0)
+    scene = gaussian_filter(rng.random((256, 256)), 1.5)[..., None]  # detail at every scale
+
+    def halve(x):
+        return x.reshape(x.shape[0] // 2, 2, x.shape[1] // 2, 2, -1).mean((1, 3))
+
+    big = halve(lens_blur(scene, full["gs"]))
+    small = lens_blur(halve(scene), half["gs"])
+    too_much = lens_blur(halve(scene), full["gs"])  # sigma in the small frame's own pixels
+    inner = (slice(8, -8), slice(8, -8))
+    off = lambda x: np.abs(big - x)[inner].mean()  # noqa: E731
+    assert off(small) < 0.4 * off(too_much)  # measured: 0.32
+
+
 @pytest.mark.parametrize(
     "section,needle",
     [

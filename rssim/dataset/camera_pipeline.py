@@ -61,8 +61,12 @@ misalign_deg = [0, 0.05], psf_px = [0.4, 0.8]}`` are ranges drawn per sequence
 blur (with the sensor's optical low-pass filter): a Gaussian point-spread function of
 that sigma on the linear image, one draw for both cameras of the rig.  Real frames are
 that soft: without it, rendered edges and textures alone measured 2 grey levels on the
-noise estimator, twice real footage's total.  ``noiseless()`` of a default profile (no noise, no CFA,
-sRGB) reproduces plain sRGB encoding.
+noise estimator, twice real footage's total.  The range is in pixels of a frame
+`PSF_REFERENCE_WIDTH` (640) px wide, the size it was matched at; a frame of another width
+gets the same lens, sigma x width / 640 of its own pixels, so a native 320x240 render
+keeps the fine detail of a 640x480 one measured at 320 px (spectrum slope -2.72 against
+-2.73; in its own pixels the blur read -3.18, benchmarks/HISTORY.md).  ``noiseless()``
+of a default profile (no noise, no CFA, sRGB) reproduces plain sRGB encoding.
 """
 
 from __future__ import annotations
@@ -84,6 +88,9 @@ CFA_PATTERNS = ("none", "RGGB", "BGGR", "GRBG", "GBRG")
 DEMOSAIC = ("malvar2004", "menon2007", "bilinear")
 RESPONSES = ("srgb", "gamma", "filmic")
 RANDOM_KEYS = ("gain", "read_noise", "gamma", "misalign_px", "misalign_deg", "psf_px")
+#: the frame width (px) the ``psf_px`` range is in: the lens blur is an angle, the same at
+#: every render size (640: the real footage it was matched to)
+PSF_REFERENCE_WIDTH = 640
 
 
 @dataclass(frozen=True)
@@ -261,12 +268,15 @@ def draw_profiles(
     section: dict,
     rng: np.random.Generator,
     exposures: tuple[float, float] = (DEFAULT_EXPOSURE_TIME, DEFAULT_GS_EXPOSURE_TIME),
+    width: int = PSF_REFERENCE_WIDTH,
 ) -> dict[str, CameraProfile]:
-    """Per-sequence profiles: the configured ones with the random ranges drawn.
+    """Per-sequence profiles: the configured ones with the random ranges drawn, for frames
+    ``width`` px wide.
 
     Gain and read noise are drawn per camera; gamma and the lens blur are shared (one
     response family, one lens design per rig); the misalignment applies to the GS camera
-    only.  The blur is drawn last, so the other draws are those of earlier versions.
+    only.  The blur is drawn last, so the other draws are those of earlier versions, and
+    drawn at `PSF_REFERENCE_WIDTH`: the profiles' ``psf_px`` is in pixels of ``width``.
     """
     profiles, ranges = camera_profiles(section, exposures)
     u = lambda k: float(rng.uniform(*ranges[k]))  # noqa: E731
@@ -283,7 +293,7 @@ def draw_profiles(
         misalign_px=(shift * math.cos(angle), shift * math.sin(angle)),
         misalign_deg=u("misalign_deg") * float(rng.choice([-1, 1])),
     )
-    psf = u("psf_px")
+    psf = u("psf_px") * width / PSF_REFERENCE_WIDTH
     out = {c: dataclasses.replace(p, psf_px=psf) for c, p in out.items()}
     return {c: p.validate(f"camera {c}") for c, p in out.items()}
 

@@ -96,7 +96,10 @@ def write_dataset_frames(task: SequenceTask, settings: GenerateSettings, scene, 
     layout = DatasetLayout(Path(task.out))
     rng = np.random.default_rng(np.random.SeedSequence([task.seed, 0xCA3E7A]))
     profiles = draw_profiles(
-        cfg.camera, rng, (cfg.render.exposure_time, cfg.render.gs_exposure_time)
+        cfg.camera,
+        rng,
+        (cfg.render.exposure_time, cfg.render.gs_exposure_time),
+        cfg.render.width,
     )
     gain = auto_exposure(read_exr(folder.image("gs_sharp", 0)), exposure_target(cfg.camera))
     timing = renderer.desc.sensor.timing

@@ -143,20 +143,8 @@ def test_train_init_loads_weights_not_optimiser(tmp_path):
     assert main(["train", "--config", str(other), "--out", str(tmp_path / "o")]) == 2
 
 
-TINY_STUDY = """
-[study]
-seed = 3
-steps = 3
-identity_ablation_steps = 2
-
-[generate]
-sequences = 2
-frames = 3
-size = [64, 48]
-spp = 2
-splits = "train:1,test:1"
-config = "{tiny}"
-
+#: the training tables of the tiny studies
+TINY_TRAINING = """
 [model]
 width = 0.25
 single_warp = true
@@ -176,7 +164,25 @@ lr = 1e-3
 checkpoint_every = 1
 log_every = 1
 device = "cpu"
+"""
 
+TINY_STUDY = (
+    """
+[study]
+seed = 3
+steps = 3
+identity_ablation_steps = 2
+
+[generate]
+sequences = 2
+frames = 3
+size = [64, 48]
+spp = 2
+splits = "train:1,test:1"
+config = "{tiny}"
+"""
+    + TINY_TRAINING
+    + """
 [[arms]]
 name = "rssim"
 kind = "rssim"
@@ -203,6 +209,7 @@ name = "pairs"
 root = "{pairs}"
 layout = "pairs"
 """
+)
 
 
 class Killed(Exception):
@@ -627,32 +634,15 @@ def test_a_study_with_nothing_to_score_on_is_refused(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
-SEEDED_STUDY = """
+SEEDED_STUDY = (
+    """
 [study]
 seed = 3
 steps = 2
 seeds = {seeds}
-
-[model]
-width = 0.25
-single_warp = true
-
-[corrector]
-base = "identity"
-
-[loss]
-perceptual_weight = 0.0
-
-[data]
-crop = [32, 32]
-batch_size = 1
-
-[train]
-lr = 1e-2
-checkpoint_every = 1
-log_every = 1
-device = "cpu"
-
+"""
+    + TINY_TRAINING.replace("lr = 1e-3", "lr = 1e-2")
+    + """
 [[arms]]
 name = "pairs"
 kind = "dataset"
@@ -670,6 +660,7 @@ kind = "mixture"
 parts = ["pairs"]
 weights = [1.0]
 """
+)
 
 
 @pytest.mark.slow

@@ -76,7 +76,8 @@ def write_report(study, runs: dict, ablation: Path | None) -> Path:
     out = study.out
     arms = [a.name for a in study.scored_arms]
     tests = study.test_targets()
-    seeds_of = {a: sorted({k for (b, k, _) in runs if b == a}, key=str) for a in arms}
+    # each arm's seeds in the config's order (the classical arm has one run, seed None)
+    seeds_of = {a: [k for k in (None, *study.seeds) if (a, k, tests[0].name) in runs] for a in arms}
     scores = {
         (a, t.name): over_seeds([runs[(a, k, t.name)] for k in seeds_of[a]])
         for a in arms

@@ -148,7 +148,8 @@ def test_where_no_shake_reaches_the_share_the_swings_go_with_the_motion_kept():
     assert entry["rounds"][-1]["shake_factor"] == 0.0
     last = entry["swing_rounds"][-1]
     assert abs(last["per_line_share"] - 0.10) <= SHARE_TOLERANCE
-    assert 0 < last["swing_factor"] < 1 and kept
+    assert 0 < last["swing_factor"] < 1
+    assert len(kept) == len(entry["swing_rounds"]) - 1  # each factor's motion rescaled once
     for f in SWING_FIELDS:
         assert getattr(fitted.ego, f)[1] == pytest.approx(
             getattr(base.ego, f)[1] * last["swing_factor"], rel=1e-3

@@ -57,9 +57,11 @@ def _fit_factor(configure, target_share: float, probe, key: str, bounds, rounds:
     docstring: secant steps from 1, halving or doubling first) -> (the closest round's
     factor, each round's {key, per_line_share, oracle_gain_db, unroll_gain_db})."""
     history: list[dict] = []
+    tried: list[float] = []  # unrounded: configure's own factors
     factor = 1.0
     for i in range(rounds + 1):
         got = probe(configure(factor))
+        tried.append(factor)
         history.append(
             {
                 key: round(factor, 4),
@@ -80,8 +82,10 @@ def _fit_factor(configure, target_share: float, probe, key: str, bounds, rounds:
         if new == factor:  # at a bound: this lever alone cannot reach the target
             break
         factor = new
-    best = min(history, key=lambda h: abs((h["per_line_share"] or 0.0) - target_share))
-    return best[key], history
+    best = min(
+        range(len(history)), key=lambda i: abs((history[i]["per_line_share"] or 0.0) - target_share)
+    )
+    return tried[best], history
 
 
 def fit_shake(config, target_share: float, probe, rounds: int = 4):

@@ -193,21 +193,6 @@ def test_an_error_in_an_included_file_names_where_it_was_included(tmp_path, caps
     assert f"included from {main_xml}:3: <include>" in err[0], err
 
 
-def test_no_ray_cluster_is_one_line(tmp_path, capsys, monkeypatch):
-    """#37: a --ray address with no Ray there printed Ray's log lines before rssim's."""
-    pytest.importorskip("ray")
-    from rssim_testing import ROOT
-
-    monkeypatch.delenv("RAY_ADDRESS", raising=False)
-    out = tmp_path / "d"
-    tiny = ROOT / "tests" / "data" / "tiny_generate.toml"
-    argv = ["generate", str(out), "--sequences", "1", "--config", str(tiny), "--ray", "auto"]
-    assert main(argv) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--ray auto: cannot connect" in err[0], err
-    assert not out.exists()
-
-
 def test_an_overwrite_of_a_folder_another_process_holds_is_one_line(tmp_path, capsys):
     """#37: two concurrent `rssim generate --overwrite` into one OUT: one died inside
     rmtree.  While the folder is held, the second overwrite is one line and removes nothing."""

@@ -195,6 +195,21 @@ def test_ray_local_two_workers_match_serial(reference, tmp_path):
     assert tree(tmp_path / "d") == files
 
 
+def test_no_ray_cluster_is_one_line(tmp_path, monkeypatch):
+    """#37: a --ray address with no Ray there printed Ray's log lines before rssim's.
+    Here, beside the tests that start local Ray clusters: ``--ray auto`` finds any cluster
+    running on the machine, so under ``make test`` (files per worker) it must not run while
+    another worker's cluster is up, and a subprocess keeps a driver that did connect from
+    taking the test worker down with that cluster."""
+    pytest.importorskip("ray")
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    out = tmp_path / "d"
+    p = gen(out, "--sequences", "1", "--ray", "auto", check=False)
+    err = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(err) == 1 and "--ray auto: cannot connect" in err[0], err
+    assert not out.exists()
+
+
 def test_python_api(tmp_path, variant):
     from rssim.dataset.config import load_config
     from rssim.dataset.generate import GenerateSettings, generate

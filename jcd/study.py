@@ -316,7 +316,7 @@ class Study:
                 self.check_splits(arm)
         # (arm, seed) -> weights; the classical arm has no seed and no weights
         weights: dict[tuple[str, int | None], Path | None] = {}
-        for seed in self.seeds:  # seed by seed: a short study answers for one seed first
+        for seed in self.seeds:  # seed by seed: a killed study has whole seeds trained
             for arm in self.scored_arms:
                 if arm.kind == "classical":
                     weights[(arm.name, None)] = None

@@ -242,6 +242,10 @@ def validate(cfg: StudyConfig, where: str) -> None:
         at = f"{where}: arms[{i}] ({a.name or 'unnamed'})"
         if not plain_name(a.name):
             raise ConfigError(f"{at}: name must be letters, digits, - and _, got {a.name!r}")
+        if "__" in a.name:  # the study names an arm's runs <arm>__seed<k> and <arm>__default_init
+            raise ConfigError(
+                f"{at}: name may not hold '__' (the study's run names), got {a.name!r}"
+            )
         if a.name in names:
             raise ConfigError(f"{at}: a second arm named {a.name!r}")
         if a.kind not in ARM_KINDS:

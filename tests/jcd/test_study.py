@@ -363,6 +363,7 @@ def test_resume_continues_a_study_that_only_gained_arms_or_test_sets(tmp_path, c
         (('kind = "classical"\n', 'kind = "classical"\nsequences = 2\n'), "for generated arms"),
         (('layout = "pairs"', 'layout = "pairs"\nsplit = "x"'), None),
         (('name = "pairs"', 'name = "../pairs"'), "name must be letters, digits"),
+        (('name = "geometry"', 'name = "geometry__seed4"'), "may not hold '__'"),
         (('splits = "train:1,test:1"', 'splits = "trainx:1,testy:1"'), "must name a train"),
         (
             ("weights = [1.0]\n", 'weights = [1.0]\nloader = { root = "x" }\n'),

@@ -52,6 +52,15 @@ def with_shake(config, factor: float):
     return _scaled(config, SHAKE_FIELDS, factor)
 
 
+def closest_round(history: list[dict], target_share: float) -> int:
+    """The index of the (first) round whose per-line share is nearest ``target_share``
+    (a round without one counts as 0)."""
+    return min(
+        range(len(history)),
+        key=lambda i: abs((history[i]["per_line_share"] or 0.0) - target_share),
+    )
+
+
 def _fit_factor(configure, target_share: float, probe, key: str, bounds, rounds: int):
     """The factor whose ``probe(configure(factor))`` reads ``target_share`` (module
     docstring: secant steps from 1, halving or doubling first) -> (the closest round's
@@ -82,10 +91,7 @@ def _fit_factor(configure, target_share: float, probe, key: str, bounds, rounds:
         if new == factor:  # at a bound: this lever alone cannot reach the target
             break
         factor = new
-    best = min(
-        range(len(history)), key=lambda i: abs((history[i]["per_line_share"] or 0.0) - target_share)
-    )
-    return tried[best], history
+    return tried[closest_round(history, target_share)], history
 
 
 def fit_shake(config, target_share: float, probe, rounds: int = 4):
@@ -136,7 +142,7 @@ def shake_stage(config, target_share: float, probe, keep_motion=None) -> tuple:
         share = read(config)["per_line_share"] if keep_motion is not None else None
     else:
         fitted, rounds = fit_shake(config, target_share, read)
-        best = min(rounds, key=lambda h: abs((h["per_line_share"] or 0.0) - target_share))
+        best = rounds[closest_round(rounds, target_share)]
         share, at_bound = best["per_line_share"], best["shake_factor"] == SHAKE_BOUNDS[0]
     entry: dict = {"target_per_line_share": target_share, "rounds": rounds}
     if (

@@ -39,34 +39,29 @@ SEEDED = ("psnr", "ssim", "lpips", "gap_share")
 
 def over_seeds(runs: list[dict]) -> dict:
     """One arm's summaries on one test set, one per seed -> the first with each metric of
-    `SEEDED` the seeds' mean, and ``<metric>_min`` / ``_max`` / ``_range`` and ``seeds``
-    added."""
+    `SEEDED` the seeds' mean (None where a seed has none), and ``<metric>_min`` /
+    ``_max`` and ``seeds`` added."""
     out = dict(runs[0], seeds=len(runs))
     for key in SEEDED:
         vals = [r.get(key) for r in runs]
         if any(v is None for v in vals):
-            out.update({key: None, f"{key}_range": None})
+            out[key] = None
             continue
         x = np.array(vals, dtype=np.float64)
         out.update(
-            {
-                key: float(x.mean()),
-                f"{key}_min": float(x.min()),
-                f"{key}_max": float(x.max()),
-                f"{key}_range": float(x.max() - x.min()),
-            }
+            {key: float(x.mean()), f"{key}_min": float(x.min()), f"{key}_max": float(x.max())}
         )
     return out
 
 
 def _cell(s: dict, key: str, digits: int, scale: float = 1.0, unit: str = "") -> str:
-    """A table cell: the value, and over several seeds its range in brackets."""
+    """A table cell: the value, and over several seeds their range (max - min) in brackets."""
     v = s.get(key)
     if v is None:
         return "n/a"
     text = _fmt(scale * v, digits) + unit
-    if s.get("seeds", 1) > 1 and s.get(f"{key}_range") is not None:
-        text += f" ({_fmt(scale * s[f'{key}_range'], digits)})"
+    if s.get("seeds", 1) > 1 and f"{key}_min" in s:
+        text += f" ({_fmt(scale * (s[f'{key}_max'] - s[f'{key}_min']), digits)})"
     return text
 
 
@@ -258,7 +253,7 @@ def _bars(scores, arms, tests, path: Path) -> None:
         spread = np.array(
             [
                 [0.0, 0.0]
-                if r == "identity" or scores[(r, t.name)].get("psnr_range") is None
+                if r == "identity" or scores[(r, t.name)].get("psnr") is None
                 else [
                     scores[(r, t.name)]["psnr"] - scores[(r, t.name)]["psnr_min"],
                     scores[(r, t.name)]["psnr_max"] - scores[(r, t.name)]["psnr"],
